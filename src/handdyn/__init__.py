@@ -1,0 +1,78 @@
+"""handdyn: hand dynamics and control after Murray, Li and Sastry, *A Mathematical Introduction to Robotic
+Manipulation*, chapter 6, on top of chapters 2 to 5.
+
+The public namespace is flat; each concept of the book lives in its own module:
+
+==========================  =====================================================================
+module                      MLS
+==========================  =====================================================================
+``handdyn.screw``           ch. 2: twists, wrenches, exp/log, adjoints
+``handdyn.chain``           ch. 3: open chains in POE form, forward kinematics, Jacobians
+``handdyn.dynamics``        ch. 4: M, C (Christoffel), N, inverse and forward dynamics
+``handdyn.urdf``            real robots from URDF through Pinocchio
+``handdyn.robots``          models shipped by example-robot-data (Allegro hand, TriFinger, UR5)
+==========================  =====================================================================
+"""
+
+from __future__ import annotations
+
+from . import errors
+from .chain import (
+    Chain,
+    body_jacobian,
+    body_jacobian_dot,
+    forward_kinematics,
+    generalized_inertia,
+    link_poses,
+    place_chain,
+    spatial_jacobian,
+    spatial_jacobian_dot,
+)
+from .dynamics import (
+    coriolis_matrix,
+    damping_forces,
+    dynamics_terms,
+    forward_dynamics,
+    gravity_forces,
+    inverse_dynamics,
+    mass_matrix,
+    mass_matrix_derivatives,
+    mass_matrix_dot,
+    nonlinear_forces,
+)
+from .errors import (
+    ConstraintViolationError,
+    FrictionConeViolation,
+    HanddynError,
+    InfeasibleError,
+    InputError,
+    NotForceClosureError,
+    RankDeficientError,
+    ShapeError,
+    SingularConfigurationError,
+    SolverError,
+    UnknownFrameError,
+)
+from .robots import allegro_hand, allegro_hand_urdf, example_robot_data_dir, finger_edu_urdf, robot_urdf, ur5_urdf
+from .screw import (
+    ad,
+    adjoint,
+    adjoint_inv,
+    exp_rotation,
+    exp_se3,
+    exp_so3,
+    exp_twist,
+    hat_se3,
+    hat_so3,
+    inv_se3,
+    log_se3,
+    log_so3,
+    make_se3,
+    prismatic_twist,
+    revolute_twist,
+    vee_se3,
+    vee_so3,
+)
+from .urdf import chain_from_urdf, hand_from_urdf
+
+__version__ = "0.1.0"

@@ -1,0 +1,45 @@
+"""The ``handdyn`` command line: a thin layer over the public API.
+
+``handdyn demo`` runs the built-in examples (``make demo``); ``handdyn demo --section NAME`` runs one of them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from . import demos
+
+
+def _demo(args: argparse.Namespace) -> int:
+    sections = demos.SECTIONS if args.section == "all" else (args.section,)
+    ok = True
+    for name in sections:
+        mod = demos.load(name)
+        print(f"\n=== {mod.TITLE} ===")
+        ok = bool(mod.run(sys.stdout)) and ok
+    print("\nall demo checks passed" if ok else "\nSOME DEMO CHECKS FAILED")
+    return 0 if ok else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="handdyn",
+        description="Hand dynamics and control (Murray, Li and Sastry, ch. 6): models, analyses, simulations.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("demo", help="run the built-in examples")
+    p.add_argument("--section", default="all", choices=("all", *demos.SECTIONS), help="run one section only")
+    p.set_defaults(func=_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
