@@ -11,6 +11,7 @@ module                      MLS
 ``handdyn.dynamics``        ch. 4: M, C (Christoffel), N, inverse and forward dynamics
 ``handdyn.urdf``            real robots from URDF through Pinocchio
 ``handdyn.robots``          models shipped by example-robot-data (Allegro hand, TriFinger, UR5)
+``handdyn.systems``         the book's example systems, grasps and fingers, ready to use
 ==========================  =====================================================================
 """
 
@@ -25,6 +26,7 @@ from .chain import (
     generalized_inertia,
     link_poses,
     place_chain,
+    planar_chain,
     spatial_jacobian,
     spatial_jacobian_dot,
 )
@@ -74,5 +76,22 @@ from .screw import (
     vee_so3,
 )
 from .urdf import chain_from_urdf, hand_from_urdf
+
+# --- MLS 6.1 constrained Lagrangian systems (numeric; handdyn.symbolic is imported on demand)
+
+
+# --- MLS 5 contacts and grasps
+
+
+# --- MLS 6.4 tendons
+
+
+# --- MLS 6.2-6.3 hand dynamics
+
+
+# --- MLS 6.5 control
+
+
+from . import systems
 
 __version__ = "0.1.0"

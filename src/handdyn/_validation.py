@@ -72,9 +72,7 @@ def check_rotation(R: FloatArray, name: str, atol: float = 1e-9) -> None:
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3))
     worst = float(err.max()) if err.size else 0.0
     if worst > atol:
-        raise InputError(
-            f"{name}: rotation part is not orthonormal (max |R^T R - I| = {worst:.3g} > {atol:g})"
-        )
+        raise InputError(f"{name}: rotation part is not orthonormal (max |R^T R - I| = {worst:.3g} > {atol:g})")
     if R.size and float(np.min(np.linalg.det(R))) <= 0:
         raise InputError(f"{name}: rotation part has det R <= 0 (a reflection, not a rotation)")
 

@@ -8,8 +8,9 @@ all broadcast over leading batch axes of the state.
 
 The forward kinematics is MLS (3.3),
 :math:`g_{st}(\theta) = e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_n\theta_n} g_{st}(0)`, and the Jacobians are
-MLS (3.54) (spatial, columns :math:`\xi_i' = \mathrm{Ad}_{e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_{i-1}\theta_{i-1}}}\xi_i`)
-and MLS (3.55) (body, :math:`J^b = \mathrm{Ad}^{-1}_{g_{st}} J^s`).
+MLS (3.54) (spatial, columns
+:math:`\xi_i' = \mathrm{Ad}_{e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_{i-1}\theta_{i-1}}}\xi_i`) and MLS (3.55)
+(body, :math:`J^b = \mathrm{Ad}^{-1}_{g_{st}} J^s`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ __all__ = [
     "generalized_inertia",
     "link_poses",
     "place_chain",
+    "planar_chain",
     "spatial_jacobian",
     "spatial_jacobian_dot",
 ]
@@ -86,7 +88,7 @@ def generalized_inertia(mass: float, inertia: ArrayLike, com: ArrayLike = (0.0, 
     return M
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Chain:
     r"""An open chain in product-of-exponentials form (MLS §3.2, §4.2).
 
@@ -126,14 +128,25 @@ class Chain:
     g_st0: FloatArray
     link_frames: FloatArray
     link_inertias: FloatArray
-    gravity: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
-    damping: FloatArray | None = None
-    joint_names: tuple[str, ...] = ()
-    name: str = ""
-    pinocchio: PinocchioBinding | None = field(default=None, repr=False)
+    gravity: FloatArray
+    damping: FloatArray
+    joint_names: tuple[str, ...]
+    name: str
+    pinocchio: PinocchioBinding | None = field(repr=False)
 
-    def __post_init__(self) -> None:
-        tw = as_array(self.twists, "twists", (None, 6), batch=False)
+    def __init__(
+        self,
+        twists: ArrayLike,
+        g_st0: ArrayLike,
+        link_frames: ArrayLike,
+        link_inertias: ArrayLike,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
+        damping: ArrayLike | None = None,
+        joint_names: tuple[str, ...] | list[str] = (),
+        name: str = "",
+        pinocchio: PinocchioBinding | None = None,
+    ) -> None:
+        tw = as_array(twists, "twists", (None, 6), batch=False)
         n = tw.shape[0]
         if n == 0:
             raise ShapeError("twists: expected at least one joint, got shape (0, 6)")
@@ -151,26 +164,26 @@ class Chain:
                     f"twists[{i}]: a revolute joint twist has zero pitch (v . omega = 0), got "
                     f"{float(xi[:3] @ xi[3:]):.3g}"
                 )
-        g0 = as_array(self.g_st0, "g_st0", (4, 4), batch=False)
+        g0 = as_array(g_st0, "g_st0", (4, 4), batch=False)
         check_se3(g0, "g_st0")
-        lf = as_array(self.link_frames, "link_frames", (n, 4, 4), batch=False)
+        lf = as_array(link_frames, "link_frames", (n, 4, 4), batch=False)
         check_se3(lf, "link_frames")
-        li = as_array(self.link_inertias, "link_inertias", (n, 6, 6), batch=False)
+        li = as_array(link_inertias, "link_inertias", (n, 6, 6), batch=False)
         check_finite(li, "link_inertias")
         if float(np.abs(li - np.swapaxes(li, 1, 2)).max()) > 1e-9 * max(1.0, float(np.abs(li).max())):
             raise InputError("link_inertias: expected symmetric 6x6 matrices")
         eig = np.linalg.eigvalsh(li)
         if float(eig.min()) < -1e-12 * max(1.0, float(np.abs(li).max())):
             raise InputError("link_inertias: expected positive semi-definite matrices")
-        grav = as_array(self.gravity, "gravity", (3,), batch=False)
+        grav = as_array(gravity, "gravity", (3,), batch=False)
         check_finite(grav, "gravity")
-        damp = np.zeros(n) if self.damping is None else as_array(self.damping, "damping", (n,), batch=False)
+        damp = np.zeros(n) if damping is None else as_array(damping, "damping", (n,), batch=False)
         if np.any(damp < 0) or not np.all(np.isfinite(damp)):
             raise InputError(f"damping: expected finite values >= 0, got {damp}")
-        names = tuple(self.joint_names) if self.joint_names else tuple(f"joint_{i}" for i in range(n))
+        names = tuple(joint_names) if joint_names else tuple(f"joint_{i}" for i in range(n))
         if len(names) != n:
             raise ShapeError(f"joint_names: expected {n} names, got {len(names)}")
-        for k, v in (
+        for key, arr in (
             ("twists", tw),
             ("g_st0", g0),
             ("link_frames", lf),
@@ -178,8 +191,10 @@ class Chain:
             ("gravity", grav),
             ("damping", damp),
         ):
-            object.__setattr__(self, k, _readonly(v))
+            object.__setattr__(self, key, _readonly(arr))
         object.__setattr__(self, "joint_names", names)
+        object.__setattr__(self, "name", str(name))
+        object.__setattr__(self, "pinocchio", pinocchio)
 
     @property
     def n(self) -> int:
@@ -358,9 +373,7 @@ def _spatial_jacobian_dot(xi: FloatArray, dtheta: FloatArray) -> FloatArray:
     return np.swapaxes(cols, -1, -2)
 
 
-def spatial_jacobian_dot(
-    chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe"
-) -> FloatArray:
+def spatial_jacobian_dot(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The time derivative of the spatial Jacobian along θ̇, exact.
 
     Column *j* is :math:`\dot\xi_j' = \sum_{l<j}[\xi_l', \xi_j']\dot\theta_l = \mathrm{ad}_{V^s_{j-1}}\xi_j'`, with
@@ -414,3 +427,61 @@ def _as_chain(obj: Any, name: str = "chain") -> Chain:
     if not isinstance(obj, Chain):
         raise InputError(f"{name}: expected a handdyn.Chain, got {type(obj).__name__}")
     return obj
+
+
+def planar_chain(
+    lengths: ArrayLike,
+    masses: ArrayLike,
+    *,
+    com_fractions: ArrayLike | None = None,
+    inertias: ArrayLike | None = None,
+    gravity: ArrayLike = (0.0, -9.81, 0.0),
+    damping: ArrayLike | None = None,
+    name: str = "planar",
+) -> Chain:
+    r"""A planar chain of revolute joints about the z axis, links along x at θ = 0 (MLS Example 4.3 style).
+
+    Joint *i* sits at :math:`(\sum_{k<i} l_k, 0, 0)`; link *i* has mass m_i with its centre of mass at
+    ``com_fractions[i]`` · l_i along the link (default ½, a uniform rod), and rotational inertia ``inertias[i]``
+    about the z axis through its centre of mass (default :math:`m_i l_i^2/12`, a thin rod; the other two principal
+    moments are set equal to it, which planar motion never excites). The tool frame is at the tip of the last
+    link. Gravity defaults to −y, in the plane of motion.
+
+    Parameters
+    ----------
+    lengths, masses : array-like, shape (n,)
+    com_fractions, inertias, damping : array-like, shape (n,), optional
+    gravity : array-like, shape (3,)
+
+    Returns
+    -------
+    Chain
+    """
+    L = as_array(lengths, "lengths", (None,), batch=False)
+    m = as_array(masses, "masses", (L.shape[0],), batch=False)
+    n = L.shape[0]
+    if n == 0 or np.any(L <= 0):
+        raise InputError(f"lengths: expected positive link lengths, got {L}")
+    if np.any(m <= 0):
+        raise InputError(f"masses: expected positive masses, got {m}")
+    r = np.full(n, 0.5) if com_fractions is None else as_array(com_fractions, "com_fractions", (n,), batch=False)
+    Iz = m * L**2 / 12 if inertias is None else as_array(inertias, "inertias", (n,), batch=False)
+    from .screw import revolute_twist
+
+    x0 = np.concatenate([[0.0], np.cumsum(L)])
+    twists = np.array([revolute_twist([0.0, 0.0, 1.0], [x0[i], 0.0, 0.0]) for i in range(n)])
+    frames = np.tile(np.eye(4), (n, 1, 1))
+    frames[:, 0, 3] = x0[:-1] + r * L  # link frames at the centres of mass
+    inert = np.array([generalized_inertia(float(m[i]), float(Iz[i]) * np.eye(3)) for i in range(n)])
+    g_st0 = np.eye(4)
+    g_st0[0, 3] = x0[-1]
+    return Chain(
+        twists,
+        g_st0,
+        frames,
+        inert,
+        gravity=np.asarray(gravity, dtype=float),
+        damping=damping,
+        joint_names=tuple(f"joint_{i + 1}" for i in range(n)),
+        name=name,
+    )

@@ -198,7 +198,6 @@ def damping_forces(chain: Chain, dtheta: ArrayLike) -> FloatArray:
     """The viscous damping part of N, :math:`b_i\\dot\\theta_i`, shape (..., n)."""
     chain = _as_chain(chain)
     dt = _theta(chain, dtheta, "dtheta")
-    assert chain.damping is not None
     return chain.damping * dt
 
 
@@ -232,11 +231,14 @@ def dynamics_terms(
         b = chain.pinocchio
         assert b is not None
         N = b.batched(t, "gravity_forces", gravity=chain.gravity) + chain.damping * dt
-        return b.batched(t, "mass_matrix", gravity=chain.gravity), b.batched(t, "coriolis_matrix", dt, gravity=chain.gravity), N
+        return (
+            b.batched(t, "mass_matrix", gravity=chain.gravity),
+            b.batched(t, "coriolis_matrix", dt, gravity=chain.gravity),
+            N,
+        )
     inr = _inertia(chain, t)
     M = _mass_from(inr)
     C = _coriolis_from(_dmass_from(inr), dt)
-    assert chain.damping is not None
     N = _gravity_from(chain, inr) + chain.damping * dt
     return M, C, N
 
@@ -265,7 +267,6 @@ def inverse_dynamics(
     t = _theta(chain, theta)
     dt = _theta(chain, dtheta, "dtheta")
     ddt = _theta(chain, ddtheta, "ddtheta")
-    assert chain.damping is not None
     if _backend(chain, backend):
         return chain.pinocchio.batched(t, "inverse_dynamics", dt, ddt, gravity=chain.gravity) + chain.damping * dt  # type: ignore[union-attr]
     kin = kinematics(chain, t)

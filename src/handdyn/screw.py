@@ -370,7 +370,8 @@ def adjoint_inv(g: ArrayLike) -> FloatArray:
 
 
 def ad(xi: ArrayLike) -> FloatArray:
-    r"""The Lie bracket matrix :math:`\mathrm{ad}_\xi = \begin{bmatrix}\hat\omega & \hat v\\0 & \hat\omega\end{bmatrix}`,
+    r"""The Lie bracket matrix
+    :math:`\mathrm{ad}_\xi = \begin{bmatrix}\hat\omega & \hat v\\0 & \hat\omega\end{bmatrix}`,
     so that :math:`\mathrm{ad}_{\xi_1}\xi_2 = [\xi_1, \xi_2]` (MLS (2.100) and Exercise 2.16).
 
     Parameters

@@ -81,8 +81,7 @@ class PinocchioBinding:
 
     def placed(self, g_pb: FloatArray) -> PinocchioBinding:
         """The binding of the chain after :func:`handdyn.place_chain` by ``g_pb``."""
-        return PinocchioBinding(self.model, self.model.createData(), self.tip_frame, g_pb @ self.g_bw,
-                                self.continuous)
+        return PinocchioBinding(self.model, self.model.createData(), self.tip_frame, g_pb @ self.g_bw, self.continuous)
 
     def q_of_theta(self, theta: FloatArray) -> FloatArray:
         if not any(self.continuous):
@@ -141,8 +140,7 @@ class PinocchioBinding:
         flat_t = theta.reshape(-1, theta.shape[-1])
         flat_x = [np.broadcast_to(e, theta.shape).reshape(-1, theta.shape[-1]) for e in extra]
         outs = [
-            self._one(what, self.q_of_theta(flat_t[i]), grav, *(x[i] for x in flat_x))
-            for i in range(flat_t.shape[0])
+            self._one(what, self.q_of_theta(flat_t[i]), grav, *(x[i] for x in flat_x)) for i in range(flat_t.shape[0])
         ]
         out = np.stack(outs) if outs else np.zeros((0,))
         return out.reshape(batch + out.shape[1:])
@@ -215,12 +213,23 @@ def _chain_from_model(
         w = np.linalg.norm(xi[3:])
         tw[i] = xi / w if w > 0.5 else xi / np.linalg.norm(xi[:3])
     g_st0 = g_bw @ _se3(data.oMf[tip_r])
-    grav_w = np.array(model.gravity.linear) if gravity is None else None
-    grav = g_bw[:3, :3] @ grav_w if grav_w is not None else as_array(gravity, "gravity", (3,), batch=False)
+    if gravity is None:
+        grav = g_bw[:3, :3] @ np.array(model.gravity.linear)
+    else:
+        grav = as_array(gravity, "gravity", (3,), batch=False)
     damp = np.array(reduced.damping, dtype=float) if damping else None
     binding = PinocchioBinding(reduced, data, tip_r, g_bw, tuple(continuous))
-    return Chain(tw, g_st0, np.array(frames), np.array(inertias), gravity=grav, damping=damp,
-                 joint_names=tuple(names), name=name or tip, pinocchio=binding)
+    return Chain(
+        tw,
+        g_st0,
+        np.array(frames),
+        np.array(inertias),
+        gravity=grav,
+        damping=damp,
+        joint_names=tuple(names),
+        name=name or tip,
+        pinocchio=binding,
+    )
 
 
 def chain_from_urdf(
@@ -299,8 +308,7 @@ def hand_from_urdf(
         raise InputError(f"names: expected {len(tips)} names, one per tip, got {len(names)}")
     model = load_urdf_model(urdf_path)
     chains = [
-        _chain_from_model(model, tip, base, gravity, damping, names[i] if names else tip)
-        for i, tip in enumerate(tips)
+        _chain_from_model(model, tip, base, gravity, damping, names[i] if names else tip) for i, tip in enumerate(tips)
     ]
     if g_pb is not None:
         from .chain import place_chain

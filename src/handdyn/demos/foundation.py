@@ -53,9 +53,13 @@ def run(out: TextIO) -> bool:
         print(f"  M(theta) [kg m^2]:\n{M}", file=out)
         print(f"  C(theta, dtheta) [kg m^2/s]:\n{C}", file=out)
         print(f"  N(theta) (gravity) [N m]: {N}", file=out)
-        print(f"  relative difference to Pinocchio (crba, computeCoriolisMatrix, computeGeneralizedGravity): "
-              f"M {errs[0]:.1e}, C {errs[1]:.1e}, N {errs[2]:.1e}", file=out)
+        print(
+            f"  relative difference to Pinocchio (crba, computeCoriolisMatrix, computeGeneralizedGravity): "
+            f"M {errs[0]:.1e}, C {errs[1]:.1e}, N {errs[2]:.1e}",
+            file=out,
+        )
     ok = worst < 1e-9
-    print(f"\nlargest relative difference to Pinocchio: {worst:.2e} ({'agree' if ok else 'DISAGREE'} to 1e-9)",
-          file=out)
+    print(
+        f"\nlargest relative difference to Pinocchio: {worst:.2e} ({'agree' if ok else 'DISAGREE'} to 1e-9)", file=out
+    )
     return ok

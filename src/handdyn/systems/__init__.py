@@ -1,0 +1,14 @@
+"""The book's systems, ready to use: constrained mechanical systems (MLS 6.1), grasps (MLS 5 and 6.3) and
+tendon-driven fingers (MLS 6.4). Each submodule defines ``__all__``; everything is re-exported here, so
+``hd.systems.planar_pendulum()`` works.
+"""
+
+from __future__ import annotations
+
+# --- MLS 6.1 constrained systems: handdyn.systems.constrained
+
+
+# --- MLS 5 / 6.3 grasps: handdyn.systems.grasps
+
+
+# --- MLS 6.4 tendon-driven fingers: handdyn.systems.tendons
