@@ -19,7 +19,9 @@ from __future__ import annotations
 
 from . import errors
 from .chain import (
+    AnyChain,
     Chain,
+    ChainSet,
     body_jacobian,
     body_jacobian_dot,
     forward_kinematics,
@@ -27,6 +29,7 @@ from .chain import (
     link_poses,
     place_chain,
     planar_chain,
+    rigid_body_parameters,
     spatial_jacobian,
     spatial_jacobian_dot,
 )

@@ -15,21 +15,25 @@ MLS (3.54) (spatial, columns
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import _kernels as _k
 from ._validation import FloatArray, as_array, check_finite, check_se3
 from .errors import InputError, ShapeError
-from .screw import ad, adjoint, adjoint_inv, exp_se3, hat_so3
+from .screw import adjoint, hat_so3
 
 if TYPE_CHECKING:  # pragma: no cover
     from .urdf import PinocchioBinding
 
 __all__ = [
+    "AnyChain",
     "Chain",
+    "ChainSet",
     "body_jacobian",
     "body_jacobian_dot",
     "forward_kinematics",
@@ -37,6 +41,7 @@ __all__ = [
     "link_poses",
     "place_chain",
     "planar_chain",
+    "rigid_body_parameters",
     "spatial_jacobian",
     "spatial_jacobian_dot",
 ]
@@ -88,6 +93,37 @@ def generalized_inertia(mass: float, inertia: ArrayLike, com: ArrayLike = (0.0, 
     return M
 
 
+def rigid_body_parameters(M: ArrayLike, name: str = "inertia") -> tuple[float, FloatArray, FloatArray]:
+    r"""Mass, centre of mass and rotational inertia about the centre of mass of a generalised inertia.
+
+    The inverse of :func:`generalized_inertia`: from
+    :math:`\mathcal M = [[mI, -m\hat c], [m\hat c, \mathcal I_c - m\hat c^2]]`. Raises if ``M`` is not of this
+    rigid-body form (to a relative 1e-9).
+
+    Returns
+    -------
+    mass : float
+    com : ndarray, shape (3,)
+    inertia : ndarray, shape (3, 3)
+    """
+    M = as_array(M, name, (6, 6), batch=False)
+    scale = max(1.0, float(np.abs(M).max()))
+    m = float(np.trace(M[:3, :3]) / 3)
+    tol = 1e-9 * scale
+    if float(np.abs(M[:3, :3] - m * np.eye(3)).max()) > tol or m < -tol:
+        raise InputError(f"{name}: not the generalised inertia of a rigid body (upper-left block must be m*I, m >= 0)")
+    if m <= tol:
+        if float(np.abs(M[:3, 3:]).max()) > tol:
+            raise InputError(f"{name}: a massless link cannot have a mass-offset block")
+        return 0.0, np.zeros(3), M[3:, 3:].copy()
+    C = M[3:, :3] / m  # = ĉ
+    if float(np.abs(C + C.T).max()) * m > tol or float(np.abs(M[:3, 3:] + m * C).max()) > tol:
+        raise InputError(f"{name}: not the generalised inertia of a rigid body (off-diagonal blocks must be ∓m*hat(c))")
+    c = 0.5 * np.array([C[2, 1] - C[1, 2], C[0, 2] - C[2, 0], C[1, 0] - C[0, 1]])
+    Cc = hat_so3(c)
+    return m, c, M[3:, 3:] + m * Cc @ Cc
+
+
 @dataclass(frozen=True, eq=False, init=False)
 class Chain:
     r"""An open chain in product-of-exponentials form (MLS §3.2, §4.2).
@@ -95,7 +131,10 @@ class Chain:
     Parameters
     ----------
     twists : array-like, shape (n, 6)
-        Joint twists :math:`\xi_i = (v_i, \omega_i)` in the base frame *s* at θ = 0.
+        Joint twists :math:`\xi_i = (v_i, \omega_i)` in the base frame *s* at θ = 0. Revolute joints have
+        ‖ω‖ = 1 and prismatic ones ω = 0, ‖v‖ = 1 when built with :func:`handdyn.revolute_twist` /
+        :func:`handdyn.prismatic_twist`; any non-zero twist is accepted (a scaled or helical joint, as in
+        Modern Robotics' examples), and every formula holds for it.
     g_st0 : array-like, shape (4, 4)
         Tool frame *t* at θ = 0.
     link_frames : array-like, shape (n, 4, 4)
@@ -133,6 +172,10 @@ class Chain:
     joint_names: tuple[str, ...]
     name: str
     pinocchio: PinocchioBinding | None = field(repr=False)
+    # Derived in __init__ for the compiled kernels (see handdyn._kernels): packed rows, chain offsets, g_st(0).
+    _packed: FloatArray = field(init=False, repr=False)
+    _offsets: np.ndarray = field(init=False, repr=False)
+    _g_st0s: FloatArray = field(init=False, repr=False)
 
     def __init__(
         self,
@@ -151,19 +194,10 @@ class Chain:
         if n == 0:
             raise ShapeError("twists: expected at least one joint, got shape (0, 6)")
         check_finite(tw, "twists")
-        for i, xi in enumerate(tw):
-            w = np.linalg.norm(xi[3:])
-            v = np.linalg.norm(xi[:3])
-            if not (abs(w - 1.0) < 1e-9 or (w < 1e-12 and abs(v - 1.0) < 1e-9)):
-                raise InputError(
-                    f"twists[{i}]: expected a revolute twist with |omega| = 1 or a prismatic one with "
-                    f"omega = 0 and |v| = 1, got |v| = {v:.6g}, |omega| = {w:.6g}"
-                )
-            if w > 0.5 and abs(float(xi[:3] @ xi[3:])) > 1e-9:
-                raise InputError(
-                    f"twists[{i}]: a revolute joint twist has zero pitch (v . omega = 0), got "
-                    f"{float(xi[:3] @ xi[3:]):.3g}"
-                )
+        norms = np.linalg.norm(tw, axis=1)
+        if np.any(norms < 1e-12):
+            i = int(np.argmin(norms))
+            raise InputError(f"twists[{i}]: a joint twist must not be zero, got {tw[i]}")
         g0 = as_array(g_st0, "g_st0", (4, 4), batch=False)
         check_se3(g0, "g_st0")
         lf = as_array(link_frames, "link_frames", (n, 4, 4), batch=False)
@@ -195,6 +229,13 @@ class Chain:
         object.__setattr__(self, "joint_names", names)
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "pinocchio", pinocchio)
+        params = [rigid_body_parameters(li[i], f"link_inertias[{i}]") for i in range(n)]
+        packed = _k.pack(tw, lf, np.array([p[0] for p in params]), np.array([p[1] for p in params]),
+                         np.array([p[2] for p in params]))
+        packed.setflags(write=False)
+        object.__setattr__(self, "_packed", packed)
+        object.__setattr__(self, "_offsets", np.array([0, n], dtype=np.int64))
+        object.__setattr__(self, "_g_st0s", _readonly(g0[None]))
 
     @property
     def n(self) -> int:
@@ -203,8 +244,8 @@ class Chain:
 
     @property
     def is_revolute(self) -> np.ndarray:
-        """(n,) bool: which joints are revolute (the others are prismatic)."""
-        return np.linalg.norm(self.twists[:, 3:], axis=1) > 0.5
+        """(n,) bool: which joints rotate (ω ≠ 0); the others are prismatic."""
+        return np.linalg.norm(self.twists[:, 3:], axis=1) > 1e-12
 
     def with_gravity(self, gravity: ArrayLike) -> Chain:
         """The same chain under another gravity vector (in its base frame)."""
@@ -243,43 +284,139 @@ def place_chain(chain: Chain, g_pb: ArrayLike) -> Chain:
     )
 
 
+@dataclass(frozen=True, eq=False, init=False)
+class ChainSet:
+    r"""Several open chains with a common base frame: the fingers of a hand, or two arms lifting an object.
+
+    The functions of this module and of :mod:`handdyn.dynamics` accept a ChainSet wherever they accept a
+    :class:`Chain`. Its joint vector stacks the chains' joints in order, θ = (θ_1, …, θ_k) of size
+    N = Σ n_i, and the results are assembled as for one system of N joints: M, C (N × N) block diagonal, N and τ
+    (N,), Jacobians block diagonal (6k × N), forward kinematics (k, 4, 4) — one compiled call for all chains.
+
+    Parameters
+    ----------
+    chains : sequence of Chain
+    gravity : array-like, shape (3,), optional
+        Gravity in the common base frame; default: the chains' gravity, which must then agree.
+    name : str, optional
+
+    Examples
+    --------
+    >>> import handdyn as hd
+    >>> hand = hd.ChainSet(hd.allegro_hand())
+    >>> hand.n, hand.k, hd.mass_matrix(hand, np.zeros(16)).shape
+    (16, 4, (16, 16))
+    """
+
+    chains: tuple[Chain, ...]
+    gravity: FloatArray
+    damping: FloatArray
+    name: str
+    offsets: tuple[int, ...]
+    _packed: FloatArray = field(init=False, repr=False)
+    _offsets: np.ndarray = field(init=False, repr=False)
+    _g_st0s: FloatArray = field(init=False, repr=False)
+    link_frames: FloatArray = field(init=False, repr=False)
+
+    def __init__(self, chains: Sequence[Chain], gravity: ArrayLike | None = None, name: str = "") -> None:
+        chains = tuple(chains)
+        if not chains:
+            raise InputError("chains: expected at least one Chain, got none")
+        for i, c in enumerate(chains):
+            if not isinstance(c, Chain):
+                raise InputError(f"chains[{i}]: expected a handdyn.Chain, got {type(c).__name__}")
+        if gravity is None:
+            grav = chains[0].gravity
+            for i, c in enumerate(chains):
+                if float(np.abs(c.gravity - grav).max()) > 1e-12:
+                    raise InputError(
+                        f"gravity: chains[{i}] has gravity {c.gravity} and chains[0] {grav}; pass gravity= to say "
+                        "which acts on the set"
+                    )
+        else:
+            grav = as_array(gravity, "gravity", (3,), batch=False)
+            check_finite(grav, "gravity")
+        offs = np.concatenate([[0], np.cumsum([c.n for c in chains])]).astype(np.int64)
+        object.__setattr__(self, "chains", chains)
+        object.__setattr__(self, "gravity", _readonly(grav))
+        object.__setattr__(self, "damping", _readonly(np.concatenate([c.damping for c in chains])))
+        object.__setattr__(self, "name", str(name))
+        object.__setattr__(self, "offsets", tuple(int(o) for o in offs))
+        packed = np.concatenate([c._packed for c in chains])
+        packed.setflags(write=False)
+        object.__setattr__(self, "_packed", packed)
+        offs.setflags(write=False)
+        object.__setattr__(self, "_offsets", offs)
+        object.__setattr__(self, "_g_st0s", _readonly(np.array([c.g_st0 for c in chains])))
+        object.__setattr__(self, "link_frames", _readonly(np.concatenate([c.link_frames for c in chains])))
+
+    @property
+    def n(self) -> int:
+        """Total number of joints N."""
+        return self.offsets[-1]
+
+    @property
+    def k(self) -> int:
+        """Number of chains."""
+        return len(self.chains)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(nm for c in self.chains for nm in c.joint_names)
+
+    def slices(self) -> list[slice]:
+        """The slice of the stacked joint vector that belongs to each chain."""
+        return [slice(a, b) for a, b in zip(self.offsets[:-1], self.offsets[1:])]
+
+    def split(self, theta: ArrayLike) -> list[FloatArray]:
+        """The stacked joint vector (..., N) split into the chains' (..., n_i)."""
+        t = as_array(theta, "theta", (self.n,))
+        return [t[..., sl] for sl in self.slices()]
+
+    def __repr__(self) -> str:
+        label = f" {self.name!r}" if self.name else ""
+        return f"<ChainSet{label}: {self.k} chains, {self.n} joints {[c.name for c in self.chains]}>"
+
+
+AnyChain = Chain | ChainSet
+
+
 # ------------------------------------------------------------------------------------------ kinematics core
-class Kinematics(NamedTuple):
-    """Intermediate results shared by the kinematics and dynamics functions (private layout, public for reuse)."""
-
-    prefix: FloatArray  # (..., n, 4, 4)  e^{ξ1θ1}···e^{ξiθi}
-    xi: FloatArray  # (..., n, 6)       spatial joint twists ξ'_i (columns of J^s)
-    g_st: FloatArray  # (..., 4, 4)
-
-
-def _theta(chain: Chain, theta: ArrayLike, name: str = "theta") -> FloatArray:
-    t = as_array(theta, name, (chain.n,))
-    check_finite(t, name)
+def _theta(chain: AnyChain, theta: ArrayLike, name: str = "theta", *, finite: bool = True) -> FloatArray:
+    """``theta`` as a C-contiguous float64 array of shape (..., n); ``finite``: also checked finite (the kernels
+    check it themselves, see :func:`_status`)."""
+    t = np.ascontiguousarray(theta, dtype=np.float64) if isinstance(theta, np.ndarray) else None
+    if t is None or t.ndim == 0 or t.shape[-1] != chain.n:
+        t = np.ascontiguousarray(as_array(theta, name, (chain.n,)))
+    if finite and not _k.all_finite(t):
+        raise InputError(f"{name}: expected finite values, got NaN or inf")
     return t
 
 
-def kinematics(chain: Chain, theta: FloatArray) -> Kinematics:
-    """Prefix products of the joint exponentials, spatial joint twists and the tool pose, batched."""
-    n = chain.n
-    E = exp_se3(chain.twists * theta[..., None])  # (..., n, 4, 4)
-    prefix = np.empty(E.shape)
-    prefix[..., 0, :, :] = E[..., 0, :, :]
-    for i in range(1, n):
-        prefix[..., i, :, :] = prefix[..., i - 1, :, :] @ E[..., i, :, :]
-    xi = np.empty(theta.shape + (6,))
-    xi[..., 0, :] = chain.twists[0]
-    if n > 1:
-        Ad = adjoint(prefix[..., : n - 1, :, :])  # (..., n-1, 6, 6)
-        xi[..., 1:, :] = np.einsum("...ij,...j->...i", Ad, chain.twists[1:])
-    g_st = prefix[..., n - 1, :, :] @ chain.g_st0
-    return Kinematics(prefix, xi, g_st)
+def _status(code: int, names: str = "theta") -> None:
+    """Raise for a kernel's non-zero status."""
+    if code:
+        raise InputError(f"{names}: expected finite values, got NaN or inf")
 
 
-def _backend(chain: Chain, backend: str) -> bool:
+def _flat(t: FloatArray) -> FloatArray:
+    return t.reshape(-1, t.shape[-1])
+
+
+def _broadcast(*arrays: FloatArray) -> list[FloatArray]:
+    """Broadcast states against each other (C-contiguous results); a no-op when the shapes already agree."""
+    shape = arrays[0].shape
+    if all(a.shape == shape for a in arrays):
+        return list(arrays)
+    return [np.ascontiguousarray(a) for a in np.broadcast_arrays(*arrays)]
+
+
+def _backend(chain: AnyChain, backend: str) -> bool:
     if backend == "poe":
         return False
     if backend == "pinocchio":
-        if chain.pinocchio is None:
+        members = chain.chains if isinstance(chain, ChainSet) else (chain,)
+        if any(c.pinocchio is None for c in members):
             raise InputError(
                 "backend: 'pinocchio' needs a chain built by chain_from_urdf / hand_from_urdf; this chain has "
                 "no Pinocchio model"
@@ -288,7 +425,7 @@ def _backend(chain: Chain, backend: str) -> bool:
     raise InputError(f"backend: expected 'poe' or 'pinocchio', got {backend!r}")
 
 
-def forward_kinematics(chain: Chain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The tool pose :math:`g_{st}(\theta) = e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_n\theta_n}g_{st}(0)` (MLS (3.3)).
 
     Parameters
@@ -301,20 +438,44 @@ def forward_kinematics(chain: Chain, theta: ArrayLike, *, backend: str = "poe") 
     -------
     ndarray, shape (..., 4, 4)
     """
-    t = _theta(chain, theta)
+    chain = _as_chain(chain)
+    t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "forward_kinematics")  # type: ignore[union-attr]
-    return kinematics(chain, t).g_st
+        return _pin(chain, "forward_kinematics", t)
+    k = len(chain._g_st0s)
+    out = np.empty(t.shape[:-1] + ((k,) if isinstance(chain, ChainSet) else ()) + (4, 4))
+    _status(_k.fk_batch(chain._packed, chain._offsets, chain._g_st0s, _flat(t), out.reshape(-1, k, 4, 4)))
+    return out
 
 
-def link_poses(chain: Chain, theta: ArrayLike) -> FloatArray:
+def link_poses(chain: AnyChain, theta: ArrayLike) -> FloatArray:
     r"""The link poses :math:`g_{sl_i}(\theta) = e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_i\theta_i} g_{sl_i}(0)`
     (MLS (4.14)), shape (..., n, 4, 4)."""
-    t = _theta(chain, theta)
-    return kinematics(chain, t).prefix @ chain.link_frames
+    chain = _as_chain(chain)
+    t = _theta(chain, theta, finite=False)
+    out = np.empty(t.shape + (4, 4))
+    _status(_k.link_poses_batch(chain._packed, chain._offsets, chain.link_frames, _flat(t),
+                                out.reshape(-1, chain.n, 4, 4)))
+    return out
 
 
-def spatial_jacobian(chain: Chain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def _jac_out(chain: AnyChain, batch: tuple[int, ...]) -> tuple[FloatArray, FloatArray]:
+    """Output array of a Jacobian (block diagonal for a ChainSet) and its (B, k, 6, N) kernel view."""
+    k = len(chain._g_st0s)
+    if isinstance(chain, ChainSet):
+        out = np.zeros(batch + (6 * k, chain.n))
+    else:
+        out = np.empty(batch + (6, chain.n))
+    return out, out.reshape(-1, k, 6, chain.n)
+
+
+def _jacobian(chain: AnyChain, t: FloatArray, body: bool) -> FloatArray:
+    out, view = _jac_out(chain, t.shape[:-1])
+    _status(_k.jacobian_batch(chain._packed, chain._offsets, chain._g_st0s, _flat(t), body, view))
+    return out
+
+
+def spatial_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The spatial manipulator Jacobian :math:`J^s_{st}(\theta) = [\xi_1\ \xi_2'\ \cdots\ \xi_n']` (MLS (3.54)).
 
     :math:`V^s_{st} = J^s_{st}\dot\theta`. Equals Pinocchio's frame Jacobian in ``WORLD`` reference when the base
@@ -330,13 +491,14 @@ def spatial_jacobian(chain: Chain, theta: ArrayLike, *, backend: str = "poe") ->
     -------
     ndarray, shape (..., 6, n)
     """
-    t = _theta(chain, theta)
+    chain = _as_chain(chain)
+    t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "spatial_jacobian")  # type: ignore[union-attr]
-    return np.swapaxes(kinematics(chain, t).xi, -1, -2)
+        return _pin(chain, "spatial_jacobian", t)
+    return _jacobian(chain, t, False)
 
 
-def body_jacobian(chain: Chain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def body_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The body manipulator Jacobian :math:`J^b_{st}(\theta) = \mathrm{Ad}^{-1}_{g_{st}(\theta)} J^s_{st}(\theta)`
     (MLS (3.55)).
 
@@ -352,31 +514,27 @@ def body_jacobian(chain: Chain, theta: ArrayLike, *, backend: str = "poe") -> Fl
     -------
     ndarray, shape (..., 6, n)
     """
-    t = _theta(chain, theta)
+    chain = _as_chain(chain)
+    t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "body_jacobian")  # type: ignore[union-attr]
-    k = kinematics(chain, t)
-    return adjoint_inv(k.g_st) @ np.swapaxes(k.xi, -1, -2)
+        return _pin(chain, "body_jacobian", t)
+    return _jacobian(chain, t, True)
 
 
-def _spatial_velocities(xi: FloatArray, dtheta: FloatArray) -> FloatArray:
-    """V_i = Σ_{l ≤ i} ξ'_l θ̇_l, the spatial velocity of link i, shape (..., n, 6)."""
-    return np.cumsum(xi * dtheta[..., None], axis=-2)
+def _jacobian_dot(chain: AnyChain, t: FloatArray, dt: FloatArray, body: bool) -> FloatArray:
+    t, dt = _broadcast(t, dt)
+    out, view = _jac_out(chain, t.shape[:-1])
+    _status(_k.jacobian_dot_batch(chain._packed, chain._offsets, chain._g_st0s, _flat(t), _flat(dt), body, view),
+            "theta, dtheta")
+    return out
 
 
-def _spatial_jacobian_dot(xi: FloatArray, dtheta: FloatArray) -> FloatArray:
-    # d/dt ξ'_j = ad_{V_{j-1}} ξ'_j, with V_{j-1} the spatial velocity of link j-1 (V_0 = 0).
-    V = _spatial_velocities(xi, dtheta)
-    Vprev = np.zeros_like(V)
-    Vprev[..., 1:, :] = V[..., :-1, :]
-    cols = np.einsum("...ij,...j->...i", ad(Vprev), xi)
-    return np.swapaxes(cols, -1, -2)
-
-
-def spatial_jacobian_dot(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def spatial_jacobian_dot(
+    chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe"
+) -> FloatArray:
     r"""The time derivative of the spatial Jacobian along θ̇, exact.
 
-    Column *j* is :math:`\dot\xi_j' = \sum_{l<j}[\xi_l', \xi_j']\dot\theta_l = \mathrm{ad}_{V^s_{j-1}}\xi_j'`, with
+    Column *j* is :math:`\dot\xi_j' = \sum_{l<j}[\xi_l', \xi_j']\dot\theta_l = [V^s_{j-1}, \xi_j']`, with
     :math:`V^s_{j-1}` the spatial velocity of link *j − 1*. Equals Pinocchio's
     ``getFrameJacobianTimeVariation(..., WORLD)``.
 
@@ -389,14 +547,15 @@ def spatial_jacobian_dot(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, b
     -------
     ndarray, shape (..., 6, n)
     """
-    t = _theta(chain, theta)
-    dt = _theta(chain, dtheta, "dtheta")
+    chain = _as_chain(chain)
+    t = _theta(chain, theta, finite=False)
+    dt = _theta(chain, dtheta, "dtheta", finite=False)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "spatial_jacobian_dot", dt)  # type: ignore[union-attr]
-    return _spatial_jacobian_dot(kinematics(chain, t).xi, dt)
+        return _pin(chain, "spatial_jacobian_dot", t, dt)
+    return _jacobian_dot(chain, t, dt, False)
 
 
-def body_jacobian_dot(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def body_jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The time derivative of the body Jacobian along θ̇, exact.
 
     From :math:`J^b = \mathrm{Ad}^{-1}_{g_{st}} J^s` and
@@ -413,20 +572,45 @@ def body_jacobian_dot(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, back
     -------
     ndarray, shape (..., 6, n)
     """
-    t = _theta(chain, theta)
-    dt = _theta(chain, dtheta, "dtheta")
+    chain = _as_chain(chain)
+    t = _theta(chain, theta, finite=False)
+    dt = _theta(chain, dtheta, "dtheta", finite=False)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "body_jacobian_dot", dt)  # type: ignore[union-attr]
-    k = kinematics(chain, t)
-    Js = np.swapaxes(k.xi, -1, -2)
-    Vs = np.einsum("...ij,...j->...i", Js, dt)
-    return adjoint_inv(k.g_st) @ (_spatial_jacobian_dot(k.xi, dt) - ad(Vs) @ Js)
+        return _pin(chain, "body_jacobian_dot", t, dt)
+    return _jacobian_dot(chain, t, dt, True)
 
 
-def _as_chain(obj: Any, name: str = "chain") -> Chain:
-    if not isinstance(obj, Chain):
-        raise InputError(f"{name}: expected a handdyn.Chain, got {type(obj).__name__}")
+def _as_chain(obj: Any, name: str = "chain") -> AnyChain:
+    if not isinstance(obj, Chain | ChainSet):
+        raise InputError(f"{name}: expected a handdyn.Chain or ChainSet, got {type(obj).__name__}")
     return obj
+
+
+_STACK = {"forward_kinematics"}
+_BLOCK = {"spatial_jacobian", "body_jacobian", "spatial_jacobian_dot", "body_jacobian_dot", "mass_matrix",
+          "coriolis_matrix"}
+
+
+def _pin(chain: AnyChain, what: str, t: FloatArray, *extra: FloatArray) -> FloatArray:
+    """Evaluate a quantity with Pinocchio (a loop over the batch), for a chain or a set of chains."""
+    if isinstance(chain, Chain):
+        assert chain.pinocchio is not None
+        return chain.pinocchio.batched(t, what, *extra, gravity=chain.gravity)
+    parts = []
+    for c, sl in zip(chain.chains, chain.slices()):
+        assert c.pinocchio is not None
+        parts.append(c.pinocchio.batched(t[..., sl], what, *(e[..., sl] for e in extra), gravity=chain.gravity))
+    if what in _STACK:
+        return np.stack(parts, axis=-3)
+    if what in _BLOCK:
+        rows = sum(p.shape[-2] for p in parts)
+        out = np.zeros(t.shape[:-1] + (rows, chain.n))
+        r = 0
+        for p, sl in zip(parts, chain.slices()):
+            out[..., r : r + p.shape[-2], sl] = p
+            r += p.shape[-2]
+        return out
+    return np.concatenate(parts, axis=-1)
 
 
 def planar_chain(

@@ -29,15 +29,15 @@ Newton–Euler pass, so that :math:`C\dot\theta` can be checked against it.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import FloatArray
-from .chain import Chain, Kinematics, _as_chain, _backend, _spatial_velocities, _theta, kinematics
+from . import _kernels as _k
+from ._validation import FloatArray, as_array
+from .chain import AnyChain, ChainSet, _as_chain, _backend, _broadcast, _flat, _pin, _status, _theta, body_jacobian
 from .errors import SingularConfigurationError
-from .screw import ad, adjoint_inv
 
 __all__ = [
     "coriolis_matrix",
@@ -53,46 +53,45 @@ __all__ = [
 ]
 
 
-class _Inertia(NamedTuple):
-    kin: Kinematics
-    K: FloatArray  # composite spatial inertias, (..., n, 6, 6)
-    A: FloatArray  # K_i ξ'_i, (..., n, 6)
+_E2 = np.empty((0, 0))
+_E3 = np.empty((0, 0, 0))
+_E4 = np.empty((0, 0, 0, 0))
 
 
-def _inertia(chain: Chain, theta: FloatArray) -> _Inertia:
-    kin = kinematics(chain, theta)
-    g_sl = kin.prefix @ chain.link_frames  # (..., n, 4, 4)
-    Ai = adjoint_inv(g_sl)  # (..., n, 6, 6)
-    Ms = np.swapaxes(Ai, -1, -2) @ chain.link_inertias @ Ai  # spatial inertias
-    K = np.flip(np.cumsum(np.flip(Ms, axis=-3), axis=-3), axis=-3)  # suffix sums
-    A = np.einsum("...ij,...j->...i", K, kin.xi)
-    return _Inertia(kin, K, A)
+def _terms(
+    chain: AnyChain,
+    t: FloatArray,
+    dt: FloatArray | None,
+    *,
+    M: bool = False,
+    dM: bool = False,
+    C: bool = False,
+    G: bool = False,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Run the compiled terms kernel over the batch; returns (M, dM, C, G) shaped like the batch (unrequested
+    entries are empty arrays)."""
+    n = chain.n
+    if dt is not None:
+        t, dt = _broadcast(t, dt)
+    batch = t.shape[:-1]
+    B = math.prod(batch)
+    out_M = np.empty((B, n, n)) if M else _E3
+    out_dM = (np.zeros if isinstance(chain, ChainSet) else np.empty)((B, n, n, n)) if dM else _E4
+    out_C = np.empty((B, n, n)) if C else _E3
+    out_G = np.empty((B, n)) if G else _E2
+    flat_t = t.reshape(B, n)
+    flat_dt = dt.reshape(B, n) if dt is not None else flat_t
+    _status(_k.terms_batch(chain._packed, chain._offsets, chain.gravity, flat_t, flat_dt, M, dM, C, G,
+                           out_M, out_dM, out_C, out_G), "theta, dtheta")
+    return (
+        out_M.reshape(batch + (n, n)) if M else out_M,
+        out_dM.reshape(batch + (n, n, n)) if dM else out_dM,
+        out_C.reshape(batch + (n, n)) if C else out_C,
+        out_G.reshape(batch + (n,)) if G else out_G,
+    )
 
 
-def _mass_from(inr: _Inertia) -> FloatArray:
-    full = np.einsum("...ja,...ka->...jk", inr.kin.xi, inr.A)  # ξ'_j · K_k ξ'_k, valid for j <= k
-    return np.triu(full) + np.swapaxes(np.triu(full, 1), -1, -2)
-
-
-def _dmass_from(inr: _Inertia) -> FloatArray:
-    """dM[..., j, k, l] = ∂M_jk/∂θ_l."""
-    xi, K, A = inr.kin.xi, inr.K, inr.A
-    n = xi.shape[-2]
-    B = np.einsum("...jab,...lb->...jla", ad(xi), xi)  # B[j, l] = [ξ'_j, ξ'_l]
-    Q = np.einsum("...lab,...kb->...lka", K, xi)  # Q[l, k] = K_l ξ'_k
-    T1 = np.einsum("...jla,...ka->...jkl", B, A)  # [ξ_j, ξ_l] · K_k ξ_k
-    T2 = np.einsum("...jla,...lka->...jkl", B, Q) + np.einsum("...lja,...kla->...jkl", Q, B)
-    j = np.arange(n)[:, None, None]
-    k = np.arange(n)[None, :, None]
-    l = np.arange(n)[None, None, :]
-    mid = (j <= l) & (l < k)
-    high = (l >= k) & (j <= k)
-    dU = np.where(mid, T1, 0.0) + np.where(high, T2, 0.0)  # valid for j <= k
-    strict_lower = np.broadcast_to(j > k, (n, n, n))
-    return np.where(strict_lower, np.swapaxes(dU, -3, -2), dU)
-
-
-def mass_matrix(chain: Chain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def mass_matrix(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The inertia matrix :math:`M(\theta) = \sum_i J_i^T\mathcal M_i J_i` (MLS (4.19)).
 
     Equals Pinocchio's ``crba`` (symmetrised).
@@ -108,39 +107,31 @@ def mass_matrix(chain: Chain, theta: ArrayLike, *, backend: str = "poe") -> Floa
     ndarray, shape (..., n, n)
     """
     chain = _as_chain(chain)
-    t = _theta(chain, theta)
+    t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "mass_matrix", gravity=chain.gravity)  # type: ignore[union-attr]
-    return _mass_from(_inertia(chain, t))
+        return _pin(chain, "mass_matrix", t)
+    return _terms(chain, t, None, M=True)[0]
 
 
-def mass_matrix_derivatives(chain: Chain, theta: ArrayLike) -> FloatArray:
+def mass_matrix_derivatives(chain: AnyChain, theta: ArrayLike) -> FloatArray:
     r"""The exact partial derivatives :math:`\partial M_{jk}/\partial\theta_l`, shape (..., n, n, n), index [j, k, l].
 
     See the module docstring for the closed form.
     """
     chain = _as_chain(chain)
-    t = _theta(chain, theta)
-    return _dmass_from(_inertia(chain, t))
+    t = _theta(chain, theta, finite=False)
+    return _terms(chain, t, None, dM=True)[1]
 
 
-def mass_matrix_dot(chain: Chain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
+def mass_matrix_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
     r""":math:`\dot M = \sum_l \partial M/\partial\theta_l\,\dot\theta_l`, shape (..., n, n)."""
     chain = _as_chain(chain)
-    t = _theta(chain, theta)
+    t = _theta(chain, theta, finite=False)
     dt = _theta(chain, dtheta, "dtheta")
-    return np.einsum("...jkl,...l->...jk", _dmass_from(_inertia(chain, t)), dt)
+    return np.einsum("...jkl,...l->...jk", _terms(chain, t, None, dM=True)[1], dt)
 
 
-def _coriolis_from(dM: FloatArray, dtheta: FloatArray) -> FloatArray:
-    # C_ij = ½ Σ_k (∂M_ij/∂θ_k + ∂M_ik/∂θ_j − ∂M_kj/∂θ_i) θ̇_k   (MLS (4.22))
-    a = np.einsum("...ijk,...k->...ij", dM, dtheta)
-    b = np.einsum("...ikj,...k->...ij", dM, dtheta)
-    c = np.einsum("...kji,...k->...ij", dM, dtheta)
-    return 0.5 * (a + b - c)
-
-
-def coriolis_matrix(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def coriolis_matrix(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The Coriolis matrix from the Christoffel symbols of M (MLS (4.22)):
 
     .. math:: C_{ij} = \frac12\sum_k \Big(\frac{\partial M_{ij}}{\partial\theta_k}
@@ -159,21 +150,14 @@ def coriolis_matrix(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, backen
     ndarray, shape (..., n, n)
     """
     chain = _as_chain(chain)
-    t = _theta(chain, theta)
-    dt = _theta(chain, dtheta, "dtheta")
+    t = _theta(chain, theta, finite=False)
+    dt = _theta(chain, dtheta, "dtheta", finite=False)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "coriolis_matrix", dt, gravity=chain.gravity)  # type: ignore[union-attr]
-    return _coriolis_from(_dmass_from(_inertia(chain, t)), dt)
+        return _pin(chain, "coriolis_matrix", t, dt)
+    return _terms(chain, t, dt, C=True)[2]
 
 
-def _gravity_from(chain: Chain, inr: _Inertia) -> FloatArray:
-    # The gravity wrench on link i in s is M^s_i (gravity, 0); the generalised gravity force on the
-    # left-hand side of (4.23) is N_j = -ξ'_j · Σ_{i≥j} M^s_i (gravity, 0) = -ξ'_j · K_j (gravity, 0).
-    a_g = np.concatenate([chain.gravity, np.zeros(3)])
-    return -np.einsum("...ja,...jab,b->...j", inr.kin.xi, inr.K, a_g)
-
-
-def gravity_forces(chain: Chain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def gravity_forces(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The gravity part of N: :math:`\partial V/\partial\theta` with V the potential energy (MLS (4.23)).
 
     Equals Pinocchio's ``computeGeneralizedGravity``.
@@ -188,27 +172,27 @@ def gravity_forces(chain: Chain, theta: ArrayLike, *, backend: str = "poe") -> F
     ndarray, shape (..., n)
     """
     chain = _as_chain(chain)
-    t = _theta(chain, theta)
+    t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "gravity_forces", gravity=chain.gravity)  # type: ignore[union-attr]
-    return _gravity_from(chain, _inertia(chain, t))
+        return _pin(chain, "gravity_forces", t)
+    return _terms(chain, t, None, G=True)[3]
 
 
-def damping_forces(chain: Chain, dtheta: ArrayLike) -> FloatArray:
+def damping_forces(chain: AnyChain, dtheta: ArrayLike) -> FloatArray:
     """The viscous damping part of N, :math:`b_i\\dot\\theta_i`, shape (..., n)."""
     chain = _as_chain(chain)
     dt = _theta(chain, dtheta, "dtheta")
     return chain.damping * dt
 
 
-def nonlinear_forces(chain: Chain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
+def nonlinear_forces(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
     r""":math:`N(\theta, \dot\theta)`: gravity plus viscous damping, shape (..., n)."""
     chain = _as_chain(chain)
     return gravity_forces(chain, theta) + damping_forces(chain, dtheta)
 
 
 def dynamics_terms(
-    chain: Chain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe"
+    chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe"
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     r"""M, C and N of MLS (4.23) in one pass, sharing the kinematics.
 
@@ -225,26 +209,23 @@ def dynamics_terms(
         Gravity plus damping.
     """
     chain = _as_chain(chain)
-    t = _theta(chain, theta)
-    dt = _theta(chain, dtheta, "dtheta")
+    t = _theta(chain, theta, finite=False)
+    dt = _theta(chain, dtheta, "dtheta", finite=False)
     if _backend(chain, backend):
-        b = chain.pinocchio
-        assert b is not None
-        N = b.batched(t, "gravity_forces", gravity=chain.gravity) + chain.damping * dt
-        return (
-            b.batched(t, "mass_matrix", gravity=chain.gravity),
-            b.batched(t, "coriolis_matrix", dt, gravity=chain.gravity),
-            N,
-        )
-    inr = _inertia(chain, t)
-    M = _mass_from(inr)
-    C = _coriolis_from(_dmass_from(inr), dt)
-    N = _gravity_from(chain, inr) + chain.damping * dt
-    return M, C, N
+        N = _pin(chain, "gravity_forces", t) + chain.damping * dt
+        return _pin(chain, "mass_matrix", t), _pin(chain, "coriolis_matrix", t, dt), N
+    M, _, C, G = _terms(chain, t, dt, M=True, C=True, G=True)
+    return M, C, G + chain.damping * dt
 
 
 def inverse_dynamics(
-    chain: Chain, theta: ArrayLike, dtheta: ArrayLike, ddtheta: ArrayLike, *, backend: str = "poe"
+    chain: AnyChain,
+    theta: ArrayLike,
+    dtheta: ArrayLike,
+    ddtheta: ArrayLike,
+    *,
+    wrench_tip: ArrayLike | None = None,
+    backend: str = "poe",
 ) -> FloatArray:
     r"""Joint torques :math:`\tau = M\ddot\theta + C\dot\theta + N` by a spatial recursive Newton–Euler pass.
 
@@ -254,45 +235,54 @@ def inverse_dynamics(
     *i* needs is :math:`F_i = \mathcal M^s_i(\dot V_i - (g, 0)) - \mathrm{ad}_{V_i}^T\mathcal M^s_i V_i`, and
     :math:`\tau_j = \xi_j'^T\sum_{i\ge j}F_i + b_j\dot\theta_j`. Equals Pinocchio's ``rnea`` plus damping.
 
+    With ``wrench_tip`` = :math:`F_t`, the wrench that the tool exerts on its environment, in the tool frame
+    (Modern Robotics' ``Ftip``, reordered force first), the torques also carry :math:`J^{bT}_{st} F_t` (MLS (3.63)).
+
     Parameters
     ----------
     chain : Chain
     theta, dtheta, ddtheta : array-like, shape (..., n)
+    wrench_tip : array-like, shape (..., 6), optional
+        (f, τ) in the tool frame; for a ChainSet, (..., 6k), the tools' wrenches stacked.
 
     Returns
     -------
     ndarray, shape (..., n)
     """
     chain = _as_chain(chain)
-    t = _theta(chain, theta)
-    dt = _theta(chain, dtheta, "dtheta")
-    ddt = _theta(chain, ddtheta, "ddtheta")
+    t = _theta(chain, theta, finite=False)
+    dt = _theta(chain, dtheta, "dtheta", finite=False)
+    ddt = _theta(chain, ddtheta, "ddtheta", finite=False)
+    extra = 0.0
+    if wrench_tip is not None:
+        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain._g_st0s),))
+        extra = np.einsum("...ai,...a->...i", body_jacobian(chain, t), Ft)
     if _backend(chain, backend):
-        return chain.pinocchio.batched(t, "inverse_dynamics", dt, ddt, gravity=chain.gravity) + chain.damping * dt  # type: ignore[union-attr]
-    kin = kinematics(chain, t)
-    xi = kin.xi
-    g_sl = kin.prefix @ chain.link_frames
-    Ai = adjoint_inv(g_sl)
-    Ms = np.swapaxes(Ai, -1, -2) @ chain.link_inertias @ Ai
-    V = _spatial_velocities(xi, dt)
-    terms = xi * ddt[..., None] + np.einsum("...lab,...lb->...la", ad(V), xi) * dt[..., None]
-    dV = np.cumsum(terms, axis=-2)
-    a_g = np.concatenate([chain.gravity, np.zeros(3)])
-    MV = np.einsum("...iab,...ib->...ia", Ms, V)
-    F = np.einsum("...iab,...ib->...ia", Ms, dV - a_g) - np.einsum("...iba,...ib->...ia", ad(V), MV)
-    Fc = np.flip(np.cumsum(np.flip(F, axis=-2), axis=-2), axis=-2)
-    return np.einsum("...ja,...ja->...j", xi, Fc) + chain.damping * dt
+        return _pin(chain, "inverse_dynamics", t, dt, ddt) + chain.damping * dt + extra
+    t, dt, ddt = _broadcast(t, dt, ddt)
+    out = np.empty(t.shape)
+    _status(_k.rnea_batch(chain._packed, chain._offsets, chain.gravity, _flat(t), _flat(dt), _flat(ddt),
+                          out.reshape(-1, chain.n)), "theta, dtheta, ddtheta")
+    return out + chain.damping * dt + extra
 
 
 def forward_dynamics(
-    chain: Chain, theta: ArrayLike, dtheta: ArrayLike, tau: ArrayLike, *, backend: str = "poe"
+    chain: AnyChain,
+    theta: ArrayLike,
+    dtheta: ArrayLike,
+    tau: ArrayLike,
+    *,
+    wrench_tip: ArrayLike | None = None,
+    backend: str = "poe",
 ) -> FloatArray:
-    r"""Joint accelerations :math:`\ddot\theta = M^{-1}(\tau - C\dot\theta - N)` (MLS (4.23)).
+    r"""Joint accelerations :math:`\ddot\theta = M^{-1}(\tau - C\dot\theta - N - J^{bT}_{st}F_t)` (MLS (4.23)).
 
     Parameters
     ----------
     chain : Chain
     theta, dtheta, tau : array-like, shape (..., n)
+    wrench_tip : array-like, shape (..., 6), optional
+        The wrench the tool exerts on its environment, (f, τ) in the tool frame (see :func:`inverse_dynamics`).
 
     Returns
     -------
@@ -306,8 +296,11 @@ def forward_dynamics(
     chain = _as_chain(chain)
     tq = _theta(chain, tau, "tau")
     M, C, N = dynamics_terms(chain, theta, dtheta, backend=backend)
-    dt = _theta(chain, dtheta, "dtheta")
+    dt = _theta(chain, dtheta, "dtheta", finite=False)
     rhs = tq - np.einsum("...ij,...j->...i", C, dt) - N
+    if wrench_tip is not None:
+        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain._g_st0s),))
+        rhs = rhs - np.einsum("...ai,...a->...i", body_jacobian(chain, theta), Ft)
     try:
         L = np.linalg.cholesky(M)
     except np.linalg.LinAlgError as exc:

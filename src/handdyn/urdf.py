@@ -136,6 +136,8 @@ class PinocchioBinding:
         ``gravity`` is the chain's gravity, in its base frame (used by the dynamics quantities).
         """
         grav = np.asarray(gravity, dtype=float)
+        if not all(np.all(np.isfinite(a)) for a in (theta, *extra)):
+            raise InputError("theta: expected finite values, got NaN or inf")
         batch = theta.shape[:-1]
         flat_t = theta.reshape(-1, theta.shape[-1])
         flat_x = [np.broadcast_to(e, theta.shape).reshape(-1, theta.shape[-1]) for e in extra]

@@ -1,0 +1,493 @@
+r"""Compiled kernels (Numba) for open-chain kinematics and dynamics in POE form.
+
+The public functions of :mod:`handdyn.chain` and :mod:`handdyn.dynamics` validate their arguments, flatten the
+batch axes and call the ``*_batch`` drivers here, which loop over states and call the per-state kernels. The
+formulas are those of the docstrings of :mod:`handdyn.dynamics`; each kernel writes into preallocated arrays.
+
+Layout. One or several chains (the fingers of a hand) are packed row by row into ``data`` (N, W) with
+``offsets`` (k + 1,): chain c owns rows offsets[c]:offsets[c+1]. A row holds the joint twist ξ_i = (v, ω) in the
+chain's base frame (columns 0:6), the mass m_i of link i (6), its centre of mass at θ = 0 in the base frame (7:10)
+and its rotational inertia about the centre of mass at θ = 0 in base-frame axes (10:19, row-major). A link that
+moves rigidly with e^{ξ1θ1}···e^{ξiθi} = (R, t) then has its centre of mass at R p0 + t and rotational inertia
+R I0 Rᵀ, so the spatial inertia is
+
+    𝓜^s = [[m I, −ĥ], [ĥ, J]],  h = m p (first moment),  J = I_c + m(|p|² I − p pᵀ) (inertia about the origin),
+
+and composite inertias are sums of (m, h, J). ``g_st0`` is (k, 4, 4). Kernels return a status: 0 ok,
+1 a non-finite joint value.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+_SERIES = 0.1
+_opts = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+_inline = {**_opts, "inline": "always"}
+
+
+# --------------------------------------------------------------------------------------------- SE(3) helpers
+@nb.njit(**_inline)
+def exp_twist(xi: np.ndarray, t: float, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """out = e^{ξ̂ t} (MLS (2.36)), coefficients exact to double precision for every angle."""
+    v0, v1, v2 = xi[0] * t, xi[1] * t, xi[2] * t
+    w0, w1, w2 = xi[3] * t, xi[4] * t, xi[5] * t
+    th2 = w0 * w0 + w1 * w1 + w2 * w2
+    th = math.sqrt(th2)
+    if th == 0.0:
+        A, B, C = 1.0, 0.5, 1.0 / 6
+    else:
+        sth = math.sin(th)
+        A = sth / th
+        s = math.sin(0.5 * th)
+        B = 2.0 * s * s / th2  # (1 − cos θ)/θ² without cancellation
+        if th < _SERIES:
+            C = 1.0 / 6 - th2 / 120 + th2 * th2 / 5040 - th2**3 / 362880 + th2**4 / 39916800
+        else:
+            C = (th - sth) / (th2 * th)
+    # R = I + A ŵ + B (w wᵀ − θ² I)
+    out[0, 0] = 1.0 + B * (w0 * w0 - th2)
+    out[0, 1] = -A * w2 + B * w0 * w1
+    out[0, 2] = A * w1 + B * w0 * w2
+    out[1, 0] = A * w2 + B * w1 * w0
+    out[1, 1] = 1.0 + B * (w1 * w1 - th2)
+    out[1, 2] = -A * w0 + B * w1 * w2
+    out[2, 0] = -A * w1 + B * w2 * w0
+    out[2, 1] = A * w0 + B * w2 * w1
+    out[2, 2] = 1.0 + B * (w2 * w2 - th2)
+    # p = v + B (w × v) + C (w (w·v) − θ² v)
+    wv = w0 * v0 + w1 * v1 + w2 * v2
+    out[0, 3] = v0 + B * (w1 * v2 - w2 * v1) + C * (w0 * wv - th2 * v0)
+    out[1, 3] = v1 + B * (w2 * v0 - w0 * v2) + C * (w1 * wv - th2 * v1)
+    out[2, 3] = v2 + B * (w0 * v1 - w1 * v0) + C * (w2 * wv - th2 * v2)
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
+
+
+@nb.njit(**_inline)
+def matmul4(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """out = a @ b for homogeneous 4×4 matrices (last rows [0, 0, 0, 1]); out may not alias a or b."""
+    for i in range(3):
+        for j in range(4):
+            s = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+            if j == 3:
+                s += a[i, 3]
+            out[i, j] = s
+    out[3, 0] = 0.0
+    out[3, 1] = 0.0
+    out[3, 2] = 0.0
+    out[3, 3] = 1.0
+
+
+@nb.njit(**_inline)
+def adjoint_apply(g: np.ndarray, xi: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """out = Ad_g ξ = (R v + p × R ω, R ω)."""
+    rw0 = g[0, 0] * xi[3] + g[0, 1] * xi[4] + g[0, 2] * xi[5]
+    rw1 = g[1, 0] * xi[3] + g[1, 1] * xi[4] + g[1, 2] * xi[5]
+    rw2 = g[2, 0] * xi[3] + g[2, 1] * xi[4] + g[2, 2] * xi[5]
+    p0, p1, p2 = g[0, 3], g[1, 3], g[2, 3]
+    out[0] = g[0, 0] * xi[0] + g[0, 1] * xi[1] + g[0, 2] * xi[2] + p1 * rw2 - p2 * rw1
+    out[1] = g[1, 0] * xi[0] + g[1, 1] * xi[1] + g[1, 2] * xi[2] + p2 * rw0 - p0 * rw2
+    out[2] = g[2, 0] * xi[0] + g[2, 1] * xi[1] + g[2, 2] * xi[2] + p0 * rw1 - p1 * rw0
+    out[3] = rw0
+    out[4] = rw1
+    out[5] = rw2
+
+
+@nb.njit(**_inline)
+def adjoint_inv_apply(g: np.ndarray, xi: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """out = Ad_g⁻¹ ξ = (Rᵀ(v − p × ω), Rᵀ ω)."""
+    p0, p1, p2 = g[0, 3], g[1, 3], g[2, 3]
+    u0 = xi[0] - (p1 * xi[5] - p2 * xi[4])
+    u1 = xi[1] - (p2 * xi[3] - p0 * xi[5])
+    u2 = xi[2] - (p0 * xi[4] - p1 * xi[3])
+    for i in range(3):
+        out[i] = g[0, i] * u0 + g[1, i] * u1 + g[2, i] * u2
+        out[3 + i] = g[0, i] * xi[3] + g[1, i] * xi[4] + g[2, i] * xi[5]
+
+
+@nb.njit(**_inline)
+def bracket(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """out = [a, b] = ad_a b = (ω_a × v_b + v_a × ω_b, ω_a × ω_b)."""
+    out[0] = a[4] * b[2] - a[5] * b[1] + a[1] * b[5] - a[2] * b[4]
+    out[1] = a[5] * b[0] - a[3] * b[2] + a[2] * b[3] - a[0] * b[5]
+    out[2] = a[3] * b[1] - a[4] * b[0] + a[0] * b[4] - a[1] * b[3]
+    out[3] = a[4] * b[5] - a[5] * b[4]
+    out[4] = a[5] * b[3] - a[3] * b[5]
+    out[5] = a[3] * b[4] - a[4] * b[3]
+
+
+@nb.njit(**_inline)
+def ad_transpose_apply(a: np.ndarray, F: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """out = ad_aᵀ F for a twist a = (v, ω) and a wrench F = (f, τ): (−ω × f, −ω × τ − v × f)."""
+    v0, v1, v2, w0, w1, w2 = a[0], a[1], a[2], a[3], a[4], a[5]
+    f0, f1, f2, t0, t1, t2 = F[0], F[1], F[2], F[3], F[4], F[5]
+    out[0] = -(w1 * f2 - w2 * f1)
+    out[1] = -(w2 * f0 - w0 * f2)
+    out[2] = -(w0 * f1 - w1 * f0)
+    out[3] = -(w1 * t2 - w2 * t1) - (v1 * f2 - v2 * f1)
+    out[4] = -(w2 * t0 - w0 * t2) - (v2 * f0 - v0 * f2)
+    out[5] = -(w0 * t1 - w1 * t0) - (v0 * f1 - v1 * f0)
+
+
+@nb.njit(**_inline)
+def dot6(a: np.ndarray, b: np.ndarray) -> float:  # pragma: no cover - compiled
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
+
+
+# --------------------------------------------------------------------------------------------- packing
+W = 19
+
+
+def pack(twists: np.ndarray, link_frames: np.ndarray, link_masses: np.ndarray, link_coms: np.ndarray,
+         link_Ic: np.ndarray) -> np.ndarray:
+    """The rows of one chain: twists (n, 6), link frames g_sl(0) (n, 4, 4), masses (n,), centres of mass in the
+    link frames (n, 3), rotational inertias about the centre of mass in link axes (n, 3, 3)."""
+    n = twists.shape[0]
+    out = np.zeros((n, W))
+    out[:, 0:6] = twists
+    out[:, 6] = link_masses
+    R = link_frames[:, :3, :3]
+    out[:, 7:10] = np.einsum("nij,nj->ni", R, link_coms) + link_frames[:, :3, 3]
+    out[:, 10:19] = (R @ link_Ic @ np.swapaxes(R, 1, 2)).reshape(n, 9)
+    return out
+
+
+# --------------------------------------------------------------------------------------------- per state
+@nb.njit(**_inline)
+def kin(data: np.ndarray, r0: int, r1: int, theta: np.ndarray, prefix: np.ndarray, xi: np.ndarray,
+        E: np.ndarray) -> None:  # pragma: no cover - compiled
+    """For rows r0:r1 (one chain) and its joint values theta[r0:r1]: prefix[i] = e^{ξ1θ1}···e^{ξiθi};
+    xi[i] = Ad_{prefix[i-1]} ξ_i, the spatial joint twists (columns of J^s)."""
+    exp_twist(data[r0, 0:6], theta[r0], prefix[r0])
+    for k in range(6):
+        xi[r0, k] = data[r0, k]
+    for i in range(r0 + 1, r1):
+        adjoint_apply(prefix[i - 1], data[i, 0:6], xi[i])
+        exp_twist(data[i, 0:6], theta[i], E)
+        matmul4(prefix[i - 1], E, prefix[i])
+
+
+@nb.njit(**_inline)
+def link_inertia(data: np.ndarray, i: int, P: np.ndarray, m: np.ndarray, h: np.ndarray, J: np.ndarray
+                 ) -> None:  # pragma: no cover - compiled
+    """The spatial inertia (m, h, J) of link i moved by P = (R, t), written into m[i], h[i], J[i]."""
+    mass = data[i, 6]
+    p0 = P[0, 0] * data[i, 7] + P[0, 1] * data[i, 8] + P[0, 2] * data[i, 9] + P[0, 3]
+    p1 = P[1, 0] * data[i, 7] + P[1, 1] * data[i, 8] + P[1, 2] * data[i, 9] + P[1, 3]
+    p2 = P[2, 0] * data[i, 7] + P[2, 1] * data[i, 8] + P[2, 2] * data[i, 9] + P[2, 3]
+    pp = p0 * p0 + p1 * p1 + p2 * p2
+    m[i] = mass
+    h[i, 0] = mass * p0
+    h[i, 1] = mass * p1
+    h[i, 2] = mass * p2
+    for a in range(3):
+        for b in range(a, 3):
+            v = 0.0
+            for k in range(3):
+                rk = P[a, k]
+                v += rk * (data[i, 10 + 3 * k] * P[b, 0] + data[i, 11 + 3 * k] * P[b, 1]
+                           + data[i, 12 + 3 * k] * P[b, 2])
+            pa = p0 if a == 0 else (p1 if a == 1 else p2)
+            pb = p0 if b == 0 else (p1 if b == 1 else p2)
+            v -= mass * pa * pb
+            if a == b:
+                v += mass * pp
+            J[i, a, b] = v
+            J[i, b, a] = v
+
+
+@nb.njit(**_inline)
+def inertia_apply(m: float, h: np.ndarray, J: np.ndarray, x: np.ndarray, out: np.ndarray
+                  ) -> None:  # pragma: no cover - compiled
+    """out = [[m I, −ĥ], [ĥ, J]] x = (m v − h × ω, h × v + J ω)."""
+    v0, v1, v2, w0, w1, w2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    h0, h1, h2 = h[0], h[1], h[2]
+    out[0] = m * v0 - (h1 * w2 - h2 * w1)
+    out[1] = m * v1 - (h2 * w0 - h0 * w2)
+    out[2] = m * v2 - (h0 * w1 - h1 * w0)
+    out[3] = (h1 * v2 - h2 * v1) + J[0, 0] * w0 + J[0, 1] * w1 + J[0, 2] * w2
+    out[4] = (h2 * v0 - h0 * v2) + J[1, 0] * w0 + J[1, 1] * w1 + J[1, 2] * w2
+    out[5] = (h0 * v1 - h1 * v0) + J[2, 0] * w0 + J[2, 1] * w1 + J[2, 2] * w2
+
+
+@nb.njit(**_inline)
+def composite(data, r0, r1, prefix, m, h, J, Km, Kh, KJ):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """Link spatial inertias and their suffix sums (composite inertias) for rows r0:r1."""
+    for i in range(r1 - 1, r0 - 1, -1):
+        link_inertia(data, i, prefix[i], m, h, J)
+        Km[i] = m[i]
+        for a in range(3):
+            Kh[i, a] = h[i, a]
+            for b in range(3):
+                KJ[i, a, b] = J[i, a, b]
+        if i < r1 - 1:
+            Km[i] += Km[i + 1]
+            for a in range(3):
+                Kh[i, a] += Kh[i + 1, a]
+                for b in range(3):
+                    KJ[i, a, b] += KJ[i + 1, a, b]
+
+
+@nb.njit(**_inline)
+def row_finite(x: np.ndarray, b: int) -> bool:  # pragma: no cover - compiled
+    """Whether every entry of row b of a 2-D array is finite."""
+    for i in range(x.shape[1]):
+        if not math.isfinite(x[b, i]):
+            return False
+    return True
+
+
+@nb.njit(**_opts)
+def all_finite(x: np.ndarray) -> bool:  # pragma: no cover - compiled
+    """Whether every entry of a C-contiguous array is finite."""
+    flat = x.reshape(x.size)
+    for i in range(flat.shape[0]):
+        if not math.isfinite(flat[i]):
+            return False
+    return True
+
+
+# --------------------------------------------------------------------------------------------- batched drivers
+@nb.njit(**_opts)
+def fk_batch(data, offsets, g_st0, thetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out[b, c] = g_st(θ) of chain c."""
+    N = data.shape[0]
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    for b in range(thetas.shape[0]):
+        if not row_finite(thetas, b):
+            return 1
+        for c in range(offsets.shape[0] - 1):
+            r0, r1 = offsets[c], offsets[c + 1]
+            kin(data, r0, r1, thetas[b], prefix, xi, E)
+            matmul4(prefix[r1 - 1], g_st0[c], out[b, c])
+    return 0
+
+
+@nb.njit(**_opts)
+def link_poses_batch(data, offsets, frames, thetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """out[b, i] = g_sl_i(θ), rows of all chains."""
+    N = data.shape[0]
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    for b in range(thetas.shape[0]):
+        if not row_finite(thetas, b):
+            return 1
+        for c in range(offsets.shape[0] - 1):
+            kin(data, offsets[c], offsets[c + 1], thetas[b], prefix, xi, E)
+        for i in range(N):
+            matmul4(prefix[i], frames[i], out[b, i])
+    return 0
+
+
+@nb.njit(**_opts)
+def jacobian_batch(data, offsets, g_st0, thetas, body, out):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """out[b, c] = J^s (body False) or J^b (body True) of chain c, (6, N) with zeros outside its columns."""
+    N = data.shape[0]
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    g = np.empty((4, 4))
+    col = np.empty(6)
+    for b in range(thetas.shape[0]):
+        if not row_finite(thetas, b):
+            return 1
+        for c in range(offsets.shape[0] - 1):
+            r0, r1 = offsets[c], offsets[c + 1]
+            kin(data, r0, r1, thetas[b], prefix, xi, E)
+            if body:
+                matmul4(prefix[r1 - 1], g_st0[c], g)
+            for i in range(r0, r1):
+                if body:
+                    adjoint_inv_apply(g, xi[i], col)
+                else:
+                    for a in range(6):
+                        col[a] = xi[i, a]
+                for a in range(6):
+                    out[b, c, a, i] = col[a]
+    return 0
+
+
+@nb.njit(**_opts)
+def jacobian_dot_batch(data, offsets, g_st0, thetas, dthetas, body, out):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """out[b, c] = J̇^s or J̇^b of chain c. Column j of J̇^s is [V_{j−1}, ξ'_j];
+    J̇^b = Ad⁻¹_{g_st}(J̇^s − ad_{V^s_st} J^s)."""
+    N = data.shape[0]
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    g = np.empty((4, 4))
+    V = np.zeros(6)
+    col = np.empty(6)
+    tmp = np.empty(6)
+    Vtot = np.empty(6)
+    for b in range(thetas.shape[0]):
+        if not row_finite(thetas, b) or not row_finite(dthetas, b):
+            return 1
+        dq = dthetas[b]
+        for c in range(offsets.shape[0] - 1):
+            r0, r1 = offsets[c], offsets[c + 1]
+            kin(data, r0, r1, thetas[b], prefix, xi, E)
+            for a in range(6):
+                V[a] = 0.0
+                Vtot[a] = 0.0
+            for i in range(r0, r1):
+                for a in range(6):
+                    Vtot[a] += xi[i, a] * dq[i]
+            if body:
+                matmul4(prefix[r1 - 1], g_st0[c], g)
+            for j in range(r0, r1):
+                bracket(V, xi[j], col)  # [V_{j-1}, ξ'_j]
+                if body:
+                    bracket(Vtot, xi[j], tmp)
+                    for a in range(6):
+                        tmp[a] = col[a] - tmp[a]
+                    adjoint_inv_apply(g, tmp, col)
+                for a in range(6):
+                    out[b, c, a, j] = col[a]
+                for a in range(6):
+                    V[a] += xi[j, a] * dq[j]
+    return 0
+
+
+@nb.njit(**_opts)
+def terms_batch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G,
+                M_out, dM_out, C_out, G_out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Block-diagonal M (N, N), ∂M/∂θ (N, N, N) (only the blocks of each chain written), C (N, N) and gravity
+    (N,) for every state; each only if wanted (the others are not touched). Off-block entries of M and C are set 0.
+    """
+    N = data.shape[0]
+    nmax = 0
+    for c in range(offsets.shape[0] - 1):
+        nmax = max(nmax, offsets[c + 1] - offsets[c])
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    m = np.empty(N)
+    h = np.empty((N, 3))
+    J = np.empty((N, 3, 3))
+    Km = np.empty(N)
+    Kh = np.empty((N, 3))
+    KJ = np.empty((N, 3, 3))
+    A = np.empty((N, 6))
+    Bw = np.empty((nmax, nmax, 6))
+    Qw = np.empty((nmax, nmax, 6))
+    dM = np.empty((nmax, nmax, nmax))
+    for b in range(thetas.shape[0]):
+        if not row_finite(thetas, b) or not row_finite(dthetas, b):
+            return 1
+        if want_M:
+            M_out[b, :, :] = 0.0
+        if want_C:
+            C_out[b, :, :] = 0.0
+        for c in range(offsets.shape[0] - 1):
+            r0, r1 = offsets[c], offsets[c + 1]
+            n = r1 - r0
+            kin(data, r0, r1, thetas[b], prefix, xi, E)
+            composite(data, r0, r1, prefix, m, h, J, Km, Kh, KJ)
+            for k in range(r0, r1):
+                inertia_apply(Km[k], Kh[k], KJ[k], xi[k], A[k])
+            if want_M:
+                for k in range(r0, r1):
+                    for j in range(r0, k + 1):
+                        s = dot6(xi[j], A[k])
+                        M_out[b, j, k] = s
+                        M_out[b, k, j] = s
+            if want_dM or want_C:
+                for j in range(n):
+                    for l in range(n):
+                        bracket(xi[r0 + j], xi[r0 + l], Bw[j, l])
+                for l in range(n):
+                    for k in range(n):
+                        inertia_apply(Km[r0 + l], Kh[r0 + l], KJ[r0 + l], xi[r0 + k], Qw[l, k])
+                for j in range(n):
+                    for k in range(j, n):
+                        for l in range(n):
+                            if l < j:
+                                s = 0.0
+                            elif l < k:
+                                s = dot6(Bw[j, l], A[r0 + k])
+                            else:
+                                s = dot6(Bw[j, l], Qw[l, k]) + dot6(Qw[l, j], Bw[k, l])
+                            dM[j, k, l] = s
+                            dM[k, j, l] = s
+                if want_dM:
+                    for j in range(n):
+                        for k in range(n):
+                            for l in range(n):
+                                dM_out[b, r0 + j, r0 + k, r0 + l] = dM[j, k, l]
+                if want_C:
+                    dq = dthetas[b]
+                    # C_ij = ½ Σ_k (∂M_ij/∂θ_k + ∂M_ik/∂θ_j − ∂M_kj/∂θ_i) θ̇_k   (MLS (4.22))
+                    for i in range(n):
+                        for j in range(n):
+                            s = 0.0
+                            for k in range(n):
+                                s += (dM[i, j, k] + dM[i, k, j] - dM[k, j, i]) * dq[r0 + k]
+                            C_out[b, r0 + i, r0 + j] = 0.5 * s
+            if want_G:
+                g0, g1, g2 = grav[0], grav[1], grav[2]
+                for j in range(r0, r1):
+                    hx0 = Kh[j, 1] * g2 - Kh[j, 2] * g1
+                    hx1 = Kh[j, 2] * g0 - Kh[j, 0] * g2
+                    hx2 = Kh[j, 0] * g1 - Kh[j, 1] * g0
+                    G_out[b, j] = -(Km[j] * (xi[j, 0] * g0 + xi[j, 1] * g1 + xi[j, 2] * g2)
+                                    + xi[j, 3] * hx0 + xi[j, 4] * hx1 + xi[j, 5] * hx2)
+    return 0
+
+
+@nb.njit(**_opts)
+def rnea_batch(data, offsets, grav, thetas, dthetas, ddthetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """Spatial recursive Newton–Euler: τ_j = ξ'_j · Σ_{i≥j} (𝓜^s_i(V̇_i − (g, 0)) − ad_{V_i}ᵀ 𝓜^s_i V_i)."""
+    N = data.shape[0]
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    m = np.empty(N)
+    h = np.empty((N, 3))
+    J = np.empty((N, 3, 3))
+    V = np.zeros(6)
+    dV = np.zeros(6)
+    acc = np.empty(6)
+    hv = np.empty(6)
+    F = np.empty(6)
+    tmp = np.empty(6)
+    Fc = np.zeros((N, 6))
+    for b in range(thetas.shape[0]):
+        if not row_finite(thetas, b) or not row_finite(dthetas, b) or not row_finite(ddthetas, b):
+            return 1
+        dq, ddq = dthetas[b], ddthetas[b]
+        for c in range(offsets.shape[0] - 1):
+            r0, r1 = offsets[c], offsets[c + 1]
+            kin(data, r0, r1, thetas[b], prefix, xi, E)
+            for a in range(6):
+                V[a] = 0.0
+                dV[a] = 0.0
+            for i in range(r0, r1):
+                # V_i = V_{i-1} + ξ'_i θ̇_i;  V̇_i = V̇_{i-1} + ξ'_i θ̈_i + [V_{i-1}, ξ'_i] θ̇_i
+                bracket(V, xi[i], tmp)
+                for a in range(6):
+                    dV[a] += xi[i, a] * ddq[i] + tmp[a] * dq[i]
+                    V[a] += xi[i, a] * dq[i]
+                link_inertia(data, i, prefix[i], m, h, J)
+                for a in range(6):
+                    acc[a] = dV[a] - (grav[a] if a < 3 else 0.0)
+                inertia_apply(m[i], h[i], J[i], acc, F)
+                inertia_apply(m[i], h[i], J[i], V, hv)
+                ad_transpose_apply(V, hv, tmp)
+                for a in range(6):
+                    Fc[i, a] = F[a] - tmp[a]
+            for i in range(r1 - 2, r0 - 1, -1):
+                for a in range(6):
+                    Fc[i, a] += Fc[i + 1, a]
+            for j in range(r0, r1):
+                out[b, j] = dot6(xi[j], Fc[j])
+    return 0
