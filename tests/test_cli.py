@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -30,7 +31,7 @@ def test_foundation_demo_reports_agreement(capsys: pytest.CaptureFixture[str]) -
 
 
 def test_module_entry_point_and_bad_arguments() -> None:
-    env = {"PYTHONPATH": str(ROOT / "src")}
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
     r = subprocess.run([sys.executable, "-m", "handdyn", "demo", "--section", "nope"], capture_output=True,
                        text=True, env=env, cwd=ROOT)
     assert r.returncode == 2
