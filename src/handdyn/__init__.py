@@ -78,6 +78,7 @@ from .screw import (
     vee_se3,
     vee_so3,
 )
+from .rigid import RigidBody, body_dynamics, body_forward_dynamics, integrate_pose, kinetic_energy
 from .urdf import chain_from_urdf, hand_from_urdf
 
 # --- MLS 6.1 constrained Lagrangian systems (numeric; handdyn.symbolic is imported on demand)
