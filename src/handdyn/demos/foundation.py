@@ -33,9 +33,10 @@ def run(out: TextIO) -> bool:
     M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
     C_pin = pin.computeCoriolisMatrix(model, data, q, v)
     g_pin = pin.computeGeneralizedGravity(model, data, q)
-    np.set_printoptions(precision=5, suppress=True, linewidth=110)
+    def fmt(a: np.ndarray) -> str:
+        return np.array2string(np.asarray(a), formatter={"float_kind": lambda x: f"{x: .3e}"}, max_line_width=110)
+
     print(f"URDF: {hd.allegro_hand_urdf()}", file=out)
-    ok = True
     worst = 0.0
     for ch, t, dt in zip(fingers, theta, dtheta):
         M, C, N = hd.dynamics_terms(ch, t, dt)
@@ -48,11 +49,11 @@ def run(out: TextIO) -> bool:
         worst = max(worst, *errs)
         tip = hd.forward_kinematics(ch, t)[:3, 3]
         print(f"\nfinger {ch.name}: joints {list(ch.joint_names)}", file=out)
-        print(f"  theta = {t}", file=out)
-        print(f"  fingertip position in the palm frame [m]: {tip}", file=out)
-        print(f"  M(theta) [kg m^2]:\n{M}", file=out)
-        print(f"  C(theta, dtheta) [kg m^2/s]:\n{C}", file=out)
-        print(f"  N(theta) (gravity) [N m]: {N}", file=out)
+        print(f"  theta = {fmt(t)}", file=out)
+        print(f"  fingertip position in the palm frame [m]: {fmt(tip)}", file=out)
+        print(f"  M(theta) [kg m^2]:\n{fmt(M)}", file=out)
+        print(f"  C(theta, dtheta) [kg m^2/s]:\n{fmt(C)}", file=out)
+        print(f"  N(theta) (gravity) [N m]: {fmt(N)}", file=out)
         print(
             f"  relative difference to Pinocchio (crba, computeCoriolisMatrix, computeGeneralizedGravity): "
             f"M {errs[0]:.1e}, C {errs[1]:.1e}, N {errs[2]:.1e}",
