@@ -78,6 +78,34 @@ from .screw import (
 from .urdf import chain_from_urdf, hand_from_urdf
 
 # --- MLS 6.1 constrained Lagrangian systems (numeric; handdyn.symbolic is imported on demand)
+from .constrained import (
+    ConstrainedSystem,
+    ConstrainedTerms,
+    KKTSolution,
+    RankDeficientWarning,
+    ReducedSystem,
+    constrained_accelerations,
+    constrained_dynamics,
+    constrained_terms,
+    constraint_forces,
+    constraint_residuals,
+    mechanical_energy,
+    multipliers,
+    project,
+    reduce_system,
+    reduced_accelerations,
+    solve_constrained,
+)
+from .simulate import SimulationResult, simulate
+
+
+def __getattr__(name: str) -> object:
+    # ``hd.symbolic`` without importing SymPy at ``import handdyn``
+    if name == "symbolic":
+        import importlib
+
+        return importlib.import_module(".symbolic", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --- MLS 5 contacts and grasps

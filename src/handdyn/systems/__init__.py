@@ -6,6 +6,7 @@ tendon-driven fingers (MLS 6.4). Each submodule defines ``__all__``; everything 
 from __future__ import annotations
 
 # --- MLS 6.1 constrained systems: handdyn.systems.constrained
+from .constrained import *
 
 
 # --- MLS 5 / 6.3 grasps: handdyn.systems.grasps
