@@ -205,7 +205,7 @@ def simulate(
     t_eval: ArrayLike | None = None,
     samples: int = 501,
     stabilization: str | None = None,
-    baumgarte: tuple[float, float] = (5.0, 5.0),
+    baumgarte: tuple[float, float] = (10.0, 10.0),
     max_step: float = np.inf,
     initial_tol: float = 1e-8,
     project_tol: float = 1e-12,
