@@ -465,7 +465,7 @@ def test_generate_shapes_params_and_errors():
     np.testing.assert_allclose(f(np.ones((2, 1)), np.full((3, 1, 1), 2.0)), np.full((3, 2), 4.0))
     v = hs.generate(sp.Matrix([x, 2 * x]), [[x]])
     np.testing.assert_allclose(v([1.5]), [1.5, 3.0])
-    assert "def _single" in v.source  # type: ignore[attr-defined]
+    assert "def _batch" in v.source and "_a0_0, = a0.tolist()" in v.source  # type: ignore[attr-defined]
     with pytest.raises(InputError, match=r"expr: free symbols \[a\] are neither arguments nor parameters"):
         hs.generate(a * x, [[x]])
     with pytest.raises(ShapeError, match=r"argument 0 expected shape \(\.\.\., 1\), got \(2, 2\)"):
@@ -474,6 +474,21 @@ def test_generate_shapes_params_and_errors():
         hs.generate(x, [[x]], backend="fortran")
     with pytest.raises(InputError, match="args: a symbol appears in more than one argument"):
         hs.generate(x, [[x], [x]])
+
+
+def test_generate_several_outputs_share_subexpressions(rng):  # type: ignore[no-untyped-def]
+    x, y = sp.symbols("x y")
+    A, b = sp.Matrix([[sp.cos(x + y), 1], [0, 2]]), sp.Matrix([sp.cos(x + y) * y])
+    f = hs.generate([A, b, x * y], [[x, y]])
+    assert f.source.count("cos(") == 2  # type: ignore[attr-defined]  # once per path (single state, batch)
+    Am, bm, s = f(np.array([0.3, 0.4]))
+    np.testing.assert_allclose(Am, [[np.cos(0.7), 1.0], [0.0, 2.0]], rtol=0, atol=1e-16)
+    np.testing.assert_allclose(bm, [np.cos(0.7) * 0.4], rtol=0, atol=1e-16)
+    assert s == pytest.approx(0.12, abs=1e-16)
+    X = rng.standard_normal((4, 2))
+    Ab, bb, sb = f(X)
+    assert Ab.shape == (4, 2, 2) and bb.shape == (4, 1) and sb.shape == (4,)
+    np.testing.assert_allclose(bb[:, 0], np.cos(X.sum(1)) * X[:, 1], rtol=0, atol=1e-15)
 
 
 def test_generate_numba_backend():

@@ -187,6 +187,39 @@ def test_four_bar_against_sympy(rng):  # type: ignore[no-untyped-def]
     _compare(fb, lm, (q, dq), u, lambda q, u: u)
 
 
+def test_four_bar_against_pinocchio_constrained_dynamics(rng):  # type: ignore[no-untyped-def]
+    """Pinocchio's forwardDynamics(model, data, q, v, tau, J, gamma) with its own M and nle, on the same chain.
+
+    Pinocchio takes the constraint drift gamma = Ȧ q̇ and stores lambda_c = −λ (its force is on the right-hand side).
+    """
+    import pinocchio as pin
+
+    Ls, ms, g = (0.3, 1.0, 0.8, 1.0), (1.0, 1.4, 0.9, 1.2), 9.81
+    fb = S.four_bar(Ls, ms, g)
+    model = pin.Model()
+    parent = 0
+    for i in range(4):
+        placement = pin.SE3(np.eye(3), np.array([Ls[i - 1] if i else 0.0, 0.0, 0.0]))
+        jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"j{i}")
+        Iz = ms[i] * Ls[i] ** 2 / 12
+        model.appendBodyToJoint(
+            jid, pin.Inertia(ms[i], np.array([Ls[i] / 2, 0, 0]), np.diag([Iz] * 3)), pin.SE3.Identity()
+        )
+        parent = jid
+    model.gravity.linear = np.array([0.0, -g, 0.0])
+    data = model.createData()
+    q = fb.assemble(rng.uniform(-np.pi, np.pi, NSTATES))
+    dq = fb.velocity(q, rng.uniform(-3, 3, NSTATES))
+    tau = rng.standard_normal((NSTATES, 4))
+    ddq, lam = hd.constrained_dynamics(fb, q, dq, tau)
+    A, Ad = fb.constraint(q), fb.constraint_dot(q, dq)
+    for i in range(NSTATES):
+        a = pin.forwardDynamics(model, data, q[i], dq[i], tau[i], A[i], Ad[i] @ dq[i])
+        # KKT matrices of condition ~1e3 solved by two different factorisations: 1e-9 relative
+        np.testing.assert_allclose(a, ddq[i], rtol=0, atol=1e-9 * (1 + np.abs(a).max()))
+        np.testing.assert_allclose(-data.lambda_c, lam[i], rtol=0, atol=1e-9 * (1 + np.abs(lam[i]).max()))
+
+
 def test_four_bar_dynamics_equal_the_open_chain(rng):  # type: ignore[no-untyped-def]
     """M, C, N of the four-bar are those of hd.planar_chain (foundation, equal to Pinocchio), batched."""
     Ls, ms = (0.3, 1.0, 0.8, 1.0), (1.0, 1.4, 0.9, 1.2)

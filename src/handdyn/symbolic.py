@@ -230,6 +230,24 @@ def combine_trig(expr: Any) -> sp.Expr:
 # --------------------------------------------------------------------------------------------------------------
 
 
+def _diff(e: sp.Expr, v: sp.Symbol) -> sp.Expr:
+    """d e / d v term by term, with a fast path for ``coefficient * sin(a)`` / ``cos(a)`` terms (chains' M)."""
+    out: list[sp.Expr] = []
+    for t in sp.Add.make_args(e):
+        if not t.has(v):
+            continue
+        c, fs = t.as_coeff_mul()
+        trig = [f for f in fs if isinstance(f, sp.sin | sp.cos)]
+        if len(trig) == 1 and not any(f.has(v) for f in fs if f is not trig[0]):
+            f = trig[0]
+            a = f.args[0]
+            rest = sp.Mul(c, *[x for x in fs if x is not f]) * sp.diff(a, v)
+            out.append(-rest * sp.sin(a) if isinstance(f, sp.cos) else rest * sp.cos(a))
+        else:
+            out.append(sp.diff(t, v))
+    return sp.Add(*out)
+
+
 def christoffel_coriolis(M: Any, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]) -> sp.Matrix:
     r"""The Coriolis matrix of MLS (4.22) from the Christoffel symbols of M(q).
 
@@ -255,7 +273,7 @@ def christoffel_coriolis(M: Any, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]
     def d(i: int, j: int, k: int) -> sp.Expr:
         key = (min(i, j), max(i, j), k)
         if key not in D:
-            D[key] = sp.diff(Mm[key[0], key[1]], qs[k])
+            D[key] = _diff(Mm[key[0], key[1]], qs[k])
         return D[key]
 
     C = sp.zeros(n, n)
@@ -998,7 +1016,8 @@ def rigid_body_equations(
         if len(pos) not in (2, 3):
             raise ShapeError(f"bodies[{bi}].position: expected 2 (planar) or 3 (spatial) expressions, got {len(pos)}")
         m = sp.sympify(body.mass)
-        Jp = [[sp.diff(p, v) for v in qs] for p in pos]
+        # the Jacobian of the position, each entry as its list of (expanded) terms
+        Jp = [[sp.Add.make_args(sp.expand(sp.diff(p, v)) if trig else sp.diff(p, v)) for v in qs] for p in pos]
         if body.omega is not None:
             om = [sp.sympify(w) for w in body.omega]
             if len(om) != 3:
@@ -1019,15 +1038,19 @@ def rigid_body_equations(
             rot = None
         for j in range(n):
             for k in range(j, n):
-                e = m * sp.Add(*[Jp[r][j] * Jp[r][k] for r in range(len(pos))])
-                if rot is not None:
-                    e = e + rot[j, k]
-                acc[(j, k)].append(e)
+                terms = acc[(j, k)]
+                for r in range(len(pos)):  # m J_j . J_k, products of terms turned into sums right away
+                    for t1 in Jp[r][j]:
+                        if t1 == 0:
+                            continue
+                        for t2 in Jp[r][k]:
+                            if t2 != 0:
+                                terms.append(_p2s_term(m * t1 * t2) if trig else m * t1 * t2)
+                if rot is not None and rot[j, k] != 0:
+                    terms.append(combine_trig(rot[j, k]) if trig else rot[j, k])
     M = sp.zeros(n, n)
     for (j, k), terms in acc.items():
-        e = sp.Add(*terms)
-        e = combine_trig(e) if trig else e
-        M[j, k] = M[k, j] = e
+        M[j, k] = M[k, j] = sp.Add(*terms)
     C = christoffel_coriolis(M, qs, dqs)
     Ve = _expr(V, "V")
     N = sp.Matrix([sp.diff(Ve, v) for v in qs])
@@ -1062,6 +1085,9 @@ def planar_chain_equations(
     ``inertias[i]`` (default :math:`m_il_i^2/12`) and gravity g along −y. Built with
     :func:`rigid_body_equations`.
 
+    The derivation always runs on symbols (l_i, m_i, and r_i, I_i when given), so that the cancellations of the
+    trigonometric products are exact; values given as numbers are substituted at the end.
+
     Parameters
     ----------
     lengths : int or sequence
@@ -1079,23 +1105,38 @@ def planar_chain_equations(
         n = int(lengths)
         if n < 1:
             raise InputError(f"lengths: expected n >= 1 links, got {n}")
-        ls: list[Any] = list(sp.symbols(f"l1:{n + 1}", positive=True))
-        ms: list[Any] = list(sp.symbols(f"m1:{n + 1}", positive=True)) if masses is None else list(masses)
+        given_l: list[Any] | None = None
     else:
-        ls = [sp.sympify(v) for v in lengths]
-        n = len(ls)
-        if masses is None:
-            ms = list(sp.symbols(f"m1:{n + 1}", positive=True))
-        else:
-            ms = list(masses)
-    if len(ms) != n:
-        raise ShapeError(f"masses: expected {n} masses, got {len(ms)}")
-    ms = [sp.sympify(v) for v in ms]
-    rs = [_HALF] * n if com_fractions is None else [sp.sympify(v) for v in com_fractions]
-    Is = [ms[i] * ls[i] ** 2 / 12 for i in range(n)] if inertias is None else [sp.sympify(v) for v in inertias]
-    if len(rs) != n or len(Is) != n:
-        raise ShapeError(f"com_fractions, inertias: expected {n} values each")
-    gs = sp.Symbol("g") if g is None else sp.sympify(g)
+        given_l = [sp.sympify(v) for v in lengths]
+        n = len(given_l)
+    ls: list[Any] = list(sp.symbols(f"l1:{n + 1}", positive=True))
+    ms: list[Any] = list(sp.symbols(f"m1:{n + 1}", positive=True))
+    # the derivation runs on symbols (so that cancellations are exact); given values are substituted at the end
+    values: dict[Any, Any] = {}
+    for name_, syms, given in (("lengths", ls, given_l), ("masses", ms, masses)):
+        if given is None:
+            continue
+        given = list(given)
+        if len(given) != n:
+            raise ShapeError(f"{name_}: expected {n} values, got {len(given)}")
+        values.update({sym: sp.sympify(v) for sym, v in zip(syms, given)})
+    if com_fractions is None:
+        rs: list[Any] = [_HALF] * n
+    else:
+        rs = list(sp.symbols(f"r1:{n + 1}", positive=True))
+        if len(list(com_fractions)) != n:
+            raise ShapeError(f"com_fractions: expected {n} values, got {len(list(com_fractions))}")
+        values.update({sym: sp.sympify(v) for sym, v in zip(rs, com_fractions)})
+    if inertias is None:
+        Is: list[Any] = [ms[i] * ls[i] ** 2 / 12 for i in range(n)]
+    else:
+        Is = list(sp.symbols(f"I1:{n + 1}", positive=True))
+        if len(list(inertias)) != n:
+            raise ShapeError(f"inertias: expected {n} values, got {len(list(inertias))}")
+        values.update({sym: sp.sympify(v) for sym, v in zip(Is, inertias)})
+    gs = sp.Symbol("g")
+    if g is not None:
+        values[gs] = sp.sympify(g)
     q = list(sp.symbols(f"q1:{n + 1}"))
     dq = list(sp.symbols(f"dq1:{n + 1}"))
     bodies: list[Body] = []
@@ -1111,6 +1152,18 @@ def planar_chain_equations(
         V = V + ms[i] * gs * cy
         px, py = px + ls[i] * c, py + ls[i] * s
     M, C, N = rigid_body_equations(q, dq, bodies, V, trig=trig)
+    if values:
+        M, C, N = (X.xreplace(values) for X in (M, C, N))
+        V = V.xreplace(values)
+        bodies = [
+            Body(
+                sp.sympify(b.mass).xreplace(values),
+                tuple(sp.sympify(p).xreplace(values) for p in b.position),
+                sp.sympify(b.inertia).xreplace(values),
+                angle=b.angle,
+            )
+            for b in bodies
+        ]
     return ChainEquations(q, dq, M, C, N, bodies, V)
 
 
@@ -1151,6 +1204,26 @@ def _imports(printer: Any) -> dict[str, Any]:
     return ns
 
 
+def _outputs(expr: Any, vector: bool | Sequence[bool]) -> tuple[list[tuple[list[sp.Expr], tuple[int, ...]]], bool]:
+    """[(entries, shape)] of one or several expressions/matrices, and whether several were given."""
+    multi = isinstance(expr, list | tuple)
+    items = list(expr) if multi else [expr]
+    vecs = [vector] * len(items) if isinstance(vector, bool) else list(vector)
+    if len(vecs) != len(items):
+        raise InputError(f"vector: expected one flag per output ({len(items)}), got {len(vecs)}")
+    outs = []
+    for i, (it, vec) in enumerate(zip(items, vecs)):
+        if isinstance(it, sp.MatrixBase):
+            mat = sp.Matrix(it)
+            shape: tuple[int, ...] = (mat.shape[0],) if mat.shape[1] == 1 and vec else tuple(mat.shape)
+            if 0 in mat.shape:
+                raise ShapeError(f"expr[{i}]: an empty matrix of shape {mat.shape} cannot be generated")
+            outs.append((list(mat), shape))
+        else:
+            outs.append(([_expr(it, "expr" if not multi else f"expr[{i}]")], ()))
+    return outs, multi
+
+
 def generate(
     expr: Any,
     args: Sequence[Sequence[sp.Symbol]],
@@ -1158,40 +1231,42 @@ def generate(
     params: Mapping[Any, float] | None = None,
     backend: str = "python",
     name: str = "generated",
-    vector: bool = True,
-) -> Callable[..., np.ndarray]:
-    r"""Compile a SymPy expression or matrix into a fast function of NumPy arrays.
+    vector: bool | Sequence[bool] = True,
+) -> Callable[..., Any]:
+    r"""Compile SymPy expressions or matrices into a fast function of NumPy arrays.
 
-    Common subexpressions are eliminated once (``sympy.cse``); the result is printed as straight-line code
-    twice: on Python floats with ``math`` functions for a single state (every argument 1-D), and on NumPy
-    arrays for batches (leading axes broadcast between the arguments). ``backend="numba"`` compiles the
-    single-state code with Numba (if installed; compiled on first call).
+    Common subexpressions are eliminated once over all outputs (``sympy.cse``) and the result is printed as
+    straight-line code twice: on Python floats with ``math`` functions for a single state (every argument a 1-D
+    float array of the right length: no NumPy call but the one that builds each output), and on NumPy arrays for
+    batches (leading axes broadcast between the arguments). ``backend="numba"`` compiles the single-state code
+    with Numba instead (if installed; about 0.5 s per function, on the first call).
 
     Parameters
     ----------
-    expr : sympy expression or Matrix
-        A scalar gives outputs of shape (...), an (r, 1) matrix (..., r), an (r, c) matrix (..., r, c).
+    expr : sympy expression or Matrix, or a list of them
+        A scalar gives outputs of shape (...), an (r, 1) matrix (..., r), an (r, c) matrix (..., r, c). A list
+        gives a tuple of outputs, computed together (shared subexpressions are computed once).
     args : sequence of lists of Symbols
         One list per argument of the generated function, e.g. ``[q, dq]``.
     params : mapping Symbol -> number, optional
         Values substituted before code generation. Every other free symbol must be in ``args``.
     backend : {"python", "numba"}
     name : str
-    vector : bool
+    vector : bool or list of bool
         Whether an (r, 1) matrix gives outputs of shape (..., r) (default) or (..., r, 1); pass False for
-        matrices that are square by meaning, such as a 1 × 1 inertia matrix.
+        matrices that are square by meaning, such as a 1 × 1 inertia matrix. One flag per output for a list.
 
     Returns
     -------
     callable
-        ``f(*arrays) -> ndarray`` of float64, with the attribute ``source`` (the generated Python source).
+        ``f(*arrays) -> ndarray`` (or a tuple of them) of float64, with the attribute ``source``.
 
     Examples
     --------
     >>> import sympy as sp
     >>> x, y = sp.symbols("x y")
     >>> f = generate(sp.Matrix([[x * y, sp.cos(x)], [sp.cos(x), 2 * y]]), [[x, y]])
-    >>> f([0.0, 3.0])
+    >>> f(np.array([0.0, 3.0]))
     array([[0., 1.],
            [1., 6.]])
     >>> f([[0.0, 3.0], [0.0, 1.0]]).shape
@@ -1203,17 +1278,12 @@ def generate(
     flat = [s for g in groups for s in g]
     if len(set(flat)) != len(flat):
         raise InputError("args: a symbol appears in more than one argument")
-    if isinstance(expr, sp.MatrixBase):
-        mat = sp.Matrix(expr)
-        shape: tuple[int, ...] = (mat.shape[0],) if mat.shape[1] == 1 and vector else tuple(mat.shape)
-        entries = list(mat)
-    else:
-        entries = [_expr(expr, "expr")]
-        shape = ()
+    outs, multi = _outputs(expr, vector)
+    entries = [e for ents, _ in outs for e in ents]
     if params:
         sub = {sp.sympify(k): sp.Float(float(v), 17) if not isinstance(v, sp.Basic) else v for k, v in params.items()}
         entries = [e.xreplace(sub) for e in entries]
-    free = set().union(*[e.free_symbols for e in entries]) - set(flat) if entries else set()
+    free = set().union(*[e.free_symbols for e in entries]) - set(flat)
     if free:
         raise InputError(
             f"expr: free symbols {sorted(free, key=str)} are neither arguments nor parameters; "
@@ -1225,79 +1295,95 @@ def generate(
     entries = [sp.sympify(e).xreplace(ren) for e in entries]
     uniq: dict[sp.Expr, int] = {}
     index = [uniq.setdefault(e, len(uniq)) for e in entries]
-    repl, reduced = sp.cse(list(uniq), symbols=sp.numbered_symbols("_x"), order="none")
-    size = int(np.prod(shape)) if shape else 1
+    repl, reduced = sp.cse(list(uniq), symbols=sp.numbered_symbols("_x"), order="none", optimizations="basic")
     sizes = [len(g) for g in groups]
     argn = [f"a{i}" for i in range(len(groups))]
+    fname = _ident(name)
+    spans: list[tuple[list[int], tuple[int, ...]]] = []
+    pos = 0
+    for ents, shape in outs:
+        spans.append((index[pos : pos + len(ents)], shape))
+        pos += len(ents)
 
-    def body(printer: Any, unpack: Callable[[int, int], str], indent: str) -> list[str]:
-        lines = [f"{indent}{d} = {unpack(i, j)}" for i, dg in enumerate(dummies) for j, d in enumerate(dg)]
-        lines += [f"{indent}{s} = {printer.doprint(e)}" for s, e in repl]
-        lines += [f"{indent}_e{c} = {printer.doprint(e)}" for c, e in enumerate(reduced)]
-        return lines
+    def values(printer: Any, indent: str) -> list[str]:
+        lines = [f"{indent}{sym} = {printer.doprint(e)}" for sym, e in repl]
+        return lines + [f"{indent}_e{c} = {printer.doprint(e)}" for c, e in enumerate(reduced)]
 
-    # single state, Python floats
+    # single state, Python floats; the fast path sits in the function itself
     pp = _Printer()
-    s_lines = [f"def _single({', '.join(argn)}):"]
+    body = values(pp, "    ")
+    fast = " or ".join(f"{a}.__class__ is not _nd or {a}.shape != ({sz},)" for a, sz in zip(argn, sizes)) or "False"
+    s_lines = [f"def {fname}({', '.join(argn)}):", f"    if {fast}:", f"        return _general({', '.join(argn)})"]
     s_lines += [
-        f"    {', '.join(f'_a{i}_{j}' for j in range(sz))}{',' if sz == 1 else ''} = {argn[i]}"
+        f"    {', '.join(f'_a{i}_{j}' for j in range(sz))}{',' if sz == 1 else ''} = {argn[i]}.tolist()"
         for i, sz in enumerate(sizes)
         if sz
     ]
-    s_lines += body(pp, lambda i, j: "", "    ")[sum(sizes) :]
-    vals = ", ".join(f"_e{index[c]}" for c in range(size))
-    if shape:
-        s_lines.append(f"    _r = _array([{vals}])")
-        if len(shape) > 1:
-            s_lines.append(f"    _r.shape = {shape}")
-        s_lines.append("    return _r")
-    else:
-        s_lines.append(f"    return _float64({vals})")
-    s_ns = _imports(pp)
-    # batches, NumPy
-    npp = _NpPrinter()
-    b_lines = [f"def _batch({', '.join(argn)}):"]
-    b_lines += body(npp, lambda i, j: f"{argn[i]}[..., {j}]", "    ")
-    b_lines.append(f"    _shape = _broadcast_shapes({', '.join(f'{a}.shape[:-1]' for a in argn)})")
-    b_lines.append(f"    _out = _empty(_shape + {(size,)})")
-    for c in range(size):
-        b_lines.append(f"    _out[..., {c}] = _e{index[c]}")
-    b_lines.append(f"    return _out.reshape(_shape + {shape})")
-    b_ns = _imports(npp)
-    src_single = "\n".join(s_lines)
-    src_batch = "\n".join(b_lines)
-    g1: dict[str, Any] = {"_array": np.array, "_float64": np.float64, **s_ns}
-    exec(compile(src_single, f"<handdyn.symbolic {name} single>", "exec"), g1)
-    g2: dict[str, Any] = {"_empty": np.empty, "_broadcast_shapes": np.broadcast_shapes, **b_ns}
-    exec(compile(src_batch, f"<handdyn.symbolic {name} batch>", "exec"), g2)
-    single, batch = g1["_single"], g2["_batch"]
-    if backend == "numba":
-        single = _numba_single(repl, reduced, index, dummies, sizes, shape, argn, name)
-
-    checks = " and ".join(f"{a}.ndim == 1 and {a}.shape[0] == {sz}" for a, sz in zip(argn, sizes)) or "True"
-    conv = ", ".join(f"{a}.tolist()" for a in argn) if backend == "python" else ", ".join(argn)
-    w_lines = [f"def {_ident(name)}({', '.join(argn)}):"]
-    w_lines += [f"    {a} = _asarray({a}, dtype=_f8)" for a in argn]
-    w_lines.append(f"    if {checks}:")
-    w_lines.append(f"        return _single({conv})")
-    w_lines += [
+    s_lines += body
+    results = []
+    for k, (idx, shape) in enumerate(spans):
+        vals = ", ".join(f"_e{c}" for c in idx)
+        if shape:
+            s_lines.append(f"    _r{k} = _array([{vals}], _f8)")
+            if len(shape) > 1:
+                s_lines.append(f"    _r{k}.shape = {shape}")
+        else:
+            s_lines.append(f"    _r{k} = _float64({vals})")
+        results.append(f"_r{k}")
+    s_lines.append(f"    return {', '.join(results)}{',' if multi and len(results) == 1 else ''}")
+    # the general path: conversion, checks, then single state again or batches
+    g_lines = [f"def _general({', '.join(argn)}):"]
+    g_lines += [f"    {a} = _asarray({a}, dtype=_f8)" for a in argn]
+    g_lines.append("    if " + (" and ".join(f"{a}.shape == ({sz},)" for a, sz in zip(argn, sizes)) or "True") + ":")
+    g_lines.append(f"        return _fast({', '.join(argn)})")
+    g_lines += [
         f"    if {a}.ndim < 1 or {a}.shape[-1] != {sz}:\n"
         f"        raise _ShapeError('{name}: argument {i} expected shape (..., {sz}), got ' + str({a}.shape))"
         for i, (a, sz) in enumerate(zip(argn, sizes))
     ]
-    w_lines.append(f"    return _batch({', '.join(argn)})")
-    src_wrap = "\n".join(w_lines)
-    g3: dict[str, Any] = {
-        "_asarray": np.asarray,
+    g_lines.append(f"    return _batch({', '.join(argn)})")
+    # batches, NumPy
+    npp = _NpPrinter()
+    b_lines = [f"def _batch({', '.join(argn)}):"]
+    b_lines += [f"    _a{i}_{j} = {argn[i]}[..., {j}]" for i, sz in enumerate(sizes) for j in range(sz)]
+    b_lines += values(npp, "    ")
+    b_lines.append(f"    _shape = _broadcast_shapes({', '.join(f'{a}.shape[:-1]' for a in argn)})")
+    results = []
+    for k, (idx, shape) in enumerate(spans):
+        size = len(idx)
+        b_lines.append(f"    _o{k} = _empty(_shape + {(size,)})")
+        b_lines += [f"    _o{k}[..., {c}] = _e{e}" for c, e in enumerate(idx)]
+        results.append(f"_o{k}.reshape(_shape + {shape})")
+    b_lines.append(f"    return {', '.join(results)}{',' if multi and len(results) == 1 else ''}")
+    src = "\n".join(s_lines) + "\n\n\n" + "\n".join(g_lines) + "\n\n\n" + "\n".join(b_lines)
+    ns: dict[str, Any] = {
+        "_array": np.array,
+        "_float64": np.float64,
         "_f8": np.float64,
-        "_single": single,
-        "_batch": batch,
+        "_nd": np.ndarray,
+        "_asarray": np.asarray,
+        "_empty": np.empty,
+        "_broadcast_shapes": np.broadcast_shapes,
         "_ShapeError": ShapeError,
+        **_imports(pp),
     }
-    exec(compile(src_wrap, f"<handdyn.symbolic {name}>", "exec"), g3)
-    fn = g3[_ident(name)]
-    fn.source = "\n\n".join([src_wrap, src_single, src_batch])  # type: ignore[attr-defined]
-    return fn  # type: ignore[no-any-return]
+    np_ns = _imports(npp)
+    # the batch function runs on NumPy's functions: give it its own namespace
+    exec(compile("\n".join(b_lines), f"<handdyn.symbolic {name} batch>", "exec"), b_ns := {**ns, **np_ns})
+    exec(compile("\n".join(s_lines) + "\n\n\n" + "\n".join(g_lines), f"<handdyn.symbolic {name}>", "exec"), ns)
+    ns["_batch"] = b_ns["_batch"]
+    ns["_fast"] = ns[fname]
+    fn = ns[fname]
+    if backend == "numba":
+        jit = _numba_single(repl, reduced, spans, sizes, argn, name, multi)
+        ns["_fast"] = jit
+
+        def fn(*xs: Any) -> Any:  # the compiled single-state code, the NumPy code for batches
+            return ns["_general"](*xs)
+
+        src += "\n\n# single states: compiled with numba"
+    fn.source = src  # type: ignore[attr-defined]
+    return fn
 
 
 def _ident(name: str) -> str:
@@ -1308,12 +1394,11 @@ def _ident(name: str) -> str:
 def _numba_single(
     repl: list[tuple[sp.Symbol, sp.Expr]],
     reduced: list[sp.Expr],
-    index: list[int],
-    dummies: list[list[sp.Symbol]],
+    spans: list[tuple[list[int], tuple[int, ...]]],
     sizes: list[int],
-    shape: tuple[int, ...],
     argn: list[str],
     name: str,
+    multi: bool,
 ) -> Callable[..., Any]:
     try:
         import numba
@@ -1324,10 +1409,12 @@ def _numba_single(
     lines += [f"    _a{i}_{j} = {argn[i]}[{j}]" for i, sz in enumerate(sizes) for j in range(sz)]
     lines += [f"    {s} = {pp.doprint(e)}" for s, e in repl]
     lines += [f"    _e{c} = {pp.doprint(e)}" for c, e in enumerate(reduced)]
-    size = int(np.prod(shape)) if shape else 1
-    lines.append(f"    _r = _np.empty({size})")
-    lines += [f"    _r[{c}] = _e{index[c]}" for c in range(size)]
-    lines.append(f"    return _r.reshape({shape})" if shape else "    return _r[0]")
+    results = []
+    for k, (idx, shape) in enumerate(spans):
+        lines.append(f"    _r{k} = _np.empty({len(idx)})")
+        lines += [f"    _r{k}[{c}] = _e{e}" for c, e in enumerate(idx)]
+        results.append(f"_r{k}.reshape({shape})" if shape else f"_r{k}[0]")
+    lines.append(f"    return {', '.join(results)}{',' if multi and len(results) == 1 else ''}")
     ns: dict[str, Any] = {"_np": np, **_imports(pp)}
     exec(compile("\n".join(lines), f"<handdyn.symbolic {name} numba>", "exec"), ns)
     return numba.njit(cache=False)(ns["_single"])  # type: ignore[no-any-return]
@@ -1396,13 +1483,13 @@ def system_from_terms(
         rows = tuple(found)
     k = Am.shape[0]
     Ad = constraint_dot(Am, qs, dqs) if k else sp.zeros(0, n)
-    kw = {"params": params, "backend": backend}
-    mass = generate(Mm, [qs], name=f"{name}_mass", vector=False, **kw)  # type: ignore[arg-type]
-    cor = generate(Cm, [qs, dqs], name=f"{name}_coriolis", vector=False, **kw)  # type: ignore[arg-type]
-    forces = generate(Nm, [qs, dqs], name=f"{name}_forces", **kw)  # type: ignore[arg-type]
+    kw: dict[str, Any] = {"params": params, "backend": backend}
+    mass = generate(Mm, [qs], name=f"{name}_mass", vector=False, **kw)
+    cor = generate(Cm, [qs, dqs], name=f"{name}_coriolis", vector=False, **kw)
+    forces = generate(Nm, [qs, dqs], name=f"{name}_forces", **kw)
     if k:
-        con = generate(Am, [qs], name=f"{name}_constraint", vector=False, **kw)  # type: ignore[arg-type]
-        cond = generate(Ad, [qs, dqs], name=f"{name}_constraint_dot", vector=False, **kw)  # type: ignore[arg-type]
+        con = generate(Am, [qs], name=f"{name}_constraint", vector=False, **kw)
+        cond = generate(Ad, [qs, dqs], name=f"{name}_constraint_dot", vector=False, **kw)
     else:
 
         def con(q: Any) -> np.ndarray:
@@ -1411,8 +1498,13 @@ def system_from_terms(
         def cond(q: Any, dq: Any) -> np.ndarray:
             return np.zeros(np.broadcast_shapes(np.shape(q)[:-1], np.shape(dq)[:-1]) + (0, n))
 
-    hol = None if hm is None else generate(hm, [qs], name=f"{name}_h", **kw)  # type: ignore[arg-type]
-    en = None if energy is None else generate(energy, [qs, dqs], name=f"{name}_energy", **kw)  # type: ignore[arg-type]
+    terms = None
+    if k:  # all five at once: one call, common subexpressions shared between M, C, N, A and Adot
+        terms = generate(
+            [Mm, Cm, Nm, Am, Ad], [qs, dqs], name=f"{name}_terms", vector=[False, False, True, False, False], **kw
+        )
+    hol = None if hm is None else generate(hm, [qs], name=f"{name}_h", **kw)
+    en = None if energy is None else generate(energy, [qs, dqs], name=f"{name}_energy", **kw)
     return ConstrainedSystem(
         mass=mass,
         coriolis=cor,
@@ -1427,6 +1519,7 @@ def system_from_terms(
         vectorized=True,
         coordinates=tuple(str(s) for s in qs),
         name=name,
+        terms=terms,
     )
 
 

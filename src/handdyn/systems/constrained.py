@@ -95,12 +95,12 @@ class _PlanarChain:
         u = (c[..., :, None, :] - p[..., None, :, :]) * self.mask[:, :, None]
         return u, c
 
-    def mass(self, q: FloatArray) -> FloatArray:
-        u, _ = self._u(q)
+    def mass(self, q: FloatArray, u: FloatArray | None = None) -> FloatArray:
+        u = self._u(q)[0] if u is None else u
         return np.einsum("i,...ija,...ika->...jk", self.m, u, u) + self.M_rot
 
-    def coriolis(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        u, _ = self._u(q)
+    def coriolis(self, q: FloatArray, dq: FloatArray, u: FloatArray | None = None) -> FloatArray:
+        u = self._u(q)[0] if u is None else u
         U = u[..., :, self.imax, :]  # [i, j, l] -> u_{i, max(j, l)}
         X = U[..., None, 0] * u[..., :, None, None, :, 1] - U[..., None, 1] * u[..., :, None, None, :, 0]
         dM = np.einsum("i,...ijlk->...jkl", self.m, X) + np.einsum("i,...iklj->...jkl", self.m, X)
@@ -110,8 +110,8 @@ class _PlanarChain:
         c = np.einsum("...kji,...k->...ij", dM, dq)
         return 0.5 * (a + b - c)
 
-    def gravity(self, q: FloatArray) -> FloatArray:
-        u, _ = self._u(q)
+    def gravity(self, q: FloatArray, u: FloatArray | None = None) -> FloatArray:
+        u = self._u(q)[0] if u is None else u
         return self.g * np.einsum("i,...ij->...j", self.m, u[..., 0])
 
     def potential(self, q: FloatArray) -> FloatArray:
@@ -460,24 +460,45 @@ def four_bar(
     g = _nonneg(g, "g")
     kin = _PlanarChain(L, ms, np.full(4, 0.5), ms * L**2 / 12, g)
 
-    def suffix(x: FloatArray) -> FloatArray:  # x[..., j] -> sum_{i >= j} x[..., i]
-        return np.sum(x, axis=-1, keepdims=True) - np.cumsum(x, axis=-1) + x
+    tri = np.tril(np.ones((4, 4)))
 
-    def constraint(q: ArrayLike) -> FloatArray:
-        phi = np.cumsum(_q(q), axis=-1)
-        A = np.empty(phi.shape[:-1] + (3, 4))
-        A[..., 0, :] = -suffix(L * np.sin(phi))
-        A[..., 1, :] = suffix(L * np.cos(phi))
+    def suffix(x: FloatArray) -> FloatArray:  # x[..., j] -> sum_{i >= j} x[..., i]
+        return x @ tri
+
+    def _A(c: FloatArray, s: FloatArray) -> FloatArray:  # c, s = l_i cos(phi_i), l_i sin(phi_i)
+        A = np.empty(c.shape[:-1] + (3, 4))
+        A[..., 0, :] = -suffix(s)
+        A[..., 1, :] = suffix(c)
         A[..., 2, :] = 1.0
         return A
 
+    def _Adot(c: FloatArray, s: FloatArray, dphi: FloatArray) -> FloatArray:
+        Ad = np.zeros(c.shape[:-1] + (3, 4))
+        Ad[..., 0, :] = -suffix(c * dphi)
+        Ad[..., 1, :] = -suffix(s * dphi)
+        return Ad
+
+    def constraint(q: ArrayLike) -> FloatArray:
+        phi = np.cumsum(_q(q), axis=-1)
+        return _A(L * np.cos(phi), L * np.sin(phi))
+
     def constraint_dot(q: ArrayLike, dq: ArrayLike) -> FloatArray:
         qa, da = np.broadcast_arrays(_q(q), _q(dq))
-        phi, dphi = np.cumsum(qa, axis=-1), np.cumsum(da, axis=-1)
-        Ad = np.zeros(phi.shape[:-1] + (3, 4))
-        Ad[..., 0, :] = -suffix(L * np.cos(phi) * dphi)
-        Ad[..., 1, :] = -suffix(L * np.sin(phi) * dphi)
-        return Ad
+        phi = np.cumsum(qa, axis=-1)
+        return _Adot(L * np.cos(phi), L * np.sin(phi), np.cumsum(da, axis=-1))
+
+    def terms(q: ArrayLike, dq: ArrayLike) -> tuple[FloatArray, ...]:  # all five, trigonometry done once
+        qa, da = np.broadcast_arrays(_q(q), _q(dq))
+        u, _ = kin._u(qa)
+        phi = np.cumsum(qa, axis=-1)
+        c, s = L * np.cos(phi), L * np.sin(phi)
+        return (
+            kin.mass(qa, u),
+            kin.coriolis(qa, da, u),
+            kin.gravity(qa, u),
+            _A(c, s),
+            _Adot(c, s, np.cumsum(da, axis=-1)),
+        )
 
     def h(q: ArrayLike) -> FloatArray:
         qa = _q(q)
@@ -513,6 +534,7 @@ def four_bar(
         vectorized=True,
         coordinates=("theta1", "theta2", "theta3", "theta4"),
         name="four-bar linkage",
+        terms=terms,
         lengths=tuple(float(v) for v in L),  # type: ignore[arg-type]
         masses=tuple(float(v) for v in ms),  # type: ignore[arg-type]
         g=g,
