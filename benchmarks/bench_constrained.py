@@ -94,7 +94,7 @@ def _derivation() -> tuple[str, dict[int, float]]:
     return table(head, rows), ratios
 
 
-def _mass_matrix() -> tuple[str, dict[int, float]]:
+def _mass_matrix() -> tuple[str, dict[int, float], dict[int, float]]:
     import pinocchio as pin
 
     import handdyn as hd
@@ -106,7 +106,7 @@ def _mass_matrix() -> tuple[str, dict[int, float]]:
         have_numba = True
     except ImportError:  # pragma: no cover
         have_numba = False
-    rows, ratios = [], {}
+    rows, ratios, nratios = [], {}, {}
     rng = np.random.default_rng(0)
     for n in range(2, 7):
         L = [0.3 + 0.05 * i for i in range(n)]
@@ -127,6 +127,8 @@ def _mass_matrix() -> tuple[str, dict[int, float]]:
         Q = rng.uniform(-3, 3, (1000, n))
         t_batch = per_call(lambda: f_py(Q)) / 1000  # noqa: B023
         ratios[n] = t_py / t_pin
+        if f_nb is not None:
+            nratios[n] = t_nb / t_pin
         rows.append(
             [
                 n,
@@ -149,7 +151,7 @@ def _mass_matrix() -> tuple[str, dict[int, float]]:
         "`hd.mass_matrix` (POE)",
         "max diff to crba",
     ]
-    return table(head, rows), ratios
+    return table(head, rows), ratios, nratios
 
 
 def _four_bar() -> str:
@@ -205,9 +207,9 @@ def _four_bar() -> str:
 
 def run() -> str:
     deriv, dratio = _derivation()
-    mm, mratio = _mass_matrix()
+    mm, mratio, nratio = _mass_matrix()
     fb = _four_bar()
-    d5, m5 = dratio[5], mratio[5]
+    d5, m5, n5 = dratio[5], mratio[5], nratio.get(5, float("nan"))
     worst = max(mratio.values())
     return "\n".join(
         [
@@ -229,11 +231,13 @@ def run() -> str:
             "",
             mm,
             "",
-            f"Target: generated code within 3× of Pinocchio's call time. Default (pure Python) backend at n = 5: "
-            f"**{m5:.1f}×, {'met' if m5 <= 3 else 'NOT met'}** (worst over n = 2..6: {worst:.1f}×). A Python call "
-            "of straight-line code that allocates a NumPy array costs about 1 µs whatever it computes, against a",
-            "sub-microsecond C++ call; the optional Numba backend (compiled on first call, ~0.5 s) and batches of",
-            "states (vectorized NumPy code) are faster than a Pinocchio call per state.",
+            f"Target: generated code within 3× of Pinocchio's call time. At n = 5: default (pure Python) backend "
+            f"**{m5:.1f}×, {'met' if m5 <= 3 else 'NOT met'}** (worst over n = 2..6: {worst:.1f}×); "
+            f"`backend='numba'` **{n5:.1f}×, {'met' if n5 <= 3 else 'NOT met'}**.",
+            "A Python call of straight-line code that builds a NumPy array costs about a microsecond whatever it",
+            "computes (`np.array` of 25 floats alone is ~0.65 µs), against a sub-microsecond C++ call; the optional",
+            "Numba backend (compiled on first call, ~0.5 s per function) removes that, and batches of states",
+            "(vectorized NumPy code) cost less per state than a Pinocchio call.",
             "",
             "### Constrained accelerations of the four-bar linkage",
             "",

@@ -1295,7 +1295,7 @@ def generate(
     entries = [sp.sympify(e).xreplace(ren) for e in entries]
     uniq: dict[sp.Expr, int] = {}
     index = [uniq.setdefault(e, len(uniq)) for e in entries]
-    repl, reduced = sp.cse(list(uniq), symbols=sp.numbered_symbols("_x"), order="none", optimizations="basic")
+    repl, reduced = sp.cse(list(uniq), symbols=sp.numbered_symbols("_x"), order="none")
     sizes = [len(g) for g in groups]
     argn = [f"a{i}" for i in range(len(groups))]
     fname = _ident(name)
