@@ -252,6 +252,28 @@ def test_constraint_forces_do_no_work(rng):  # type: ignore[no-untyped-def]
     np.testing.assert_allclose(G, F - np.einsum("tij,tj->ti", t.M, ddq) - t.N, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("batch", BATCH_SHAPES)
+@pytest.mark.parametrize(
+    "system",
+    [hd.systems.planar_pendulum(), hd.systems.rolling_disk(), hd.systems.four_bar(), hd.systems.knife_edge()],
+    ids=lambda s: s.name,
+)
+def test_book_systems_broadcast_over_batches(system, batch, rng):  # type: ignore[no-untyped-def]
+    """Batched multipliers, accelerations, residuals and energies equal the state-by-state values."""
+    q = rng.uniform(-2, 2, batch + (system.n,))
+    dq = rng.uniform(-2, 2, batch + (system.n,))
+    ddq, lam = hd.constrained_dynamics(system, q, dq)
+    assert ddq.shape == batch + (system.n,) and lam.shape == batch + (system.k,)
+    E = hd.mechanical_energy(system, q, dq)
+    vel = hd.constraint_residuals(system, q, dq)[1]
+    assert E.shape == batch and vel.shape == batch
+    for idx in np.ndindex(*batch):
+        a, b = hd.constrained_dynamics(system, q[idx], dq[idx])
+        np.testing.assert_allclose(ddq[idx], a, rtol=0, atol=1e-12)  # batched and single-state code paths
+        np.testing.assert_allclose(lam[idx], b, rtol=0, atol=1e-12)
+        assert abs(E[idx] - hd.mechanical_energy(system, q[idx], dq[idx])) < 1e-12
+
+
 @pytest.mark.parametrize(
     "system",
     [

@@ -128,6 +128,14 @@ def test_rolling_disk_reduction_gives_the_same_motion():
     np.testing.assert_allclose(red.q, full.q, rtol=0, atol=1e-8)  # two integrations of 1e-10 accuracy
     np.testing.assert_allclose(red.dq, full.dq, rtol=0, atol=1e-8)
     assert red.lam is None and red.velocity_residual is None
+    # the symbolic Lagrange-d'Alembert equations, compiled, integrate to the same motion too
+    from handdyn import symbolic as hs
+
+    mdl = hd.systems.rolling_disk_symbolic(disk.m, disk.radius, disk.I_roll, disk.I_steer)
+    sym = hs.lagrange_dalembert(mdl.L, mdl.q, mdl.dq, mdl.A, mdl.q[2:]).numeric()
+    red_s = hd.simulate(sym, q0, dq0[2:], 5.0, F=torques, **TIGHT)  # dq0 may also be given as q1'
+    np.testing.assert_allclose(red_s.q, full.q, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(red_s.energy, full.energy, rtol=0, atol=1e-8)
     # closed form of the reduced equations: I_s theta'' = tau_s, (I_r + m rho^2) phi'' = tau_d
     t = full.t
     phi_dot = 2.0 + (0.2 * t - 0.025 * t**2) / (disk.I_roll + disk.m * disk.radius**2)

@@ -125,6 +125,18 @@ def _column(x: Any, name: str, n: int | None = None) -> sp.Matrix:
     return m
 
 
+_SIMPLIFY_LIMIT = 40  # operations: larger expressions are left alone by simplify=None (trigsimp is very slow)
+
+
+def _maybe(fn: Callable[[sp.Expr], sp.Expr], simplify: bool | None) -> Callable[[sp.Expr], sp.Expr]:
+    """fn for simplify=True, fn on small expressions only for None, identity for False."""
+    if simplify is False:
+        return lambda e: e
+    if simplify is True:
+        return fn
+    return lambda e: fn(e) if sp.count_ops(e) <= _SIMPLIFY_LIMIT else e
+
+
 def _zero_dq(dq: Sequence[sp.Symbol]) -> dict[sp.Symbol, sp.Expr]:
     return dict.fromkeys(dq, sp.Integer(0))
 
@@ -530,12 +542,19 @@ def constrained_equations(
 
 
 def multipliers(
-    L: Any, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol], A: Any, F: Any = None, *, simplify: bool = True
+    L: Any,
+    q: Sequence[sp.Symbol],
+    dq: Sequence[sp.Symbol],
+    A: Any,
+    F: Any = None,
+    *,
+    simplify: bool | None = None,
 ) -> sp.Matrix:
     r"""The Lagrange multipliers in closed form, MLS (6.6), a k × 1 Matrix.
 
     Same convention as :func:`handdyn.multipliers` and as SymPy's ``LagrangesMethod.solve_multipliers``:
-    M q̈ + C q̇ + N + Aᵀλ = F.
+    M q̈ + C q̇ + N + Aᵀλ = F. ``simplify``: True runs ``sympy.simplify`` on every entry, None (default) only on
+    entries of at most 40 operations (it is superlinear), False never.
 
     Examples
     --------
@@ -548,7 +567,7 @@ def multipliers(
     Matrix([[m*(dx**2 + dy**2 - g*y)/(x**2 + y**2)]])
     """
     lam = constrained_equations(L, q, dq, A, F).lam
-    return lam.applyfunc(lambda e: sp.factor_terms(sp.simplify(e))) if simplify else lam
+    return lam.applyfunc(_maybe(lambda e: sp.factor_terms(sp.simplify(e)), simplify))
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -642,7 +661,7 @@ def lagrange_dalembert(
     independent: Any,
     F: Any = None,
     *,
-    simplify: bool = True,
+    simplify: bool | None = None,
 ) -> Reduction:
     r"""The Lagrange–d'Alembert equations for a partition q = (q1, q2) with :math:`A_2` invertible.
 
@@ -659,8 +678,9 @@ def lagrange_dalembert(
     independent : list of Symbols of q (or indices)
         The n − k coordinates q1.
     F : n × 1, optional
-    simplify : bool
-        ``trigsimp``/``cancel`` the (small) matrices B, M_r and b.
+    simplify : bool or None
+        ``trigsimp``/``cancel`` B, M_r, b and F_r: always (True), only entries of at most 40 operations
+        (None, the default; ``trigsimp`` is slow), or never (False).
 
     Raises
     ------
@@ -679,8 +699,7 @@ def lagrange_dalembert(
             f"is singular, det A2 = 0 identically; choose dependent coordinates whose columns of A are independent"
         )
     B = -A2.LUsolve(A1) if k else sp.zeros(0, n)
-    if simplify:
-        B = B.applyfunc(lambda e: sp.cancel(sp.trigsimp(e)))
+    B = B.applyfunc(_maybe(lambda e: sp.cancel(sp.trigsimp(e)), simplify))
     m = n - k
     P = sp.zeros(n, m)
     for a, i in enumerate(ind):
@@ -699,10 +718,8 @@ def lagrange_dalembert(
     Mr = P.T * M * P
     b = P.T * (M * Pdot * sp.Matrix(dq1) + C.xreplace(sub) * dq_sub + N.xreplace(sub))
     Fr = P.T * _forces(F, n).xreplace(sub)
-    if simplify:
-        Mr = Mr.applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
-        b = b.applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
-        Fr = Fr.applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
+    trig = _maybe(lambda e: sp.trigsimp(sp.expand(e)), simplify)
+    Mr, b, Fr = Mr.applyfunc(trig), b.applyfunc(trig), Fr.applyfunc(trig)
     return Reduction(
         q=qs,
         dq=dqs,
