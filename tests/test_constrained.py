@@ -370,6 +370,25 @@ def test_callable_output_shapes_are_checked():
         hd.constrained_accelerations(bad3, [0.0, 0.0], [0.0, 0.0])
 
 
+def test_nan_is_never_silent():
+    pend = hd.systems.planar_pendulum()
+    with pytest.raises(InputError, match="q: expected finite values"):
+        hd.multipliers(pend, [np.nan, -1.0], [0.0, 0.0])
+    with pytest.raises(InputError, match="F: expected finite values"):
+        hd.multipliers(pend, [0.0, -1.0], [0.0, 0.0], F=[np.inf, 0.0])
+    with pytest.raises(InputError, match="M: expected finite values"):
+        hd.solve_constrained([[np.nan]], [[1.0]], [0.0], [0.0])
+    bad = hd.ConstrainedSystem(
+        mass=lambda q: np.eye(1) / q[0],  # singular at q = 0: inf
+        coriolis=lambda q, dq: np.zeros((1, 1)),
+        forces=lambda q, dq: np.zeros(1),
+        constraint=lambda q: np.zeros((0, 1)),
+        constraint_dot=lambda q, dq: np.zeros((0, 1)),
+    )
+    with np.errstate(divide="ignore"), pytest.raises(InputError, match=r"mass\(q\): expected finite values"):
+        hd.constrained_accelerations(bad, [0.0], [0.0])
+
+
 def test_constructor_errors():
     z = lambda *a: np.zeros(1)  # noqa: E731
     with pytest.raises(InputError, match="mass: expected a callable"):

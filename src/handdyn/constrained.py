@@ -51,7 +51,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import FloatArray, as_array
+from ._validation import FloatArray, as_array, check_finite
 from .errors import ConstraintViolationError, InputError, RankDeficientError, ShapeError, SingularConfigurationError
 
 __all__ = [
@@ -256,6 +256,8 @@ def solve_constrained(
     k = Aa.shape[-2]
     r = as_array(rhs, "rhs", (n,))
     c = as_array(Adot_dq, "Adot_dq", (k,))
+    for arr, nm in ((Ma, "M"), (Aa, "A"), (r, "rhs"), (c, "Adot_dq")):
+        check_finite(arr, nm)
     try:
         batch = np.broadcast_shapes(Ma.shape[:-2], Aa.shape[:-2], r.shape[:-1], c.shape[:-1])
     except ValueError as exc:
@@ -384,6 +386,7 @@ class ConstrainedSystem:
 
 def _out(value: Any, name: str, tail: Sequence[int | None], batch: tuple[int, ...]) -> FloatArray:
     a = as_array(value, name, tail)
+    check_finite(a, name)
     full = batch + a.shape[a.ndim - len(tail) :]
     if a.shape == full:
         return a
@@ -400,6 +403,8 @@ def _states(system: Any, q: ArrayLike, dq: ArrayLike, dq_name: str = "dq") -> tu
     if n == 0:
         raise ShapeError("q: expected at least one coordinate, got shape " + str(qa.shape))
     dqa = as_array(dq, dq_name, (n,))
+    check_finite(qa, "q")
+    check_finite(dqa, dq_name)
     try:
         batch = np.broadcast_shapes(qa.shape[:-1], dqa.shape[:-1])
     except ValueError as exc:
@@ -452,6 +457,7 @@ def _forces_arg(F: ArrayLike | None, batch: tuple[int, ...], n: int) -> FloatArr
     if F is None:
         return np.zeros(batch + (n,))
     Fa = as_array(F, "F", (n,))
+    check_finite(Fa, "F")
     try:
         return np.broadcast_to(Fa, np.broadcast_shapes(batch, Fa.shape[:-1]) + (n,))
     except ValueError as exc:

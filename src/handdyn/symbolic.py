@@ -422,9 +422,14 @@ def pfaffian(constraints: Any, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]) 
             A[r, j] = a
         rest = sp.expand(e - sum((A[r, j] * dqs[j] for j in range(len(qs))), sp.Integer(0)))
         if rest != 0 and not is_zero(rest):
+            hint = (
+                " (to give the matrix A(q) itself, pass a nested list or a sympy Matrix with one column per coordinate)"
+                if not e.free_symbols & set(dqs)
+                else ""
+            )
             raise InputError(
                 f"constraints[{r}]: {e} has the term {rest} without velocities; a Pfaffian constraint A(q) dq = 0 "
-                "is homogeneous in dq"
+                f"is homogeneous in dq{hint}"
             )
     if A.free_symbols & set(dqs):  # pragma: no cover - guarded above
         raise InputError("constraints: A depends on dq")
