@@ -235,7 +235,8 @@ def simulate(
     samples : int
     stabilization : {None, "baumgarte", "projection", "baumgarte+projection"}
     baumgarte : (alpha, beta)
-        Gains of :math:`A\ddot q + \dot A\dot q + 2\alpha A\dot q + \beta^2 h = 0`, in 1/s.
+        Gains of :math:`A\ddot q + \dot A\dot q + 2\alpha A\dot q + \beta^2 h = 0`, in 1/s (default (10, 10):
+        residuals decay critically damped with a time constant of 0.1 s; scale them to the system's time scale).
     max_step : float
         Largest step of the adaptive integrator.
     initial_tol : float

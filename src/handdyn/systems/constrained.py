@@ -422,7 +422,12 @@ class FourBar(ConstrainedSystem):
         """
         A = self.constraint(q)
         d1 = _q(dtheta1)
-        rest = -np.linalg.solve(A[..., 1:], (A[..., 0] * d1[..., None])[..., None])[..., 0]
+        try:
+            rest = -np.linalg.solve(A[..., 1:], (A[..., 0] * d1[..., None])[..., None])[..., 0]
+        except np.linalg.LinAlgError as exc:
+            raise SingularConfigurationError(
+                "q: the linkage is at a singular (toggle) configuration, the crank rate does not fix the velocity"
+            ) from exc
         return np.concatenate([np.broadcast_to(d1[..., None], rest.shape[:-1] + (1,)), rest], axis=-1)
 
 
