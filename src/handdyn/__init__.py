@@ -96,7 +96,7 @@ from .constrained import (
     reduced_accelerations,
     solve_constrained,
 )
-from .simulate import SimulationResult, simulate
+from .simulation import SimulationResult, simulate
 
 
 def __getattr__(name: str) -> object:
