@@ -163,8 +163,7 @@ class HandObjectSystem:
         if g_tc is None:
             tc = np.tile(np.eye(4), (k, 1, 1))
         else:
-            tc = np.array([np.asarray(x, dtype=float) for x in g_tc]) if not isinstance(g_tc, np.ndarray) else g_tc
-            tc = as_array(tc, "g_tc", (k, 4, 4), batch=False)
+            tc = as_array(np.asarray(g_tc, dtype=float), "g_tc", (k, 4, 4), batch=False)
             check_se3(tc, "g_tc")
         rows = tuple(_contact_rows(c) for c in cs)
         offs = tuple(int(x) for x in np.concatenate([[0], np.cumsum([len(r) for r in rows])]))
@@ -479,8 +478,8 @@ def _accelerations(hand: HandObjectSystem, gd: GraspDynamics, V: FloatArray, tau
     dV = np.linalg.solve(gd.M_t, F - gd.C_t @ V - gd.N_t)
     ddtheta = gd.X @ dV + gd.dX @ V
     rhs = tau - gd.M_f @ ddtheta - gd.C_f @ gd.dtheta - gd.N_f
-    f = scipy.linalg.lu_solve(gd.lu, rhs, trans=1, check_finite=False)
-    return dV, ddtheta, f
+    f: FloatArray = scipy.linalg.lu_solve(gd.lu, rhs, trans=1, check_finite=False)
+    return np.asarray(dV, dtype=float), ddtheta, f
 
 
 def object_acceleration(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike,
@@ -550,7 +549,9 @@ def constrained_accelerations_full(
     M[:n, :n], M[n:, n:] = M_f, M_o
     A = np.hstack([J_h, -hand.G.T])
     rhs = np.concatenate([tq - C_f @ dt - N_f, -C_o @ V - N_o])
-    acc, lam = solve_constrained(M, A, rhs, dJ_h @ dt)
+    sol = solve_constrained(M, A, rhs, dJ_h @ dt, full_output=True)
+    assert not isinstance(sol, tuple) or len(sol) == 3
+    acc, lam = sol[0], sol[1]
     return acc[:n], acc[n:], lam
 
 
