@@ -84,6 +84,8 @@ from .urdf import chain_from_urdf, hand_from_urdf
 
 
 # --- MLS 6.4 tendons
+from . import tendons
+from .tendons import *
 
 
 # --- MLS 6.2-6.3 hand dynamics

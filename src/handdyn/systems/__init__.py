@@ -12,3 +12,5 @@ from __future__ import annotations
 
 
 # --- MLS 6.4 tendon-driven fingers: handdyn.systems.tendons
+from . import tendons
+from .tendons import *
