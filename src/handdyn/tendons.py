@@ -293,10 +293,14 @@ class TendonNetwork:
         # Probe the callables once at theta = 0 (when it is in the domain): wrong output shapes fail here, early.
         zero = np.zeros(n)
         if domain is None or bool(np.all(domain(zero))):
-            _eval(self, h, zero, (p,), "h(theta)")
-            _eval(self, jacobian, zero, (p, n), "jacobian(theta)")
-            if hessian is not None:
-                _eval(self, hessian, zero, (p, n, n), "hessian(theta)")
+            for fn, tail, what in ((h, (p,), "h"), (jacobian, (p, n), "jacobian"), (hessian, (p, n, n), "hessian")):
+                if fn is not None:
+                    try:
+                        _eval(self, fn, zero, tail, f"{what}(theta)")
+                    except ShapeError:
+                        raise
+                    except InputError:  # not finite at 0 (a singular point of the routing): only shapes matter
+                        pass
 
     # -- builders --------------------------------------------------------------------------------------------------
 
@@ -1103,9 +1107,9 @@ def tendon_force_closure(net: TendonNetwork, theta: ArrayLike | None = None) -> 
     A_eq = np.vstack([np.hstack([Pn, np.zeros((n, 1))]), np.hstack([np.ones((1, p)), np.zeros((1, 1))])])
     b_eq = np.concatenate([np.zeros(n), [float(p)]])
     res = _linprog(c, A_ub=A_ub, b_ub=np.zeros(p), A_eq=A_eq, b_eq=b_eq, bounds=[(0, None)] * p + [(None, 1.0)])
-    if res.status != 0:
+    if res.status not in (0, 2):
         raise SolverError(f"tendon_force_closure: the LP failed: {res.message}")
-    margin = float(-res.fun)
+    margin = float(-res.fun) if res.status == 0 else 0.0  # infeasible: no non-zero f >= 0 with P f = 0
     if margin > 1e-9:
         try:
             fN = _ldp_min_norm(P, np.zeros(n), np.ones(p), np.full(p, np.inf), None)
@@ -1296,7 +1300,7 @@ def _safe_solve(A: FloatArray, b: FloatArray) -> tuple[FloatArray, np.ndarray]:
     bound = np.prod(np.linalg.norm(A, axis=-1), axis=-1)
     ok = np.abs(det) > _SING * bound
     A2 = np.where(ok[..., None, None], A, np.eye(m))
-    x = np.linalg.solve(A2, b[..., None])[..., 0]
+    x = np.asarray(np.linalg.solve(A2, b[..., None])[..., 0], dtype=np.float64)
     return x, ok
 
 
