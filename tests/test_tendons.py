@@ -320,7 +320,7 @@ def test_elastic_equilibrium_of_the_nonlinear_finger(finger):
 
 
 def cvx_margin(P):
-    n, p = P.shape
+    p = P.shape[1]
     Pn = P / np.abs(P).max()
     f, s = cp.Variable(p), cp.Variable()
     prob = cp.Problem(cp.Maximize(s), [Pn @ f == 0, f >= s, cp.sum(f) == p, f >= 0, s <= 1])
