@@ -92,11 +92,13 @@ ThetaFn = Callable[[FloatArray], ArrayLike]
 # (Hadamard's bound) is treated as singular, i.e. that free set does not span the joint torques. _KKT: a bound or a
 # multiplier sign may be violated by _KKT times the force scale of the problem (rounding of a few dozen flops).
 _SING = 1e-12
-_KKT = 1e-9
+_KKT = 1e-11
 # The largest number of active sets a vectorised enumeration tries per block before the generic solver takes over.
 _ENUM_LIMIT = 2048
 # Elements (batch x blocks x candidates x n_b x p_b) one enumeration chunk may allocate.
 _CHUNK = 2_000_000
+# Subnormal inputs (tensions, torques) are flushed to zero: the solvers divide by their scales.
+_TINY = float(np.finfo(np.float64).tiny)
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -1257,10 +1259,11 @@ _METHODS = ("min_norm", "min_max", "internal")
 
 
 def _bounds(f_min: ArrayLike, f_max: ArrayLike | None, p: int) -> tuple[FloatArray, FloatArray]:
+    """(f_min, f_max) as arrays of shape (p,); subnormal bounds are zero (the solvers rescale by them)."""
     if f_max is None and isinstance(f_min, float | int) and not isinstance(f_min, bool):
         if not math.isfinite(f_min) or f_min < 0:
             raise InputError(f"f_min: expected finite minimum tensions >= 0 (tendons only pull), got {f_min!r}")
-        return np.full(p, float(f_min)), np.full(p, np.inf)
+        return np.full(p, float(f_min) if f_min >= _TINY else 0.0), np.full(p, np.inf)
     lo = as_array(f_min, "f_min", ()) if np.ndim(f_min) == 0 else as_array(f_min, "f_min", (p,), batch=False)
     lo = np.broadcast_to(lo, (p,)).astype(np.float64)
     if not np.all(np.isfinite(lo)) or np.any(lo < 0):
@@ -1274,7 +1277,7 @@ def _bounds(f_min: ArrayLike, f_max: ArrayLike | None, p: int) -> tuple[FloatArr
         hi = np.broadcast_to(hi, (p,)).astype(np.float64)
         if np.any(np.isnan(hi)) or np.any(hi < lo):
             raise InputError(f"f_max: expected maximum tensions >= f_min = {lo}, got {f_max!r}")
-    return lo, hi
+    return np.where(lo < _TINY, 0.0, lo), np.where(np.abs(hi) < _TINY, 0.0, hi)
 
 
 def _safe_solve(A: FloatArray, b: FloatArray) -> tuple[FloatArray, np.ndarray]:
@@ -1425,7 +1428,7 @@ def _closed_form(
     a_hi = np.min((hi - f0) / ns, axis=-1)
     alpha = a_lo if kind == "min_max" else np.maximum(a_lo, np.minimum(0.0, a_hi))
     f = f0 + alpha[..., None] * ns
-    scale = 1.0 + np.abs(f).max(axis=-1)
+    scale = np.maximum(np.abs(f).max(axis=-1), lo.max(axis=-1))
     ok = pos & ok0 & ((a_lo - a_hi) * np.max(ns, axis=-1) <= _KKT * scale)
     return f, f.max(axis=-1), ok
 
@@ -1463,7 +1466,7 @@ def _enum_min_norm(
         lam, okA = _safe_solve(A, rhs)
         g = (Pt @ lam[..., None])[..., 0]  # (b, G, C, pb)
         f = cd.F * g + v
-        tol = _KKT * (1.0 + np.abs(f).max(axis=-1, keepdims=True))
+        tol = _KKT * np.maximum(np.abs(f).max(axis=-1, keepdims=True), lo_.max(axis=-1, keepdims=True))
         valid = okA & ((g - lo_) * cd.S1 >= -tol).all(axis=-1)
         if box:
             fin_ = _sl(fin, s)[:, :, None]
@@ -1507,7 +1510,7 @@ def _enum_min_max(
         x, okA = _safe_solve(A, rhs)
         t = x[..., -1]
         f = v + cd.U * t[..., None] + (x[..., None, :-1] @ cd.Fone)[..., 0, :]  # (b, G, C, pb)
-        tol = _KKT * (1.0 + np.abs(f).max(axis=-1))
+        tol = _KKT * np.maximum(np.abs(f).max(axis=-1), lo_.max(axis=-1))
         tl = tol[..., None]
         valid = okA & ((f >= lo_ - tl) & (f <= t[..., None] + tl) & (f <= hi_ + tl)).all(axis=-1)
         tt = np.where(valid, t, np.inf)
@@ -1519,7 +1522,7 @@ def _enum_min_max(
         t_out[s] = tbest[..., 0]
         f_out[s] = fbest[..., 0, :]
         ok_out[s] = np.isfinite(tbest[..., 0])
-        un_out[s] = spread <= 1e-7 * (1.0 + np.abs(fbest[..., 0, :]).max(axis=-1))
+        un_out[s] = spread <= 1e-7 * np.abs(fbest[..., 0, :]).max(axis=-1)
     return t_out, f_out, ok_out, un_out
 
 
@@ -1599,7 +1602,7 @@ def _fast_min_max(
         tb_parts.append((T, tb_g, un))
     done = ok.copy()
     for _T, tb_g, un in tb_parts:
-        crit = tb_g >= t[:, None] - _KKT * (1.0 + np.abs(t[:, None]))
+        crit = tb_g >= t[:, None] - _KKT * np.abs(t[:, None])
         done &= (crit & un).all(axis=-1)
     todo = np.flatnonzero(ok & ~done)
     if todo.size:
@@ -1651,17 +1654,19 @@ def _ldp_min_norm(
     With f = f0 + Z z (f0 = P⁺τ, Z an orthonormal null-space basis) the problem is the least-distance program
     min |z|² s.t. G z ≥ g, which Lawson and Hanson reduce to the NNLS problem min |E u − d|, u ≥ 0, E = [Gᵀ; gᵀ],
     d = (0, …, 0, 1): z = −r_{1:m}/r_{m+1} from the residual r, and r = 0 certifies infeasibility (u ≥ 0 with
-    Gᵀu = 0, gᵀu > 0, Farkas). The result is polished by re-solving the KKT system of its active set."""
+    Gᵀu = 0, gᵀu > 0, Farkas). The problem is first scaled to unit moment arms and unit tensions (NNLS's tests are
+    absolute), and the result polished by re-solving the KKT system of its active set."""
     from scipy.optimize import nnls
 
     n, p = P.shape
-    U, s, Vt = np.linalg.svd(P)
+    sP = float(np.abs(P).max()) or 1.0
+    Pn = P / sP
+    U, s, Vt = np.linalg.svd(Pn)
     smax = float(s[0]) if s.size else 0.0
     rank = int(np.sum(s > 1e-12 * max(n, p) * smax)) if smax > 0 else 0
-    f0 = Vt[:rank].T @ ((U[:, :rank].T @ tau) / s[:rank])
+    f0 = Vt[:rank].T @ ((U[:, :rank].T @ (tau / sP)) / s[:rank])
     resid = tau - P @ f0
-    tscale = float(np.linalg.norm(tau)) + 1e-300
-    if float(np.linalg.norm(resid)) > 1e-9 * tscale:
+    if float(np.linalg.norm(resid)) > 1e-9 * float(np.linalg.norm(tau)):
         d = resid / float(np.linalg.norm(resid))
         raise InfeasibleError(
             f"tendon_tensions: no tensions produce the wanted torque{_where(index)}: P(theta) has rank {rank} < "
@@ -1669,12 +1674,14 @@ def _ldp_min_norm(
             f"d = {np.array2string(d, precision=4)}, which no tension produces",
             direction=d,
         )
+    fin = np.isfinite(hi)
+    sF = max(float(np.abs(f0).max(initial=0.0)), float(lo.max()), float(np.abs(hi[fin]).max(initial=0.0))) or 1.0
+    f0s, los, his = f0 / sF, lo / sF, hi / sF
     Z = Vt[rank:].T  # (p, m)
     m = Z.shape[1]
-    fin = np.isfinite(hi)
     G = np.vstack([Z, -Z[fin]])
-    g = np.concatenate([lo - f0, f0[fin] - hi[fin]])
-    sc = max(1.0, float(np.abs(g).max(initial=0.0)))
+    g = np.concatenate([los - f0s, f0s[fin] - his[fin]])
+    sc = float(np.abs(g).max(initial=0.0)) or 1.0  # unit-size constraint offsets as well
     E = np.vstack([G.T, (g / sc)[None, :]])
     d_ = np.zeros(m + 1)
     d_[m] = 1.0
@@ -1685,12 +1692,12 @@ def _ldp_min_norm(
         # admissible f has y^T P f = w^T f >= sum_i min(w_i lo_i, w_i hi_i) > y^T tau.
         w = u[:p].copy()
         w[fin] -= u[p:]
-        y = np.linalg.lstsq(P.T, w, rcond=None)[0]
+        y = np.linalg.lstsq(Pn.T, w / (float(w.max()) or 1.0), rcond=None)[0]  # u may be huge when barely so
         ny = float(np.linalg.norm(y))
         dvec = -y / ny if ny > 0 else np.zeros(n)
         wn = P.T @ dvec
-        with np.errstate(invalid="ignore"):
-            cmax = float(np.sum(np.where(wn > 0, wn * hi, wn * lo)))
+        wn = np.where(np.abs(wn) > 1e-12 * (float(np.abs(wn).max()) or 1.0), wn, 0.0)
+        cmax = float(np.sum(np.where(wn > 0, wn * np.where(fin, hi, 0.0), wn * lo)))
         bound = "f_min <= f" + (" <= f_max" if fin.any() else "")
         raise InfeasibleError(
             f"tendon_tensions: no tensions with {bound} produce the wanted torque{_where(index)}: every admissible "
@@ -1699,14 +1706,19 @@ def _ldp_min_norm(
             direction=dvec,
         )
     z = -r[:m] / r[m] * sc
-    f = f0 + Z @ z
-    return _polish(P, tau, lo, hi, f)
+    fs = _polish(Pn, tau / sP / sF, los, his, f0s + Z @ z)
+    err = max(float(np.abs(Pn @ fs - tau / sP / sF).max()), float(np.max(los - fs)))
+    if fin.any():
+        err = max(err, float(np.max(fs - his)))
+    if err > 1e-8:  # pragma: no cover - NNLS returned a point that is not admissible
+        raise SolverError(f"tendon_tensions: the least-distance solver lost accuracy{_where(index)} (error {err:.3g})")
+    return fs * sF
 
 
 def _polish(P: FloatArray, tau: FloatArray, lo: FloatArray, hi: FloatArray, f: FloatArray) -> FloatArray:
     """Re-solve the KKT system of the active set of an approximate box-QP solution (exact bounds, P f = τ to
     rounding); keep the input if that set does not give a valid KKT point."""
-    tol = 1e-7 * (1.0 + float(np.abs(f).max()))
+    tol = 1e-7 * float(np.abs(f).max())
     L = np.abs(f - lo) <= tol
     Um = np.abs(f - hi) <= tol
     Fm = ~(L | Um)
@@ -1715,10 +1727,10 @@ def _polish(P: FloatArray, tau: FloatArray, lo: FloatArray, hi: FloatArray, f: F
     try:
         lam = np.linalg.solve(A, tau - P @ v)
     except np.linalg.LinAlgError:
-        return np.clip(f, lo, hi)
+        return f
     g = P.T @ lam
     fp = np.where(Fm, g, v)
-    t2 = _KKT * (1.0 + float(np.abs(fp).max()))
+    t2 = _KKT * float(np.abs(fp).max())
     if (
         np.all(fp >= lo - t2)
         and np.all(fp <= hi + t2)
@@ -1729,8 +1741,10 @@ def _polish(P: FloatArray, tau: FloatArray, lo: FloatArray, hi: FloatArray, f: F
     return f
 
 
-def _lp_max(P: FloatArray, tau: FloatArray, lo: FloatArray, hi: FloatArray, index: tuple[int, ...] | None) -> float:
-    """t* = min max_i f_i s.t. P f = τ, lo ≤ f ≤ hi by HiGHS (one posture)."""
+def _lp_max(
+    P: FloatArray, tau: FloatArray, lo: FloatArray, hi: FloatArray, index: tuple[int, ...] | None
+) -> float | None:
+    """t* = min max_i f_i s.t. P f = τ, lo ≤ f ≤ hi by HiGHS (one posture); None if infeasible."""
     n, p = P.shape
     c = np.zeros(p + 1)
     c[-1] = 1.0
@@ -1744,7 +1758,7 @@ def _lp_max(P: FloatArray, tau: FloatArray, lo: FloatArray, hi: FloatArray, inde
         bounds=bounds,
     )
     if res.status == 2:
-        _ldp_min_norm(P, tau, lo, hi, index)  # raises with the certificate
+        return None
     if res.status != 0:
         raise SolverError(f"tendon_tensions: the min-max LP failed{_where(index)}: {res.message}")
     return _refine_vertex(P, tau, lo, hi, res.x[:p], float(res.x[-1]))
@@ -1754,7 +1768,7 @@ def _refine_vertex(P: FloatArray, tau: FloatArray, lo: FloatArray, hi: FloatArra
     """Recompute t* exactly from the active constraints of the LP solver's vertex (HiGHS stops at its feasibility
     tolerances): f_L = lo, f_H = hi, f_U = t and P f = τ, solved by least squares for (f_F, t); kept only if the
     refined vertex is feasible and no worse."""
-    tol = 1e-6 * (1.0 + abs(t))
+    tol = 1e-6 * abs(t)
     L = np.abs(f - lo) <= tol
     H = ~L & np.isfinite(hi) & (np.abs(f - hi) <= tol)
     U = ~L & ~H & (np.abs(f - t) <= tol)
@@ -1764,11 +1778,11 @@ def _refine_vertex(P: FloatArray, tau: FloatArray, lo: FloatArray, hi: FloatArra
     A = np.hstack([P[:, F], P[:, U].sum(axis=1, keepdims=True)])
     rhs = tau - P[:, L] @ lo[L] - P[:, H] @ hi[H]
     x, *_ = np.linalg.lstsq(A, rhs, rcond=None)
-    if float(np.linalg.norm(A @ x - rhs)) > 1e-10 * (1.0 + float(np.linalg.norm(tau))):
+    if float(np.linalg.norm(A @ x - rhs)) > 1e-10 * float(np.linalg.norm(tau) + np.abs(P).max() * abs(t)):
         return t
     t2 = float(x[-1])
     fF = x[:-1]
-    tl = _KKT * (1 + abs(t2))
+    tl = _KKT * abs(t2)
     ok = bool(np.all(fF >= lo[F] - tl) and np.all(fF <= t2 + tl) and np.all(fF <= hi[F] + tl))
     ok = ok and t2 >= float(lo.max()) - tl
     return t2 if ok and t2 <= t + tol else t
@@ -1781,9 +1795,23 @@ def _one(
     if method == "min_norm":
         return _ldp_min_norm(P, tau, lo, hi, index)
     if method == "min_max":
-        t = _lp_max(P, tau, lo, hi, index)
-        hi2 = np.minimum(hi, t + 1e-12 * max(1.0, abs(t)))
-        return _ldp_min_norm(P, tau, lo, hi2, index)
+        # HiGHS's tolerances are absolute: solve the LP in units of unit moment arms and unit tensions.
+        sP = float(np.abs(P).max()) or 1.0
+        f0 = np.linalg.lstsq(P, tau, rcond=None)[0]
+        fin = np.isfinite(hi)
+        sF = max(float(np.abs(f0).max(initial=0.0)), float(lo.max()), float(hi[fin].max(initial=0.0))) or 1.0
+        t = _lp_max(P / sP, tau / sP / sF, lo / sF, hi / sF, index)
+        if t is None:
+            _ldp_min_norm(P, tau, lo, hi, index)  # raises with the certificate
+            raise SolverError(f"tendon_tensions: HiGHS found the min-max LP infeasible, NNLS did not{_where(index)}")
+        # The tie-break QP on the box [f_min, t*], which is tight (a single point when the LP optimum is unique):
+        # NNLS may fail on it at the first slack.
+        for slack in (1e-12, 1e-10, 1e-8):
+            try:
+                return _ldp_min_norm(P, tau, lo, np.minimum(hi, (t + slack * max(1.0, t)) * sF), index)
+            except (InfeasibleError, SolverError):
+                continue
+        return _ldp_min_norm(P, tau, lo, np.minimum(hi, (t + 1e-6 * max(1.0, t)) * sF), index)
     n, p = P.shape
     try:
         fN = _ldp_min_norm(P, np.zeros(n), np.ones(p), np.full(p, np.inf), index)
@@ -1799,7 +1827,7 @@ def _one(
         _ldp_min_norm(P, tau, lo, hi, index)
     alpha = float(np.max((lo - f0) / fN))
     f = f0 + alpha * fN
-    if np.any(f > hi + _KKT * (1 + float(np.abs(f).max()))):
+    if np.any(f > hi + _KKT * float(np.abs(f).max())):
         _ldp_min_norm(P, tau, lo, hi, index)  # raises if no tensions exist at all
         raise InfeasibleError(
             f"tendon_tensions: the P+ tau + alpha f_N form exceeds f_max{_where(index)} (the smallest alpha "
@@ -1835,11 +1863,12 @@ def _distribute(
         fN_s = np.where(ok1[:, None], fN, 1.0)
         alpha = np.max((lo - f0) / fN_s, axis=-1)
         f = f0 + alpha[:, None] * fN_s
-        ok = ok1 & ok2 & np.all(f <= hi + _KKT * (1.0 + np.abs(f).max(axis=-1, keepdims=True)), axis=-1)
+        ok = ok1 & ok2 & np.all(f <= hi + _KKT * np.abs(f).max(axis=-1, keepdims=True), axis=-1)
     for b in np.flatnonzero(~ok):
         index = tuple(int(i) for i in np.unravel_index(b, batch)) if batch else None
         f[b] = _one(Pb[b if Pb.shape[0] > 1 else 0], tb[b], lo, hi, method, index)
-    return f
+    # The solvers accept bounds violated by rounding (a relative 1e-11 at most); clip, so that f >= f_min exactly.
+    return np.clip(f, lo, hi, out=f)
 
 
 def tendon_tensions(
@@ -1917,6 +1946,7 @@ def tendon_tensions(
     t = _need_theta(net, theta)
     tq = as_array(tau, "tau", (n,))
     check_finite(tq, "tau")
+    tq = np.where(np.abs(tq) < _TINY, 0.0, tq)  # subnormal torques are zero (the solvers rescale by them)
     lo, hi = _bounds(f_min, f_max, p)
     tbatch = () if t is None else t.shape[:-1]
     try:
@@ -2004,7 +2034,7 @@ def elastic_extensions(
     f1 = k * (e1 + h0 - hb)
     alpha = np.max((lo - f1) / fN, axis=-1)
     f = f1 + alpha[:, None] * fN
-    bad = np.any(f > hi + _KKT * (1.0 + np.abs(f).max(axis=-1, keepdims=True)), axis=-1)
+    bad = np.any(f > hi + _KKT * np.abs(f).max(axis=-1, keepdims=True), axis=-1)
     if bad.any():
         b = int(np.flatnonzero(bad)[0])
         index = tuple(int(i) for i in np.unravel_index(b, batch)) if batch else None
