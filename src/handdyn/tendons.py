@@ -117,6 +117,7 @@ class _Group(NamedTuple):
     P: np.ndarray | None = None
     nv: np.ndarray | None = None
     pinv: np.ndarray | None = None
+    full: bool = False  # a single block holding every joint and tendon in order: no gathers needed
 
 
 def _constant_groups(groups: tuple[_Group, ...], P: FloatArray) -> tuple[_Group, ...]:
@@ -131,7 +132,7 @@ def _constant_groups(groups: tuple[_Group, ...], P: FloatArray) -> tuple[_Group,
         if pb == nb + 1:
             nv = _readonly(_null_vector(Pg))
             pinv = _readonly(np.linalg.pinv(Pg))
-        out.append(_Group(g.joints, g.tendons, Pg, nv, pinv))
+        out.append(_Group(g.joints, g.tendons, Pg, nv, pinv, g.full))
     return tuple(out)
 
 
@@ -160,8 +161,13 @@ def _groups_of(pattern: np.ndarray) -> tuple[_Group, ...]:
         Ts.append(sorted(T))
     groups = []
     for (nb, pb), (Js, Ts) in sorted(by_shape.items()):
+        full = len(Js) == 1 and nb == n and pb == p
         groups.append(
-            _Group(np.array(Js, dtype=np.intp).reshape(len(Js), nb), np.array(Ts, dtype=np.intp).reshape(len(Ts), pb))
+            _Group(
+                np.array(Js, dtype=np.intp).reshape(len(Js), nb),
+                np.array(Ts, dtype=np.intp).reshape(len(Ts), pb),
+                full=full,
+            )
         )
     return tuple(groups)
 
@@ -453,7 +459,14 @@ class TendonNetwork:
             if cond is sp.false:
                 raise InputError(f"domain: {rels} is empty")
             dom_text = " and ".join(str(r) for r in rels)
-            if cond is not sp.true:
+            box = _box_domain(rels, th)
+            if box is not None:
+                b_lo, b_hi = box
+
+                def dom_fn(t: FloatArray) -> np.ndarray:
+                    return ((t >= b_lo) & (t <= b_hi)).all(axis=-1)
+
+            elif cond is not sp.true:
                 f_dom = sp.lambdify(th, cond, modules="numpy")
 
                 def dom_fn(t: FloatArray) -> np.ndarray:
@@ -494,18 +507,52 @@ class TendonNetwork:
         return f"TendonNetwork({self.name!r}, n_joints={self.n_joints}, n_tendons={self.n_tendons}, {kind}{el})"
 
 
-def _lambdify(th: tuple[Any, ...], exprs: list[Any], tail: tuple[int, ...]) -> ThetaFn:
+def _box_domain(rels: list[Any], th: tuple[Any, ...]) -> tuple[FloatArray, FloatArray] | None:
+    """Bounds lo <= theta <= hi when every relation is a bound on one joint variable (theta_j >= c, c < theta_j,
+    ...), else None. A strict bound c < theta is the bound nextafter(c, +inf) <= theta, exactly."""
     import sympy as sp
 
-    f = sp.lambdify(th, exprs, modules="numpy", cse=True)
+    lo, hi = np.full(len(th), -np.inf), np.full(len(th), np.inf)
+    for r in rels:
+        if not isinstance(r, sp.core.relational.Relational) or isinstance(r, sp.Eq | sp.Ne):
+            return None
+        lhs, rhs, op = r.lhs, r.rhs, r.rel_op
+        if lhs in th and rhs.is_number:
+            sym, c, upper = lhs, float(rhs), op in ("<", "<=")
+        elif rhs in th and lhs.is_number:
+            sym, c, upper = rhs, float(lhs), op in (">", ">=")
+        else:
+            return None
+        j = th.index(sym)
+        if upper:
+            hi[j] = min(hi[j], np.nextafter(c, -np.inf) if op in ("<", ">") else c)
+        else:
+            lo[j] = max(lo[j], np.nextafter(c, np.inf) if op in ("<", ">") else c)
+    return lo, hi
+
+
+def _lambdify(th: tuple[Any, ...], exprs: list[Any], tail: tuple[int, ...]) -> ThetaFn:
+    """A NumPy function of theta (..., n) -> (..., *tail) from a flat list of expressions; structurally zero
+    entries (most of a Hessian) are not evaluated, constant entries are filled in without a call."""
+    import sympy as sp
+
     n = len(th)
+    var = [k for k, e in enumerate(exprs) if e.free_symbols]
+    const = np.array([0.0 if e.free_symbols else float(e) for e in exprs])
+    f = sp.lambdify(th, [exprs[k] for k in var], modules="numpy", cse=True) if var else None
+    var_idx = np.array(var, dtype=np.intp)
 
     def fn(t: FloatArray) -> FloatArray:
-        vals = f(*(t[..., j] for j in range(n)))
         shape = t.shape[:-1]
         out = np.empty(shape + (len(exprs),))
-        for k, v in enumerate(vals):
-            out[..., k] = v
+        out[...] = const
+        if f is not None:
+            vals = f(*(t[..., j] for j in range(n)))
+            if len(var) <= 16:
+                for k, v in zip(var, vals):
+                    out[..., k] = v
+            else:
+                out[..., var_idx] = np.stack(np.broadcast_arrays(*vals, t[..., 0]), axis=-1)[..., :-1]
         return out.reshape(shape + tail)
 
     return fn
@@ -566,8 +613,9 @@ def _theta(net: TendonNetwork, theta: ArrayLike, name: str = "theta") -> FloatAr
     t = as_array(theta, name, (net.n_joints,))
     check_finite(t, name)
     if net.domain_fn is not None:
-        ok = np.broadcast_to(np.asarray(net.domain_fn(t), dtype=bool), t.shape[:-1])
+        ok = np.asarray(net.domain_fn(t), dtype=bool)
         if not ok.all():
+            ok = np.broadcast_to(ok, t.shape[:-1])
             idx = tuple(int(i) for i in np.argwhere(~ok)[0])
             where = f" at batch index {idx}" if idx else ""
             raise InputError(
@@ -1280,8 +1328,11 @@ def _bounds(f_min: ArrayLike, f_max: ArrayLike | None, p: int) -> tuple[FloatArr
     return np.where(lo < _TINY, 0.0, lo), np.where(np.abs(hi) < _TINY, 0.0, hi)
 
 
-def _safe_solve(A: FloatArray, b: FloatArray) -> tuple[FloatArray, np.ndarray]:
-    """Batched solve of A x = b, (..., m, m) and (..., m); ``ok`` is False where A is numerically singular."""
+def _safe_solve(A: FloatArray, b: FloatArray, gram: bool = False) -> tuple[FloatArray, np.ndarray]:
+    """Batched solve of A x = b, (..., m, m) and (..., m); ``ok`` is False where A is numerically singular.
+
+    Singular means |det A| below _SING times Hadamard's bound (the product of the row norms; for a Gram matrix,
+    ``gram=True``, the product of the diagonal, a tighter bound that is cheaper to compute)."""
     m = A.shape[-1]
     if m == 0:
         return np.zeros(b.shape), np.ones(b.shape[:-1], dtype=bool)
@@ -1292,8 +1343,7 @@ def _safe_solve(A: FloatArray, b: FloatArray) -> tuple[FloatArray, np.ndarray]:
     if m == 2:  # Cramer's rule: much cheaper than a batched LAPACK call for 2x2 systems
         a, bb, c, d = A[..., 0, 0], A[..., 0, 1], A[..., 1, 0], A[..., 1, 1]
         det = a * d - bb * c
-        bound = np.sqrt((a * a + bb * bb) * (c * c + d * d))
-        ok = np.abs(det) > _SING * bound
+        ok = np.abs(det) > _SING * (a * d if gram else np.sqrt((a * a + bb * bb) * (c * c + d * d)))
         inv = 1.0 / np.where(ok, det, 1.0)
         x2: FloatArray = np.empty(np.broadcast_shapes(A.shape[:-1], b.shape))
         x2[..., 0] = (d * b[..., 0] - bb * b[..., 1]) * inv
@@ -1303,7 +1353,9 @@ def _safe_solve(A: FloatArray, b: FloatArray) -> tuple[FloatArray, np.ndarray]:
     bound = np.prod(np.linalg.norm(A, axis=-1), axis=-1)
     ok = np.abs(det) > _SING * bound
     A2 = np.where(ok[..., None, None], A, np.eye(m))
-    x = np.asarray(np.linalg.solve(A2, b[..., None])[..., 0], dtype=np.float64)
+    shape = np.broadcast_shapes(A2.shape[:-1], b.shape)
+    A2 = np.broadcast_to(A2, shape + (m,))
+    x = np.asarray(np.linalg.solve(A2, np.broadcast_to(b, shape)[..., None])[..., 0], dtype=np.float64)
     return x, ok
 
 
@@ -1339,11 +1391,9 @@ def _n_lp(nb: int, pb: int) -> int:
 
 
 class _LPCands(NamedTuple):
-    Fi: np.ndarray  # (C, n_b - 1) indices of the free tendons
-    Fone: np.ndarray  # (C, n_b - 1, p_b) their one-hot rows
-    U: np.ndarray  # (C, p_b) float: at the maximum t
+    Sel: np.ndarray  # (C, p_b, n_b): P @ Sel = [P_F | P_U 1], the vertex system's matrix
+    SelT: np.ndarray  # (C, n_b, p_b): (f_F, t) @ SelT puts f_F and t in their tendons' places
     L: np.ndarray  # (C, p_b) float: at the lower bound
-    Ub: np.ndarray  # bool U
 
 
 @lru_cache(maxsize=64)
@@ -1359,13 +1409,13 @@ def _lp_candidates(nb: int, pb: int) -> _LPCands:
                 U[i] = bool(bits >> q & 1)
             F_rows.append(F)
             U_rows.append(U)
-    Fi = np.array(F_rows, dtype=np.intp).reshape(len(F_rows), nb - 1)
-    Ub = np.array(U_rows, dtype=bool)
-    Fone = np.zeros((len(F_rows), nb - 1, pb))
-    for c in range(len(F_rows)):
-        Fone[c, np.arange(nb - 1), Fi[c]] = 1.0
-    Fm = Fone.sum(axis=1) > 0
-    out = _LPCands(Fi, Fone, Ub.astype(float), (~Ub & ~Fm).astype(float), Ub)
+    C = len(F_rows)
+    Sel = np.zeros((C, pb, nb))
+    for c in range(C):
+        Sel[c, list(F_rows[c]), np.arange(nb - 1)] = 1.0
+        Sel[c, :, nb - 1] = U_rows[c]
+    L = (Sel.sum(axis=2) == 0).astype(float)
+    out = _LPCands(Sel, np.ascontiguousarray(np.swapaxes(Sel, 1, 2)), L)
     for a in out:
         a.setflags(write=False)
     return out
@@ -1397,7 +1447,7 @@ def _null_vector(Pg: FloatArray) -> FloatArray:
 def _pinv_apply(Pg: FloatArray, tg: FloatArray) -> tuple[FloatArray, np.ndarray]:
     """P⁺τ = Pᵀ(PPᵀ)⁻¹τ for full-row-rank blocks, batched; ``ok`` False where P loses rank."""
     A = Pg @ np.swapaxes(Pg, -1, -2)
-    lam, ok = _safe_solve(A, np.broadcast_to(tg, np.broadcast_shapes(tg.shape, A.shape[:-1])))
+    lam, ok = _safe_solve(A, tg, gram=True)
     return (np.swapaxes(Pg, -1, -2) @ lam[..., None])[..., 0], ok
 
 
@@ -1417,20 +1467,71 @@ def _closed_form(
     block maximum t and ``ok`` (False where n is not strictly positive or the interval is empty)."""
     if nv is None:
         nv = _null_vector(Pg)
-    big = np.abs(nv).max(axis=-1)
-    pos = (nv > 1e-12 * big[..., None]).all(axis=-1) & (big > 0)
+    big = _lastmax(np.abs(nv))
+    pos = _lastall(nv > 1e-12 * big[..., None]) & (big > 0)
     if pinv is None:
         f0, ok0 = _pinv_apply(Pg, tg)
     else:
         f0, ok0 = (pinv @ tg[..., None])[..., 0], pos
     ns = np.where(pos[..., None], nv, 1.0)
-    a_lo = np.max((lo - f0) / ns, axis=-1)
-    a_hi = np.min((hi - f0) / ns, axis=-1)
-    alpha = a_lo if kind == "min_max" else np.maximum(a_lo, np.minimum(0.0, a_hi))
+    a_lo = _lastmax((lo - f0) / ns)
+    alpha = a_lo
+    a_hi = None
+    if np.isfinite(hi).any():
+        a_hi = _lastmin((hi - f0) / ns)
+        if kind != "min_max":
+            alpha = np.maximum(a_lo, np.minimum(0.0, a_hi))
+    elif kind != "min_max":
+        alpha = np.maximum(a_lo, 0.0)  # (a_lo >= 0 anyway when lo >= 0: P+ tau is orthogonal to n > 0)
     f = f0 + alpha[..., None] * ns
-    scale = np.maximum(np.abs(f).max(axis=-1), lo.max(axis=-1))
-    ok = pos & ok0 & ((a_lo - a_hi) * np.max(ns, axis=-1) <= _KKT * scale)
-    return f, f.max(axis=-1), ok
+    fmax = _lastmax(f)
+    ok = pos & ok0
+    if a_hi is not None:
+        scale = np.maximum(_lastmax(np.abs(f)), _lastmax(lo))
+        ok = ok & ((a_lo - a_hi) * _lastmax(ns) <= _KKT * scale)
+    return f, fmax, ok
+
+
+_SHORT_AXIS_MIN_SIZE = 4096
+
+
+def _lastmax(x: np.ndarray) -> np.ndarray:
+    """x.max(axis=-1), as a chain of elementwise maxima when the last axis is short and the array large (a
+    reduction over a short last axis of a large batch is several times slower; for small arrays the chain's
+    extra calls cost more)."""
+    if 1 <= x.shape[-1] <= 8 and x.size >= _SHORT_AXIS_MIN_SIZE:
+        out = x[..., 0]
+        for i in range(1, x.shape[-1]):
+            out = np.maximum(out, x[..., i])
+        return out
+    return x.max(axis=-1)
+
+
+def _lastmin(x: np.ndarray) -> np.ndarray:
+    if 1 <= x.shape[-1] <= 8 and x.size >= _SHORT_AXIS_MIN_SIZE:
+        out = x[..., 0]
+        for i in range(1, x.shape[-1]):
+            out = np.minimum(out, x[..., i])
+        return out
+    return x.min(axis=-1)
+
+
+def _lastsum(x: np.ndarray) -> np.ndarray:
+    if 1 <= x.shape[-1] <= 8 and x.size >= _SHORT_AXIS_MIN_SIZE:
+        out = x[..., 0]
+        for i in range(1, x.shape[-1]):
+            out = out + x[..., i]
+        return out
+    return x.sum(axis=-1)
+
+
+def _lastall(x: np.ndarray) -> np.ndarray:
+    if 1 <= x.shape[-1] <= 8 and x.size >= _SHORT_AXIS_MIN_SIZE:
+        out = x[..., 0]
+        for i in range(1, x.shape[-1]):
+            out = out & x[..., i]
+        return out
+    return x.all(axis=-1)
 
 
 def _enum_min_norm(
@@ -1463,19 +1564,20 @@ def _enum_min_norm(
             hs_ = _sl(hs, s)[:, :, None]
             v = v + cd.U * hs_
         rhs = _sl(tg, s)[:, :, None] - (P_ @ v[..., None])[..., 0]
-        lam, okA = _safe_solve(A, rhs)
+        lam, okA = _safe_solve(A, rhs, gram=True)
         g = (Pt @ lam[..., None])[..., 0]  # (b, G, C, pb)
         f = cd.F * g + v
-        tol = _KKT * np.maximum(np.abs(f).max(axis=-1, keepdims=True), lo_.max(axis=-1, keepdims=True))
-        valid = okA & ((g - lo_) * cd.S1 >= -tol).all(axis=-1)
+        tol = _KKT * np.maximum(_lastmax(np.abs(f)), _lastmax(lo_))[..., None]
+        valid = okA & _lastall((g - lo_) * cd.S1 >= -tol)
         if box:
             fin_ = _sl(fin, s)[:, :, None]
-            valid &= (((hs_ - g) * cd.S2 >= -tol) | ~fin_).all(axis=-1)
-            valid &= ~(cd.Ub & ~fin_).any(axis=-1)
-        obj = np.where(valid, (f * f).sum(axis=-1), np.inf)
-        kbest = np.argmin(obj, axis=-1)
-        f_out[s] = np.take_along_axis(f, kbest[..., None, None], axis=-2)[..., 0, :]
-        ok_out[s] = np.take_along_axis(valid, kbest[..., None], axis=-1)[..., 0]
+            valid &= _lastall(((hs_ - g) * cd.S2 >= -tol) | ~fin_)
+            valid &= _lastall(~cd.Ub | fin_)
+        obj = np.where(valid, _lastsum(f * f), np.inf)
+        k = obj.argmin(axis=-1)
+        ib, ig = np.arange(obj.shape[0])[:, None], np.arange(G)[None, :]
+        f_out[s] = f[ib, ig, k]
+        ok_out[s] = valid[ib, ig, k]
     return f_out, ok_out
 
 
@@ -1487,42 +1589,60 @@ def _enum_min_max(
     A vertex has n_b − 1 free tendons, a non-empty set U at the maximum t and the rest at their lower bounds:
     [P_F | P_U 1](f_F, t) = τ − P_L lo, feasible iff lo_F ≤ f_F ≤ min(t, hi_F), t ≥ max lo and t ≤ hi_U. The
     polyhedron is pointed and the objective bounded below, so the optimum is the smallest feasible vertex t.
-    Returns the optimal t, the tensions f at an optimal vertex, ``ok``, and ``unique``: whether every optimal
-    vertex has the same f (then the optimal face is that point, and no tie-break is needed)."""
+    Returns the optimal t, tensions f, ``ok``, and ``resolved``: whether the optimal face (the convex hull of the
+    optimal vertices) is a point or an edge, in which case f is its minimum-norm point (the tie-break, in closed
+    form); otherwise f is an optimal vertex and the tie-break QP remains to be solved."""
     nb, pb = Pg.shape[-2:]
     cd = _lp_candidates(nb, pb)
     B = max(Pg.shape[0], tg.shape[0], lo.shape[0], hi.shape[0])
     G = tg.shape[1]
-    C = cd.Fi.shape[0]
+    C = cd.Sel.shape[0]
     t_out = np.empty((B, G))
     f_out = np.empty((B, G, pb))
     ok_out = np.empty((B, G), dtype=bool)
     un_out = np.empty((B, G), dtype=bool)
+    box = bool(np.isfinite(hi).any())
     for s in _chunks(B, G * C * nb * pb):
-        P_ = _sl(Pg, s)  # (b, G, nb, pb)
+        P_ = _sl(Pg, s)[:, :, None]  # (b, G, 1, nb, pb)
         lo_ = _sl(lo, s)[:, :, None]  # (b, G, 1, pb)
-        hi_ = _sl(hi, s)[:, :, None]
-        cols = np.moveaxis(P_[..., cd.Fi], -2, -3)  # (b, G, C, nb, nb-1)
-        ucol = np.swapaxes(P_ @ cd.U.T, -1, -2)  # (b, G, C, nb)
-        A = np.concatenate([cols, ucol[..., None]], axis=-1)
+        A = P_ @ cd.Sel  # (b, G, C, nb, nb)
         v = cd.L * lo_  # (b, G, C, pb)
-        rhs = _sl(tg, s)[:, :, None] - (P_[:, :, None] @ v[..., None])[..., 0]
+        rhs = _sl(tg, s)[:, :, None] - (P_ @ v[..., None])[..., 0]
         x, okA = _safe_solve(A, rhs)
         t = x[..., -1]
-        f = v + cd.U * t[..., None] + (x[..., None, :-1] @ cd.Fone)[..., 0, :]  # (b, G, C, pb)
-        tol = _KKT * np.maximum(np.abs(f).max(axis=-1), lo_.max(axis=-1))
+        f = v + (x[..., None, :] @ cd.SelT)[..., 0, :]  # (b, G, C, pb)
+        tol = _KKT * np.maximum(_lastmax(np.abs(f)), _lastmax(lo_))
         tl = tol[..., None]
-        valid = okA & ((f >= lo_ - tl) & (f <= t[..., None] + tl) & (f <= hi_ + tl)).all(axis=-1)
+        good = (f >= lo_ - tl) & (f <= t[..., None] + tl)
+        if box:
+            good &= f <= _sl(hi, s)[:, :, None] + tl
+        valid = okA & _lastall(good)
         tt = np.where(valid, t, np.inf)
-        k = np.argmin(tt, axis=-1)
-        tbest = np.take_along_axis(tt, k[..., None], axis=-1)  # (b, G, 1)
-        fbest = np.take_along_axis(f, k[..., None, None], axis=-2)  # (b, G, 1, pb)
-        opt = valid & (tt <= tbest + tol)
-        spread = np.where(opt, np.abs(f - fbest).max(axis=-1), 0.0).max(axis=-1)
-        t_out[s] = tbest[..., 0]
-        f_out[s] = fbest[..., 0, :]
-        ok_out[s] = np.isfinite(tbest[..., 0])
-        un_out[s] = spread <= 1e-7 * np.abs(fbest[..., 0, :]).max(axis=-1)
+        k = tt.argmin(axis=-1)
+        ib, ig = np.arange(tt.shape[0])[:, None], np.arange(G)[None, :]
+        tbest = tt[ib, ig, k]  # (b, G)
+        fbest = f[ib, ig, k]  # (b, G, pb)
+        opt = valid & (tt <= (tbest + tol[ib, ig, k])[..., None])
+        # The optimal face is the convex hull of the optimal vertices. If they all lie on the segment from fbest
+        # to the farthest of them, the face is that point or edge, and its minimum-norm point is on the segment.
+        dist = np.where(opt, _lastmax(np.abs(f - fbest[:, :, None])), -1.0)  # (b, G, C)
+        far = dist.argmax(axis=-1)
+        scale = 1e-7 * _lastmax(np.abs(fbest))
+        t_out[s] = tbest
+        ok_out[s] = tbest < np.inf
+        if (dist[ib, ig, far] <= scale).all():  # every optimal vertex is the same point: no tie to break
+            f_out[s] = fbest
+            un_out[s] = True
+            continue
+        d = f[ib, ig, far] - fbest  # (b, G, pb)
+        dd = _lastsum(d * d)
+        dd_s = np.where(dd > 0, dd, 1.0)
+        lam_c = _lastsum((f - fbest[:, :, None]) * d[:, :, None]) / dd_s[..., None]  # (b, G, C)
+        off = _lastmax(np.abs(f - fbest[:, :, None] - lam_c[..., None] * d[:, :, None]))
+        on_seg = np.where(opt, off <= scale[..., None], True).all(axis=-1)
+        lam = np.clip(-_lastsum(fbest * d) / dd_s, 0.0, 1.0)
+        f_out[s] = fbest + lam[..., None] * d
+        un_out[s] = on_seg
     return t_out, f_out, ok_out, un_out
 
 
@@ -1538,15 +1658,19 @@ def _fast_min_norm(
         J, T = grp.joints, grp.tendons
         G, nb = J.shape
         pb = T.shape[1]
-        lo_g, hi_g = lo[:, T], hi[:, T]
-        if nb == 0:
-            f[:, T] = np.broadcast_to(lo_g, (B, G, pb))  # a tendon on no joint: as slack as allowed
-            continue
-        tg = tb[:, J]
-        if pb == 0:
-            ok &= (tg == 0).all(axis=(-1, -2))  # a joint no tendon acts on
-            continue
-        Pg = grp.P if grp.P is not None else Pb[:, J[:, :, None], T[:, None, :]]
+        if grp.full:  # views instead of gathers
+            lo_g, hi_g, tg = lo[:, None], hi[:, None], tb[:, None]
+            Pg = grp.P if grp.P is not None else Pb[:, None]
+        else:
+            lo_g, hi_g = lo[:, T], hi[:, T]
+            if nb == 0:
+                f[:, T] = np.broadcast_to(lo_g, (B, G, pb))  # a tendon on no joint: as slack as allowed
+                continue
+            tg = tb[:, J]
+            if pb == 0:
+                ok &= (tg == 0).all(axis=(-1, -2))  # a joint no tendon acts on
+                continue
+            Pg = grp.P if grp.P is not None else Pb[:, J[:, :, None], T[:, None, :]]
         box = bool(np.isfinite(hi_g).any())
         if pb == nb + 1:
             fg, _, okg = _closed_form(Pg, tg, lo_g, hi_g, "min_norm", grp.nv, grp.pinv)
@@ -1554,8 +1678,12 @@ def _fast_min_norm(
             fg, okg = _enum_min_norm(Pg, tg, lo_g, hi_g, box)
         else:
             fg, okg = np.full((B, G, pb), np.nan), np.zeros((B, G), dtype=bool)
-        f[:, T] = fg
-        ok &= okg.all(axis=-1)
+        if grp.full:
+            f[:] = fg[:, 0]
+            ok &= okg[:, 0]
+        else:
+            f[:, T] = fg
+            ok &= okg.all(axis=-1)
     return f, ok
 
 
@@ -1565,8 +1693,8 @@ def _fast_min_max(
     """Blockwise min-max tensions, ties broken by the minimum norm. Returns f (B, p) and ok (B,).
 
     Stage 1: t* = max over blocks of each block's min-max value. Stage 2: the minimum-norm tensions with
-    lo ≤ f ≤ min(hi, t*), skipped (per posture) when every block is critical (its value is t*) and its optimal
-    vertex unique: the LP optimum is then that single point."""
+    lo ≤ f ≤ min(hi, t*), skipped (per posture) when every block is critical (its value is t*) and its optimal face
+    a point or an edge, whose minimum-norm point stage 1 already gives."""
     B = max(Pb.shape[0], tb.shape[0], lo.shape[0], hi.shape[0])
     p = net.n_tendons
     t = np.full(B, -np.inf)
@@ -1577,17 +1705,21 @@ def _fast_min_max(
         J, T = grp.joints, grp.tendons
         G, nb = J.shape
         pb = T.shape[1]
-        lo_g, hi_g = lo[:, T], hi[:, T]
-        if nb == 0:
-            f[:, T] = np.broadcast_to(lo_g, (B, G, pb))
-            t = np.maximum(t, lo_g.max(axis=(-1, -2)))
-            tb_parts.append((T, np.broadcast_to(lo_g.max(axis=-1), (B, G)), np.ones((B, G), dtype=bool)))
-            continue
-        tg = tb[:, J]
-        if pb == 0:
-            ok &= (tg == 0).all(axis=(-1, -2))
-            continue
-        Pg = grp.P if grp.P is not None else Pb[:, J[:, :, None], T[:, None, :]]
+        if grp.full:
+            lo_g, hi_g, tg = lo[:, None], hi[:, None], tb[:, None]
+            Pg = grp.P if grp.P is not None else Pb[:, None]
+        else:
+            lo_g, hi_g = lo[:, T], hi[:, T]
+            if nb == 0:
+                f[:, T] = np.broadcast_to(lo_g, (B, G, pb))
+                t = np.maximum(t, lo_g.max(axis=(-1, -2)))
+                tb_parts.append((T, np.broadcast_to(lo_g.max(axis=-1), (B, G)), np.ones((B, G), dtype=bool)))
+                continue
+            tg = tb[:, J]
+            if pb == 0:
+                ok &= (tg == 0).all(axis=(-1, -2))
+                continue
+            Pg = grp.P if grp.P is not None else Pb[:, J[:, :, None], T[:, None, :]]
         if pb == nb + 1:
             fg, tb_g, okg = _closed_form(Pg, tg, lo_g, hi_g, "min_max", grp.nv, grp.pinv)
             un = np.ones(okg.shape, dtype=bool)
@@ -1596,7 +1728,10 @@ def _fast_min_max(
         else:
             tb_g, fg = np.full((B, G), np.nan), np.full((B, G, pb), np.nan)
             okg, un = np.zeros((B, G), dtype=bool), np.zeros((B, G), dtype=bool)
-        f[:, T] = fg
+        if grp.full:
+            f[:] = fg[:, 0]
+        else:
+            f[:, T] = fg
         t = np.maximum(t, np.where(okg, tb_g, -np.inf).max(axis=-1))
         ok &= okg.all(axis=-1)
         tb_parts.append((T, tb_g, un))
@@ -1945,8 +2080,11 @@ def tendon_tensions(
     n, p = net.n_joints, net.n_tendons
     t = _need_theta(net, theta)
     tq = as_array(tau, "tau", (n,))
-    check_finite(tq, "tau")
-    tq = np.where(np.abs(tq) < _TINY, 0.0, tq)  # subnormal torques are zero (the solvers rescale by them)
+    atq = np.abs(tq)
+    if not (atq <= np.inf).all():
+        raise InputError("tau: expected finite values, got NaN or inf")
+    if (atq < _TINY).any():
+        tq = np.where(atq < _TINY, 0.0, tq)  # subnormal torques are zero (the solvers rescale by them)
     lo, hi = _bounds(f_min, f_max, p)
     tbatch = () if t is None else t.shape[:-1]
     try:
