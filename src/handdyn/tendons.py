@@ -464,7 +464,7 @@ class TendonNetwork:
                 b_lo, b_hi = box
 
                 def dom_fn(t: FloatArray) -> np.ndarray:
-                    return ((t >= b_lo) & (t <= b_hi)).all(axis=-1)
+                    return np.asarray(((t >= b_lo) & (t <= b_hi)).all(axis=-1))
 
             elif cond is not sp.true:
                 f_dom = sp.lambdify(th, cond, modules="numpy")
@@ -1531,7 +1531,7 @@ def _lastall(x: np.ndarray) -> np.ndarray:
         for i in range(1, x.shape[-1]):
             out = out & x[..., i]
         return out
-    return x.all(axis=-1)
+    return np.asarray(x.all(axis=-1))
 
 
 def _enum_min_norm(

@@ -36,6 +36,7 @@ def run(out: TextIO) -> bool:
     check(np.abs(P - printed).max() < 1e-15, "P equals the printed matrix of MLS 6.4.1")
 
     fc = hd.tendon_force_closure(net, th)
+    assert fc.internal_tension is not None
     print(f"\nforce closure: {fc.is_force_closure} ({fc.configuration}); rank P = {fc.rank}", file=out)
     print(f"  internal tension f_N (min-norm with f_N >= 1): {fc.internal_tension}", file=out)
     print(f"  P f_N = {P @ fc.internal_tension}  (LP margin {fc.margin:.4f})", file=out)
