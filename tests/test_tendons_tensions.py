@@ -125,16 +125,21 @@ def test_fast_paths_equal_the_generic_solvers(rng, finger, method):
 
 
 def test_one_dimensional_null_space_closed_forms_agree(rng):
-    """N+1: f = P+ tau + alpha n with n > 0; min_max and internal both take the smallest alpha (componentwise
-    smallest tensions, one tendon at f_min), min_norm takes max(alpha, 0)."""
+    """N+1: f = P+ tau + alpha n with n > 0; all three methods take the smallest alpha meeting f_min (alpha >= 0,
+    since P+ tau is orthogonal to n > 0): the componentwise smallest tensions, one tendon at f_min. 2N: min_norm
+    and min_max do so for each joint's pair, internal with one alpha for the whole network (so it pulls harder)."""
     net = hd.n_plus_one_network(rng.uniform(0.005, 0.015, 4))
     tau = rng.uniform(-0.1, 0.1, (50, 4))
-    f_mm = hd.tendon_tensions(net, None, tau, f_min=1.0, method="min_max")
-    f_in = hd.tendon_tensions(net, None, tau, f_min=1.0, method="internal")
-    np.testing.assert_allclose(f_mm, f_in, rtol=1e-12)
-    np.testing.assert_allclose(f_mm.min(axis=-1), 1.0, rtol=1e-12)
-    f_mn = hd.tendon_tensions(net, None, tau, f_min=1.0)
-    assert np.all(f_mn >= f_mm - 1e-12)  # never below the componentwise smallest
+    f = {m: hd.tendon_tensions(net, None, tau, f_min=1.0, method=m) for m in ("min_norm", "min_max", "internal")}
+    np.testing.assert_allclose(f["min_max"], f["internal"], rtol=1e-12)
+    np.testing.assert_allclose(f["min_norm"], f["internal"], rtol=1e-12)
+    np.testing.assert_allclose(f["min_max"].min(axis=-1), 1.0, rtol=1e-12)
+    net2 = hd.two_n_network(rng.uniform(0.005, 0.015, 4))
+    tau = rng.uniform(-0.1, 0.1, (50, 4))
+    g = {m: hd.tendon_tensions(net2, None, tau, f_min=1.0, method=m) for m in ("min_norm", "min_max", "internal")}
+    np.testing.assert_allclose(g["min_norm"], g["min_max"], rtol=1e-12)
+    np.testing.assert_allclose(g["min_norm"].reshape(50, 4, 2).min(axis=-1), 1.0, rtol=1e-12)  # one per pair
+    assert np.all(g["internal"] >= g["min_norm"] - 1e-12) and np.any(g["internal"] > g["min_norm"] + 1e-3)
 
 
 @pytest.mark.parametrize("shape", BATCH_SHAPES)

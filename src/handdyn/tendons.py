@@ -2028,9 +2028,10 @@ def tendon_tensions(
       internal tension (:attr:`TendonForceClosure.internal_tension`) and α the smallest value that meets
       :math:`f_{min}`; requires a force-closure network.
 
-    With a one-dimensional null space (N+1 networks, and each antagonistic pair of a 2N network) all three agree
-    on the componentwise-smallest tensions except that ``min_norm`` does not lower the internal tension below
-    :math:`P^+\tau`. How it is computed (``solver="auto"``): the routing is split into independent blocks
+    On a routing with a one-dimensional null space spanned by :math:`n > 0` (N+1 networks) the three coincide:
+    :math:`f = P^+\tau + \alpha n` with the smallest α meeting :math:`f_{min}` (α ≥ 0 since :math:`P^+\tau \perp n`),
+    the componentwise-smallest tensions. On a 2N network ``min_norm`` and ``min_max`` take the smallest α for each
+    joint's antagonistic pair, ``internal`` one α for the whole network. How it is computed (``solver="auto"``): the routing is split into independent blocks
     (connected components of its joint–tendon graph); blocks with a one-dimensional null space use the closed
     form, small blocks a vectorised enumeration of active sets / LP vertices, and the rest (or any posture where
     those fail) the generic exact solvers, Lawson–Hanson NNLS for the QP and HiGHS for the LP

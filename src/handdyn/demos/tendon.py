@@ -36,11 +36,11 @@ def run(out: TextIO) -> bool:
     check(np.abs(P - printed).max() < 1e-15, "P equals the printed matrix of MLS 6.4.1")
 
     fc = hd.tendon_force_closure(net, th)
-    assert fc.internal_tension is not None
+    fN = fc.internal_tension if fc.internal_tension is not None else np.zeros(4)
     print(f"\nforce closure: {fc.is_force_closure} ({fc.configuration}); rank P = {fc.rank}", file=out)
-    print(f"  internal tension f_N (min-norm with f_N >= 1): {fc.internal_tension}", file=out)
-    print(f"  P f_N = {P @ fc.internal_tension}  (LP margin {fc.margin:.4f})", file=out)
-    check(fc.is_force_closure and np.abs(P @ fc.internal_tension).max() < 1e-15, "force-closure, P f_N = 0, f_N > 0")
+    print(f"  internal tension f_N (min-norm with f_N >= 1): {fN}", file=out)
+    print(f"  P f_N = {P @ fN}  (LP margin {fc.margin:.4f})", file=out)
+    check(fc.is_force_closure and np.abs(P @ fN).max() < 1e-15, "force-closure, P f_N = 0, f_N > 0")
 
     tau = np.array([-0.05, 0.03])  # a torque where the three distributions differ
     f_min = 2.0
