@@ -2031,11 +2031,14 @@ def tendon_tensions(
     On a routing with a one-dimensional null space spanned by :math:`n > 0` (N+1 networks) the three coincide:
     :math:`f = P^+\tau + \alpha n` with the smallest α meeting :math:`f_{min}` (α ≥ 0 since :math:`P^+\tau \perp n`),
     the componentwise-smallest tensions. On a 2N network ``min_norm`` and ``min_max`` take the smallest α for each
-    joint's antagonistic pair, ``internal`` one α for the whole network. How it is computed (``solver="auto"``): the routing is split into independent blocks
-    (connected components of its joint–tendon graph); blocks with a one-dimensional null space use the closed
-    form, small blocks a vectorised enumeration of active sets / LP vertices, and the rest (or any posture where
-    those fail) the generic exact solvers, Lawson–Hanson NNLS for the QP and HiGHS for the LP
-    (``solver="generic"`` forces them).
+    joint's antagonistic pair, ``internal`` one α for the whole network.
+
+    How it is computed (``solver="auto"``): the routing is split into independent blocks (connected components of
+    its joint–tendon graph); blocks with a one-dimensional null space use the closed form, small blocks a
+    vectorised enumeration of active sets / LP vertices (the tie-break of ``min_max`` is closed-form when the
+    optimal face is a point or an edge), and the rest (or any posture where those fail) the generic exact solvers,
+    Lawson–Hanson NNLS for the QP and HiGHS for the LP (``solver="generic"`` forces them). Tolerances are relative
+    (1e-11 of the tension scale) and the result is clipped to the bounds, so f ≥ f_min holds exactly.
 
     Parameters
     ----------
