@@ -497,3 +497,33 @@ def test_other_bad_input(finger):
         hd.two_n_network([0.01, -0.01])
     with pytest.raises(hd.ShapeError, match=r"theta: expected shape \(2,\), one posture, got \(3, 2\)"):
         hd.tendon_force_closure(finger.network, np.full((3, 2), 0.2))
+
+
+def test_callables_network_with_domain_and_no_hessian(finger):
+    """A network from NumPy callables: its domain check, and the equilibrium solver without Hessians (central
+    differences of the residual for Newton's matrix) landing on the same root as with SymPy's exact Hessians."""
+    sym = finger.network.with_stiffness([4000.0] * 4)
+
+    def h(t):
+        return sym.h_fn(t)
+
+    def jac(t):
+        return sym.jacobian_fn(t)
+
+    net = hd.TendonNetwork.from_callables(
+        h,
+        jac,
+        2,
+        4,
+        domain=lambda t: t[..., 0] >= 0,
+        domain_text="theta_1 >= 0",
+        stiffness=[4000.0] * 4,
+        name="callables",
+    )
+    with pytest.raises(hd.InputError, match=r"outside the domain of tendon network 'callables' \(theta_1 >= 0\)"):
+        hd.tendon_extensions(net, [-0.2, 0.0])
+    e = np.array([0.002, 0.0005, 0.006, 0.003])
+    eq1 = hd.elastic_equilibrium(net, e, chain=finger.chain, theta0=[0.5, 0.2])
+    eq2 = hd.elastic_equilibrium(sym, e, chain=finger.chain, theta0=[0.5, 0.2])
+    np.testing.assert_allclose(eq1.theta, eq2.theta, atol=1e-12)  # both converge to a 1e-12 torque residual
+    np.testing.assert_allclose(eq1.stiffness, eq2.stiffness, atol=1e-6)  # central differences of the residual
