@@ -491,14 +491,16 @@ def _fast_min_max(
     """Blockwise min-max tensions, ties broken by the minimum norm. Returns f (B, p) and ok (B,).
 
     Stage 1: t* = max over blocks of each block's min-max value. Stage 2: the minimum-norm tensions with
-    lo ≤ f ≤ min(hi, t*), skipped (per posture) when every block is critical (its value is t*) and its optimal face
-    a point or an edge, whose minimum-norm point stage 1 already gives."""
+    lo ≤ f ≤ min(hi, t*), skipped (per posture) when stage 1 already gives them for every block: a block whose
+    value is t* and whose optimal face is a point or an edge (stage 1 returns the face's minimum-norm point); a
+    closed-form block (f = P⁺τ + α n is increasing in α and its least norm is at the smallest α, α_lo ≥ 0, the
+    stage-1 answer, whatever t*); a tendon on no joint (f = lo)."""
     B = max(Pb.shape[0], tb.shape[0], lo.shape[0], hi.shape[0])
     p = net.n_tendons
     t = np.full(B, -np.inf)
     ok = np.ones(B, dtype=bool)
     f = np.empty((B, p))
-    tb_parts: list[tuple[np.ndarray, FloatArray, np.ndarray]] = []
+    parts: list[tuple[FloatArray, np.ndarray]] = []  # (block values t_b, resolved unless non-critical)
     for grp in net._groups:
         J, T = grp.joints, grp.tendons
         G, nb = J.shape
@@ -511,7 +513,6 @@ def _fast_min_max(
             if nb == 0:
                 f[:, T] = np.broadcast_to(lo_g, (B, G, pb))
                 t = np.maximum(t, lo_g.max(axis=(-1, -2)))
-                tb_parts.append((T, np.broadcast_to(lo_g.max(axis=-1), (B, G)), np.ones((B, G), dtype=bool)))
                 continue
             tg = tb[:, J]
             if pb == 0:
@@ -520,7 +521,7 @@ def _fast_min_max(
             Pg = grp.P if grp.P is not None else Pb[:, J[:, :, None], T[:, None, :]]
         if pb == nb + 1:
             fg, tb_g, okg = _closed_form(Pg, tg, lo_g, hi_g, "min_max", grp.nv, grp.pinv)
-            un = np.ones(okg.shape, dtype=bool)
+            un = None  # resolved whether critical or not
         elif _n_lp(nb, pb) <= _ENUM_LIMIT:
             tb_g, fg, okg, un = _enum_min_max(Pg, tg, lo_g, hi_g)
         else:
@@ -532,9 +533,10 @@ def _fast_min_max(
             f[:, T] = fg
         t = np.maximum(t, np.where(okg, tb_g, -np.inf).max(axis=-1))
         ok &= okg.all(axis=-1)
-        tb_parts.append((T, tb_g, un))
+        if un is not None:
+            parts.append((tb_g, un))
     done = ok.copy()
-    for _T, tb_g, un in tb_parts:
+    for tb_g, un in parts:
         crit = tb_g >= t[:, None] - _KKT * np.abs(t[:, None])
         done &= (crit & un).all(axis=-1)
     todo = np.flatnonzero(ok & ~done)
