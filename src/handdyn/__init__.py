@@ -116,6 +116,8 @@ def __getattr__(name: str) -> object:
 
 
 # --- MLS 6.4 tendons
+from . import tendons
+from .tendons import *
 
 
 # --- MLS 6.2-6.3 hand dynamics

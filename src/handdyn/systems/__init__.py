@@ -13,3 +13,5 @@ from .constrained import *
 
 
 # --- MLS 6.4 tendon-driven fingers: handdyn.systems.tendons
+from . import tendons
+from .tendons import *
