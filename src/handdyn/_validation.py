@@ -55,7 +55,8 @@ def as_array(
     if ok and k:
         ok = all(t is None or t == s for t, s in zip(tail, a.shape[a.ndim - k :], strict=True))
     if not ok:
-        want = fmt_shape(tail) if batch else "(" + ", ".join("n" if t is None else str(t) for t in tail) + ")"
+        exact = tuple("n" if t is None else str(t) for t in tail)
+        want = fmt_shape(tail) if batch else "(" + ", ".join(exact) + ("," if len(exact) == 1 else "") + ")"
         raise ShapeError(f"{name}: expected shape {want}, got {a.shape}")
     return a
 
