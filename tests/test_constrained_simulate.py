@@ -173,7 +173,7 @@ def test_simulate_bad_inputs():
         hd.simulate(pend, q0, dq0, 1.0, t_eval=[0.0, 0.5, 0.4, 1.0])
     with pytest.raises(InputError, match=r"q0, dq0: expected one initial state"):
         hd.simulate(pend, np.zeros((2, 2)), np.zeros((2, 2)), 1.0)
-    with pytest.raises(InputError, match=r"F: expected shape \(2\)"):
+    with pytest.raises(InputError, match=r"F: expected shape \(2,\)"):
         hd.simulate(pend, q0, dq0, 1.0, F=[1.0, 2.0, 3.0])
     with pytest.raises(InputError, match=r"F\(t, q, dq\): expected shape \(2\)"):
         hd.simulate(pend, q0, dq0, 1.0, F=lambda t, q, dq: np.zeros(3))

@@ -390,7 +390,7 @@ def test_system_parameter_errors():
         S.planar_pendulum(g=float("nan"))
     with pytest.raises(InputError, match="radius: expected a positive number"):
         S.rolling_disk(radius=0.0)
-    with pytest.raises(ShapeError, match=r"lengths: expected shape \(4\)"):
+    with pytest.raises(ShapeError, match=r"lengths: expected shape \(4,\)"):
         S.four_bar(lengths=(1.0, 1.0, 1.0))
     with pytest.raises(InputError, match="lengths, masses: expected positive values"):
         S.four_bar(masses=(1.0, -1.0, 1.0, 1.0))

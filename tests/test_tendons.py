@@ -440,7 +440,7 @@ def test_negative_stiffness_is_refused(elastic):
 
 
 def test_mismatched_shapes_are_refused(finger, elastic):
-    with pytest.raises(hd.ShapeError, match=r"lengths: expected shape \(3\), got \(2,\)"):
+    with pytest.raises(hd.ShapeError, match=r"lengths: expected shape \(3,\), got \(2,\)"):
         hd.TendonNetwork.from_pulleys(np.ones((3, 2)), [0.1, 0.2])
     with pytest.raises(hd.ShapeError, match=r"theta: expected shape \(\.\.\., 2\), got \(3,\)"):
         hd.coupling_matrix(finger.network, [0.1, 0.2, 0.3])
