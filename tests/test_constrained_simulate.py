@@ -175,7 +175,7 @@ def test_simulate_bad_inputs():
         hd.simulate(pend, np.zeros((2, 2)), np.zeros((2, 2)), 1.0)
     with pytest.raises(InputError, match=r"F: expected shape \(2,\)"):
         hd.simulate(pend, q0, dq0, 1.0, F=[1.0, 2.0, 3.0])
-    with pytest.raises(InputError, match=r"F\(t, q, dq\): expected shape \(2\)"):
+    with pytest.raises(InputError, match=r"F\(t, q, dq\): expected shape \(2,\)"):
         hd.simulate(pend, q0, dq0, 1.0, F=lambda t, q, dq: np.zeros(3))
     with pytest.raises(InputError, match="system: expected a ConstrainedSystem or ReducedSystem"):
         hd.simulate("pendulum", q0, dq0, 1.0)  # type: ignore[arg-type]

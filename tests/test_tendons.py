@@ -450,7 +450,7 @@ def test_mismatched_shapes_are_refused(finger, elastic):
         hd.tendon_tensions(finger.network, np.full((3, 2), 0.3), np.zeros((4, 2)))
     with pytest.raises(hd.ShapeError, match=r"f: expected shape \(\.\.\., 4\), got \(3,\)"):
         hd.tendon_torques(finger.network, [0.1, 0.2], [1.0, 2.0, 3.0])
-    with pytest.raises(hd.ShapeError, match=r"stiffness: expected shape \(4\), got \(3,\)"):
+    with pytest.raises(hd.ShapeError, match=r"stiffness: expected shape \(4,\), got \(3,\)"):
         hd.elastic_tensions(elastic.network, [0.1, 0.2], np.zeros(4), stiffness=[1.0, 2.0, 3.0])
     with pytest.raises(hd.InputError, match=r"network: expected a tendon network on the chain's 3 joints, got 2"):
         hd.TendonFinger(hd.planar_chain([1, 1, 1], [1, 1, 1]), finger.network)
