@@ -81,6 +81,41 @@ from .urdf import chain_from_urdf, hand_from_urdf
 
 
 # --- MLS 5 contacts and grasps
+from .contacts import (
+    CONTACT_MODELS,
+    Contact,
+    FrictionCone,
+    cone_margins,
+    friction_cone,
+    in_friction_cones,
+    wrench_basis,
+)
+from .grasp import (
+    GraspProperties,
+    contact_frames,
+    contact_jacobian,
+    grasp_map,
+    grasp_properties,
+    hand_jacobian_from_chains,
+)
+from .force_closure import (
+    MARGIN_TOL,
+    ForceClosureResult,
+    HullResult,
+    characteristic_length,
+    ferrari_canny,
+    force_closure,
+    force_closure_hull,
+    force_closure_quality,
+    primitive_wrenches,
+)
+from .contact_forces import (
+    ContactForceSolver,
+    controllable_internal_forces,
+    internal_force_basis,
+    max_margin_internal_force,
+    optimal_contact_forces,
+)
 
 
 # --- MLS 6.4 tendons

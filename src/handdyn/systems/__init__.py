@@ -9,6 +9,7 @@ from __future__ import annotations
 
 
 # --- MLS 5 / 6.3 grasps: handdyn.systems.grasps
+from .grasps import *
 
 
 # --- MLS 6.4 tendon-driven fingers: handdyn.systems.tendons

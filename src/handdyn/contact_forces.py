@@ -1,0 +1,390 @@
+r"""Internal forces and optimal contact forces (MLS §5.3 and §6.2/§6.5, where the hand controller needs them).
+
+**Internal forces** are contact forces that exert no net wrench on the object, :math:`f \in \mathcal N(G)`
+(MLS §5.3); they squeeze the object without moving it. :func:`internal_force_basis` gives an orthonormal basis,
+:func:`max_margin_internal_force` the strictly internal force whose smallest cone margin is largest (normal forces
+summing to one; the certificate of :func:`handdyn.force_closure`), and :func:`controllable_internal_forces` the
+internal forces the joint torques can set, :math:`\mathcal N(G) \cap \mathcal R(J_h)`: with
+:math:`\tau = J_h^T f`, the part of *f* in :math:`\mathcal N(J_h^T)` produces no torque and is held by the finger
+structure (it is determined by the compliance, not by the actuators; Bicchi, "On the closure properties of robotic
+grasping", IJRR 1995).
+
+**Optimal contact forces** for a wanted object wrench :math:`F_o` (object body coordinates, force first):
+
+.. math:: \min_f\ \tfrac12\|W f\|^2 \quad\text{or}\quad \max_{f,t}\ t
+   \qquad\text{s.t.}\quad G f = F_o,\quad f_{c_i} - t\,e_{c_i} \in FC_{c_i},\quad f_{i,\mathrm{normal}} \le f_{\max}
+
+(for the norm objective *t* = 0, i.e. plain cone membership). Both are second-order cone programs, solved by calling
+Clarabel directly. :class:`ContactForceSolver` is built once for a grasp structure (number and models of the
+contacts, friction, objective) and re-solved with a new *G* and :math:`F_o` every control tick through Clarabel's
+data-update API (``DefaultSolver.update(A=..., b=...)``, which needs presolve off and structural zeros kept): the
+symbolic factorisation and all allocations are reused. Clarabel (0.11) has no warm start of the interior-point
+iterates, so a re-solve runs as many iterations as a cold solve; what it saves is the setup. An infeasible wrench
+raises :class:`handdyn.InfeasibleError` with Clarabel's status and a separating wrench direction, never a wrong
+force.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import clarabel
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy import sparse
+
+from . import _clarabel
+from ._validation import FloatArray, as_array, check_finite
+from .contacts import Contact, as_contacts
+from .errors import FrictionConeViolation, InfeasibleError, InputError, ShapeError, SolverError
+from .force_closure import MARGIN_TOL, _max_margin, _structure_of
+from .grasp import RANK_RTOL, _intersection, _svd_spaces, grasp_map
+
+__all__ = [
+    "ContactForceSolver",
+    "controllable_internal_forces",
+    "internal_force_basis",
+    "max_margin_internal_force",
+    "optimal_contact_forces",
+]
+
+
+# ============================================================================================ internal forces
+def internal_force_basis(G: ArrayLike, *, rtol: float = RANK_RTOL) -> FloatArray:
+    r"""An orthonormal basis of the internal forces :math:`\mathcal N(G)`, shape (m, d) (MLS §5.3).
+
+    Parameters
+    ----------
+    G : array-like, shape (p, m)
+        Grasp map.
+    rtol : float
+        Singular values below ``rtol`` · σ_max count as zero.
+    """
+    Gm = as_array(G, "G", (None, None), batch=False)
+    check_finite(Gm, "G")
+    return _svd_spaces(Gm, rtol)[4]
+
+
+def max_margin_internal_force(contacts: Sequence[Contact]) -> tuple[FloatArray, float]:
+    r"""The strictly internal force with the largest smallest cone margin, and that margin.
+
+    Solves :math:`\max t` s.t. :math:`Gf = 0`, :math:`\sum_i f_{i,\mathrm{normal}} = 1`,
+    :math:`f_{c_i} - t\,e_{c_i} \in FC_{c_i}` (the program of :func:`handdyn.force_closure`).
+
+    Returns
+    -------
+    f : ndarray, shape (Σm,)
+        Normal forces sum to 1; scale it to the squeeze you want.
+    margin : float
+        Its smallest cone margin, > 0.
+
+    Raises
+    ------
+    InfeasibleError
+        No strictly internal force exists.
+    """
+    cs = as_contacts(contacts)
+    _, f, t, _ = _max_margin(grasp_map(cs, check=False), _structure_of(cs))
+    if f is None or t <= MARGIN_TOL:
+        detail = "no internal force has a positive total normal force" if f is None else f"best margin {t:.3g}"
+        raise InfeasibleError(f"max_margin_internal_force: no strictly internal force exists ({detail})")
+    return f, t
+
+
+def controllable_internal_forces(G: ArrayLike, J_h: ArrayLike, *, rtol: float = RANK_RTOL) -> FloatArray:
+    r"""An orthonormal basis of the internal forces the fingers can control, :math:`\mathcal N(G)\cap\mathcal R(J_h)`.
+
+    Parameters
+    ----------
+    G : array-like, shape (p, m)
+    J_h : array-like, shape (m, n)
+        Hand Jacobian (:func:`handdyn.hand_jacobian_from_chains`).
+
+    Returns
+    -------
+    ndarray, shape (m, d_c)
+        Equal to :func:`internal_force_basis` (up to a rotation of the basis) when :math:`J_h` is surjective.
+    """
+    Gm = as_array(G, "G", (None, None), batch=False)
+    J = as_array(J_h, "J_h", (Gm.shape[1], None), batch=False)
+    check_finite(Gm, "G")
+    check_finite(J, "J_h")
+    return _intersection(_svd_spaces(Gm, rtol)[4], _svd_spaces(J, rtol)[1])
+
+
+# ============================================================================================ optimal forces
+_OBJECTIVES = ("min_norm", "max_margin")
+
+
+class ContactForceSolver:
+    r"""A reusable second-order cone program for the contact forces of one grasp structure (see module docstring).
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+        Fix the structure: number, order and models of the contacts and their friction coefficients. Their
+        frames give the default grasp map.
+    objective : {"min_norm", "max_margin"}
+        Minimise :math:`\tfrac12\|Wf\|^2`, or maximise the smallest cone margin *t* (needs ``max_normal``).
+    weights : array-like, shape (Σm,) or (Σm, Σm), optional
+        *W* of the norm objective: positive diagonal weights or a nonsingular matrix; default the identity.
+    max_normal : float or array-like (k,), optional
+        Upper bounds on the normal forces (actuator limits), N.
+    tol : float
+        Clarabel's feasibility and gap tolerances.
+
+    Examples
+    --------
+    >>> import handdyn as hd
+    >>> grasp = hd.systems.three_soft_finger_grasp()
+    >>> solver = hd.ContactForceSolver(grasp.contacts)
+    >>> F_o = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
+    >>> f = solver.solve(F_o)
+    >>> bool(np.allclose(hd.grasp_map(grasp.contacts) @ f, F_o, atol=1e-8))
+    True
+    """
+
+    def __init__(
+        self,
+        contacts: Sequence[Contact],
+        *,
+        objective: str = "min_norm",
+        weights: ArrayLike | None = None,
+        max_normal: ArrayLike | None = None,
+        tol: float = 1e-9,
+    ) -> None:
+        cs = as_contacts(contacts)
+        if objective not in _OBJECTIVES:
+            raise InputError(f"objective: expected 'min_norm' or 'max_margin', got {objective!r}")
+        self.contacts = cs
+        self.objective = objective
+        st = _structure_of(cs)
+        self._st = st
+        layout = st.layout
+        self.p, self.m, self.k = layout.p, layout.m, layout.k
+        m, p, k = self.m, self.p, self.k
+        if max_normal is None:
+            if objective == "max_margin":
+                raise InputError(
+                    "max_normal: the 'max_margin' objective needs bounds on the normal forces (else the margin "
+                    "grows without bound along an internal force)"
+                )
+            self.max_normal: FloatArray | None = None
+        else:
+            fmax = np.broadcast_to(np.asarray(max_normal, dtype=np.float64), (k,)).copy()
+            if not np.all(np.isfinite(fmax)) or np.any(fmax <= 0):
+                raise InputError(f"max_normal: expected positive bounds on the normal forces, got {fmax}")
+            self.max_normal = fmax
+        n = m + (1 if objective == "max_margin" else 0)
+        # P
+        if objective == "min_norm":
+            if weights is None:
+                Wm = np.eye(m)
+            else:
+                w = np.asarray(weights, dtype=np.float64)
+                if w.shape == (m,):
+                    if np.any(~np.isfinite(w)) or np.any(w <= 0):
+                        raise InputError("weights: expected positive weights")
+                    Wm = np.diag(w)
+                elif w.shape == (m, m):
+                    check_finite(w, "weights")
+                    if np.linalg.matrix_rank(w) < m:
+                        raise InputError("weights: expected a nonsingular weight matrix")
+                    Wm = w
+                else:
+                    raise ShapeError(f"weights: expected shape ({m},) or ({m}, {m}), got {w.shape}")
+            self._P = sparse.triu(sparse.csc_matrix(Wm.T @ Wm)).tocsc()
+        else:
+            if weights is not None:
+                raise InputError("weights: only used by the 'min_norm' objective")
+            self._P = _clarabel.zero_csc(n)
+        self._q = np.zeros(n)
+        if objective == "max_margin":
+            self._q[m] = -1.0
+        # A = [G; cone rows; normal bounds], all entries of the G block structural so that G can be updated
+        Phi = st.Phi  # (R, m), per-contact order
+        R = Phi.shape[0]
+        rows = [np.zeros((p, n)), np.zeros((R, n))]
+        rows[1][:, :m] = -Phi
+        if objective == "max_margin":
+            rows[1][:, m] = st.Phi_e
+        if self.max_normal is not None:
+            Bn = np.zeros((k, n))
+            Bn[np.arange(k), st.normal] = 1.0
+            rows.append(Bn)
+        A = np.vstack(rows)
+        mask = A != 0
+        mask[:p, :m] = True
+        data: list[float] = []
+        indices: list[int] = []
+        indptr = [0]
+        g_pos = np.empty((p, m), dtype=np.int64)
+        for j in range(n):
+            r = np.flatnonzero(mask[:, j])
+            if j < m:
+                g_pos[:, j] = len(data) + np.arange(p)  # rows 0..p-1 come first in column j
+            data.extend(A[r, j])
+            indices.extend(r)
+            indptr.append(len(data))
+        self._A_data = np.array(data, dtype=np.float64)
+        self._A = sparse.csc_matrix(
+            (self._A_data.copy(), np.array(indices, dtype=np.int32), np.array(indptr, dtype=np.int32)), shape=A.shape
+        )
+        self._g_pos = g_pos.ravel(order="F")
+        self._b = np.zeros(A.shape[0])
+        if self.max_normal is not None:
+            self._b[p + R :] = self.max_normal
+        perm_cones = layout.clarabel_order()[1]
+        cone_objs = [clarabel.ZeroConeT(p)] + _clarabel.cone_list(perm_cones)
+        if self.max_normal is not None:
+            cone_objs.append(clarabel.NonnegativeConeT(k))
+        self._cones = cone_objs
+        self._settings = _clarabel.settings(updatable=True, tol=tol)
+        self.G0 = grasp_map(cs, check=False)
+        self._solver: Any = None
+        self.info: dict[str, Any] = {}
+        self._set_G(self.G0)
+
+    # -------------------------------------------------------------------------------------------- internals
+    def _set_G(self, G: FloatArray) -> None:
+        self._A_data[self._g_pos] = G.ravel(order="F")
+
+    def _ensure_solver(self) -> Any:
+        if self._solver is None:
+            self._A.data[:] = self._A_data
+            self._solver = clarabel.DefaultSolver(self._P, self._q, self._A, self._b, self._cones, self._settings)
+            if not self._solver.is_data_update_allowed():  # pragma: no cover - settings make it allowed
+                raise SolverError("ContactForceSolver: Clarabel refuses data updates with these settings")
+        else:
+            self._solver.update(A=self._A_data, b=self._b)
+        return self._solver
+
+    # -------------------------------------------------------------------------------------------- public
+    def solve(self, F_o: ArrayLike, G: ArrayLike | None = None, *, check: bool = True) -> FloatArray:
+        r"""Contact forces with :math:`Gf = F_o` inside the cones, optimal for the objective.
+
+        Parameters
+        ----------
+        F_o : array-like, shape (p,)
+            Wanted object wrench (object body coordinates, force first; to hold the object against an external
+            wrench :math:`F_e`, pass :math:`-F_e`).
+        G : array-like, shape (p, Σm), optional
+            The current grasp map (same contact structure); default: the one of the contacts given at
+            construction. Consecutive calls keep the last one given.
+        check : bool
+            Validate the inputs and verify the answer (:math:`\|Gf - F_o\| \le 10^{-6}(1 + \|F_o\|)` and every cone
+            margin ≥ −1e-7 (1 + max |f|)); pass False in a control loop once the setup is tested.
+
+        Returns
+        -------
+        ndarray, shape (Σm,)
+
+        Raises
+        ------
+        InfeasibleError
+            No contact forces in the cones (within the normal-force bounds) produce :math:`F_o`, or, for
+            ``max_margin``, only forces outside the cones do. ``err.direction`` is a wrench *w* (p,) with
+            :math:`w^T G f \ge 0` for every admissible *f* and :math:`w^T F_o < 0` (Clarabel's certificate), when
+            available.
+        """
+        p, m = self.p, self.m
+        if check:
+            Fo = as_array(F_o, "F_o", (p,), batch=False)
+            check_finite(Fo, "F_o")
+            if G is not None:
+                Gm = as_array(G, "G", (p, m), batch=False)
+                check_finite(Gm, "G")
+                self._set_G(Gm)
+        else:
+            Fo = np.asarray(F_o, dtype=np.float64)
+            if G is not None:
+                self._set_G(np.asarray(G, dtype=np.float64))
+        self._b[:p] = Fo
+        solver = self._ensure_solver()
+        sol = solver.solve()
+        status = _clarabel.status_name(sol)
+        self.info = {"status": status, "iterations": sol.iterations, "solve_time": sol.solve_time}
+        if status in _clarabel.INFEASIBLE_STATUSES:
+            z = np.asarray(sol.z)[:p]
+            nz = float(np.linalg.norm(z))
+            bounds = " and normal-force bounds" if self.max_normal is not None else ""
+            raise InfeasibleError(
+                f"contact forces: no forces inside the friction cones{bounds} produce the wanted wrench F_o "
+                f"(Clarabel status {status})",
+                direction=z / nz if nz > 0 else None,
+            )
+        _clarabel.require_solved(sol, "contact forces")
+        x = np.asarray(sol.x)
+        f = x[:m].copy()
+        if self.objective == "max_margin":
+            t = float(x[m])
+            if t < -1e-7 * (1.0 + float(np.abs(f).max())):
+                raise InfeasibleError(
+                    f"contact forces: the wanted wrench needs forces outside the friction cones (best cone margin "
+                    f"{t:.3g} N < 0)"
+                )
+        if check:
+            Gm = self._A_data[self._g_pos].reshape((p, m), order="F")
+            res = float(np.linalg.norm(Gm @ f - Fo))
+            if res > 1e-6 * (1.0 + float(np.linalg.norm(Fo))):
+                raise SolverError(f"contact forces: G f = F_o holds only to {res:.3g}")
+            worst = float(self._st.margins(f).min())
+            if worst < -1e-7 * (1.0 + float(np.abs(f).max())):
+                raise FrictionConeViolation(f"contact forces: a force leaves its friction cone by {-worst:.3g} N")
+        return f
+
+    def margins(self, f: ArrayLike) -> FloatArray:
+        """Cone margins (k,) of a solution (see :func:`handdyn.cone_margins`)."""
+        return self._st.margins(np.asarray(f, dtype=np.float64))
+
+    def __repr__(self) -> str:
+        models = [c.model for c in self.contacts]
+        return f"<ContactForceSolver {self.objective}: {self.k} contacts {models}, m={self.m}>"
+
+
+def optimal_contact_forces(
+    contacts: Sequence[Contact],
+    F_o: ArrayLike,
+    *,
+    objective: str = "min_norm",
+    weights: ArrayLike | None = None,
+    max_normal: ArrayLike | None = None,
+) -> FloatArray:
+    r"""Contact forces with :math:`G f = F_o` inside the friction cones, optimal for ``objective`` (one-shot).
+
+    Builds a :class:`ContactForceSolver` and solves once; in a loop, build the solver once and call
+    :meth:`ContactForceSolver.solve`.
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+    F_o : array-like, shape (6,) (planar (3,))
+        Wanted object wrench, object body coordinates, force first.
+    objective : {"min_norm", "max_margin"}
+    weights : array-like, optional
+        Weights of the norm objective.
+    max_normal : float or array-like (k,), optional
+        Upper bounds on the normal forces (required for "max_margin").
+
+    Returns
+    -------
+    ndarray, shape (Σm,)
+
+    Raises
+    ------
+    InfeasibleError
+        When no admissible contact forces produce :math:`F_o`.
+
+    Examples
+    --------
+    >>> import handdyn as hd
+    >>> R = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])
+    >>> pair = [hd.Contact(hd.make_se3(R, [-0.05, 0, 0]), "soft", mu=0.5, gamma=0.01),
+    ...         hd.Contact(hd.make_se3(R.T, [0.05, 0, 0]), "soft", mu=0.5, gamma=0.01)]
+    >>> f = hd.optimal_contact_forces(pair, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0])   # lift 1 N along z
+    >>> np.round(f, 6)
+    array([-0.5, 0. , 1. , 0. ,  0.5, 0. , 1. , 0. ])
+    """
+    solver = ContactForceSolver(contacts, objective=objective, weights=weights, max_normal=max_normal)
+    return solver.solve(F_o)
