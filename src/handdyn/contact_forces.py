@@ -131,6 +131,11 @@ class ContactForceSolver:
         *W* of the norm objective: positive diagonal weights or a nonsingular matrix; default the identity.
     max_normal : float or array-like (k,), optional
         Upper bounds on the normal forces (actuator limits), N.
+    polish : bool
+        ``min_norm`` only: refine Clarabel's answer to the exact optimum of its active set (see :func:`_polish`);
+        an interior-point solution with active friction constraints is otherwise accurate only to about the square
+        root of ``tol`` (~1e-5 relative here). Costs a few small dense solves; the refined point is used only
+        when it passes every optimality check (``info["polished"]``).
     tol : float
         Clarabel's feasibility and gap tolerances.
 
@@ -152,6 +157,7 @@ class ContactForceSolver:
         objective: str = "min_norm",
         weights: ArrayLike | None = None,
         max_normal: ArrayLike | None = None,
+        polish: bool = True,
         tol: float = 1e-9,
     ) -> None:
         cs = as_contacts(contacts)
@@ -194,12 +200,16 @@ class ContactForceSolver:
                     Wm = w
                 else:
                     raise ShapeError(f"weights: expected shape ({m},) or ({m}, {m}), got {w.shape}")
-            self._P = sparse.triu(sparse.csc_matrix(Wm.T @ Wm)).tocsc()
+            self._P_dense = Wm.T @ Wm
+            self._P = sparse.triu(sparse.csc_matrix(self._P_dense)).tocsc()
         else:
             if weights is not None:
                 raise InputError("weights: only used by the 'min_norm' objective")
+            self._P_dense = np.zeros((m, m))
             self._P = _clarabel.zero_csc(n)
+        self.polish = bool(polish) and objective == "min_norm"
         self._q = np.zeros(n)
+        self._f_ref = np.zeros(m)
         if objective == "max_margin":
             self._q[m] = -1.0
         # A = [G; cone rows; normal bounds], all entries of the G block structural so that G can be updated
@@ -257,11 +267,13 @@ class ContactForceSolver:
             if not self._solver.is_data_update_allowed():  # pragma: no cover - settings make it allowed
                 raise SolverError("ContactForceSolver: Clarabel refuses data updates with these settings")
         else:
-            self._solver.update(A=self._A_data, b=self._b)
+            self._solver.update(q=self._q, A=self._A_data, b=self._b)
         return self._solver
 
     # -------------------------------------------------------------------------------------------- public
-    def solve(self, F_o: ArrayLike, G: ArrayLike | None = None, *, check: bool = True) -> FloatArray:
+    def solve(
+        self, F_o: ArrayLike, G: ArrayLike | None = None, *, f_ref: ArrayLike | None = None, check: bool = True
+    ) -> FloatArray:
         r"""Contact forces with :math:`Gf = F_o` inside the cones, optimal for the objective.
 
         Parameters
@@ -272,6 +284,9 @@ class ContactForceSolver:
         G : array-like, shape (p, Σm), optional
             The current grasp map (same contact structure); default: the one of the contacts given at
             construction. Consecutive calls keep the last one given.
+        f_ref : array-like, shape (Σm,), optional
+            For ``min_norm``: minimise :math:`\tfrac12\|W(f - f_{\mathrm{ref}})\|^2` instead, e.g. to track a
+            desired internal (squeezing) force; kept for the next calls; default zero.
         check : bool
             Validate the inputs and verify the answer (:math:`\|Gf - F_o\| \le 10^{-6}(1 + \|F_o\|)` and every cone
             margin ≥ −1e-7 (1 + max |f|)); pass False in a control loop once the setup is tested.
@@ -301,6 +316,12 @@ class ContactForceSolver:
             if G is not None:
                 self._set_G(np.asarray(G, dtype=np.float64))
         self._b[:p] = Fo
+        if f_ref is not None:
+            if self.objective != "min_norm":
+                raise InputError("f_ref: only used by the 'min_norm' objective")
+            fr = as_array(f_ref, "f_ref", (m,), batch=False) if check else np.asarray(f_ref, dtype=np.float64)
+            self._f_ref = fr.copy()
+            self._q[:m] = -(self._P_dense @ fr)
         solver = self._ensure_solver()
         sol = solver.solve()
         status = _clarabel.status_name(sol)
@@ -317,6 +338,13 @@ class ContactForceSolver:
         _clarabel.require_solved(sol, "contact forces")
         x = np.asarray(sol.x)
         f = x[:m].copy()
+        self.info["polished"] = False
+        if self.polish:
+            Gm = self._A_data[self._g_pos].reshape((p, m), order="F")
+            fp = _polish(f, Gm, Fo, self._P_dense, self._f_ref, self._st)
+            if fp is not None and (self.max_normal is None or np.all(fp[self._st.normal] <= self.max_normal)):
+                f = fp
+                self.info["polished"] = True
         if self.objective == "max_margin":
             t = float(x[m])
             if t < -1e-7 * (1.0 + float(np.abs(f).max())):
@@ -350,6 +378,7 @@ def optimal_contact_forces(
     objective: str = "min_norm",
     weights: ArrayLike | None = None,
     max_normal: ArrayLike | None = None,
+    f_ref: ArrayLike | None = None,
 ) -> FloatArray:
     r"""Contact forces with :math:`G f = F_o` inside the friction cones, optimal for ``objective`` (one-shot).
 
@@ -366,6 +395,8 @@ def optimal_contact_forces(
         Weights of the norm objective.
     max_normal : float or array-like (k,), optional
         Upper bounds on the normal forces (required for "max_margin").
+    f_ref : array-like (Σm,), optional
+        Reference forces of the norm objective, :math:`\tfrac12\|W(f - f_{\mathrm{ref}})\|^2`.
 
     Returns
     -------
@@ -387,4 +418,124 @@ def optimal_contact_forces(
     array([-0.5, 0. , 1. , 0. ,  0.5, 0. , 1. , 0. ])
     """
     solver = ContactForceSolver(contacts, objective=objective, weights=weights, max_normal=max_normal)
-    return solver.solve(F_o)
+    return solver.solve(F_o, f_ref=f_ref)
+
+
+# ============================================================================================ polishing
+def _polish(
+    f0: FloatArray, G: FloatArray, F_o: FloatArray, P: FloatArray, f_ref: FloatArray, st: Any
+) -> FloatArray | None:
+    r"""Refine an interior-point solution of :math:`\min \tfrac12 (f - f_r)^T P (f - f_r)` s.t. :math:`Gf = F_o`,
+    :math:`f \in FC` to the exact KKT point of its active set (Newton's method on the KKT equations), or None.
+
+    The interior-point iterate fixes which contacts are unloaded (at the apex), which are on a friction-cone
+    boundary and which are inside; with that active set the optimality conditions are a small nonlinear system
+    solved to machine precision in a few Newton steps. The result is accepted only if it satisfies every
+    optimality condition of the full problem (feasibility, multipliers of the right sign, apex multipliers in
+    the dual cones), so it is then the optimum; otherwise None (the caller keeps the interior-point answer).
+    Without it the forces are accurate only to about the square root of the solver tolerance when constraints
+    are active.
+    """
+    layout = st.layout
+    m, p = layout.m, layout.p
+    scale = 1.0 + float(np.abs(f0).max())
+    tau = 1e-6 * scale
+    fixed = np.zeros(m, dtype=bool)
+    soc: list[tuple[int, float]] = []  # (offset, mu): mu f3 - |(f1, f2)| = 0
+    lin: list[FloatArray] = []  # a: a . f = 0
+    apex: list[int] = []
+    for i, model in enumerate(layout.models):
+        o = layout.offsets[i]
+        mu, gamma = float(st.mu[i]), float(st.gamma[i])
+        mi = layout.sizes[i]
+        fi = f0[o : o + mi]
+        if model == "frictionless":
+            if fi[0] <= tau:
+                fixed[o] = True
+                apex.append(i)
+            continue
+        if float(np.linalg.norm(fi)) <= tau:
+            fixed[o : o + mi] = True
+            apex.append(i)
+            continue
+        if layout.planar:
+            for sgn in (-1.0, 1.0):
+                if mu * fi[1] + sgn * fi[0] <= tau * (1 + mu):
+                    a = np.zeros(m)
+                    a[o], a[o + 1] = sgn, mu
+                    lin.append(a)
+            continue
+        if mu * fi[2] - float(np.hypot(fi[0], fi[1])) <= tau * (1 + mu):
+            soc.append((o, mu))
+        if model == "soft" and gamma * fi[2] - abs(fi[3]) <= tau * (1 + gamma):
+            a = np.zeros(m)
+            a[o + 2], a[o + 3] = gamma, -np.sign(fi[3])
+            lin.append(a)
+    free = ~fixed
+    nf, nc = int(free.sum()), len(soc) + len(lin)
+    if nf == 0:
+        return None
+    f = np.where(fixed, 0.0, f0)
+    GF = G[:, free]
+    Alin = np.array(lin).reshape(len(lin), m)
+
+    def constraints(f: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        c = np.empty(nc)
+        A = np.zeros((nc, m))
+        H = np.zeros((nc, m, m))
+        for j, (o, mu) in enumerate(soc):
+            ft = f[o : o + 2]
+            r = float(np.hypot(ft[0], ft[1]))
+            if r <= 1e-300:
+                raise ArithmeticError
+            u = ft / r
+            c[j] = mu * f[o + 2] - r
+            A[j, o : o + 2] = -u
+            A[j, o + 2] = mu
+            H[j, o : o + 2, o : o + 2] = -(np.eye(2) - np.outer(u, u)) / r
+        if lin:
+            c[len(soc) :] = Alin @ f
+            A[len(soc) :] = Alin
+        return c, A, H
+
+    try:
+        c, A, H = constraints(f)
+        g0 = P @ (f - f_ref)
+        M0 = np.concatenate([G, A], axis=0)[:, free]
+        mult = np.linalg.lstsq(M0.T, g0[free], rcond=None)[0]
+        lam, nu = mult[:p], mult[p:]
+        for _ in range(8):
+            c, A, H = constraints(f)
+            r1 = P @ (f - f_ref) - G.T @ lam - A.T @ nu
+            r2 = G @ f - F_o
+            res = max(float(np.abs(r1[free]).max()), float(np.abs(r2).max()), float(np.abs(c).max()) if nc else 0.0)
+            size = max(scale, float(np.abs(G.T @ lam).max()), float(np.abs(A.T @ nu).max()) if nc else 0.0)
+            if res <= 1e-13 * size:  # rounding level of the terms of the KKT equations
+                break
+            Hl = P - np.einsum("j,jab->ab", nu, H) if nc else P
+            K = np.zeros((nf + p + nc, nf + p + nc))
+            K[:nf, :nf] = Hl[np.ix_(free, free)]
+            K[:nf, nf : nf + p] = -GF.T
+            K[:nf, nf + p :] = -A[:, free].T
+            K[nf : nf + p, :nf] = GF
+            K[nf + p :, :nf] = A[:, free]
+            step = np.linalg.solve(K, -np.concatenate([r1[free], r2, c]))
+            f[free] += step[:nf]
+            lam = lam + step[nf : nf + p]
+            nu = nu + step[nf + p :]
+        else:
+            return None
+        c, A, H = constraints(f)
+    except (ArithmeticError, np.linalg.LinAlgError):
+        return None
+    tol = 1e-9 * scale
+    if nc and float(nu.min()) < -tol:
+        return None  # an active constraint pulls: the active set was wrong
+    if float(st.margins(f).min()) < -tol:  # feasible to the tolerance the interior-point answer has
+        return None
+    y = P @ (f - f_ref) - G.T @ lam  # the multipliers of the cone constraints
+    for i in apex:
+        o, mi = layout.offsets[i], layout.sizes[i]
+        if float(st.dual_margin(i, y[o : o + mi])) < -tol:
+            return None
+    return f

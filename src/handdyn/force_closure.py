@@ -143,6 +143,16 @@ class _Structure:
         self.inv_mu = np.where(self.has_t, 1.0 / np.where(self.has_t, self.mu, 1.0), 0.0)
         self.inv_gamma = np.where(self.soft, 1.0 / np.where(self.soft, self.gamma, 1.0), 0.0)
 
+    def dual_margin(self, i: int, y: FloatArray) -> float:
+        """Dual-cone margin of a multiplier y of contact i: y₃ − μ‖(y₁, y₂)‖ − γ|y₄| (planar y₂ − μ|y₁|)."""
+        model, mu, gamma = self.layout.models[i], float(self.mu[i]), float(self.gamma[i])
+        if model == "frictionless":
+            return float(y[0])
+        if self.layout.planar:
+            return float(y[1] - mu * abs(y[0]))
+        out = float(y[2] - mu * np.hypot(y[0], y[1]))
+        return out - gamma * abs(float(y[3])) if model == "soft" else out
+
     def margins(self, f: FloatArray) -> FloatArray:
         """Cone margins (k,) of the stacked contact forces f (m,), from the cone definitions."""
         t1 = f[self.t1]

@@ -30,6 +30,7 @@ from ..screw import make_se3, revolute_twist
 __all__ = [
     "BoxGrasp",
     "planar_two_finger_grasp",
+    "random_grasp_frames",
     "scara_finger",
     "scara_two_finger_grasp",
     "three_soft_finger_grasp",
@@ -324,3 +325,43 @@ def scara_two_finger_grasp(
         theta=tuple(thetas),
         description="two SCARA (RRRP) fingers, soft fingertips on opposite faces: redundant and not manipulable",
     )
+
+
+# ------------------------------------------------------------------------------------------ random grasps
+def random_grasp_frames(
+    rng: np.random.Generator,
+    n: int,
+    k: int,
+    *,
+    radius: float = 0.05,
+    spread: float = 0.4,
+    planar: bool = False,
+) -> FloatArray:
+    r"""Contact frames of ``n`` random ``k``-contact grasps of a ball of ``radius``, shape (n, k, 4, 4)
+    (planar (n, k, 3, 3)), for tests and benchmarks.
+
+    Contact points are uniform on the sphere (circle); each normal is the inward radial direction tilted by a
+    random vector of size ~ ``spread`` (so that some grasps are force-closure and some are not), and the tangent
+    axes are random.
+    """
+    d = 2 if planar else 3
+    P = rng.normal(size=(n, k, d))
+    P /= np.linalg.norm(P, axis=-1, keepdims=True)
+    nrm = -P + spread * rng.normal(size=(n, k, d))
+    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
+    if planar:
+        g = np.zeros((n, k, 3, 3))
+        g[..., :2, 1] = nrm  # y axis = inward normal
+        g[..., 0, 0], g[..., 1, 0] = nrm[..., 1], -nrm[..., 0]  # x axis = y rotated by -90 degrees
+        g[..., :2, 2] = radius * P
+        g[..., 2, 2] = 1.0
+        return g
+    t = np.cross(nrm, rng.normal(size=(n, k, 3)))
+    t /= np.linalg.norm(t, axis=-1, keepdims=True)
+    g = np.zeros((n, k, 4, 4))
+    g[..., :3, 0] = t
+    g[..., :3, 1] = np.cross(nrm, t)
+    g[..., :3, 2] = nrm
+    g[..., :3, 3] = radius * P
+    g[..., 3, 3] = 1.0
+    return g
