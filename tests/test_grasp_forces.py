@@ -119,7 +119,11 @@ def test_reusable_solver_equals_cold_solves(rng: np.random.Generator) -> None:
         moved = [c.with_frame(g @ c.g_oc) for c in cs]
         F_o = rng.normal(size=6) * 0.5
         f = solver.solve(F_o, hd.grasp_map(moved))
-        np.testing.assert_allclose(f, hd.optimal_contact_forces(moved, F_o), atol=1e-9)
+        # the cold one-shot call polishes to the exact optimum; the reusable solver (no polish by default) is
+        # accurate to about the square root of its tolerance 1e-9
+        exact = hd.optimal_contact_forces(moved, F_o)
+        np.testing.assert_allclose(f, exact, atol=3e-5 * max(1.0, float(np.abs(exact).max())))  # sqrt(1e-9) relative
+        np.testing.assert_allclose(f, hd.optimal_contact_forces(moved, F_o, polish=False), atol=1e-9)
         assert solver.info["status"] == "Solved"
     # without G the last one given stays in place
     np.testing.assert_allclose(solver.solve(F_o, check=False), f, atol=1e-12)

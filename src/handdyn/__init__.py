@@ -98,7 +98,7 @@ from .grasp import (
     grasp_properties,
     hand_jacobian_from_chains,
 )
-from .force_closure import (
+from .closure import (
     MARGIN_TOL,
     ForceClosureResult,
     HullResult,

@@ -47,16 +47,6 @@ def _jmul(x: FloatArray, y: FloatArray) -> FloatArray:
     return out
 
 
-def _jdiv(lam: FloatArray, d: FloatArray) -> FloatArray:
-    """The q with lam ∘ q = d."""
-    l0 = lam[:, 0]
-    nl = np.sqrt(lam[:, 1] ** 2 + lam[:, 2] ** 2)
-    q = np.empty(d.shape)
-    q[:, 0] = (l0 * d[:, 0] - lam[:, 1] * d[:, 1] - lam[:, 2] * d[:, 2]) / ((l0 - nl) * (l0 + nl))
-    q[:, 1:] = (d[:, 1:] - q[:, :1] * lam[:, 1:]) / l0[:, None]
-    return q
-
-
 def _jnorm(u: FloatArray) -> FloatArray:
     """sqrt(uᵀJu) = sqrt(u₀² − ‖ū‖²), as a product to keep relative accuracy near the boundary."""
     nu = np.sqrt(u[:, 1] ** 2 + u[:, 2] ** 2)
@@ -139,22 +129,29 @@ class _Scaling:
 
     def __init__(self, v: FloatArray, a: FloatArray, eta: FloatArray, dl: FloatArray, nq: int, B: int) -> None:
         self.v, self.a, self.eta, self.dl, self.nq, self.B = v, a, eta, dl, nq, B
+        self.ieta = 1.0 / eta
 
     def W(self, u: FloatArray) -> FloatArray:
         nq3 = 3 * self.nq
+        out = np.empty_like(u)
         uq = u[:nq3].reshape(self.nq, 3, self.B)
-        oq = 2.0 * self.v * _dot3(self.v, uq)[:, None]
-        oq[:, 0] -= uq[:, 0]
-        oq[:, 1:] += uq[:, 1:]
-        return np.concatenate([(self.eta[:, None] * oq).reshape(nq3, self.B), self.dl * u[nq3:]])
+        oq = out[:nq3].reshape(self.nq, 3, self.B)
+        np.multiply(self.v, ((2.0 * self.eta) * _dot3(self.v, uq))[:, None], out=oq)
+        oq[:, 0] -= self.eta * uq[:, 0]
+        oq[:, 1:] += self.eta[:, None] * uq[:, 1:]
+        np.multiply(self.dl, u[nq3:], out=out[nq3:])
+        return out
 
     def Winv(self, u: FloatArray) -> FloatArray:
         nq3 = 3 * self.nq
+        out = np.empty_like(u)
         uq = u[:nq3].reshape(self.nq, 3, self.B)
-        oq = 2.0 * self.a * _dot3(self.a, uq)[:, None]
-        oq[:, 0] -= uq[:, 0]
-        oq[:, 1:] += uq[:, 1:]
-        return np.concatenate([(oq / self.eta[:, None]).reshape(nq3, self.B), u[nq3:] / self.dl])
+        oq = out[:nq3].reshape(self.nq, 3, self.B)
+        np.multiply(self.a, ((2.0 * self.ieta) * _dot3(self.a, uq))[:, None], out=oq)
+        oq[:, 0] -= self.ieta * uq[:, 0]
+        oq[:, 1:] += self.ieta[:, None] * uq[:, 1:]
+        np.divide(u[nq3:], self.dl, out=out[nq3:])
+        return out
 
 
 class _Newton:
@@ -164,13 +161,24 @@ class _Newton:
         self, sc: _Scaling, lq: FloatArray, ll: FloatArray, L: FloatArray, Mp: FloatArray, F: FloatArray
     ) -> None:
         self.sc, self.lq, self.ll, self.L, self.Mp, self.F = sc, lq, ll, L, Mp, F
+        # Jordan division by lam, lam o q = d:  q0 = (l0 d0 - l1 d1 - l2 d2) / det(lam),  q_i = (d_i - q0 l_i) / l0
+        l0 = lq[:, 0]
+        nl = np.sqrt(lq[:, 1] ** 2 + lq[:, 2] ** 2)
+        self.inv_det = 1.0 / ((l0 - nl) * (l0 + nl))
+        self.inv_l0 = 1.0 / l0
 
     def solve(self, bx: FloatArray, bz: FloatArray, bs: FloatArray) -> tuple[FloatArray, ...]:
         """Solve Gᵀdz = bx, G dx + ds = bz, lam ∘ (W dz + W⁻¹ds) = bs for G = −F; returns
         (dx, ds, dz, W dz, W⁻¹ds)."""
         sc = self.sc
         nq3 = 3 * sc.nq
-        qv = np.concatenate([_jdiv(self.lq, bs[:nq3].reshape(sc.nq, 3, sc.B)).reshape(nq3, sc.B), bs[nq3:] / self.ll])
+        qv = np.empty_like(bs)
+        d = bs[:nq3].reshape(sc.nq, 3, sc.B)
+        q = qv[:nq3].reshape(sc.nq, 3, sc.B)
+        lq = self.lq
+        q[:, 0] = (lq[:, 0] * d[:, 0] - lq[:, 1] * d[:, 1] - lq[:, 2] * d[:, 2]) * self.inv_det
+        q[:, 1:] = (d[:, 1:] - q[:, :1] * lq[:, 1:]) * self.inv_l0[:, None]
+        np.divide(bs[nq3:], self.ll, out=qv[nq3:])
         rt = sc.Winv(bz) - qv
         dx = _chol_solve(self.L, bx - np.einsum("rnb,rb->nb", self.Mp, rt))
         Fdx = np.einsum("rnb,nb->rb", self.F, dx)
@@ -186,11 +194,11 @@ def _max_step(
     nq3 = 3 * nq
     am = np.full(B, np.inf)
     if nq:
-        u = np.concatenate([sq, zq])
-        d = np.concatenate([ds[:nq3].reshape(nq, 3, B), dz[:nq3].reshape(nq, 3, B)])
-        am = np.min(_soc_step(u, d), axis=0)
+        a1 = _soc_step(sq, ds[:nq3].reshape(nq, 3, B))
+        a2 = _soc_step(zq, dz[:nq3].reshape(nq, 3, B))
+        am = np.minimum(a1, a2).min(axis=0)
     if sl.shape[0]:
-        am = np.minimum(am, _lin_step(np.concatenate([sl, zl]), np.concatenate([ds[nq3:], dz[nq3:]])))
+        am = np.minimum(am, np.minimum(_lin_step(sl, ds[nq3:]), _lin_step(zl, dz[nq3:])))
     return am
 
 

@@ -27,7 +27,7 @@ force.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import clarabel
 import numpy as np
@@ -36,9 +36,9 @@ from scipy import sparse
 
 from . import _clarabel
 from ._validation import FloatArray, as_array, check_finite
+from .closure import MARGIN_TOL, _max_margin, _structure_of
 from .contacts import Contact, as_contacts
 from .errors import FrictionConeViolation, InfeasibleError, InputError, ShapeError, SolverError
-from .force_closure import MARGIN_TOL, _max_margin, _structure_of
 from .grasp import RANK_RTOL, _intersection, _svd_spaces, grasp_map
 
 __all__ = [
@@ -117,6 +117,86 @@ def controllable_internal_forces(G: ArrayLike, J_h: ArrayLike, *, rtol: float = 
 _OBJECTIVES = ("min_norm", "max_margin")
 
 
+class _ForceStructure(NamedTuple):
+    """The parts of a contact-force program that depend only on its structure (cached)."""
+
+    P: sparse.csc_matrix
+    q: FloatArray
+    A_data: FloatArray
+    indices: np.ndarray
+    indptr: np.ndarray
+    shape: tuple[int, int]
+    g_pos: np.ndarray
+    b: FloatArray
+    cones: list[Any]
+
+
+def _weight_matrix(weights: ArrayLike, m: int) -> FloatArray:
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape == (m,):
+        if np.any(~np.isfinite(w)) or np.any(w <= 0):
+            raise InputError("weights: expected positive weights")
+        return np.diag(w * w)
+    if w.shape == (m, m):
+        check_finite(w, "weights")
+        if np.linalg.matrix_rank(w) < m:
+            raise InputError("weights: expected a nonsingular weight matrix")
+        return w.T @ w
+    raise ShapeError(f"weights: expected shape ({m},) or ({m}, {m}), got {w.shape}")
+
+
+_FS_CACHE: dict[tuple[Any, ...], _ForceStructure] = {}
+
+
+def _force_structure(
+    st: Any, objective: str, key_w: bytes | None, P_dense: FloatArray, max_normal: FloatArray | None
+) -> _ForceStructure:
+    key = (id(st), objective, key_w, None if max_normal is None else max_normal.tobytes())
+    fs = _FS_CACHE.get(key)
+    if fs is not None:
+        return fs
+    layout = st.layout
+    m, p, k = layout.m, layout.p, layout.k
+    n = m + (1 if objective == "max_margin" else 0)
+    if objective == "min_norm":
+        P = sparse.triu(sparse.csc_matrix(P_dense)).tocsc()
+    else:
+        P = _clarabel.zero_csc(n)
+    q = np.zeros(n)
+    if objective == "max_margin":
+        q[m] = -1.0
+    # A = [G; cone rows; normal bounds], every entry of the G block structural so that G can be updated
+    Phi = st.Phi  # (R, m), per-contact order
+    R = Phi.shape[0]
+    rows = [np.zeros((p, n)), np.zeros((R, n))]
+    rows[1][:, :m] = -Phi
+    if objective == "max_margin":
+        rows[1][:, m] = st.Phi_e
+    if max_normal is not None:
+        Bn = np.zeros((k, n))
+        Bn[np.arange(k), st.normal] = 1.0
+        rows.append(Bn)
+    A = np.vstack(rows)
+    mask = A != 0
+    mask[:p, :m] = True
+    cols, rws = np.nonzero(mask.T)  # column by column: CSC order
+    indptr = np.concatenate([[0], np.cumsum(mask.sum(axis=0))]).astype(np.int32)
+    pos = -np.ones(mask.shape, dtype=np.int64)
+    pos[rws, cols] = np.arange(rws.size)
+    b = np.zeros(A.shape[0])
+    if max_normal is not None:
+        b[p + R :] = max_normal
+    cones = [clarabel.ZeroConeT(p)] + _clarabel.cone_list(layout.clarabel_order()[1])
+    if max_normal is not None:
+        cones.append(clarabel.NonnegativeConeT(k))
+    fs = _ForceStructure(
+        P, q, A[rws, cols].copy(), rws.astype(np.int32), indptr, A.shape, pos[:p, :m].ravel(order="F"), b, cones
+    )
+    if len(_FS_CACHE) < 1024:
+        _FS_CACHE[key] = fs
+    return fs
+
+
 class ContactForceSolver:
     r"""A reusable second-order cone program for the contact forces of one grasp structure (see module docstring).
 
@@ -132,10 +212,12 @@ class ContactForceSolver:
     max_normal : float or array-like (k,), optional
         Upper bounds on the normal forces (actuator limits), N.
     polish : bool
-        ``min_norm`` only: refine Clarabel's answer to the exact optimum of its active set (see :func:`_polish`);
-        an interior-point solution with active friction constraints is otherwise accurate only to about the square
-        root of ``tol`` (~1e-5 relative here). Costs a few small dense solves; the refined point is used only
-        when it passes every optimality check (``info["polished"]``).
+        ``min_norm`` only: refine Clarabel's answer to the exact optimum of its active set (Newton's method on the
+        KKT equations of the active friction constraints); the refined point is used only when it passes every
+        optimality check (``info["polished"]``). Without it, an interior-point solution with active friction
+        constraints is accurate only to about the square root of ``tol`` (a few 1e-6 relative here), which is
+        far below any physical precision; polishing costs a few hundred µs of small dense linear algebra, so it
+        is off by default in this reusable (control-loop) solver and on in :func:`optimal_contact_forces`.
     tol : float
         Clarabel's feasibility and gap tolerances.
 
@@ -157,7 +239,7 @@ class ContactForceSolver:
         objective: str = "min_norm",
         weights: ArrayLike | None = None,
         max_normal: ArrayLike | None = None,
-        polish: bool = True,
+        polish: bool = False,
         tol: float = 1e-9,
     ) -> None:
         cs = as_contacts(contacts)
@@ -169,7 +251,7 @@ class ContactForceSolver:
         self._st = st
         layout = st.layout
         self.p, self.m, self.k = layout.p, layout.m, layout.k
-        m, p, k = self.m, self.p, self.k
+        m, k = self.m, self.k
         if max_normal is None:
             if objective == "max_margin":
                 raise InputError(
@@ -182,74 +264,25 @@ class ContactForceSolver:
             if not np.all(np.isfinite(fmax)) or np.any(fmax <= 0):
                 raise InputError(f"max_normal: expected positive bounds on the normal forces, got {fmax}")
             self.max_normal = fmax
-        n = m + (1 if objective == "max_margin" else 0)
-        # P
         if objective == "min_norm":
-            if weights is None:
-                Wm = np.eye(m)
-            else:
-                w = np.asarray(weights, dtype=np.float64)
-                if w.shape == (m,):
-                    if np.any(~np.isfinite(w)) or np.any(w <= 0):
-                        raise InputError("weights: expected positive weights")
-                    Wm = np.diag(w)
-                elif w.shape == (m, m):
-                    check_finite(w, "weights")
-                    if np.linalg.matrix_rank(w) < m:
-                        raise InputError("weights: expected a nonsingular weight matrix")
-                    Wm = w
-                else:
-                    raise ShapeError(f"weights: expected shape ({m},) or ({m}, {m}), got {w.shape}")
-            self._P_dense = Wm.T @ Wm
-            self._P = sparse.triu(sparse.csc_matrix(self._P_dense)).tocsc()
+            P_dense = np.eye(m) if weights is None else _weight_matrix(weights, m)
+            key_w = None if weights is None else P_dense.tobytes()
         else:
             if weights is not None:
                 raise InputError("weights: only used by the 'min_norm' objective")
-            self._P_dense = np.zeros((m, m))
-            self._P = _clarabel.zero_csc(n)
+            P_dense, key_w = np.zeros((m, m)), None
+        fs = _force_structure(st, objective, key_w, P_dense, self.max_normal)
+        self._fs = fs
+        self._P_dense = P_dense
+        self._P = fs.P
         self.polish = bool(polish) and objective == "min_norm"
-        self._q = np.zeros(n)
+        self._q = fs.q.copy()
         self._f_ref = np.zeros(m)
-        if objective == "max_margin":
-            self._q[m] = -1.0
-        # A = [G; cone rows; normal bounds], all entries of the G block structural so that G can be updated
-        Phi = st.Phi  # (R, m), per-contact order
-        R = Phi.shape[0]
-        rows = [np.zeros((p, n)), np.zeros((R, n))]
-        rows[1][:, :m] = -Phi
-        if objective == "max_margin":
-            rows[1][:, m] = st.Phi_e
-        if self.max_normal is not None:
-            Bn = np.zeros((k, n))
-            Bn[np.arange(k), st.normal] = 1.0
-            rows.append(Bn)
-        A = np.vstack(rows)
-        mask = A != 0
-        mask[:p, :m] = True
-        data: list[float] = []
-        indices: list[int] = []
-        indptr = [0]
-        g_pos = np.empty((p, m), dtype=np.int64)
-        for j in range(n):
-            r = np.flatnonzero(mask[:, j])
-            if j < m:
-                g_pos[:, j] = len(data) + np.arange(p)  # rows 0..p-1 come first in column j
-            data.extend(A[r, j])
-            indices.extend(r)
-            indptr.append(len(data))
-        self._A_data = np.array(data, dtype=np.float64)
-        self._A = sparse.csc_matrix(
-            (self._A_data.copy(), np.array(indices, dtype=np.int32), np.array(indptr, dtype=np.int32)), shape=A.shape
-        )
-        self._g_pos = g_pos.ravel(order="F")
-        self._b = np.zeros(A.shape[0])
-        if self.max_normal is not None:
-            self._b[p + R :] = self.max_normal
-        perm_cones = layout.clarabel_order()[1]
-        cone_objs = [clarabel.ZeroConeT(p)] + _clarabel.cone_list(perm_cones)
-        if self.max_normal is not None:
-            cone_objs.append(clarabel.NonnegativeConeT(k))
-        self._cones = cone_objs
+        self._A_data = fs.A_data.copy()
+        self._A = sparse.csc_matrix((self._A_data.copy(), fs.indices, fs.indptr), shape=fs.shape)
+        self._g_pos = fs.g_pos
+        self._b = fs.b.copy()
+        self._cones = fs.cones
         self._settings = _clarabel.settings(updatable=True, tol=tol)
         self.G0 = grasp_map(cs, check=False)
         self._solver: Any = None
@@ -379,6 +412,7 @@ def optimal_contact_forces(
     weights: ArrayLike | None = None,
     max_normal: ArrayLike | None = None,
     f_ref: ArrayLike | None = None,
+    polish: bool = True,
 ) -> FloatArray:
     r"""Contact forces with :math:`G f = F_o` inside the friction cones, optimal for ``objective`` (one-shot).
 
@@ -397,6 +431,8 @@ def optimal_contact_forces(
         Upper bounds on the normal forces (required for "max_margin").
     f_ref : array-like (Σm,), optional
         Reference forces of the norm objective, :math:`\tfrac12\|W(f - f_{\mathrm{ref}})\|^2`.
+    polish : bool
+        Refine the ``min_norm`` answer to the exact optimum (see :class:`ContactForceSolver`).
 
     Returns
     -------
@@ -417,7 +453,7 @@ def optimal_contact_forces(
     >>> np.round(f, 6)
     array([-0.5, 0. , 1. , 0. ,  0.5, 0. , 1. , 0. ])
     """
-    solver = ContactForceSolver(contacts, objective=objective, weights=weights, max_normal=max_normal)
+    solver = ContactForceSolver(contacts, objective=objective, weights=weights, max_normal=max_normal, polish=polish)
     return solver.solve(F_o, f_ref=f_ref)
 
 
@@ -472,60 +508,67 @@ def _polish(
             a[o + 2], a[o + 3] = gamma, -np.sign(fi[3])
             lin.append(a)
     free = ~fixed
-    nf, nc = int(free.sum()), len(soc) + len(lin)
+    ns, nl = len(soc), len(lin)
+    nf, nc = int(free.sum()), ns + nl
     if nf == 0:
         return None
     f = np.where(fixed, 0.0, f0)
+    so = np.array([o for o, _ in soc], dtype=np.int64)
+    smu = np.array([mu for _, mu in soc])
+    rows = np.arange(ns)
+    Alin = np.array(lin).reshape(nl, m)
+    A = np.zeros((nc, m))
+    A[ns:] = Alin
+    A[rows, so + 2] = smu
+    free_idx = np.flatnonzero(free)
+    n_k = nf + p + nc
+    K = np.zeros((n_k, n_k))
     GF = G[:, free]
-    Alin = np.array(lin).reshape(len(lin), m)
+    K[:nf, nf : nf + p] = -GF.T
+    K[nf : nf + p, :nf] = GF
+    PF = P[np.ix_(free, free)]
+    # position of the 2x2 tangential blocks of the active second-order constraints inside the free variables
+    loc = np.searchsorted(free_idx, so)
+    ii = loc[:, None, None] + np.array([0, 1])[None, :, None]
+    jj = loc[:, None, None] + np.array([0, 1])[None, None, :]
+    I2 = np.eye(2)
 
-    def constraints(f: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        c = np.empty(nc)
-        A = np.zeros((nc, m))
-        H = np.zeros((nc, m, m))
-        for j, (o, mu) in enumerate(soc):
-            ft = f[o : o + 2]
-            r = float(np.hypot(ft[0], ft[1]))
-            if r <= 1e-300:
-                raise ArithmeticError
-            u = ft / r
-            c[j] = mu * f[o + 2] - r
-            A[j, o : o + 2] = -u
-            A[j, o + 2] = mu
-            H[j, o : o + 2, o : o + 2] = -(np.eye(2) - np.outer(u, u)) / r
-        if lin:
-            c[len(soc) :] = Alin @ f
-            A[len(soc) :] = Alin
-        return c, A, H
+    def evaluate(f: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        ft = np.stack([f[so], f[so + 1]], axis=1)
+        r = np.hypot(ft[:, 0], ft[:, 1])
+        if ns and float(r.min()) <= 1e-300:
+            raise ArithmeticError
+        u = ft / r[:, None] if ns else ft
+        A[rows, so] = -u[:, 0]
+        A[rows, so + 1] = -u[:, 1]
+        c = np.concatenate([smu * f[so + 2] - r, Alin @ f])
+        return c, u, r
 
     try:
-        c, A, H = constraints(f)
-        g0 = P @ (f - f_ref)
-        M0 = np.concatenate([G, A], axis=0)[:, free]
-        mult = np.linalg.lstsq(M0.T, g0[free], rcond=None)[0]
+        c, u, r = evaluate(f)
+        mult = np.linalg.lstsq(np.concatenate([G, A])[:, free].T, (P @ (f - f_ref))[free], rcond=None)[0]
         lam, nu = mult[:p], mult[p:]
-        for _ in range(8):
-            c, A, H = constraints(f)
-            r1 = P @ (f - f_ref) - G.T @ lam - A.T @ nu
+        for _ in range(6):
+            Gl, Anu = G.T @ lam, A.T @ nu
+            r1 = (P @ (f - f_ref) - Gl - Anu)[free]
             r2 = G @ f - F_o
-            res = max(float(np.abs(r1[free]).max()), float(np.abs(r2).max()), float(np.abs(c).max()) if nc else 0.0)
-            size = max(scale, float(np.abs(G.T @ lam).max()), float(np.abs(A.T @ nu).max()) if nc else 0.0)
+            res = max(float(np.abs(r1).max()), float(np.abs(r2).max()), float(np.abs(c).max()) if nc else 0.0)
+            size = max(scale, float(np.abs(Gl).max()), float(np.abs(Anu).max()) if nc else 0.0)
             if res <= 1e-13 * size:  # rounding level of the terms of the KKT equations
                 break
-            Hl = P - np.einsum("j,jab->ab", nu, H) if nc else P
-            K = np.zeros((nf + p + nc, nf + p + nc))
-            K[:nf, :nf] = Hl[np.ix_(free, free)]
-            K[:nf, nf : nf + p] = -GF.T
+            Hl = PF.copy()
+            if ns:  # - sum nu_j Hess(c_j), c_j = mu f3 - |f_t|:  + nu_j (I - u u^T) / r on the tangential block
+                np.add.at(Hl, (ii, jj), (nu[:ns] / r)[:, None, None] * (I2 - u[:, :, None] * u[:, None, :]))
+            K[:nf, :nf] = Hl
             K[:nf, nf + p :] = -A[:, free].T
-            K[nf : nf + p, :nf] = GF
             K[nf + p :, :nf] = A[:, free]
-            step = np.linalg.solve(K, -np.concatenate([r1[free], r2, c]))
+            step = np.linalg.solve(K, -np.concatenate([r1, r2, c]))
             f[free] += step[:nf]
             lam = lam + step[nf : nf + p]
             nu = nu + step[nf + p :]
+            c, u, r = evaluate(f)
         else:
             return None
-        c, A, H = constraints(f)
     except (ArithmeticError, np.linalg.LinAlgError):
         return None
     tol = 1e-9 * scale

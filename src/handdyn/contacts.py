@@ -30,7 +30,7 @@ is exact.
 **Cone margin.** With :math:`e_c` the unit normal-force direction (:math:`f_3 = 1`, the rest 0), the margin of a
 force is the largest :math:`t` with :math:`f_c - t\,e_c \in FC_c`:
 :math:`t = f_3 - \max(\|f_t\|/\mu, |f_4|/\gamma)` — the normal force the contact could lose before slipping
-(negative outside the cone). The force-closure quality of :mod:`handdyn.force_closure` is the smallest margin.
+(negative outside the cone). The force-closure quality of :mod:`handdyn.closure` is the smallest margin.
 :meth:`FrictionCone.distance` is the signed *Euclidean* distance to the cone boundary instead.
 """
 

@@ -1,0 +1,321 @@
+"""Grasp benchmarks: the force-closure test and optimal contact forces for 4 contacts (handdyn vs a bare Clarabel
+solve of the same problem vs cvxpy vs scipy linprog on pyramids), warm re-solves, and the batched force-closure
+quality of 10,000 grasps vs a Python loop of single calls."""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import clarabel
+import numpy as np
+from scipy import optimize, sparse
+
+import handdyn as hd
+from _timing import fmt_time, per_call, table
+
+TITLE = "Contacts and grasps (MLS 5)"
+
+
+def _grasp(rng: np.random.Generator, k: int, model: str, **kw: float) -> list[hd.Contact]:
+    while True:
+        frames = hd.systems.random_grasp_frames(rng, 1, k, spread=0.3)[0]
+        cs = [hd.Contact(g, model, **kw) for g in frames]
+        if hd.force_closure(cs).quality > 0.15:
+            return cs
+
+
+def _settings() -> clarabel.DefaultSettings:
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-10  # handdyn's tolerances for the margin program
+    return st
+
+
+# ------------------------------------------------------------------------------------------- peers
+def _bare_margin(G: np.ndarray, mu: float, st: clarabel.DefaultSettings) -> float:
+    """The margin program as one writes it for Clarabel: x = (f, t), G f = 0, Σ f3 = 1, (μ(f3 − t), f1, f2) ∈ Q³."""
+    m = G.shape[1]
+    k = m // 3
+    A_eq = np.zeros((7, m + 1))
+    A_eq[:6, :m] = G
+    A_eq[6, 2:m:3] = 1.0
+    A_c = np.zeros((m, m + 1))
+    for i in range(k):
+        A_c[3 * i, 3 * i + 2], A_c[3 * i, m] = -mu, mu
+        A_c[3 * i + 1, 3 * i] = -1.0
+        A_c[3 * i + 2, 3 * i + 1] = -1.0
+    A = sparse.csc_matrix(np.vstack([A_eq, A_c]))
+    b = np.zeros(7 + m)
+    b[6] = 1.0
+    q = np.zeros(m + 1)
+    q[m] = -1.0
+    cones = [clarabel.ZeroConeT(7)] + [clarabel.SecondOrderConeT(3)] * k
+    sol = clarabel.DefaultSolver(sparse.csc_matrix((m + 1, m + 1)), q, A, b, cones, st).solve()
+    return float(sol.x[m])
+
+
+def _bare_forces_data(G: np.ndarray, mu: float) -> tuple:
+    m = G.shape[1]
+    k = m // 3
+    A_c = np.zeros((m, m))
+    for i in range(k):
+        A_c[3 * i, 3 * i + 2] = -mu
+        A_c[3 * i + 1, 3 * i] = -1.0
+        A_c[3 * i + 2, 3 * i + 1] = -1.0
+    cones = [clarabel.ZeroConeT(6)] + [clarabel.SecondOrderConeT(3)] * k
+    return A_c, cones
+
+
+def _bare_forces(G: np.ndarray, F_o: np.ndarray, mu: float, st: clarabel.DefaultSettings) -> np.ndarray:
+    """min ½‖f‖² s.t. G f = F_o, (μ f3, f1, f2) ∈ Q³, built from scratch."""
+    m = G.shape[1]
+    A_c, cones = _bare_forces_data(G, mu)
+    A = sparse.csc_matrix(np.vstack([G, A_c]))
+    b = np.concatenate([F_o, np.zeros(m)])
+    sol = clarabel.DefaultSolver(sparse.identity(m, format="csc"), np.zeros(m), A, b, cones, st).solve()
+    return np.asarray(sol.x)
+
+
+def _pyramid_lp_margin(G: np.ndarray, mu: float, edges: int = 8) -> float:
+    """The LP test on inscribed pyramids: max t s.t. Σ α_ij w_ij = 0, Σ α = 1, α ≥ t (HiGHS)."""
+    cone = hd.FrictionCone("point", mu=mu)
+    E = cone.edges(edges)
+    k = G.shape[1] // 3
+    W = np.concatenate([G[:, 3 * i : 3 * i + 3] @ E.T for i in range(k)], axis=1)  # (6, k E)
+    n = W.shape[1]
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    A_eq = np.zeros((7, n + 1))
+    A_eq[:6, :n] = W
+    A_eq[6, :n] = 1.0
+    b_eq = np.zeros(7)
+    b_eq[6] = 1.0
+    A_ub = np.hstack([-np.eye(n), np.ones((n, 1))])  # t - α <= 0
+    res = optimize.linprog(c, A_ub=A_ub, b_ub=np.zeros(n), A_eq=A_eq, b_eq=b_eq, bounds=[(None, None)] * (n + 1))
+    return float(-res.fun)
+
+
+def _pyramid_lp_forces(G: np.ndarray, F_o: np.ndarray, mu: float, edges: int = 8) -> np.ndarray:
+    """min total normal force s.t. G f = F_o with f on inscribed pyramids (an LP peer of the force problem)."""
+    E = hd.FrictionCone("point", mu=mu).edges(edges)
+    k = G.shape[1] // 3
+    W = np.concatenate([G[:, 3 * i : 3 * i + 3] @ E.T for i in range(k)], axis=1)
+    res = optimize.linprog(np.ones(W.shape[1]), A_eq=W, b_eq=F_o, bounds=[(0, None)] * W.shape[1])
+    return np.asarray(res.x)
+
+
+# ------------------------------------------------------------------------------------------- run
+def run() -> str:
+    import cvxpy as cp
+
+    rng = np.random.default_rng(7)
+    mu = 0.5
+    cs = _grasp(rng, 4, "point", mu=mu)
+    G = hd.grasp_map(cs)
+    st = _settings()
+    F_o = np.array([0.3, -0.2, 1.5, 0.01, -0.02, 0.005])
+    out: list[str] = []
+
+    # ---------------------------------------------------------------- force closure, 4 point contacts
+    r = hd.force_closure(cs)
+    t_hd = per_call(lambda: hd.force_closure(cs))
+    t_bare = per_call(lambda: _bare_margin(G, mu, st))
+    Gp = cp.Parameter((6, 12))
+    f = cp.Variable(12)
+    t = cp.Variable()
+    cons = [Gp @ f == 0, cp.sum(f[2::3]) == 1]
+    cons += [cp.norm(f[3 * i : 3 * i + 2]) <= mu * (f[3 * i + 2] - t) for i in range(4)]
+    prob = cp.Problem(cp.Maximize(t), cons)
+    Gp.value = G
+    prob.solve(solver=cp.CLARABEL)
+
+    def cvx_fc() -> None:
+        Gp.value = G
+        prob.solve(solver=cp.CLARABEL)
+
+    t_cvx = per_call(cvx_fc, min_time=0.5)
+    t_lp = per_call(lambda: _pyramid_lp_margin(G, mu))
+    lp_val = _pyramid_lp_margin(G, mu)
+    ratio = t_hd / t_bare
+    out.append("### Force-closure test, 4 point contacts (μ = 0.5)\n")
+    out.append(
+        table(
+            ["method", "time per grasp", "margin t*", "note"],
+            [
+                ["`hd.force_closure` (SVD + Clarabel + checked certificate)", fmt_time(t_hd), f"{r.margin:.9f}", ""],
+                [
+                    "bare Clarabel, same program (f, t; G f = 0, Σ f₃ = 1)",
+                    fmt_time(t_bare),
+                    f"{_bare_margin(G, mu, st):.9f}",
+                    "no rank test, no certificate check",
+                ],
+                ["cvxpy + Clarabel (parametrised, compiled once)", fmt_time(t_cvx), f"{float(t.value):.9f}", ""],
+                [
+                    "scipy linprog (HiGHS), 8-edge inscribed pyramids",
+                    fmt_time(t_lp),
+                    f"{lp_val:.9f}",
+                    "a conservative approximation",
+                ],
+            ],
+        )
+    )
+    out.append(
+        f"\nhanddyn / bare Clarabel = **{ratio:.2f}×** (target ≤ 1.5×: {'met' if ratio <= 1.5 else 'NOT met'}).\n"
+    )
+
+    # ---------------------------------------------------------------- optimal contact forces
+    f_ref = hd.optimal_contact_forces(cs, F_o)
+    t_once = per_call(lambda: hd.optimal_contact_forces(cs, F_o))
+    t_once_np = per_call(lambda: hd.optimal_contact_forces(cs, F_o, polish=False))
+    solver = hd.ContactForceSolver(cs)
+    solver_p = hd.ContactForceSolver(cs, polish=True)
+    Gs = [
+        hd.grasp_map(
+            [
+                c.with_frame(hd.exp_se3(np.r_[1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2] * rng.normal(size=6)) @ c.g_oc)
+                for c in cs
+            ]
+        )
+        for _ in range(64)
+    ]
+    Fs = [F_o + 0.05 * rng.normal(size=6) for _ in range(64)]
+    it = {"i": 0}
+
+    def warm(s: hd.ContactForceSolver = solver) -> None:
+        i = it["i"] = (it["i"] + 1) % 64
+        s.solve(Fs[i], Gs[i], check=False)
+
+    t_warm = per_call(warm)
+    t_warm_p = per_call(lambda: warm(solver_p))
+    t_bare_f = per_call(lambda: _bare_forces(G, F_o, mu, st))
+    # bare Clarabel with its update API (the floor of a warm re-solve): the G block kept as structural entries
+    A_c, cones = _bare_forces_data(G, mu)
+    stu = _settings()
+    stu.tol_gap_abs = stu.tol_gap_rel = stu.tol_feas = 1e-9  # the reusable solver's tolerance
+    stu.presolve_enable = False
+    mask = np.vstack([np.ones((6, 12), dtype=bool), A_c != 0])
+    cols, rows = np.nonzero(mask.T)  # column by column: the CSC order of the entries
+
+    def csc_of(Gi: np.ndarray) -> sparse.csc_matrix:
+        Ai = np.vstack([Gi, A_c])
+        indptr = np.concatenate([[0], np.cumsum(mask.sum(axis=0))])
+        return sparse.csc_matrix((Ai[rows, cols], rows, indptr), shape=Ai.shape)
+
+    bare = clarabel.DefaultSolver(
+        sparse.identity(12, format="csc"), np.zeros(12), csc_of(G), np.concatenate([F_o, np.zeros(12)]), cones, stu
+    )
+
+    def bare_warm2() -> None:
+        i = it["i"] = (it["i"] + 1) % 64
+        bare.update(A=np.vstack([Gs[i], A_c])[rows, cols], b=np.concatenate([Fs[i], np.zeros(12)]))
+        bare.solve()
+
+    t_bare_warm = per_call(bare_warm2)
+    Gq = cp.Parameter((6, 12))
+    Fq = cp.Parameter(6)
+    x = cp.Variable(12)
+    pf = cp.Problem(
+        cp.Minimize(0.5 * cp.sum_squares(x)),
+        [Gq @ x == Fq] + [cp.norm(x[3 * i : 3 * i + 2]) <= mu * x[3 * i + 2] for i in range(4)],
+    )
+
+    def cvx_f() -> None:
+        i = it["i"] = (it["i"] + 1) % 64
+        Gq.value, Fq.value = Gs[i], Fs[i]
+        pf.solve(solver=cp.CLARABEL)
+
+    t_cvx_f = per_call(cvx_f, min_time=0.5)
+    Gq.value, Fq.value = G, F_o
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pf.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    t_lp_f = per_call(lambda: _pyramid_lp_forces(G, F_o, mu))
+    ratio_f = t_once_np / t_bare_f
+    out.append("### Optimal contact forces, 4 point contacts: min ½‖f‖² s.t. G f = F_o, f ∈ FC\n")
+    out.append(
+        table(
+            ["method", "time per solve", "max |f − f_handdyn|"],
+            [
+                ["`hd.optimal_contact_forces` (one-shot, polished to the exact optimum)", fmt_time(t_once), "0"],
+                [
+                    "`hd.optimal_contact_forces(..., polish=False)` (one-shot)",
+                    fmt_time(t_once_np),
+                    f"{np.abs(hd.optimal_contact_forces(cs, F_o, polish=False) - f_ref).max():.1e}",
+                ],
+                [
+                    "bare Clarabel, same SOCP built from scratch",
+                    fmt_time(t_bare_f),
+                    f"{np.abs(_bare_forces(G, F_o, mu, st) - f_ref).max():.1e}",
+                ],
+                ["`ContactForceSolver.solve(F_o, G)` warm re-solve, new G each tick", fmt_time(t_warm), ""],
+                ["same, `polish=True`", fmt_time(t_warm_p), ""],
+                ["bare Clarabel warm re-solve (`DefaultSolver.update(A=, b=)`)", fmt_time(t_bare_warm), ""],
+                ["cvxpy + Clarabel (parametrised G, F_o)", fmt_time(t_cvx_f), f"{np.abs(x.value - f_ref).max():.1e}"],
+                ["scipy linprog (HiGHS): min Σ f₃ on 8-edge pyramids (a different, LP problem)", fmt_time(t_lp_f), "–"],
+            ],
+        )
+    )
+    out.append(
+        f"\none-shot handdyn (no polish) / bare Clarabel = **{ratio_f:.2f}×** (target ≤ 1.5×: "
+        f"{'met' if ratio_f <= 1.5 else 'NOT met'}); warm re-solve **{fmt_time(t_warm)}** (target ≤ 100 µs: "
+        f"{'met' if t_warm <= 100e-6 else 'NOT met'}). Clarabel 0.11 has no warm start of its interior-point "
+        "iterates: the reusable solver saves the setup (symbolic factorisation, allocations) through Clarabel's "
+        "data-update API, so a re-solve runs as many iterations as a cold solve.\n"
+    )
+
+    # ---------------------------------------------------------------- batched quality
+    rows_b = []
+    for model, k, kw in (("point", 4, {"mu": 0.5}), ("soft", 3, {"mu": 0.5, "gamma": 0.005})):
+        n = 10_000
+        frames = hd.systems.random_grasp_frames(np.random.default_rng(11), n, k)
+        hd.force_closure_quality(frames[:100], model, **kw)  # warm up
+        t0 = time.perf_counter()
+        q = hd.force_closure_quality(frames, model, **kw)
+        t_batch = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        q_loop = np.array([hd.force_closure_quality(g, model, **kw) for g in frames])
+        t_loop = time.perf_counter() - t0
+        contacts = [[hd.Contact(g, model, **kw) for g in fr] for fr in frames]
+        t0 = time.perf_counter()
+        for c in contacts:
+            hd.force_closure(c)
+        t_loop_fc = time.perf_counter() - t0
+        finite = np.isfinite(q_loop)
+        diff = float(np.abs(q[finite] - q_loop[finite]).max())
+        rows_b.append(
+            [
+                f"{k} {model} contacts",
+                f"{t_batch:.3f} s",
+                f"{t_loop:.2f} s (**{t_loop / t_batch:.1f}×**)",
+                f"{t_loop_fc:.2f} s (**{t_loop_fc / t_batch:.1f}×**)",
+                f"{diff:.1e}",
+                f"{int(np.sum(q > hd.MARGIN_TOL))}",
+            ]
+        )
+    out.append("### Batched force-closure quality, 10,000 random grasps\n")
+    out.append(
+        table(
+            [
+                "grasps",
+                "`force_closure_quality(frames)`",
+                "loop of single `force_closure_quality`",
+                "loop of `force_closure` (contacts prebuilt)",
+                "max |Δ quality|",
+                "force-closure",
+            ],
+            rows_b,
+        )
+    )
+    out.append(
+        "\nThe batched quality is the same number as `force_closure(...).quality` (the largest smallest cone "
+        "margin of an internal force, normal forces summing to 1), computed from the dual program by a vectorised "
+        "interior-point method (`handdyn._socp_batch`); target ≥ 10× the loop of single calls of the same "
+        "function. The loop of `force_closure` on prebuilt `Contact` objects leaves out building the contacts "
+        "(≈ 40 µs each) and is the stricter comparison."
+    )
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    print(run())
