@@ -1,6 +1,6 @@
-"""Contact models and friction cones: wrench bases against MLS Table 5.2, cone margins and membership, the signed
-distance against an independent projection (cvxpy), the dual cone by its definition, the polyhedral approximations,
-and the input checks."""
+"""Contact models and friction cones: wrench bases against the contact models of MLS §5.2, cone margins and
+membership, the signed distance against an independent projection (cvxpy), the dual cone by its definition, the
+polyhedral approximations, and the input checks."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def _cone(model: str, kw: dict[str, float], planar: bool) -> hd.FrictionCone:
 
 
 # ------------------------------------------------------------------------------------------- wrench bases
-def test_wrench_bases_are_mls_table_5_2() -> None:
+def test_wrench_bases_are_the_mls_contact_models() -> None:
     I6 = np.eye(6)
     np.testing.assert_array_equal(hd.wrench_basis("frictionless"), I6[:, [2]])
     np.testing.assert_array_equal(hd.wrench_basis("point"), I6[:, :3])

@@ -41,7 +41,7 @@ def _contact_velocity_fd(g_po: np.ndarray, g_oc: np.ndarray, xi: np.ndarray, h: 
 
 
 def test_grasp_map_against_finite_differences(rng: np.random.Generator) -> None:
-    """Gᵀ V^b_po equals the contact-frame velocities of the moving object, restricted by B_c (MLS §5.2.2)."""
+    """Gᵀ V^b_po equals the contact-frame velocities of the moving object, restricted by B_c (MLS §5.2)."""
     for _ in range(10):
         g_po = hd.exp_se3(rng.normal(size=6))
         frames = hd.exp_se3(0.1 * rng.normal(size=(3, 6)))
@@ -220,7 +220,7 @@ def test_hand_jacobian_errors(allegro: list[hd.Chain]) -> None:
 
 # ------------------------------------------------------------------------------------------- properties
 def test_scara_grasp_is_redundant_and_not_manipulable() -> None:
-    """MLS §5.5.3: two SCARA fingers with soft contacts, each finger 4 joints for 3 transmissible directions."""
+    """MLS §5.5: two SCARA fingers with soft contacts, each finger 4 joints for 3 transmissible directions."""
     grasp = hd.systems.scara_two_finger_grasp()
     G, J = grasp.G, grasp.J_h()
     props = hd.grasp_properties(G, J)
@@ -263,8 +263,8 @@ def test_book_grasps_are_consistent() -> None:
     np.testing.assert_allclose(three.gravity_wrench(), [0, 0, -0.2 * 9.81, 0, 0, 0])
 
 
-def test_scara_finger_kinematics_is_mls_example_3_1() -> None:
-    """Forward kinematics of the SCARA finger against its closed form (MLS Example 3.1, links along x)."""
+def test_scara_finger_kinematics_closed_form() -> None:
+    """Forward kinematics of the SCARA finger against its closed form (the SCARA example of MLS §3.2, links along x)."""
     ch = hd.systems.scara_finger()
     l1, l2, l3, h = 0.05, 0.04, 0.02, 0.02
     rng = np.random.default_rng(1)

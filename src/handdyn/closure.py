@@ -1,7 +1,7 @@
 r"""Force closure: the exact test with its certificate, an independent convex-hull test, the Ferrari–Canny ε
 metric, and a batched quality for many grasps (MLS §5.3).
 
-**Exact test** (MLS §5.3.2): a grasp is force-closure iff the grasp map is surjective and a *strictly internal*
+**Exact test** (MLS §5.3): a grasp is force-closure iff the grasp map is surjective and a *strictly internal*
 force exists, :math:`f \in \mathcal N(G)` with every :math:`f_{c_i}` in the interior of its friction cone.
 :func:`force_closure` decides both: the rank of *G* from its singular values (below ``RANK_RTOL`` · σ_max counts as
 zero), and the second-order cone program
@@ -233,7 +233,7 @@ def _verdict(rank: int, p: int, t: float) -> tuple[float, bool, str]:
 
 
 def force_closure(contacts: Sequence[Contact], *, check: bool = True) -> ForceClosureResult:
-    r"""The exact force-closure test (MLS §5.3.2) with certificate and quality; see the module docstring.
+    r"""The exact force-closure test (MLS §5.3) with certificate and quality; see the module docstring.
 
     Parameters
     ----------

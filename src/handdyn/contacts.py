@@ -1,4 +1,4 @@
-r"""Contact models and friction cones (MLS §5.2.1).
+r"""Contact models and friction cones (MLS §5.2).
 
 A contact is a frame :math:`c` fixed on the object, given by its pose ``g_oc`` in the object frame *o*, a contact
 model and its friction coefficients. Conventions (MLS): the **z axis of** ``g_oc`` **is the contact normal pointing
@@ -13,8 +13,8 @@ model               m    :math:`f_c`                 friction cone :math:`FC_c`
 ==================  ===  ==========================  ==========================================================
 
 with :math:`f_1, f_2` tangential, :math:`f_3` normal and :math:`f_4` the torsion about the normal. The soft-finger
-cone is the one of MLS Table 5.2: a circular cone in the forces times an interval in the torsion, both scaled by
-the normal force (some texts use an elliptic cone :math:`f_t^2/\mu^2 + f_4^2/\gamma^2 \le f_3^2` instead; handdyn
+cone is the one of MLS §5.2: a circular cone in the forces times an interval in the torsion, both scaled by the
+normal force (some texts use an elliptic cone :math:`f_t^2/\mu^2 + f_4^2/\gamma^2 \le f_3^2` instead; handdyn
 follows MLS). γ has units of length (N·m of torsion per N of normal force).
 
 The wrench basis :math:`B_c` (6×m) maps :math:`f_c` to the wrench (force first) applied at the origin of *c*, in
@@ -185,7 +185,7 @@ def _face_projectors(A: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True, eq=False)
 class FrictionCone:
-    r"""The friction cone :math:`FC_c` of a contact model, or its dual cone (MLS §5.2.1).
+    r"""The friction cone :math:`FC_c` of a contact model, or its dual cone (MLS §5.2).
 
     Parameters
     ----------
@@ -376,7 +376,7 @@ def _projectors_cached(model: str, planar: bool, mu: float, gamma: float, dual: 
 # ============================================================================================ contacts
 @dataclass(frozen=True, eq=False, init=False)
 class Contact:
-    r"""A contact on the object: frame, model and friction (MLS §5.2.1).
+    r"""A contact on the object: frame, model and friction (MLS §5.2).
 
     Parameters
     ----------
@@ -538,7 +538,7 @@ def as_contacts(contacts: object, name: str = "contacts") -> tuple[Contact, ...]
 
 
 def wrench_basis(contact: Contact | str, *, planar: bool = False) -> FloatArray:
-    r"""The wrench basis :math:`B_c` of a contact (MLS Table 5.2), shape (6, m) (planar (3, m)).
+    r"""The wrench basis :math:`B_c` of a contact (the contact-model table of MLS §5.2), shape (6, m) (planar (3, m)).
 
     :math:`F_c = B_c f_c` is the wrench (force first) that the contact force :math:`f_c` applies at the origin of
     the contact frame, in contact coordinates.

@@ -1,4 +1,4 @@
-r"""The grasp map, the hand Jacobian and the kinematic properties of a grasp (MLS §5.2.2, §5.5).
+r"""The grasp map, the hand Jacobian and the kinematic properties of a grasp (MLS §5.2 and §5.5).
 
 **Grasp map.** A contact force :math:`f_{c_i}` (components in the contact frame, see :mod:`handdyn.contacts`)
 applies the object wrench :math:`F_o = \mathrm{Ad}^T_{g_{oc_i}^{-1}} B_{c_i} f_{c_i}` (force first, object body
@@ -9,7 +9,7 @@ coordinates, at the origin of *o*), so that for *k* contacts
    \end{bmatrix} \in \mathbb R^{6\times\sum m_i},
    \qquad \mathrm{Ad}^T_{g^{-1}} = \begin{bmatrix} R & 0\\ \hat p R & R\end{bmatrix}
 
-(MLS §5.2.2). Dually, :math:`G^T V^b_{po}` is the velocity of the object at the contact frames, in contact
+(MLS §5.2). Dually, :math:`G^T V^b_{po}` is the velocity of the object at the contact frames, in contact
 coordinates, restricted to the directions the contacts constrain.
 
 **Hand Jacobian.** Finger *i* is an open chain (:class:`handdyn.Chain`) whose base frame is the palm *p* and whose
@@ -20,10 +20,10 @@ last link carries the contact. With :math:`g_{pc_i} = g_{po}\,g_{oc_i}` the cont
    J_h = \mathrm{diag}(J_{h,1}, \ldots, J_{h,k})
 
 is the velocity of the finger's material point at the contact, in contact coordinates, restricted by
-:math:`B_{c_i}` (MLS §5.5.1), and the grasp constraint is :math:`J_h\dot\theta = G^T V^b_{po}` (MLS §5.5.1).
+:math:`B_{c_i}` (MLS §5.5), and the grasp constraint is :math:`J_h\dot\theta = G^T V^b_{po}` (MLS §5.5).
 ``hd.hand_jacobian(hand, theta)`` of the hand-dynamics layer calls :func:`hand_jacobian_from_chains`.
 
-**Properties** (MLS §5.5.2): a grasp is *manipulable* if every object motion can be produced by the fingers,
+**Properties** (MLS §5.5): a grasp is *manipulable* if every object motion can be produced by the fingers,
 :math:`\mathcal R(G^T) \subseteq \mathcal R(J_h)`; *redundant* if :math:`\mathcal N(J_h) \ne 0` (finger motions
 that leave the object at rest); :math:`\mathcal N(G)` are the internal forces, :math:`\mathcal N(J_h^T)` the contact
 forces that the finger structure resists without joint torques.
@@ -82,7 +82,7 @@ def grasp_map(
     *,
     check: bool = True,
 ) -> FloatArray:
-    r"""The grasp map :math:`G = [\mathrm{Ad}^T_{g_{oc_1}^{-1}}B_{c_1} \cdots]` (MLS §5.2.2).
+    r"""The grasp map :math:`G = [\mathrm{Ad}^T_{g_{oc_1}^{-1}}B_{c_1} \cdots]` (MLS §5.2).
 
     Parameters
     ----------
@@ -170,7 +170,7 @@ def _contact_rows(contact: Contact) -> tuple[int, ...]:
 def contact_jacobian(
     chain: Chain, theta: ArrayLike, g_pc: ArrayLike, contact: Contact, *, check: bool = True
 ) -> FloatArray:
-    r"""The contact Jacobian of one finger, :math:`B_c^T\,\mathrm{Ad}^{-1}_{g_{pc}}\,J^s_{pf}(\theta)` (MLS §5.5.1).
+    r"""The contact Jacobian of one finger, :math:`B_c^T\,\mathrm{Ad}^{-1}_{g_{pc}}\,J^s_{pf}(\theta)` (MLS §5.5).
 
     The velocity of the finger's material point at the contact frame *c*, and the finger's angular velocity, in
     *c* coordinates, restricted to the components the contact transmits. For a planar contact the rows are
@@ -215,7 +215,7 @@ def hand_jacobian_from_chains(
     check: bool = True,
 ) -> FloatArray:
     r"""The hand Jacobian :math:`J_h = \mathrm{diag}(B_{c_i}^T\mathrm{Ad}^{-1}_{g_{pc_i}} J^s_{pf_i}(\theta_i))`
-    (MLS §5.5.1), one finger per contact.
+    (MLS §5.5), one finger per contact.
 
     Parameters
     ----------
@@ -279,7 +279,7 @@ def _intersection(A: FloatArray, B: FloatArray, rtol: float = 1e-9) -> FloatArra
 
 @dataclass(frozen=True)
 class GraspProperties:
-    r"""The kinematic properties of a grasp (MLS §5.5.2), from :func:`grasp_properties`.
+    r"""The kinematic properties of a grasp (MLS §5.5), from :func:`grasp_properties`.
 
     Attributes
     ----------
@@ -350,7 +350,7 @@ class GraspProperties:
 
 
 def grasp_properties(G: ArrayLike, J_h: ArrayLike, *, rtol: float = RANK_RTOL) -> GraspProperties:
-    r"""Manipulability, redundancy and the null spaces of a grasp (MLS §5.5.2).
+    r"""Manipulability, redundancy and the null spaces of a grasp (MLS §5.5).
 
     Parameters
     ----------

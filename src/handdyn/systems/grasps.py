@@ -1,10 +1,10 @@
-r"""The book's grasps of a box, ready to use (MLS ch. 5 examples and §5.5.3 / §6.3).
+r"""The book's grasps of a box, ready to use (MLS ch. 5 examples and §5.5 / §6.3).
 
 * :func:`planar_two_finger_grasp`: a box held in the plane by two planar two-link fingers with point contacts
   with friction on opposite faces (MLS's planar grasp examples);
 * :func:`three_soft_finger_grasp`: a box held by three soft fingers, a thumb opposing two fingers (contacts only);
-* :func:`scara_two_finger_grasp`: two SCARA fingers (RRRP, MLS Example 3.1) squeezing a box with soft fingertips
-  (MLS §5.5.3): each finger has one redundant joint and cannot rotate about the horizontal contact normal, so the
+* :func:`scara_two_finger_grasp`: two SCARA fingers (RRRP, as in MLS §3.2) squeezing a box with soft fingertips
+  (MLS §5.5): each finger has one redundant joint and cannot rotate about the horizontal contact normal, so the
   grasp is **redundant** (:math:`\dim\mathcal N(J_h) = 2`) and **not manipulable** (the rotation of the box about
   the line through the contacts needs torsion the fingers cannot produce).
 
@@ -246,8 +246,8 @@ def scara_finger(
     *,
     name: str = "scara",
 ) -> Chain:
-    r"""A SCARA finger (MLS Example 3.1): three revolute joints about z at (0, 0, 0), (l₁, 0, 0), (l₁ + l₂, 0, 0)
-    and a prismatic joint along z; at θ = 0 the arm lies along x and the fingertip is at (l₁ + l₂ + l₃, 0, h).
+    r"""A SCARA finger (as in MLS §3.2): three revolute joints about z at (0, 0, 0), (l₁, 0, 0), (l₁ + l₂, 0, 0) and a
+    prismatic joint along z; at θ = 0 the arm lies along x and the fingertip is at (l₁ + l₂ + l₃, 0, h).
 
     Links are aluminium-like rods of radius 6 mm (the last one a vertical 3 cm shaft carrying the fingertip), with
     their inertias about their centres of mass; gravity is −z.
@@ -281,7 +281,7 @@ def scara_two_finger_grasp(
     *,
     mass: float = 0.15,
 ) -> BoxGrasp:
-    r"""Two SCARA fingers squeezing a box with soft fingertips on the middles of its ±x faces (MLS §5.5.3).
+    r"""Two SCARA fingers squeezing a box with soft fingertips on the middles of its ±x faces (MLS §5.5).
 
     The palm frame has z up and the box centre at (0, 0, 0.05). Finger 1 stands at (−a − 0.06, −0.05, 0) and
     reaches the −x face with its last link along +x; finger 2 is its mirror image (rotated by π about z) at
