@@ -109,7 +109,7 @@ from .closure import (
     force_closure_quality,
     primitive_wrenches,
 )
-from .contact_forces import (
+from .grasp_forces import (
     ContactForceSolver,
     controllable_internal_forces,
     internal_force_basis,

@@ -209,7 +209,7 @@ def solve_batch(
     n_soc: int,
     x0: FloatArray,
     *,
-    tol_gap: float = 1e-10,
+    tol_gap: float = 1e-9,
     tol_feas: float = 1e-9,
     max_iter: int = 50,
 ) -> BatchResult:

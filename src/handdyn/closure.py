@@ -497,9 +497,10 @@ def force_closure_quality(
     Notes
     -----
     Full-rank items are solved together by a vectorised primal-dual interior-point method on the dual program
-    (module docstring), to tolerance 1e-11 on the duality gap; they agree with :func:`force_closure` to about
-    1e-9. A single grasp, rank-deficient grasp maps and the rare items that do not converge use the Clarabel path
-    of :func:`force_closure`.
+    (module docstring; ``handdyn._socp_batch``) to a relative duality gap of 1e-9 and residuals of 1e-9; they
+    agree with :func:`force_closure` to a few 1e-9 (a verdict can differ only for grasps within that distance of
+    the force-closure boundary). A single grasp, rank-deficient grasp maps (decided from the eigenvalues of
+    :math:`GG^T`) and the rare items that do not converge use the Clarabel path of :func:`force_closure`.
     """
     g = np.asarray(g_oc, dtype=np.float64)
     if g.ndim < 3 or g.shape[-2:] not in ((4, 4), (3, 3)):
