@@ -34,36 +34,36 @@ class BatchResult(NamedTuple):
 
 
 # ------------------------------------------------------------------------------ second-order cone algebra
-# Q³ blocks are arrays (nq, 3, B): component i of every block is u[:, i] (nq, B).
+# Q³ blocks are arrays (..., 3, B): component i of every block is u[..., i, :].
 def _dot3(u: FloatArray, v: FloatArray) -> FloatArray:
-    return u[:, 0] * v[:, 0] + u[:, 1] * v[:, 1] + u[:, 2] * v[:, 2]
+    return u[..., 0, :] * v[..., 0, :] + u[..., 1, :] * v[..., 1, :] + u[..., 2, :] * v[..., 2, :]
 
 
 def _jmul(x: FloatArray, y: FloatArray) -> FloatArray:
     """Jordan product (xᵀy, x₀ȳ + y₀x̄)."""
     out = np.empty(x.shape)
-    out[:, 0] = _dot3(x, y)
-    out[:, 1:] = x[:, :1] * y[:, 1:] + y[:, :1] * x[:, 1:]
+    out[..., 0, :] = _dot3(x, y)
+    out[..., 1:, :] = x[..., :1, :] * y[..., 1:, :] + y[..., :1, :] * x[..., 1:, :]
     return out
 
 
 def _jnorm(u: FloatArray) -> FloatArray:
     """sqrt(uᵀJu) = sqrt(u₀² − ‖ū‖²), as a product to keep relative accuracy near the boundary."""
-    nu = np.sqrt(u[:, 1] ** 2 + u[:, 2] ** 2)
-    return np.sqrt((u[:, 0] - nu) * (u[:, 0] + nu))
+    nu = np.sqrt(u[..., 1, :] ** 2 + u[..., 2, :] ** 2)
+    return np.sqrt((u[..., 0, :] - nu) * (u[..., 0, :] + nu))
 
 
 def _soc_step(u: FloatArray, d: FloatArray) -> FloatArray:
-    """Largest α ≥ 0 with u + α d in Q³, for u in its interior; (nq, 3, B) -> (nq, B), inf if unbounded.
+    """Largest α ≥ 0 with u + α d in Q³, for u in its interior; (..., 3, B) -> (..., B), inf if unbounded.
 
     The smallest positive root of (u + αd)ᵀJ(u + αd) = aα² + 2bα + c (c > 0): c/(√(b² − ac) − b) when b < 0
     (any a), (b + √(b² − ac))/(−a) when b ≥ 0 and a < 0, none otherwise; both forms without cancellation.
     """
-    u0, d0 = u[:, 0], d[:, 0]
-    nu = np.sqrt(u[:, 1] ** 2 + u[:, 2] ** 2)
+    u0, d0 = u[..., 0, :], d[..., 0, :]
+    nu = np.sqrt(u[..., 1, :] ** 2 + u[..., 2, :] ** 2)
     c = (u0 - nu) * (u0 + nu)
-    a = d0 * d0 - d[:, 1] ** 2 - d[:, 2] ** 2
-    b = u0 * d0 - u[:, 1] * d[:, 1] - u[:, 2] * d[:, 2]
+    a = d0 * d0 - d[..., 1, :] ** 2 - d[..., 2, :] ** 2
+    b = u0 * d0 - u[..., 1, :] * d[..., 1, :] - u[..., 2, :] * d[..., 2, :]
     sq = np.sqrt(np.maximum(b * b - a * c, 0.0))
     out = np.full(c.shape, np.inf)
     neg_b = b < 0
@@ -73,9 +73,10 @@ def _soc_step(u: FloatArray, d: FloatArray) -> FloatArray:
 
 
 def _lin_step(u: FloatArray, d: FloatArray) -> FloatArray:
+    """Largest α ≥ 0 with u + α d ≥ 0 for u > 0, elementwise (inf where d ≥ 0)."""
     out = np.full(u.shape, np.inf)
     np.divide(-u, d, out=out, where=d < 0)
-    return np.min(out, axis=0) if u.shape[0] else np.full(u.shape[1:], np.inf)
+    return out
 
 
 # ------------------------------------------------------------------------------ small dense linear algebra
@@ -169,7 +170,7 @@ class _Newton:
 
     def solve(self, bx: FloatArray, bz: FloatArray, bs: FloatArray) -> tuple[FloatArray, ...]:
         """Solve Gᵀdz = bx, G dx + ds = bz, lam ∘ (W dz + W⁻¹ds) = bs for G = −F; returns
-        (dx, ds, dz, W dz, W⁻¹ds)."""
+        (dx, (ds, dz) stacked (2, R, B), W dz, W⁻¹ds)."""
         sc = self.sc
         nq3 = 3 * sc.nq
         qv = np.empty_like(bs)
@@ -183,22 +184,21 @@ class _Newton:
         dx = _chol_solve(self.L, bx - np.einsum("rnb,rb->nb", self.Mp, rt))
         Fdx = np.einsum("rnb,nb->rb", self.F, dx)
         Wdz = -sc.Winv(Fdx) - rt
-        return dx, bz + Fdx, sc.Winv(Wdz), Wdz, qv - Wdz
+        dsz = np.empty((2,) + bz.shape)
+        np.add(bz, Fdx, out=dsz[0])
+        dsz[1] = sc.Winv(Wdz)
+        return dx, dsz, Wdz, qv - Wdz
 
 
-def _max_step(
-    sq: FloatArray, zq: FloatArray, sl: FloatArray, zl: FloatArray, ds: FloatArray, dz: FloatArray
-) -> FloatArray:
-    """Largest α with s + α ds and z + α dz in K (inf if unbounded), (B,)."""
-    nq, B = sq.shape[0], ds.shape[-1]
+def _max_step(sz: FloatArray, dsz: FloatArray, nq: int) -> FloatArray:
+    """Largest α with s + α ds and z + α dz in K (inf if unbounded), (B,); s and z stacked as (2, R, B)."""
     nq3 = 3 * nq
+    B = sz.shape[-1]
     am = np.full(B, np.inf)
     if nq:
-        a1 = _soc_step(sq, ds[:nq3].reshape(nq, 3, B))
-        a2 = _soc_step(zq, dz[:nq3].reshape(nq, 3, B))
-        am = np.minimum(a1, a2).min(axis=0)
-    if sl.shape[0]:
-        am = np.minimum(am, np.minimum(_lin_step(sl, ds[nq3:]), _lin_step(zl, dz[nq3:])))
+        am = _soc_step(sz[:, :nq3].reshape(2, nq, 3, B), dsz[:, :nq3].reshape(2, nq, 3, B)).min(axis=(0, 1))
+    if sz.shape[1] > nq3:
+        am = np.minimum(am, _lin_step(sz[:, nq3:], dsz[:, nq3:]).min(axis=(0, 1)))
     return am
 
 
@@ -233,13 +233,14 @@ def solve_batch(
     idx = np.arange(B)
     Fa, ha, ca = Ft_all, h_all, c_all
     xa = np.ascontiguousarray(x_out.T)
-    sa = ha + np.einsum("rnb,nb->rb", Fa, xa)
-    za = np.zeros((R, B))
-    za[:nq3:3] = 1.0
-    za[nq3:] = 1.0
+    sz = np.zeros((2, R, B))  # s and z stacked, so that their cone algebra is one array operation
+    sz[0] = ha + np.einsum("rnb,nb->rb", Fa, xa)
+    sz[1, :nq3:3] = 1.0
+    sz[1, nq3:] = 1.0
     nu_deg = nq + nl
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
+        sa, za = sz[0], sz[1]
         rx = np.einsum("rnb,rb->nb", Fa, za) - ca  # dual residual F^T z - c
         rz = sa - ha - np.einsum("rnb,nb->rb", Fa, xa)  # primal residual
         gap = np.einsum("rb,rb->b", sa, za)
@@ -258,15 +259,18 @@ def solve_batch(
             if not np.any(keep):
                 break
             idx = idx[keep]
-            Fa, ha, ca, xa, sa, za = Fa[..., keep], ha[:, keep], ca[:, keep], xa[:, keep], sa[:, keep], za[:, keep]
+            Fa, ha, ca, xa, sz = Fa[..., keep], ha[:, keep], ca[:, keep], xa[:, keep], sz[..., keep]
+            sa, za = sz[0], sz[1]
             rx, rz, gap = rx[:, keep], rz[:, keep], gap[keep]
         Ba = idx.size
         mu = gap / nu_deg
         # ---- Nesterov-Todd scaling, W z = W^{-1} s = lam: SOC blocks W = eta (2 v v^T - J), linear sqrt(s/z)
-        sq, zq = sa[:nq3].reshape(nq, 3, Ba), za[:nq3].reshape(nq, 3, Ba)
+        szq = sz[:, :nq3].reshape(2, nq, 3, Ba)
         sl, zl = sa[nq3:], za[nq3:]
-        sn, zn = _jnorm(sq), _jnorm(zq)
-        sb, zb = sq / sn[:, None], zq / zn[:, None]
+        nrm = _jnorm(szq)
+        sn, zn = nrm[0], nrm[1]
+        szb = szq / nrm[:, :, None]
+        sb, zb = szb[0], szb[1]
         gam = np.sqrt(0.5 * (1.0 + _dot3(sb, zb)))
         v = sb.copy()
         v[:, 0] += zb[:, 0]
@@ -297,9 +301,10 @@ def solve_batch(
         ll2 = np.concatenate([_jmul(lq, lq).reshape(nq3, Ba), ll * ll])
         # CVXOPT residuals: G^T z + c = -rx, G x + s - h = rz
         nw = _Newton(sc, lq, ll, L, Mp, Fa)
-        _, dsa, dza, Wdz_a, Winv_ds_a = nw.solve(rx, -rz, -ll2)  # predictor (affine scaling)
-        a_aff = np.minimum(1.0, _max_step(sq, zq, sl, zl, dsa, dza))
-        gap_aff = np.einsum("rb,rb->b", sa + a_aff * dsa, za + a_aff * dza)
+        _, dsz_a, Wdz_a, Winv_ds_a = nw.solve(rx, -rz, -ll2)  # predictor (affine scaling)
+        a_aff = np.minimum(1.0, _max_step(sz, dsz_a, nq))
+        sz_aff = sz + a_aff * dsz_a
+        gap_aff = np.einsum("rb,rb->b", sz_aff[0], sz_aff[1])
         sigma = np.clip(gap_aff / np.maximum(gap, 1e-300), 0.0, 1.0) ** 3
         corr = np.concatenate(
             [
@@ -311,25 +316,24 @@ def solve_batch(
         smu = sigma * mu
         bs[:nq3:3] += smu
         bs[nq3:] += smu
-        dx, ds, dz, _, _ = nw.solve(rx, -rz, bs)  # corrector
-        alpha = np.minimum(1.0, 0.99 * _max_step(sq, zq, sl, zl, ds, dz))
+        dx, dsz, _, _ = nw.solve(rx, -rz, bs)  # corrector
+        alpha = np.minimum(1.0, 0.99 * _max_step(sz, dsz, nq))
         alpha = np.where(np.isfinite(alpha), alpha, 0.0)
         for _ in range(30):  # guard against rounding at the cone boundary
-            s_new = sa + alpha * ds
-            z_new = za + alpha * dz
-            bad = ~(_interior(s_new, nq) & _interior(z_new, nq))
+            sz_new = sz + alpha * dsz
+            bad = ~_interior(sz_new, nq)
             if not np.any(bad):
                 break
             alpha = np.where(bad, 0.5 * alpha, alpha)
         xa = xa + alpha * dx
-        sa, za = s_new, z_new
+        sz = sz_new
     else:
         x_out[idx] = xa.T
     return BatchResult(x_out, done, it)
 
 
-def _interior(u: FloatArray, nq: int) -> np.ndarray:
-    """(B,) whether every block of u (R, B) is strictly inside its cone."""
-    uq = u[: 3 * nq].reshape(nq, 3, u.shape[-1])
-    ok = np.all(uq[:, 0] > np.sqrt(uq[:, 1] ** 2 + uq[:, 2] ** 2), axis=0)
-    return ok & np.all(u[3 * nq :] > 0, axis=0)
+def _interior(sz: FloatArray, nq: int) -> np.ndarray:
+    """(B,) whether every block of s and z (stacked (2, R, B)) is strictly inside its cone."""
+    uq = sz[:, : 3 * nq].reshape(2, nq, 3, sz.shape[-1])
+    ok = np.all(uq[:, :, 0] > np.sqrt(uq[:, :, 1] ** 2 + uq[:, :, 2] ** 2), axis=(0, 1))
+    return ok & np.all(sz[:, 3 * nq :] > 0, axis=(0, 1))
