@@ -235,7 +235,7 @@ def run() -> str:
     out.append("### Optimal contact forces, 4 point contacts: min ½‖f‖² s.t. G f = F_o, f ∈ FC\n")
     out.append(
         table(
-            ["method", "time per solve", "max |f − f_handdyn|"],
+            ["method", "time per solve", "max abs. difference to handdyn"],
             [
                 ["`hd.optimal_contact_forces` (one-shot, polished to the exact optimum)", fmt_time(t_once), "0"],
                 [
@@ -301,7 +301,7 @@ def run() -> str:
                 "`force_closure_quality(frames)`",
                 "loop of single `force_closure_quality`",
                 "loop of `force_closure` (contacts prebuilt)",
-                "max |Δ quality|",
+                "max abs. Δ quality",
                 "force-closure",
             ],
             rows_b,

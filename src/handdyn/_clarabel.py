@@ -49,8 +49,17 @@ def dense_csc(A: FloatArray) -> sparse.csc_matrix:
     return sparse.csc_matrix((np.asarray(A, dtype=np.float64).ravel(order="F"), indices, indptr), shape=(r, c))
 
 
+_ZERO: dict[int, sparse.csc_matrix] = {}
+
+
 def zero_csc(n: int) -> sparse.csc_matrix:
-    return sparse.csc_matrix((np.zeros(0), np.zeros(0, dtype=np.int32), np.zeros(n + 1, dtype=np.int32)), shape=(n, n))
+    """The n×n zero matrix in CSC form (cached: Clarabel copies its inputs, so sharing it is safe)."""
+    Z = _ZERO.get(n)
+    if Z is None:
+        Z = _ZERO[n] = sparse.csc_matrix(
+            (np.zeros(0), np.zeros(0, dtype=np.int32), np.zeros(n + 1, dtype=np.int32)), shape=(n, n)
+        )
+    return Z
 
 
 def cone_list(cones: list[tuple[str, int]], n_eq: int = 0) -> list[Any]:

@@ -239,7 +239,7 @@ def force_closure(contacts: Sequence[Contact], *, check: bool = True) -> ForceCl
     ----------
     contacts : sequence of Contact
     check : bool
-        Validate the contacts and re-check the certificate (``‖G f‖ ≤ 1e-12 ‖G‖‖f‖``, margins > 0); the
+        Validate the contacts and re-check the certificate (``‖G f‖ ≤ 1e-12 ‖G‖_F ‖f‖``, margins > 0); the
         certificate of a returned force-closure result always satisfies both.
 
     Returns
@@ -266,7 +266,7 @@ def force_closure(contacts: Sequence[Contact], *, check: bool = True) -> ForceCl
     internal = f if (f is not None and t > MARGIN_TOL) else None
     if internal is not None:
         res = float(np.linalg.norm(G @ internal))
-        if res > 1e-12 * max(1.0, float(np.linalg.norm(G, 2))) * float(np.linalg.norm(internal)):
+        if res > 1e-12 * max(1.0, float(np.linalg.norm(G))) * float(np.linalg.norm(internal)):  # Frobenius norm
             raise SolverError(f"force_closure: the internal force violates G f = 0 (|G f| = {res:.3g})")
         if margins is None or float(margins.min()) <= 0:  # pragma: no cover - t > 0 implies this
             raise SolverError("force_closure: the internal force is not strictly inside the cones")

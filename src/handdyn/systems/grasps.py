@@ -15,7 +15,7 @@ contact points (checked when the grasp is built).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -78,7 +78,6 @@ class BoxGrasp:
     fingers: tuple[Chain, ...] = ()
     theta: tuple[FloatArray, ...] = ()
     description: str = ""
-    _checked: bool = field(default=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.fingers:
@@ -92,7 +91,13 @@ class BoxGrasp:
 
     @property
     def planar(self) -> bool:
+        """Whether the contacts (and g_po) are planar."""
         return self.contacts[0].planar
+
+    @property
+    def rotational_inertia(self) -> FloatArray:
+        """The box's rotational inertia about its centre, in *o* (3, 3)."""
+        return self.inertia[3:, 3:].copy()
 
     @property
     def G(self) -> FloatArray:
