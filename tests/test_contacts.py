@@ -7,6 +7,7 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import pytest
+import scipy.optimize as so
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -131,12 +132,20 @@ def test_distance_inside_is_the_largest_ball(
         u = rng.normal(size=(4000, cone.m))
         u /= np.linalg.norm(u, axis=1, keepdims=True)
         assert np.all(cone.margin(f + (d * (1 - 1e-9)) * u) >= -1e-12)
-        # the nearest boundary point is within 1e-3 relative of distance d: some direction leaves at d (1 + 1e-3)
-        best = np.min(cone.margin(f + d * (1 + 1e-3) * u))
-        dirs = np.vstack([u, -e])  # also try straight down the axis
-        best = min(best, float(np.min(cone.margin(f + d * (1 + 1e-3) * dirs))))
-        if cone.m <= 3:  # in <= 3 dimensions 4000 directions find the exit direction
-            assert best < 0
+        # and the ball of radius d (1 + 1e-3) leaves the cone: minimise the margin over its surface (a local
+        # search over directions from the best sampled ones)
+        r = d * (1 + 1e-3)
+
+        def worst(x: np.ndarray, r: float = r, f: np.ndarray = f) -> float:
+            return float(cone.margin(f + r * x / np.linalg.norm(x))) if np.linalg.norm(x) > 0 else 1.0
+
+        vals = np.asarray(cone.margin(f + r * u))
+        starts = u[np.argsort(vals)[:5]]
+        best = min(
+            float(so.minimize(worst, x0, method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-14}).fun)
+            for x0 in starts
+        )
+        assert best < 0
 
 
 def test_distance_on_the_axis_of_a_point_cone() -> None:
@@ -172,8 +181,6 @@ def test_pyramids_inscribed_and_circumscribed() -> None:
         np.testing.assert_allclose(cone.margin(Ein), 0.0, atol=1e-15)  # on the boundary: inside
         assert np.all(np.asarray(cone.margin(Eout)) < 0)  # outside
         # the circumscribed pyramid contains the cone: every boundary generator is a nonnegative combination
-        import scipy.optimize as so
-
         for f in cone.edges(97, inscribed=True):
             _, resid = so.nnls(Eout.T, f)
             assert resid < 1e-12

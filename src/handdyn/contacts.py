@@ -451,8 +451,7 @@ class Contact:
         cols = (_PLANAR_COLUMNS if planar else _SPATIAL_COLUMNS)[model]
         B = np.eye(3 if planar else 6)[:, cols]
         object.__setattr__(self, "B", _readonly(B))
-        W = _planar_wrench_transform(g) if planar else _wrench_transform(g)
-        object.__setattr__(self, "G", _readonly(W[..., :, cols]))
+        object.__setattr__(self, "G", _readonly(_grasp_map_frames(g[None], (model,), planar)))
 
     @property
     def m(self) -> int:
@@ -492,6 +491,38 @@ class Contact:
         n = np.array2string(self.normal, precision=4, suppress_small=True)
         kind = "planar " if self.planar else ""
         return f"<Contact{label}: {kind}{self.model}{coeffs[self.model]} at {p}, normal {n}>"
+
+
+def _grasp_map_frames(g: FloatArray, models: tuple[str, ...], planar: bool) -> FloatArray:
+    """G of batched frames (..., k, 4, 4) (planar (..., k, 3, 3)): only the columns the models keep, computed
+    directly: force columns R e_j, torque columns p × R e_j (plus R e_3 for the torsion of a soft finger)."""
+    table = _PLANAR_COLUMNS if planar else _SPATIAL_COLUMNS
+    sizes = [len(table[mo]) for mo in models]
+    out = np.zeros(g.shape[:-3] + ((3 if planar else 6), sum(sizes)))
+    o = 0
+    for i, mo in enumerate(models):
+        cols = table[mo]
+        if planar:
+            R = g[..., i, :2, :2]
+            p = g[..., i, :2, 2]
+            for j, col in enumerate(cols):
+                r = R[..., :, col]
+                out[..., :2, o + j] = r
+                out[..., 2, o + j] = p[..., 0] * r[..., 1] - p[..., 1] * r[..., 0]
+        else:
+            R = g[..., i, :3, :3]
+            p = g[..., i, :3, 3]
+            force = [c for c in cols if c < 3]
+            if force:
+                F = R[..., :, force]  # (..., 3, f)
+                out[..., :3, o : o + len(force)] = F
+                out[..., 3:, o : o + len(force)] = np.swapaxes(
+                    np.cross(p[..., None, :], np.swapaxes(F, -1, -2)), -1, -2
+                )
+            if 5 in cols:  # torsion about the normal
+                out[..., 3:, o + len(force)] = R[..., :, 2]
+        o += sizes[i]
+    return out
 
 
 def _wrench_transform(g: FloatArray) -> FloatArray:

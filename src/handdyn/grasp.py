@@ -40,14 +40,11 @@ from numpy.typing import ArrayLike
 from ._validation import FloatArray, as_array, check_finite, check_se3
 from .chain import Chain, _as_chain, spatial_jacobian
 from .contacts import (
-    _PLANAR_COLUMNS,
-    _SPATIAL_COLUMNS,
     Contact,
     _as_contact,
     _check_model,
     _check_se2,
-    _planar_wrench_transform,
-    _wrench_transform,
+    _grasp_map_frames,
     as_contacts,
     lift_se2,
 )
@@ -130,17 +127,7 @@ def grasp_map(
     models = _models(model, k, planar)
     if check:
         (_check_se2 if planar else check_se3)(g, "contacts")
-    W = _planar_wrench_transform(g) if planar else _wrench_transform(g)  # (..., k, p, p)
-    return _select_columns(W, models, planar)
-
-
-def _select_columns(W: FloatArray, models: tuple[str, ...], planar: bool) -> FloatArray:
-    p = W.shape[-1]
-    table = _PLANAR_COLUMNS if planar else _SPATIAL_COLUMNS
-    idx = np.concatenate([i * p + np.asarray(table[m]) for i, m in enumerate(models)])
-    k = W.shape[-3]
-    flat = np.swapaxes(W, -3, -2).reshape(W.shape[:-3] + (p, k * p))  # [..., row, i*p + col]
-    return flat[..., idx]
+    return _grasp_map_frames(g, models, planar)
 
 
 def contact_frames(g_po: ArrayLike, contacts: Sequence[Contact]) -> FloatArray:
