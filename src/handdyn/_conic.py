@@ -19,6 +19,7 @@ solver :mod:`handdyn._socp_batch`; :func:`clarabel_order` gives the per-contact 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -163,12 +164,18 @@ class ConeLayout:
         return Psi
 
 
-def layout_of(models: Sequence[str], planar: bool) -> ConeLayout:
+@functools.lru_cache(maxsize=256)
+def _layout(models: tuple[str, ...], planar: bool) -> ConeLayout:
     table = _PLANAR_COLUMNS if planar else _SPATIAL_COLUMNS
     sizes = tuple(len(table[m]) for m in models)
     offsets = tuple(int(x) for x in np.concatenate([[0], np.cumsum(sizes)[:-1]]))
     normal = tuple(o + _NORMAL_INDEX[(m, planar)] for o, m in zip(offsets, models))
     return ConeLayout(tuple(models), planar, sizes, offsets, normal)
+
+
+def layout_of(models: Sequence[str], planar: bool) -> ConeLayout:
+    """The (cached) cone layout of a list of contact models."""
+    return _layout(tuple(models), bool(planar))
 
 
 def layout_of_contacts(contacts: Sequence[Contact]) -> ConeLayout:

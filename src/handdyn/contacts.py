@@ -516,9 +516,10 @@ def _grasp_map_frames(g: FloatArray, models: tuple[str, ...], planar: bool) -> F
             if force:
                 F = R[..., :, force]  # (..., 3, f)
                 out[..., :3, o : o + len(force)] = F
-                out[..., 3:, o : o + len(force)] = np.swapaxes(
-                    np.cross(p[..., None, :], np.swapaxes(F, -1, -2)), -1, -2
-                )
+                px, py, pz = p[..., 0, None], p[..., 1, None], p[..., 2, None]  # p × (R e_j), column by column
+                out[..., 3, o : o + len(force)] = py * F[..., 2, :] - pz * F[..., 1, :]
+                out[..., 4, o : o + len(force)] = pz * F[..., 0, :] - px * F[..., 2, :]
+                out[..., 5, o : o + len(force)] = px * F[..., 1, :] - py * F[..., 0, :]
             if 5 in cols:  # torsion about the normal
                 out[..., 3:, o + len(force)] = R[..., :, 2]
         o += sizes[i]
