@@ -286,6 +286,7 @@ class ContactForceSolver:
         self._settings = _clarabel.settings(updatable=True, tol=tol)
         self.G0 = grasp_map(cs, check=False)
         self._solver: Any = None
+        self._q_dirty = False
         self.info: dict[str, Any] = {}
         self._set_G(self.G0)
 
@@ -299,8 +300,11 @@ class ContactForceSolver:
             self._solver = clarabel.DefaultSolver(self._P, self._q, self._A, self._b, self._cones, self._settings)
             if not self._solver.is_data_update_allowed():  # pragma: no cover - settings make it allowed
                 raise SolverError("ContactForceSolver: Clarabel refuses data updates with these settings")
-        else:
+        elif self._q_dirty:
             self._solver.update(q=self._q, A=self._A_data, b=self._b)
+        else:
+            self._solver.update(A=self._A_data, b=self._b)
+        self._q_dirty = False
         return self._solver
 
     # -------------------------------------------------------------------------------------------- public
@@ -355,10 +359,11 @@ class ContactForceSolver:
             fr = as_array(f_ref, "f_ref", (m,), batch=False) if check else np.asarray(f_ref, dtype=np.float64)
             self._f_ref = fr.copy()
             self._q[:m] = -(self._P_dense @ fr)
+            self._q_dirty = True
         solver = self._ensure_solver()
         sol = solver.solve()
         status = _clarabel.status_name(sol)
-        self.info = {"status": status, "iterations": sol.iterations, "solve_time": sol.solve_time}
+        self.info = {"status": status, "iterations": sol.iterations}
         if status in _clarabel.INFEASIBLE_STATUSES:
             z = np.asarray(sol.z)[:p]
             nz = float(np.linalg.norm(z))
