@@ -307,12 +307,18 @@ def run() -> str:
             rows_b,
         )
     )
+    worst = min(float(r[2].split("**")[1].rstrip("×")) for r in rows_b)
+    out.append(
+        f"\nTarget ≥ 10× the loop of single calls: {'met' if worst >= 10 else f'NOT met (worst {worst:.1f}×)'}. "
+        "The batched path costs about 45–60 µs per grasp: roughly 12 interior-point iterations of some 150 NumPy "
+        "array operations each over the 10,000 items, bounded by NumPy's per-operation cost rather than by "
+        "arithmetic; a compiled kernel would be needed for more."
+    )
     out.append(
         "\nThe batched quality is the same number as `force_closure(...).quality` (the largest smallest cone "
         "margin of an internal force, normal forces summing to 1), computed from the dual program by a vectorised "
-        "interior-point method (`handdyn._socp_batch`); target ≥ 10× the loop of single calls of the same "
-        "function. The loop of `force_closure` on prebuilt `Contact` objects leaves out building the contacts "
-        "(≈ 40 µs each) and is the stricter comparison."
+        "interior-point method (`handdyn._socp_batch`). The loop of `force_closure` on prebuilt `Contact` "
+        "objects leaves out building the contacts (≈ 40 µs each) and is the stricter comparison."
     )
     return "\n".join(out)
 
