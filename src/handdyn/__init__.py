@@ -113,6 +113,41 @@ def __getattr__(name: str) -> object:
 
 
 # --- MLS 5 contacts and grasps
+from .contacts import (
+    CONTACT_MODELS,
+    Contact,
+    FrictionCone,
+    cone_margins,
+    friction_cone,
+    in_friction_cones,
+    wrench_basis,
+)
+from .grasp import (
+    GraspProperties,
+    contact_frames,
+    contact_jacobian,
+    grasp_map,
+    grasp_properties,
+    hand_jacobian_from_chains,
+)
+from .closure import (
+    MARGIN_TOL,
+    ForceClosureResult,
+    HullResult,
+    characteristic_length,
+    ferrari_canny,
+    force_closure,
+    force_closure_hull,
+    force_closure_quality,
+    primitive_wrenches,
+)
+from .grasp_forces import (
+    ContactForceSolver,
+    controllable_internal_forces,
+    internal_force_basis,
+    max_margin_internal_force,
+    optimal_contact_forces,
+)
 
 
 # --- MLS 6.4 tendons

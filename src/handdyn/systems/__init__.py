@@ -10,6 +10,7 @@ from .constrained import *
 
 
 # --- MLS 5 / 6.3 grasps: handdyn.systems.grasps
+from .grasps import *
 
 
 # --- MLS 6.4 tendon-driven fingers: handdyn.systems.tendons
