@@ -66,7 +66,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -76,9 +76,6 @@ from .chain import Chain, ChainSet, rigid_body_parameters
 from .errors import InputError, ShapeError, SingularConfigurationError, UnknownFrameError
 from .rigid import RigidBody
 from .screw import adjoint, inv_se3
-
-if TYPE_CHECKING:  # pragma: no cover
-    import mujoco
 
 __all__ = [
     "EqualityError",
@@ -245,14 +242,6 @@ def _f(x: ArrayLike) -> str:
 
 def _posquat(g: FloatArray) -> str:
     return f'pos="{_f(g[:3, 3])}" quat="{_f(rotation_to_quat(g[:3, :3]))}"'
-
-
-def _vec(x: ArrayLike | None, name: str, size: int) -> FloatArray | None:
-    if x is None:
-        return None
-    a = as_array(x, name, (size,), batch=False)
-    check_finite(a, name)
-    return a
 
 
 def _solattrs(solref: ArrayLike | None, solimp: ArrayLike | None, what: str) -> str:
@@ -673,7 +662,7 @@ class FingerContacts(NamedTuple):
     ----------
     active : ndarray of bool, shape (k,)
         Whether finger *i* touches the object.
-    count : ndarray of int, shape (k,)
+    n_contacts : ndarray of int, shape (k,)
         Number of MuJoCo contacts of the finger with the object (summed below).
     point : ndarray, shape (k, 3)
         Contact point (normal-force-weighted mean of MuJoCo's contact positions, midway between the surfaces).
@@ -691,7 +680,7 @@ class FingerContacts(NamedTuple):
     """
 
     active: np.ndarray
-    count: np.ndarray
+    n_contacts: np.ndarray
     point: FloatArray
     frame: FloatArray
     force: FloatArray
@@ -1014,7 +1003,9 @@ class MujocoPlant:
         b = d.efc_b[:ne]
         lam_min = float(np.linalg.eigvalsh(A).min())
         if lam_min <= 1e-14 * max(1.0, float(np.abs(A).max())):
-            raise SingularConfigurationError("equality_error: the equality rows are dependent (A = J M^-1 J^T singular)")
+            raise SingularConfigurationError(
+                "equality_error: the equality rows are dependent (A = J M^-1 J^T is singular)"
+            )
         f = -np.linalg.solve(A + R, b)
         f_star = -np.linalg.solve(A, b)
         kappa = float(np.linalg.norm(np.linalg.solve(A + R, R), 2))
