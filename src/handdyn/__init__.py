@@ -122,6 +122,20 @@ def __getattr__(name: str) -> object:
 
 
 # --- MLS 6.5 control
+from .mujoco_bridge import (
+    EqualityError,
+    FingerContacts,
+    MujocoPlant,
+    PlantState,
+    SlipMeter,
+    body_acceleration_from_qacc,
+    free_joint_from_pose,
+    mjcf_chain,
+    mjcf_hand,
+    mujoco_plant,
+    pose_from_free_joint,
+    qacc_from_body_acceleration,
+)
 
 
 from . import systems
