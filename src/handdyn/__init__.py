@@ -122,6 +122,18 @@ def __getattr__(name: str) -> object:
 
 
 # --- MLS 6.5 control
+from .control import computed_torque, gain_matrix, pd_gravity_compensation, pd_lyapunov
+from .trajectory import (
+    SE3Errors,
+    dlog_se3,
+    min_jerk,
+    min_jerk_scaling,
+    quintic,
+    se3_decoupled_trajectory,
+    se3_tracking_errors,
+    se3_trajectory,
+    via_points,
+)
 from .mujoco_bridge import (
     EqualityError,
     FingerContacts,
