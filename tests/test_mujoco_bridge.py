@@ -376,7 +376,7 @@ def test_connect_forces_and_accelerations_against_kkt(allegro: list[hd.Chain], r
 
 # ------------------------------------------------------------------------------------------ real contacts
 def _resting(object_shape: str = "box", tip_capsule: bool = False, friction: float = 1.0,
-             inertia: float | None = None) -> mb.MujocoPlant:
+             inertia: float | None = None, condim: int = 3, torque: float = 0.0) -> mb.MujocoPlant:
     """An object resting on the fingertip sphere (radius 2 cm) of the vertical slider, which carries the total
     weight, after 0.3 s of settling."""
     m_obj = 0.4
@@ -389,7 +389,7 @@ def _resting(object_shape: str = "box", tip_capsule: bool = False, friction: flo
         body = hd.RigidBody.box(m_obj, [0.1] * 3) if object_shape == "box" else hd.RigidBody.sphere(m_obj, 0.05)
     options = dict(body=body,
                    object_shape=object_shape, object_size=size, g_po=g_po, tip_radius=0.02,
-                   friction=(friction, 0.005, 0.0001), condim=3 if friction > 0 else 1, cone="elliptic",
+                   friction=(friction, 0.005, 0.0001), condim=condim if friction > 0 else 1, cone="elliptic",
                    solref=(0.005, 1.0))
     if not tip_capsule:
         plant = mb.mujoco_plant([_slider()], theta=[0.0], **options)  # type: ignore[arg-type]
@@ -401,9 +401,23 @@ def _resting(object_shape: str = "box", tip_capsule: bool = False, friction: flo
         plant = mb.MujocoPlant(model, mujoco.MjData(model), xml, hd.ChainSet([_slider()]), np.eye(4),
                                options["body"], None, ("f0_",))  # type: ignore[arg-type]
     plant.set_torques([(0.5 + m_obj) * G])
-    plant.step(300)
+    for _ in range(300):
+        plant.set_object_wrench([0.0, 0.0, 0.0, 0.0, 0.0, torque])  # body frame: re-applied as the object turns
+        plant.step()
     plant.forward()
     return plant
+
+
+@pytest.mark.parametrize("capsule", [False, True])
+def test_soft_finger_torsion(capsule: bool) -> None:
+    """condim 4 (soft finger): a torque of 5 mN·m about the vertical on the resting object, within the torsional
+    limit γ f_n = 0.005 m · 3.9 N, is held by the finger, whose torque on the object about the inward normal is
+    f4 = −5 mN·m, whichever geom MuJoCo calls geom1 (1e-4: under MuJoCo's soft torsional friction the object
+    creeps at a steady 0.02 rad/s, but it does not accelerate, so the torques balance)."""
+    plant = _resting("sphere", tip_capsule=capsule, condim=4, torque=0.005)
+    c = plant.finger_contacts()
+    np.testing.assert_allclose(c.torsion[0], -0.005, rtol=1e-4)
+    np.testing.assert_allclose(c.force_c[0], [0, 0, 0.4 * G], rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize(("shape", "capsule"), [("box", False), ("sphere", False), ("sphere", True)])

@@ -481,7 +481,7 @@ def mjcf_hand(
     friction: ArrayLike = (1.0, 0.005, 0.0001),
     object_friction: ArrayLike | None = None,
     condim: int = 3,
-    solref: ArrayLike | None = None,
+    solref: ArrayLike | None = (0.005, 1.0),
     solimp: ArrayLike | None = None,
     self_contact: bool = False,
     contact: bool = True,
@@ -491,7 +491,7 @@ def mjcf_hand(
     integrator: str = "implicitfast",
     gravity: ArrayLike | None = None,
     cone: str = "elliptic",
-    impratio: float = 1.0,
+    impratio: float = 10.0,
     noslip_iterations: int = 0,
     iterations: int = 100,
     tolerance: float = 1e-10,
@@ -525,7 +525,10 @@ def mjcf_hand(
         grasp), with ``eq_solref``/``eq_solimp`` (stiff defaults: 2 ms time constant, impedance 0.9999, the
         largest MuJoCo allows).
     tip_radius : float or (k,), optional
-        Fingertip collision spheres (see :func:`mjcf_chain`), with ``friction``, ``condim``, ``solref``, ``solimp``.
+        Fingertip collision spheres (see :func:`mjcf_chain`), with ``friction`` (sliding μ, torsional γ in metres,
+        rolling), ``condim`` (1 frictionless, 3 point contact with friction, 4 soft finger), and the contact
+        ``solref``/``solimp`` (also on the object geom; default solref (0.005, 1): a 5 ms time constant, and
+        MuJoCo's solimp). MuJoCo's default 20 ms time constant lets a held object creep by millimetres.
     link_radius : float, optional
         Capsules along the links, for looks.
     self_contact : bool
@@ -536,8 +539,10 @@ def mjcf_hand(
     damping, armature
         Joint damping (default each chain's own) and armature (default 0).
     timestep, integrator, gravity, cone, impratio, noslip_iterations, iterations, tolerance
-        MuJoCo options; ``gravity`` is in the palm frame (default: the fingers' gravity), written rotated into the
-        world frame.
+        MuJoCo options (defaults: 1 ms, implicitfast, elliptic cones, impratio 10 (stiffer friction than normal
+        response, as issue 7's grasps need), no noslip, 100 iterations, tolerance 1e-10); ``gravity`` is in the
+        palm frame (default: the fingers' gravity), written rotated into the world frame. Jacobians are dense
+        (``efc_J`` is read as a dense matrix).
 
     Returns
     -------
@@ -742,8 +747,8 @@ class MujocoPlant:
         Site ids (−1 where absent).
     tip_geoms : ndarray of int, shape (k,)
         The fingertip spheres (−1 where absent).
-    eq_rows : str or None
-        The contact constraint, ``"connect"`` or ``"weld"``.
+    constraint : str or None
+        The contact constraint, ``"connect"`` or ``"weld"``; ``eq_ids`` (k,) the equality ids, in finger order.
     """
 
     model: Any
