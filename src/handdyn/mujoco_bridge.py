@@ -588,8 +588,10 @@ def mjcf_hand(
     if damping is not None:
         damp_all = np.broadcast_to(np.asarray(damping, dtype=float), (fset.n,)) if np.ndim(damping) == 0 else \
             as_array(damping, "damping", (fset.n,), batch=False)
-    fr = np.asarray(friction, dtype=float)
-    ofr = fr if object_friction is None else np.asarray(object_friction, dtype=float)
+    fr = as_array(friction, "friction", (3,), batch=False)
+    ofr = fr if object_friction is None else as_array(object_friction, "object_friction", (3,), batch=False)
+    if np.any(ofr < 0) or not np.all(np.isfinite(ofr)):
+        raise InputError(f"object_friction: expected 3 finite values >= 0 (sliding, torsional, rolling), got {ofr}")
     lines = [
         '<mujoco model="handdyn">',
         '  <compiler angle="radian" inertiafromgeom="false" boundmass="0" boundinertia="0" autolimits="true"/>',
