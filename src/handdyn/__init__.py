@@ -159,6 +159,32 @@ from .tendons import *
 
 
 # --- MLS 6.5 control
+from .control import computed_torque, gain_matrix, pd_gravity_compensation, pd_lyapunov
+from .trajectory import (
+    SE3Errors,
+    dlog_se3,
+    min_jerk,
+    min_jerk_scaling,
+    quintic,
+    se3_decoupled_trajectory,
+    se3_tracking_errors,
+    se3_trajectory,
+    via_points,
+)
+from .mujoco_bridge import (
+    EqualityError,
+    FingerContacts,
+    MujocoPlant,
+    PlantState,
+    SlipMeter,
+    body_acceleration_from_qacc,
+    free_joint_from_pose,
+    mjcf_chain,
+    mjcf_hand,
+    mujoco_plant,
+    pose_from_free_joint,
+    qacc_from_body_acceleration,
+)
 
 
 from . import systems
