@@ -92,7 +92,7 @@ def test_quintic_errors() -> None:
         hd.quintic(1.5, 1.0, [0.0], [1.0], dq1=[1.0])
     with pytest.raises(hd.InputError, match="t: expected finite values"):
         hd.min_jerk(np.nan, 1.0, [0.0], [1.0])
-    with pytest.raises(hd.ShapeError, match=r"q1: expected shape \(2\), got \(3,\)"):
+    with pytest.raises(hd.ShapeError, match=r"q1: expected shape \(2,\), got \(3,\)"):
         hd.min_jerk(0.5, 1.0, [0.0, 0.0], [1.0, 1.0, 1.0])
 
 
