@@ -156,6 +156,23 @@ from .tendons import *
 
 
 # --- MLS 6.2-6.3 hand dynamics
+from .hand import (
+    GraspDynamics,
+    HandObjectSystem,
+    constrained_accelerations_full,
+    contact_forces,
+    contact_frames_finger,
+    contact_frames_object,
+    grasp_dynamics,
+    grasp_residual,
+    hand_jacobian,
+    hand_jacobian_dot,
+    hand_state_from_object,
+    object_acceleration,
+    object_dynamics,
+    object_wrench,
+    split_contact_forces,
+)
 
 
 # --- MLS 6.5 control

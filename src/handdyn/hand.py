@@ -49,7 +49,7 @@ from .chain import Chain, ChainSet, forward_kinematics, spatial_jacobian, spatia
 from .dynamics import dynamics_terms
 from .errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
 from .rigid import RigidBody
-from .screw import ad, adjoint, adjoint_inv
+from .screw import ad, adjoint, adjoint_inv, inv_se3
 
 __all__ = [
     "GraspDynamics",
@@ -182,6 +182,76 @@ class HandObjectSystem:
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "rows", rows)
         object.__setattr__(self, "row_offsets", offs)
+
+    @classmethod
+    def from_fingertips(
+        cls,
+        fingers: Sequence[Chain] | ChainSet,
+        theta: ArrayLike,
+        mass: float,
+        inertia: ArrayLike,
+        *,
+        model: str = "point",
+        mu: float | None = None,
+        gamma: float | None = None,
+        g_po: ArrayLike | None = None,
+        normals: ArrayLike | None = None,
+        g_tc: Sequence[ArrayLike] | ArrayLike | None = None,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
+        atol: float = 1e-6,
+        name: str = "",
+    ) -> tuple[HandObjectSystem, FloatArray]:
+        r"""A consistent grasp made at a finger posture: the contacts are placed where the fingertips are.
+
+        The contact point of finger *i* is the origin of :math:`g_{pt_i}(\theta)g_{t_ic_i}` (the tool point if
+        ``g_tc`` is None); its inward normal is ``normals[i]`` (palm frame) or, by default, the direction from the
+        contact point to the object origin. The object frame is ``g_po`` (default: at the centroid of the contact
+        points, axes of the palm). Contact frames have z = normal; the finger-side frames are given the same
+        orientation, so that hand_jacobian(hand, θ) with and without g_po agree.
+
+        Returns
+        -------
+        hand : HandObjectSystem
+        g_po : ndarray, shape (4, 4)
+        """
+        from .contacts import Contact
+
+        chains = fingers.chains if isinstance(fingers, ChainSet) else tuple(fingers)
+        fset = ChainSet(chains, gravity=np.asarray(gravity, dtype=float))
+        t = as_array(theta, "theta", (fset.n,), batch=False)
+        k = fset.k
+        tc0 = np.tile(np.eye(4), (k, 1, 1)) if g_tc is None else as_array(np.asarray(g_tc, float), "g_tc", (k, 4, 4),
+                                                                          batch=False)
+        g_pt = forward_kinematics(fset, t)
+        pts = (g_pt @ tc0)[:, :3, 3]
+        if g_po is None:
+            g_obj = np.eye(4)
+            g_obj[:3, 3] = pts.mean(axis=0)
+        else:
+            g_obj = as_array(g_po, "g_po", (4, 4), batch=False)
+            check_se3(g_obj, "g_po")
+        if normals is None:
+            nrm = g_obj[:3, 3] - pts
+        else:
+            nrm = as_array(normals, "normals", (k, 3), batch=False).copy()
+        lens = np.linalg.norm(nrm, axis=1)
+        if np.any(lens < 1e-12):
+            raise InputError("normals: a contact normal is zero (a contact point at the object origin?)")
+        nrm = nrm / lens[:, None]
+        contacts, tcs = [], []
+        for i in range(k):
+            z = nrm[i]
+            ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+            x = ref - (ref @ z) * z
+            x /= np.linalg.norm(x)
+            R = np.column_stack([x, np.cross(z, x), z])
+            g_pc = np.eye(4)
+            g_pc[:3, :3], g_pc[:3, 3] = R, pts[i]
+            g_oc = inv_se3(g_obj) @ g_pc
+            contacts.append(Contact(g_oc, model, mu, gamma, name=f"{chains[i].name or i}"))
+            tcs.append(inv_se3(g_pt[i]) @ g_pc)
+        hand = cls(fset, contacts, mass, inertia, g_tc=np.array(tcs), gravity=gravity, atol=atol, name=name)
+        return hand, g_obj
 
     # ------------------------------------------------------------------ sizes
     @property
