@@ -126,13 +126,12 @@ def _independent_kkt(hand: H.HandObjectSystem, theta: np.ndarray, dtheta: np.nda
     the normal. Returns (ddtheta, dV, contact forces in MLS contact coordinates)."""
     n, m_obj = hand.n, hand.body.mass
     I_o = hand.body.inertia
-    R, p = g_po[:3, :3], g_po[:3, 3]
+    R, _p = g_po[:3, :3], g_po[:3, 3]
     v, w = V[:3], V[3:]
     Mf = np.zeros((n, n))
     hf = np.zeros(n)
     rows: list[np.ndarray] = []
     drift: list[float] = []
-    frames: list[np.ndarray] = []  # world directions of each constraint row (to map forces to contact frames)
     for i, ((model, data, fid, g_bw), sl) in enumerate(zip(_pinocchio_fingers(hand), hand.fingers.slices())):
         q, dq = theta[sl], dtheta[sl]
         M = pin.crba(model, data, q)
@@ -173,7 +172,6 @@ def _independent_kkt(hand: H.HandObjectSystem, theta: np.ndarray, dtheta: np.nda
             # d/dt (d·(v_f − v_o)) with d fixed in the object: ḋ = ω_w × d
             rel_v = (vf + np.cross(wf, r_f)) - (R @ v + np.cross(w_w, r_o))
             drift.append(d @ (drift_f - drift_o) + np.cross(w_w, d) @ rel_v)
-            frames.append(("f", i, a))
         if 5 in cols:  # soft finger: torsion about the normal
             nrm = Rc[:, 2]
             row = np.zeros(n + 6)
@@ -181,7 +179,6 @@ def _independent_kkt(hand: H.HandObjectSystem, theta: np.ndarray, dtheta: np.nda
             row[n + 3:] = -nrm @ R
             rows.append(row)
             drift.append(nrm @ alf + np.cross(w_w, nrm) @ (wf - w_w))
-            frames.append(("t", i, 5))
     A = np.array(rows)
     M = np.zeros((n + 6, n + 6))
     M[:n, :n] = Mf
@@ -253,11 +250,11 @@ def test_planar_two_finger_grasp() -> None:
     g = bg.g_po
     rng = np.random.default_rng(5)
     V = rng.normal(size=3) * 0.1
-    M, C, N = H.object_dynamics(hand, theta, g, V)
+    M, _C, _N = H.object_dynamics(hand, theta, g, V)
     assert M.shape == (3, 3) and np.all(np.linalg.eigvalsh(M) > 0)
     tau = rng.normal(size=4) * 0.05
     dtheta = H.hand_state_from_object(hand, theta, g, V)
-    ddth, dV, f = H.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)
+    _ddth, dV, f = H.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)
     np.testing.assert_allclose(H.object_acceleration(hand, theta, g, V, tau), dV, atol=1e-9)
     np.testing.assert_allclose(H.contact_forces(hand, theta, g, V, tau), f, atol=1e-9)
 
