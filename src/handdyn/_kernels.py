@@ -358,6 +358,63 @@ def jacobian_dot_batch(data, offsets, g_st0, thetas, dthetas, body, out):  # typ
     return 0
 
 
+@nb.njit(**_inline)
+def chain_terms(data, r0, r1, theta, dtheta, grav, want_M, want_dM, want_C, want_G, M2, dM3, C2, G1,
+                prefix, xi, E, m, h, J, Km, Kh, KJ, A, Bw, Qw, dM):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """M, ∂M/∂θ, C and gravity of the chain in rows r0:r1, written into the (N, N), (N, N, N), (N, N), (N,) blocks
+    of this state. Also leaves the chain's kinematics in prefix and xi."""
+    n = r1 - r0
+    kin(data, r0, r1, theta, prefix, xi, E)
+    composite(data, r0, r1, prefix, m, h, J, Km, Kh, KJ)
+    for k in range(r0, r1):
+        inertia_apply(Km[k], Kh[k], KJ[k], xi[k], A[k])
+    if want_M:
+        for k in range(r0, r1):
+            for j in range(r0, k + 1):
+                s = dot6(xi[j], A[k])
+                M2[j, k] = s
+                M2[k, j] = s
+    if want_dM or want_C:
+        for j in range(n):
+            for l in range(n):
+                bracket(xi[r0 + j], xi[r0 + l], Bw[j, l])
+        for l in range(n):
+            for k in range(n):
+                inertia_apply(Km[r0 + l], Kh[r0 + l], KJ[r0 + l], xi[r0 + k], Qw[l, k])
+        for j in range(n):
+            for k in range(j, n):
+                for l in range(n):
+                    if l < j:
+                        s = 0.0
+                    elif l < k:
+                        s = dot6(Bw[j, l], A[r0 + k])
+                    else:
+                        s = dot6(Bw[j, l], Qw[l, k]) + dot6(Qw[l, j], Bw[k, l])
+                    dM[j, k, l] = s
+                    dM[k, j, l] = s
+        if want_dM:
+            for j in range(n):
+                for k in range(n):
+                    for l in range(n):
+                        dM3[r0 + j, r0 + k, r0 + l] = dM[j, k, l]
+        if want_C:
+            # C_ij = ½ Σ_k (∂M_ij/∂θ_k + ∂M_ik/∂θ_j − ∂M_kj/∂θ_i) θ̇_k   (MLS (4.22))
+            for i in range(n):
+                for j in range(n):
+                    s = 0.0
+                    for k in range(n):
+                        s += (dM[i, j, k] + dM[i, k, j] - dM[k, j, i]) * dtheta[r0 + k]
+                    C2[r0 + i, r0 + j] = 0.5 * s
+    if want_G:
+        g0, g1, g2 = grav[0], grav[1], grav[2]
+        for j in range(r0, r1):
+            hx0 = Kh[j, 1] * g2 - Kh[j, 2] * g1
+            hx1 = Kh[j, 2] * g0 - Kh[j, 0] * g2
+            hx2 = Kh[j, 0] * g1 - Kh[j, 1] * g0
+            G1[j] = -(Km[j] * (xi[j, 0] * g0 + xi[j, 1] * g1 + xi[j, 2] * g2)
+                      + xi[j, 3] * hx0 + xi[j, 4] * hx1 + xi[j, 5] * hx2)
+
+
 @nb.njit(**_opts)
 def terms_batch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G,
                 M_out, dM_out, C_out, G_out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
@@ -381,66 +438,330 @@ def terms_batch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, w
     Bw = np.empty((nmax, nmax, 6))
     Qw = np.empty((nmax, nmax, 6))
     dM = np.empty((nmax, nmax, nmax))
+    dummy2 = np.empty((1, 1))
+    dummy3 = np.empty((1, 1, 1))
+    dummy1 = np.empty(1)
     for b in range(thetas.shape[0]):
         if not row_finite(thetas, b) or not row_finite(dthetas, b):
             return 1
+        M2 = M_out[b] if want_M else dummy2
+        C2 = C_out[b] if want_C else dummy2
+        dM3 = dM_out[b] if want_dM else dummy3
+        G1 = G_out[b] if want_G else dummy1
         if want_M:
-            M_out[b, :, :] = 0.0
+            M2[:, :] = 0.0
         if want_C:
-            C_out[b, :, :] = 0.0
+            C2[:, :] = 0.0
         for c in range(offsets.shape[0] - 1):
-            r0, r1 = offsets[c], offsets[c + 1]
-            n = r1 - r0
-            kin(data, r0, r1, thetas[b], prefix, xi, E)
-            composite(data, r0, r1, prefix, m, h, J, Km, Kh, KJ)
-            for k in range(r0, r1):
-                inertia_apply(Km[k], Kh[k], KJ[k], xi[k], A[k])
-            if want_M:
-                for k in range(r0, r1):
-                    for j in range(r0, k + 1):
-                        s = dot6(xi[j], A[k])
-                        M_out[b, j, k] = s
-                        M_out[b, k, j] = s
-            if want_dM or want_C:
-                for j in range(n):
-                    for l in range(n):
-                        bracket(xi[r0 + j], xi[r0 + l], Bw[j, l])
-                for l in range(n):
-                    for k in range(n):
-                        inertia_apply(Km[r0 + l], Kh[r0 + l], KJ[r0 + l], xi[r0 + k], Qw[l, k])
-                for j in range(n):
-                    for k in range(j, n):
-                        for l in range(n):
-                            if l < j:
-                                s = 0.0
-                            elif l < k:
-                                s = dot6(Bw[j, l], A[r0 + k])
-                            else:
-                                s = dot6(Bw[j, l], Qw[l, k]) + dot6(Qw[l, j], Bw[k, l])
-                            dM[j, k, l] = s
-                            dM[k, j, l] = s
-                if want_dM:
-                    for j in range(n):
-                        for k in range(n):
-                            for l in range(n):
-                                dM_out[b, r0 + j, r0 + k, r0 + l] = dM[j, k, l]
-                if want_C:
-                    dq = dthetas[b]
-                    # C_ij = ½ Σ_k (∂M_ij/∂θ_k + ∂M_ik/∂θ_j − ∂M_kj/∂θ_i) θ̇_k   (MLS (4.22))
-                    for i in range(n):
-                        for j in range(n):
-                            s = 0.0
-                            for k in range(n):
-                                s += (dM[i, j, k] + dM[i, k, j] - dM[k, j, i]) * dq[r0 + k]
-                            C_out[b, r0 + i, r0 + j] = 0.5 * s
-            if want_G:
-                g0, g1, g2 = grav[0], grav[1], grav[2]
-                for j in range(r0, r1):
-                    hx0 = Kh[j, 1] * g2 - Kh[j, 2] * g1
-                    hx1 = Kh[j, 2] * g0 - Kh[j, 0] * g2
-                    hx2 = Kh[j, 0] * g1 - Kh[j, 1] * g0
-                    G_out[b, j] = -(Km[j] * (xi[j, 0] * g0 + xi[j, 1] * g1 + xi[j, 2] * g2)
-                                    + xi[j, 3] * hx0 + xi[j, 4] * hx1 + xi[j, 5] * hx2)
+            chain_terms(data, offsets[c], offsets[c + 1], thetas[b], dthetas[b], grav, want_M, want_dM, want_C,
+                        want_G, M2, dM3, C2, G1, prefix, xi, E, m, h, J, Km, Kh, KJ, A, Bw, Qw, dM)
+    return 0
+
+
+# --------------------------------------------------------------------------------------------- small dense LA
+@nb.njit(**_inline)
+def lu_factor(A, piv):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """In-place LU with partial pivoting (LAPACK getrf / scipy.linalg.lu_factor layout: row k was swapped with
+    row piv[k]). Returns the ratio of the smallest to the largest |U_kk| (0 for an exactly singular matrix)."""
+    n = A.shape[0]
+    umax = 0.0
+    umin = np.inf
+    for k in range(n):
+        p = k
+        best = abs(A[k, k])
+        for i in range(k + 1, n):
+            v = abs(A[i, k])
+            if v > best:
+                best, p = v, i
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+        d = A[k, k]
+        umax = max(umax, abs(d))
+        umin = min(umin, abs(d))
+        if d == 0.0:
+            continue
+        for i in range(k + 1, n):
+            A[i, k] /= d
+            f = A[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+    return umin / umax if umax > 0 else 0.0
+
+
+@nb.njit(**_inline)
+def lu_solve_mat(LU, piv, B, trans):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Solve A X = B (trans False) or Aᵀ X = B (trans True) in place on B (n, r), from lu_factor's output."""
+    n = LU.shape[0]
+    r = B.shape[1]
+    if not trans:
+        for k in range(n):
+            p = piv[k]
+            if p != k:
+                for c in range(r):
+                    B[k, c], B[p, c] = B[p, c], B[k, c]
+        for i in range(n):
+            for k in range(i):
+                f = LU[i, k]
+                for c in range(r):
+                    B[i, c] -= f * B[k, c]
+        for i in range(n - 1, -1, -1):
+            for k in range(i + 1, n):
+                f = LU[i, k]
+                for c in range(r):
+                    B[i, c] -= f * B[k, c]
+            d = LU[i, i]
+            for c in range(r):
+                B[i, c] /= d
+    else:
+        for i in range(n):  # Uᵀ y = b
+            for k in range(i):
+                f = LU[k, i]
+                for c in range(r):
+                    B[i, c] -= f * B[k, c]
+            d = LU[i, i]
+            for c in range(r):
+                B[i, c] /= d
+        for i in range(n - 1, -1, -1):  # Lᵀ z = y
+            for k in range(i + 1, n):
+                f = LU[k, i]
+                for c in range(r):
+                    B[i, c] -= f * B[k, c]
+        for k in range(n - 1, -1, -1):
+            p = piv[k]
+            if p != k:
+                for c in range(r):
+                    B[k, c], B[p, c] = B[p, c], B[k, c]
+
+
+@nb.njit(**_inline)
+def chol_solve(A, b, out, L):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out = A⁻¹ b for a small symmetric positive definite A (Cholesky into L). Returns False if A is not PD."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if s <= 0.0:
+            return False
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            t = A[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+    for i in range(n):
+        t = b[i]
+        for k in range(i):
+            t -= L[i, k] * out[k]
+        out[i] = t / L[i, i]
+    for i in range(n - 1, -1, -1):
+        t = out[i]
+        for k in range(i + 1, n):
+            t -= L[k, i] * out[k]
+        out[i] = t / L[i, i]
+    return True
+
+
+# --------------------------------------------------------------------------------------------- hand-object system
+@nb.njit(**_opts)
+def hand_terms(data, offsets, row_offsets, grav, damping, theta, g4, g_obj, V, planar, g_oc, comp, G, mass, I_o,
+               sing_tol,
+               Jh, dJh, LU, piv, X, dX, dtheta, Mf, Cf, Nf, Mo, Co, No, Mt, Ct, Nt):  # type: ignore[no-untyped-def]
+    """The object-space dynamics of a hand holding an object (handdyn.hand, module docstring), one state.
+
+    ``comp[r]`` is the twist component (0..5) of the contact-frame velocity that constraint row r keeps; contact i
+    (rows row_offsets[i]:row_offsets[i+1]) is made by finger i (joints offsets[i]:offsets[i+1]).
+    Status: 0 ok, 1 non-finite input, 2 J_h singular (its LU pivot ratio below sing_tol).
+    """
+    N = data.shape[0]  # pragma: no cover - compiled
+    k = offsets.shape[0] - 1
+    d = V.shape[0]
+    if not all_finite(theta) or not all_finite(V) or not all_finite(g_obj):
+        return 1
+    nmax = 0
+    for c in range(k):
+        nmax = max(nmax, offsets[c + 1] - offsets[c])
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    mm = np.empty(N)
+    hh = np.empty((N, 3))
+    JJ = np.empty((N, 3, 3))
+    Km = np.empty(N)
+    Kh = np.empty((N, 3))
+    KJ = np.empty((N, 3, 3))
+    A = np.empty((N, 6))
+    Bw = np.empty((nmax, nmax, 6))
+    Qw = np.empty((nmax, nmax, 6))
+    dMw = np.empty((nmax, nmax, nmax))
+    dummy3 = np.empty((1, 1, 1))
+    g_pc = np.empty((4, 4))
+    col = np.empty(6)
+    col2 = np.empty(6)
+    tmp = np.empty(6)
+    Vprev = np.empty(6)
+    V6 = np.zeros(6)
+    Vs = np.empty(6)
+    # object body twist as a spatial twist (planar: (v_x, v_y, 0, 0, 0, ω))
+    if planar:
+        V6[0], V6[1], V6[5] = V[0], V[1], V[2]
+    else:
+        for a in range(6):
+            V6[a] = V[a]
+    adjoint_apply(g4, V6, Vs)
+    # --- kinematics of every finger, J_h
+    for i in range(N):
+        for j in range(N):
+            Jh[i, j] = 0.0
+            dJh[i, j] = 0.0
+    for c in range(k):
+        r0, r1 = offsets[c], offsets[c + 1]
+        kin(data, r0, r1, theta, prefix, xi, E)
+        matmul4(g4, g_oc[c], g_pc)
+        for j in range(r0, r1):
+            adjoint_inv_apply(g_pc, xi[j], col)
+            for r in range(row_offsets[c], row_offsets[c + 1]):
+                Jh[r, j] = col[comp[r]]
+    # --- LU, X = J_h⁻¹ Gᵀ, θ̇ = X V
+    for i in range(N):
+        for j in range(N):
+            LU[i, j] = Jh[i, j]
+    ratio = lu_factor(LU, piv)
+    if not ratio > sing_tol:
+        return 2
+    for i in range(N):
+        for a in range(d):
+            X[i, a] = G[a, i]
+    lu_solve_mat(LU, piv, X, False)
+    for i in range(N):
+        s = 0.0
+        for a in range(d):
+            s += X[i, a] * V[a]
+        dtheta[i] = s
+    # --- J̇_h rows: Ad⁻¹_{g_pc}([V_{j-1}, ξ'_j] − [V^s_po, ξ'_j])
+    for c in range(k):
+        r0, r1 = offsets[c], offsets[c + 1]
+        matmul4(g4, g_oc[c], g_pc)
+        for a in range(6):
+            Vprev[a] = 0.0
+        for j in range(r0, r1):
+            bracket(Vprev, xi[j], col)
+            bracket(Vs, xi[j], tmp)
+            for a in range(6):
+                col2[a] = col[a] - tmp[a]
+            adjoint_inv_apply(g_pc, col2, col)
+            for r in range(row_offsets[c], row_offsets[c + 1]):
+                dJh[r, j] = col[comp[r]]
+            for a in range(6):
+                Vprev[a] += xi[j, a] * dtheta[j]
+    # --- Ẋ = −J_h⁻¹ J̇_h X
+    for i in range(N):
+        for a in range(d):
+            s = 0.0
+            for j in range(N):
+                s += dJh[i, j] * X[j, a]
+            dX[i, a] = -s
+    lu_solve_mat(LU, piv, dX, False)
+    # --- finger dynamics
+    for i in range(N):
+        for j in range(N):
+            Mf[i, j] = 0.0
+            Cf[i, j] = 0.0
+    for c in range(k):
+        chain_terms(data, offsets[c], offsets[c + 1], theta, dtheta, grav, True, False, True, True, Mf, dummy3,
+                    Cf, Nf, prefix, xi, E, mm, hh, JJ, Km, Kh, KJ, A, Bw, Qw, dMw)
+    for i in range(N):
+        Nf[i] += damping[i] * dtheta[i]
+    # --- object: M_o, C_o (skew), N_o in body coordinates
+    for a in range(d):
+        No[a] = 0.0
+        for b in range(d):
+            Mo[a, b] = 0.0
+            Co[a, b] = 0.0
+    if planar:
+        Mo[0, 0] = mass
+        Mo[1, 1] = mass
+        Mo[2, 2] = I_o[2, 2]
+        Co[0, 1] = -mass * V[2]
+        Co[1, 0] = mass * V[2]
+        No[0] = -mass * (g_obj[0, 0] * grav[0] + g_obj[1, 0] * grav[1])
+        No[1] = -mass * (g_obj[0, 1] * grav[0] + g_obj[1, 1] * grav[1])
+    else:
+        w0, w1, w2 = V[3], V[4], V[5]
+        for a in range(3):
+            Mo[a, a] = mass
+            for b in range(3):
+                Mo[3 + a, 3 + b] = I_o[a, b]
+        Co[0, 1], Co[0, 2], Co[1, 0], Co[1, 2], Co[2, 0], Co[2, 1] = (-mass * w2, mass * w1, mass * w2,
+                                                                      -mass * w0, -mass * w1, mass * w0)
+        L0 = I_o[0, 0] * w0 + I_o[0, 1] * w1 + I_o[0, 2] * w2
+        L1 = I_o[1, 0] * w0 + I_o[1, 1] * w1 + I_o[1, 2] * w2
+        L2 = I_o[2, 0] * w0 + I_o[2, 1] * w1 + I_o[2, 2] * w2
+        # −(I ω)^
+        Co[3, 4], Co[3, 5], Co[4, 3], Co[4, 5], Co[5, 3], Co[5, 4] = L2, -L1, -L2, L0, L1, -L0
+        for a in range(3):
+            No[a] = -mass * (g_obj[0, a] * grav[0] + g_obj[1, a] * grav[1] + g_obj[2, a] * grav[2])
+    # --- object-space terms: M_t = M_o + Xᵀ M_f X, C_t = C_o + Xᵀ(C_f X + M_f Ẋ), N_t = N_o + Xᵀ N_f
+    MX = np.empty((N, d))
+    CX = np.empty((N, d))
+    for i in range(N):
+        for a in range(d):
+            s1 = 0.0
+            s2 = 0.0
+            for j in range(N):
+                s1 += Mf[i, j] * X[j, a]
+                s2 += Cf[i, j] * X[j, a] + Mf[i, j] * dX[j, a]
+            MX[i, a] = s1
+            CX[i, a] = s2
+    for a in range(d):
+        s = No[a]
+        for i in range(N):
+            s += X[i, a] * Nf[i]
+        Nt[a] = s
+        for b in range(d):
+            s1 = Mo[a, b]
+            s2 = Co[a, b]
+            for i in range(N):
+                s1 += X[i, a] * MX[i, b]
+                s2 += X[i, a] * CX[i, b]
+            Mt[a, b] = s1
+            Ct[a, b] = s2
+    return 0
+
+
+@nb.njit(**_opts)
+def hand_accelerations(X, dX, dtheta, Mf, Cf, Nf, Mt, Ct, Nt, LU, piv, V, tau, dV, ddtheta, f):  # type: ignore[no-untyped-def]
+    """dV = M̃⁻¹(Xᵀτ − C̃V − Ñ), θ̈ = X dV + Ẋ V, f = J_h⁻ᵀ(τ − M_f θ̈ − C_f θ̇ − N_f). Status 3: M̃ not PD."""
+    N = X.shape[0]  # pragma: no cover - compiled
+    d = X.shape[1]
+    rhs = np.empty(d)
+    L = np.empty((d, d))
+    for a in range(d):
+        s = -Nt[a]
+        for i in range(N):
+            s += X[i, a] * tau[i]
+        for b in range(d):
+            s -= Ct[a, b] * V[b]
+        rhs[a] = s
+    if not chol_solve(Mt, rhs, dV, L):
+        return 3
+    for i in range(N):
+        s = 0.0
+        for a in range(d):
+            s += X[i, a] * dV[a] + dX[i, a] * V[a]
+        ddtheta[i] = s
+    B = np.empty((N, 1))
+    for i in range(N):
+        s = tau[i] - Nf[i]
+        for j in range(N):
+            s -= Mf[i, j] * ddtheta[j] + Cf[i, j] * dtheta[j]
+        B[i, 0] = s
+    lu_solve_mat(LU, piv, B, True)
+    for i in range(N):
+        f[i] = B[i, 0]
     return 0
 
 

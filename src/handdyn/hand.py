@@ -44,6 +44,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
+from . import _kernels as _k
 from ._validation import FloatArray, as_array, check_finite, check_se3
 from .chain import Chain, ChainSet, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
 from .dynamics import dynamics_terms
@@ -70,6 +71,7 @@ __all__ = [
 ]
 
 _PLANAR_ROWS = (0, 1, 5)  # (v_x, v_y, ω_z) of a spatial twist
+_SING_PIVOT = 1e-9  # LU pivot ratio below which J_h is checked by its singular values
 
 
 def _lift_pose(g: FloatArray) -> FloatArray:
@@ -127,6 +129,8 @@ class HandObjectSystem:
     rows: tuple[tuple[int, ...], ...] = field(repr=False)
     row_offsets: tuple[int, ...] = field(repr=False)
     g_oc: FloatArray = field(repr=False)  # lifted to SE(3), (k, 4, 4)
+    _comp: np.ndarray = field(repr=False)  # (m,) twist component each constraint row keeps
+    _row_offsets: np.ndarray = field(repr=False)  # (k + 1,)
 
     def __init__(
         self,
@@ -182,6 +186,8 @@ class HandObjectSystem:
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "rows", rows)
         object.__setattr__(self, "row_offsets", offs)
+        object.__setattr__(self, "_comp", np.array([r for rr in rows for r in rr], dtype=np.int64))
+        object.__setattr__(self, "_row_offsets", np.array(offs, dtype=np.int64))
 
     @classmethod
     def from_fingertips(
@@ -473,30 +479,32 @@ def _lu(J: FloatArray) -> Any:
 
 def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, *,
                    check: bool = True) -> GraspDynamics:
-    """The object-space dynamics and all its intermediate terms at a consistent grasp state (see module doc)."""
+    """The object-space dynamics and all its intermediate terms at a consistent grasp state (see module doc).
+
+    One compiled call (handdyn._kernels.hand_terms) computes J_h and its LU factors, X, Ẋ, the finger and object
+    terms and M̃, C̃, Ñ. ``check=False`` skips the grasp-consistency check (a controller on a compliant plant).
+    """
     _require_square(hand)
     t = _joints(hand, theta, "theta")
-    g4 = _pose(hand, g_po)
+    g_obj = as_array(g_po, "g_po", hand.pose_shape, batch=False)
+    g4 = _pose(hand, g_obj) if check else (_lift_pose(g_obj) if hand.planar else g_obj)
     V = _twist(hand, Vb_po)
     if check:
         _check_grasp(hand, t, g4)
-    g_pc = g4 @ hand.g_oc
-    Js = spatial_jacobian(hand.fingers, t)
-    J_h = _jh(hand, Js, g_pc)
-    lu = _lu(J_h)
-    X = scipy.linalg.lu_solve(lu, hand.G.T, check_finite=False)
-    dtheta = X @ V
-    V6 = _lift_twist(V) if hand.planar else V
-    dJs = spatial_jacobian_dot(hand.fingers, t, dtheta)
-    dJ_h = _jh_dot(hand, Js, dJs, g_pc, adjoint(g4) @ V6)
-    dX = -scipy.linalg.lu_solve(lu, dJ_h @ X, check_finite=False)
-    M_f, C_f, N_f = dynamics_terms(hand.fingers, t, dtheta)
-    g_obj = g_po if not hand.planar else np.asarray(g_po, dtype=float)
-    M_o, C_o, N_o = hand.object_terms(np.asarray(g_obj, dtype=float), V)
-    M_t = M_o + X.T @ M_f @ X
-    C_t = C_o + X.T @ (C_f @ X + M_f @ dX)
-    N_t = N_o + X.T @ N_f
-    return GraspDynamics(J_h, dJ_h, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t, lu)
+    N, d = hand.n, hand.dim
+    out: list[Any] = [np.empty((N, N)), np.empty((N, N)), np.empty((N, N)), np.empty(N, dtype=np.int32),
+                      np.empty((N, d)), np.empty((N, d)), np.empty(N), np.empty((N, N)), np.empty((N, N)), np.empty(N),
+                      np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty((d, d)), np.empty((d, d)), np.empty(d)]
+    fs = hand.fingers
+    status = _k.hand_terms(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t,
+                           np.ascontiguousarray(g4), np.ascontiguousarray(g_obj), V, hand.planar, hand.g_oc,
+                           hand._comp, hand.G, hand.body.mass, hand.body.inertia, _SING_PIVOT, *out)
+    if status == 1:
+        raise InputError("theta, g_po, Vb_po: expected finite values, got NaN or inf")
+    J_h, dJ_h, LU, piv, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t = out
+    if status == 2 or not np.all(np.isfinite(X)):
+        _lu(J_h)  # raises with the condition number
+    return GraspDynamics(J_h, dJ_h, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t, (LU, piv))
 
 
 def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike
@@ -544,12 +552,15 @@ def object_wrench(hand: HandObjectSystem, theta: ArrayLike, tau: ArrayLike, g_po
 
 def _accelerations(hand: HandObjectSystem, gd: GraspDynamics, V: FloatArray, tau: FloatArray
                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    F = gd.X.T @ tau
-    dV = np.linalg.solve(gd.M_t, F - gd.C_t @ V - gd.N_t)
-    ddtheta = gd.X @ dV + gd.dX @ V
-    rhs = tau - gd.M_f @ ddtheta - gd.C_f @ gd.dtheta - gd.N_f
-    f: FloatArray = scipy.linalg.lu_solve(gd.lu, rhs, trans=1, check_finite=False)
-    return np.asarray(dV, dtype=float), ddtheta, f
+    N, d = hand.n, hand.dim
+    dV, ddtheta, f = np.empty(d), np.empty(N), np.empty(N)
+    LU, piv = gd.lu
+    status = _k.hand_accelerations(gd.X, gd.dX, gd.dtheta, gd.M_f, gd.C_f, gd.N_f, gd.M_t, gd.C_t, gd.N_t, LU, piv,
+                                   np.ascontiguousarray(V, dtype=float), np.ascontiguousarray(tau, dtype=float),
+                                   dV, ddtheta, f)
+    if status:
+        raise SingularConfigurationError("the object-space inertia M~ is not positive definite")
+    return dV, ddtheta, f
 
 
 def object_acceleration(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike,

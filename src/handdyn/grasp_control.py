@@ -1,0 +1,299 @@
+r"""Object-trajectory tracking with internal-force regulation (MLS §6.5.1).
+
+The object-space computed-torque law (MLS (6.40)) makes the grasped object follow a desired trajectory
+(g_d, V_d, V̇_d) on SE(3):
+
+.. math::
+    F = \tilde M(a_d - K_v e_V - K_p e_g) + \tilde C V + \tilde N, \qquad
+    \tau = J_h^T G^+ F + J_h^T f_N,
+
+with the errors of :func:`handdyn.se3_tracking_errors`: :math:`e_g = \log(g_d^{-1}g)^\vee` (body frame),
+:math:`e_V = V - \mathrm{Ad}_{g^{-1}g_d}V_d` and the transported feed-forward :math:`a_d` (which equals V̇_d on the
+trajectory; using V̇_d itself, as printed, adds terms linear in the errors). Since :math:`GJ_h^{-T}\tau = F`, the
+closed loop is :math:`\dot V = a_d - K_ve_V - K_pe_g`, i.e. :math:`\ddot e + K_v\dot e + K_pe = 0` to first order.
+
+The contact forces that result are :math:`f_c = J_h^{-T}(\tau - M_f\ddot\theta - C_f\dot\theta - N_f)`: the
+internal part of the command, f_N, is free, and the two methods of MLS §6.5.1 choose it.
+
+**Method 1** (``method="optimize"``): every tick, choose the contact forces directly. With the commanded object
+acceleration :math:`a = a_d - K_ve_V - K_pe_g`, the contact forces must produce the object's own Newton–Euler
+wrench, :math:`Gf = M_o a + C_oV + N_o` (this equals :math:`F - X^T(M_f\ddot\theta + C_f\dot\theta + N_f)`,
+X = J_h⁻¹Gᵀ, θ̈ = Xa + ẊV). The controller solves the second-order cone program
+
+.. math:: \min \tfrac12\|f - f_{\mathrm{ref}}\|^2 \quad\text{s.t.}\quad Gf = M_oa + C_oV + N_o,\
+          \|(f_1, f_2)\| \le (1 - \text{margin})\,\mu f_3,\ |f_4| \le (1 - \text{margin})\,\gamma f_3,
+
+(:class:`handdyn.ContactForceSolver`, built once and re-solved every tick with the current G), with
+:math:`f_{\mathrm{ref}}` an optional squeezing force, and commands :math:`\tau = J_h^Tf + M_f\ddot\theta +
+C_f\dot\theta + N_f` — the same object motion as the law above (``G J_h⁻ᵀτ = F``), with the internal force chosen
+so that the predicted contact forces are exactly f. When the program is infeasible the controller keeps the last
+feasible internal force, reports it in :attr:`GraspController.events` and goes on.
+
+**Method 2** (``method="feedback"``): integral force feedback on measured contact forces (MLS (6.42)): the internal
+force command is :math:`f_N = f_d + \alpha\int(f_d - P_N f_{\mathrm{meas}})\,dt`, with :math:`P_N = I - G^+G` the
+projector onto the internal forces and α > 0. The printed law is written with :math:`(f - f_d)`; with that sign the
+integral must carry a negative gain for the loop to converge, so handdyn writes it with α > 0 and
+:math:`(f_d - f)`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike
+
+from ._validation import FloatArray, as_array, check_finite
+from .control import gain_matrix
+from .errors import InfeasibleError, InputError, SingularConfigurationError
+from .hand import HandObjectSystem, _lift_pose, _lift_twist, grasp_dynamics
+from .trajectory import se3_tracking_errors
+
+__all__ = ["ControlEvent", "GraspController"]
+
+_PLANAR = [0, 1, 5]
+
+
+@dataclass(frozen=True)
+class ControlEvent:
+    """Something the controller had to do differently at one tick (infeasible cone program, singular J_h, ...)."""
+
+    tick: int
+    kind: str
+    message: str
+
+
+@dataclass(eq=False)
+class GraspController:
+    r"""Object-trajectory tracking with internal-force regulation (module docstring; MLS §6.5.1).
+
+    Parameters
+    ----------
+    hand : HandObjectSystem
+        With a square J_h.
+    Kp, Kv : float, (d,) or (d, d)
+        Positive definite gains on the pose and twist errors (d = 6, planar 3).
+    margin : float
+        Method 1: the friction-cone margin, 0 ≤ margin < 1: every predicted contact force satisfies
+        ‖(f1, f2)‖ ≤ (1 − margin) μ f3 (and |f4| ≤ (1 − margin) γ f3).
+    squeeze : float or array-like (Σm,)
+        Method 1: a reference internal force f_ref the cone program stays close to: a number is the normal force
+        per contact of the internal force that maximises the smallest cone margin
+        (:func:`handdyn.max_margin_internal_force`), scaled; an array is used as it is. Default 0 (minimum-norm
+        forces, which sit on the shrunk cones' boundary when friction is needed).
+    method : {"optimize", "feedback"}
+    f_d : array-like (Σm,), optional
+        Method 2: the desired internal force (in N(G)); default the scaled max-margin internal force with
+        ``squeeze`` (or 1 N) per contact.
+    alpha : float
+        Method 2: the integral gain α > 0 (1/s).
+    use_measured_dtheta : bool
+        Use the measured finger velocities in the fingers' velocity terms (a real plant's θ̇ differs from
+        J_h⁻¹GᵀV by the contacts' compliance and rolling); otherwise θ̇ = J_h⁻¹GᵀV.
+
+    Attributes
+    ----------
+    contact_forces : ndarray (Σm,)
+        The contact forces the model predicts under the torques of the last call (fingers' dynamics included).
+    events : list of ControlEvent
+    """
+
+    hand: HandObjectSystem
+    Kp: Any
+    Kv: Any
+    margin: float = 0.1
+    squeeze: Any = 0.0
+    method: str = "optimize"
+    f_d: Any = None
+    alpha: float = 20.0
+    use_measured_dtheta: bool = True
+    contact_forces: FloatArray = field(init=False)
+    events: list[ControlEvent] = field(init=False, default_factory=list)
+
+    def __post_init__(self) -> None:
+        from .grasp_forces import ContactForceSolver
+
+        if not isinstance(self.hand, HandObjectSystem):
+            raise InputError(f"hand: expected a handdyn.HandObjectSystem, got {type(self.hand).__name__}")
+        if self.hand.m != self.hand.n:
+            raise SingularConfigurationError(
+                f"hand: J_h is {self.hand.m}x{self.hand.n}; the grasp controller needs a square J_h"
+            )
+        d = self.hand.dim
+        self._Kp = gain_matrix(self.Kp, d, "Kp")
+        self._Kv = gain_matrix(self.Kv, d, "Kv")
+        if not (0.0 <= float(self.margin) < 1.0):
+            raise InputError(f"margin: expected 0 <= margin < 1, got {self.margin!r}")
+        if self.method not in ("optimize", "feedback"):
+            raise InputError(f"method: expected 'optimize' or 'feedback', got {self.method!r}")
+        if not (np.isfinite(self.alpha) and self.alpha > 0):
+            raise InputError(f"alpha: expected a positive integral gain, got {self.alpha!r}")
+        self._set_contacts(self.hand.contacts)
+        self._solver = ContactForceSolver(self._shrunk)
+        self._tick = 0
+        self._integral = np.zeros(self.hand.m)
+        self._last_internal = self._f_ref.copy()
+        self.contact_forces = np.zeros(self.hand.m)
+
+    # ------------------------------------------------------------------ set-up
+    def _set_contacts(self, contacts: tuple[Any, ...]) -> None:
+        from .contacts import Contact
+        from .grasp_forces import max_margin_internal_force
+
+        s = 1.0 - float(self.margin)
+        self._shrunk = tuple(
+            Contact(c.g_oc, c.model, c.mu * s if c.model != "frictionless" else None,
+                    c.gamma * s if c.model == "soft" else None, check=False)
+            for c in contacts
+        )
+        G = self.hand.G
+        self._Gpinv = np.linalg.pinv(G)
+        self._PN = np.eye(self.hand.m) - self._Gpinv @ G
+        sq = np.asarray(self.squeeze, dtype=float)
+        if sq.ndim == 0:
+            if sq < 0 or not np.isfinite(sq):
+                raise InputError(f"squeeze: expected a normal force >= 0, got {float(sq)!r}")
+            if sq > 0 or self.method == "feedback":
+                f_int = np.asarray(max_margin_internal_force(self._shrunk)[0], dtype=float)
+                normals = np.array([f_int[self.hand.row_offsets[i] + _normal_index(c)]
+                                    for i, c in enumerate(contacts)])
+                scale = (float(sq) if sq > 0 else 1.0) / max(float(normals.mean()), 1e-300)
+                f_ref = f_int * scale
+            else:
+                f_ref = np.zeros(self.hand.m)
+        else:
+            f_ref = as_array(sq, "squeeze", (self.hand.m,), batch=False).copy()
+        self._f_ref = f_ref
+        if self.f_d is None:
+            self._fd = self._PN @ f_ref
+        else:
+            self._fd = as_array(self.f_d, "f_d", (self.hand.m,), batch=False).copy()
+
+    def update_contacts(self, contacts: Any, g_tc: Any = None) -> None:
+        """New contact frames (object side, and finger side g_tc) for the same contact structure, e.g. re-estimated
+        from the measured fingertip and object geometry on a plant whose fingertips roll. The cone program keeps
+        its set-up (and the internal-force integral of method 2 is kept, re-projected on the new N(G))."""
+        from .contacts import as_contacts
+
+        cs = as_contacts(contacts)
+        if len(cs) != self.hand.k or any(a.model != b.model for a, b in zip(cs, self.hand.contacts)):
+            raise InputError("contacts: expected the same number and models of contacts as the controller's hand")
+        h = self.hand
+        self.hand = HandObjectSystem(h.fingers, cs, h.body.mass, h.body.inertia,
+                                     g_tc=h.g_tc if g_tc is None else g_tc, gravity=h.gravity, atol=h.atol,
+                                     name=h.name)
+        self._set_contacts(self.hand.contacts)
+        self._integral = self._PN @ self._integral
+
+    # ------------------------------------------------------------------ the law
+    def torques(
+        self,
+        theta: ArrayLike,
+        dtheta: ArrayLike,
+        g_po: ArrayLike,
+        Vb_po: ArrayLike,
+        g_d: ArrayLike,
+        Vb_d: ArrayLike,
+        dVb_d: ArrayLike,
+        *,
+        f_measured: ArrayLike | None = None,
+        dt: float | None = None,
+        check: bool = True,
+    ) -> FloatArray:
+        r"""Joint torques (N,) that make the object follow (g_d, V_d, V̇_d) (module docstring).
+
+        Parameters
+        ----------
+        theta, dtheta : array-like, shape (N,)
+            Measured finger joints and velocities.
+        g_po, Vb_po : array-like, shapes (4, 4), (6,) (planar (3, 3), (3,))
+            Measured object pose and body velocity.
+        g_d, Vb_d, dVb_d : desired pose, body velocity and body acceleration.
+        f_measured : array-like, shape (Σm,), optional
+            Method 2: the measured contact forces (contact-frame components).
+        dt : float, optional
+            Method 2: the time since the last call (for the integral).
+        check : bool
+            Check that (θ, g_po) is a consistent grasp (turn off on a real plant, whose contacts are compliant).
+        """
+        hand = self.hand
+        self._tick += 1
+        th = as_array(theta, "theta", (hand.n,), batch=False)
+        dth = as_array(dtheta, "dtheta", (hand.n,), batch=False)
+        V = as_array(Vb_po, "Vb_po", (hand.dim,), batch=False)
+        for name, a in (("theta", th), ("dtheta", dth), ("Vb_po", V)):
+            check_finite(a, name)
+        gd = grasp_dynamics(hand, th, g_po, V, check=check)
+        a = self._commanded_acceleration(g_po, V, g_d, Vb_d, dVb_d)
+        W_obj = gd.M_o @ a + gd.C_o @ V + gd.N_o
+        if self.method == "optimize":
+            f = self._optimize(W_obj, gd)
+        else:
+            f = self._feedback(W_obj, f_measured, dt)
+        ddtheta = gd.X @ a + gd.dX @ V
+        if self.use_measured_dtheta:
+            from .dynamics import dynamics_terms
+
+            M_f, C_f, N_f = dynamics_terms(hand.fingers, th, dth)
+            finger = M_f @ ddtheta + C_f @ dth + N_f
+        else:
+            finger = gd.M_f @ ddtheta + gd.C_f @ gd.dtheta + gd.N_f
+        tau: FloatArray = gd.J_h.T @ f + finger
+        # The model's contact forces under these torques (as hd.contact_forces computes them).
+        pred = tau - gd.M_f @ ddtheta - gd.C_f @ gd.dtheta - gd.N_f
+        self.contact_forces = scipy.linalg.lu_solve(gd.lu, pred, trans=1, check_finite=False)
+        if not np.all(np.isfinite(tau)):  # pragma: no cover - every step above is checked
+            raise SingularConfigurationError("grasp controller: non-finite torques")
+        return tau
+
+    def _commanded_acceleration(self, g_po: ArrayLike, V: FloatArray, g_d: ArrayLike, Vb_d: ArrayLike,
+                                dVb_d: ArrayLike) -> FloatArray:
+        hand = self.hand
+        if hand.planar:
+            g = _lift_pose(as_array(g_po, "g_po", (3, 3), batch=False))
+            gdes = _lift_pose(as_array(g_d, "g_d", (3, 3), batch=False))
+            e = se3_tracking_errors(g, _lift_twist(V), gdes, _lift_twist(as_array(Vb_d, "Vb_d", (3,), batch=False)),
+                                    _lift_twist(as_array(dVb_d, "dVb_d", (3,), batch=False)))
+            e_g, e_V, a_d = e.e_g[_PLANAR], e.e_V[_PLANAR], e.a_d[_PLANAR]
+        else:
+            e = se3_tracking_errors(g_po, V, g_d, Vb_d, dVb_d)
+            e_g, e_V, a_d = e.e_g, e.e_V, e.a_d
+        self.last_errors = (e_g, e_V)
+        return a_d - self._Kv @ e_V - self._Kp @ e_g
+
+    def _optimize(self, W_obj: FloatArray, gd: Any) -> FloatArray:
+        try:
+            f = self._solver.solve(W_obj, self.hand.G, f_ref=self._f_ref, check=False)
+            worst = float(self._solver.margins(f).min())
+            if not np.all(np.isfinite(f)) or worst < -1e-6 * (1.0 + float(np.abs(f).max())):
+                raise InfeasibleError(f"contact forces leave the shrunk cones by {-worst:.3g}")
+            self._last_internal = self._PN @ f
+            return np.asarray(f, dtype=float)
+        except InfeasibleError as exc:
+            self.events.append(ControlEvent(self._tick, "infeasible",
+                                            f"internal-force program infeasible ({exc}); kept the last feasible "
+                                            "internal force"))
+            return self._Gpinv @ W_obj + self._last_internal
+
+    def _feedback(self, W_obj: FloatArray, f_measured: ArrayLike | None, dt: float | None) -> FloatArray:
+        if f_measured is not None:
+            if dt is None or not dt > 0:
+                raise InputError(f"dt: method 2 needs the positive time since the last call, got {dt!r}")
+            fm = as_array(f_measured, "f_measured", (self.hand.m,), batch=False)
+            check_finite(fm, "f_measured")
+            self._integral += (self._fd - self._PN @ fm) * float(dt)
+        f_N = self._fd + self.alpha * self._PN @ self._integral
+        return self._Gpinv @ W_obj + f_N
+
+    def reset(self) -> None:
+        """Forget the integral of method 2, the last feasible internal force and the events."""
+        self._integral[:] = 0.0
+        self._last_internal = self._f_ref.copy()
+        self.events.clear()
+        self._tick = 0
+
+
+def _normal_index(c: Any) -> int:
+    return c.cone.normal_index
