@@ -40,10 +40,12 @@ from .dynamics import (
     forward_dynamics,
     gravity_forces,
     inverse_dynamics,
+    kinetic_energy_chain,
     mass_matrix,
     mass_matrix_derivatives,
     mass_matrix_dot,
     nonlinear_forces,
+    potential_energy,
 )
 from .errors import (
     ConstraintViolationError,
@@ -173,9 +175,11 @@ from .hand import (
     object_wrench,
     split_contact_forces,
 )
+from .hand_sim import GraspSimulation, grasp_constraint_residual, simulate_grasp
 
 
 # --- MLS 6.5 control
+from .grasp_control import ControlEvent, GraspController
 from .control import computed_torque, gain_matrix, pd_gravity_compensation, pd_lyapunov
 from .trajectory import (
     SE3Errors,

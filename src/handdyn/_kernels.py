@@ -568,13 +568,15 @@ def chol_solve(A, b, out, L):  # type: ignore[no-untyped-def]  # pragma: no cove
 # --------------------------------------------------------------------------------------------- hand-object system
 @nb.njit(**_opts)
 def hand_terms(data, offsets, row_offsets, grav, damping, theta, g4, g_obj, V, planar, g_oc, comp, G, mass, I_o,
-               sing_tol,
+               sing_tol, check, g_st0, g_tc, atol,
                Jh, dJh, LU, piv, X, dX, dtheta, Mf, Cf, Nf, Mo, Co, No, Mt, Ct, Nt):  # type: ignore[no-untyped-def]
     """The object-space dynamics of a hand holding an object (handdyn.hand, module docstring), one state.
 
     ``comp[r]`` is the twist component (0..5) of the contact-frame velocity that constraint row r keeps; contact i
     (rows row_offsets[i]:row_offsets[i+1]) is made by finger i (joints offsets[i]:offsets[i+1]).
-    Status: 0 ok, 1 non-finite input, 2 J_h singular (its LU pivot ratio below sing_tol).
+    Status: 0 ok, 1 non-finite input, 2 J_h singular (its LU pivot ratio below sing_tol); with ``check``:
+    3 the object pose is not in SE(3) (to 1e-9), 4 the contact points of finger and object are more than ``atol``
+    apart (finger-side contact point: origin of g_pt(θ) g_tc).
     """
     N = data.shape[0]  # pragma: no cover - compiled
     k = offsets.shape[0] - 1
@@ -612,6 +614,23 @@ def hand_terms(data, offsets, row_offsets, grav, damping, theta, g4, g_obj, V, p
         for a in range(6):
             V6[a] = V[a]
     adjoint_apply(g4, V6, Vs)
+    if check:
+        for a in range(3):
+            if abs(g4[3, a]) > 1e-9:
+                return 3
+            for b in range(3):
+                s = g4[0, a] * g4[0, b] + g4[1, a] * g4[1, b] + g4[2, a] * g4[2, b] - (1.0 if a == b else 0.0)
+                if abs(s) > 1e-9:
+                    return 3
+        if abs(g4[3, 3] - 1.0) > 1e-9:
+            return 3
+        det = (g4[0, 0] * (g4[1, 1] * g4[2, 2] - g4[1, 2] * g4[2, 1])
+               - g4[0, 1] * (g4[1, 0] * g4[2, 2] - g4[1, 2] * g4[2, 0])
+               + g4[0, 2] * (g4[1, 0] * g4[2, 1] - g4[1, 1] * g4[2, 0]))
+        if det <= 0.0:
+            return 3
+    g_pt = np.empty((4, 4))
+    g_f = np.empty((4, 4))
     # --- kinematics of every finger, J_h
     for i in range(N):
         for j in range(N):
@@ -621,6 +640,13 @@ def hand_terms(data, offsets, row_offsets, grav, damping, theta, g4, g_obj, V, p
         r0, r1 = offsets[c], offsets[c + 1]
         kin(data, r0, r1, theta, prefix, xi, E)
         matmul4(g4, g_oc[c], g_pc)
+        if check:
+            matmul4(prefix[r1 - 1], g_st0[c], g_pt)
+            matmul4(g_pt, g_tc[c], g_f)
+            dist = math.sqrt((g_f[0, 3] - g_pc[0, 3]) ** 2 + (g_f[1, 3] - g_pc[1, 3]) ** 2
+                             + (g_f[2, 3] - g_pc[2, 3]) ** 2)
+            if not dist <= atol:
+                return 4
         for j in range(r0, r1):
             adjoint_inv_apply(g_pc, xi[j], col)
             for r in range(row_offsets[c], row_offsets[c + 1]):

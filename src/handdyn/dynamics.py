@@ -46,10 +46,12 @@ __all__ = [
     "forward_dynamics",
     "gravity_forces",
     "inverse_dynamics",
+    "kinetic_energy_chain",
     "mass_matrix",
     "mass_matrix_derivatives",
     "mass_matrix_dot",
     "nonlinear_forces",
+    "potential_energy",
 ]
 
 
@@ -309,3 +311,28 @@ def forward_dynamics(
         ) from exc
     y = np.linalg.solve(L, rhs[..., None])
     return np.linalg.solve(np.swapaxes(L, -1, -2), y)[..., 0]
+
+
+def kinetic_energy_chain(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
+    r"""Kinetic energy :math:`\tfrac12\dot\theta^TM(\theta)\dot\theta` (MLS (4.19)), shape (...)."""
+    chain = _as_chain(chain)
+    dt = _theta(chain, dtheta, "dtheta")
+    M = mass_matrix(chain, theta)
+    return 0.5 * np.einsum("...i,...ij,...j->...", dt, M, dt)
+
+
+def potential_energy(chain: AnyChain, theta: ArrayLike) -> FloatArray:
+    r"""Gravitational potential energy :math:`V(\theta) = -\sum_i m_i\,g\cdot p_{c_i}(\theta)`, shape (...),
+    zero for centres of mass at the base origin; :func:`gravity_forces` is its gradient."""
+    from .chain import link_poses
+
+    chain = _as_chain(chain)
+    t = _theta(chain, theta)
+    g = link_poses(chain, t)  # (..., n, 4, 4)
+    data = chain._packed  # rows: mass (6), centre of mass at θ = 0 in the base frame (7:10)
+    # the centre of mass moves with e^{ξ1θ1}···e^{ξiθi}; link_poses = prefix @ g_sl(0), so recover it from g_sl(0)
+    frames = chain.link_frames
+    com_link = np.einsum("nji,nj->ni", frames[:, :3, :3], data[:, 7:10] - frames[:, :3, 3])
+    p = np.einsum("...nij,nj->...ni", g[..., :3, :3], com_link) + g[..., :3, 3]
+    return -np.einsum("n,...ni,i->...", data[:, 6], p, chain.gravity)
+

@@ -89,6 +89,9 @@ class GraspController:
         ``squeeze`` (or 1 N) per contact.
     alpha : float
         Method 2: the integral gain α > 0 (1/s).
+    max_normal : float or array-like (k,), optional
+        Method 1: upper bounds on the normal forces (actuator limits, N). Without them a force-closure grasp can
+        resist any wrench by squeezing harder, so the cone program is never infeasible.
     use_measured_dtheta : bool
         Use the measured finger velocities in the fingers' velocity terms (a real plant's θ̇ differs from
         J_h⁻¹GᵀV by the contacts' compliance and rolling); otherwise θ̇ = J_h⁻¹GᵀV.
@@ -109,6 +112,7 @@ class GraspController:
     f_d: Any = None
     alpha: float = 20.0
     use_measured_dtheta: bool = True
+    max_normal: Any = None
     contact_forces: FloatArray = field(init=False)
     events: list[ControlEvent] = field(init=False, default_factory=list)
 
@@ -131,7 +135,7 @@ class GraspController:
         if not (np.isfinite(self.alpha) and self.alpha > 0):
             raise InputError(f"alpha: expected a positive integral gain, got {self.alpha!r}")
         self._set_contacts(self.hand.contacts)
-        self._solver = ContactForceSolver(self._shrunk)
+        self._solver = ContactForceSolver(self._shrunk, max_normal=self.max_normal)
         self._tick = 0
         self._integral = np.zeros(self.hand.m)
         self._last_internal = self._f_ref.copy()

@@ -486,21 +486,23 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     """
     _require_square(hand)
     t = _joints(hand, theta, "theta")
-    g_obj = as_array(g_po, "g_po", hand.pose_shape, batch=False)
-    g4 = _pose(hand, g_obj) if check else (_lift_pose(g_obj) if hand.planar else g_obj)
-    V = _twist(hand, Vb_po)
-    if check:
-        _check_grasp(hand, t, g4)
+    g_obj = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+    g4 = np.ascontiguousarray(_lift_pose(g_obj)) if hand.planar else g_obj
+    V = as_array(Vb_po, "Vb_po", (hand.dim,), batch=False)
     N, d = hand.n, hand.dim
     out: list[Any] = [np.empty((N, N)), np.empty((N, N)), np.empty((N, N)), np.empty(N, dtype=np.int32),
                       np.empty((N, d)), np.empty((N, d)), np.empty(N), np.empty((N, N)), np.empty((N, N)), np.empty(N),
                       np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty((d, d)), np.empty((d, d)), np.empty(d)]
     fs = hand.fingers
-    status = _k.hand_terms(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t,
-                           np.ascontiguousarray(g4), np.ascontiguousarray(g_obj), V, hand.planar, hand.g_oc,
-                           hand._comp, hand.G, hand.body.mass, hand.body.inertia, _SING_PIVOT, *out)
+    status = _k.hand_terms(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, g4, g_obj, V,
+                           hand.planar, hand.g_oc, hand._comp, hand.G, hand.body.mass, hand.body.inertia, _SING_PIVOT,
+                           check, fs._g_st0s, hand.g_tc, hand.atol, *out)
     if status == 1:
-        raise InputError("theta, g_po, Vb_po: expected finite values, got NaN or inf")
+        for name, a in (("theta", t), ("g_po", g_obj), ("Vb_po", V)):
+            check_finite(a, name)
+    if status in (3, 4):  # the slow checks give the detailed message
+        g4c = _pose(hand, g_obj)
+        _check_grasp(hand, t, g4c)
     J_h, dJ_h, LU, piv, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t = out
     if status == 2 or not np.all(np.isfinite(X)):
         _lu(J_h)  # raises with the condition number
