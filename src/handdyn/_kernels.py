@@ -838,3 +838,246 @@ def rnea_batch(data, offsets, grav, thetas, dthetas, ddthetas, out):  # type: ig
             for j in range(r0, r1):
                 out[b, j] = dot6(xi[j], Fc[j])
     return 0
+
+
+# --------------------------------------------------------------------------------------------- SE(3) errors
+@nb.njit(**_inline)
+def log_so3_into(R, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out = log(R)^∨ (rotation vector), θ ∈ [0, π]; the symmetric part gives the axis for θ ≥ π/2."""
+    s0 = 0.5 * (R[2, 1] - R[1, 2])
+    s1 = 0.5 * (R[0, 2] - R[2, 0])
+    s2 = 0.5 * (R[1, 0] - R[0, 1])
+    sn = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    th = math.atan2(sn, c)
+    if th < 0.5 * math.pi:
+        if sn > 0.0:
+            r = th / sn
+        else:
+            r = 1.0
+        out[0], out[1], out[2] = s0 * r, s1 * r, s2 * r
+        return th
+    # n nᵀ = (sym(R) − cos θ I)/(1 − cos θ): the column of the largest diagonal entry
+    k = 0
+    best = R[0, 0]
+    if R[1, 1] > best:
+        k, best = 1, R[1, 1]
+    if R[2, 2] > best:
+        k = 2
+    n0 = 0.5 * (R[0, k] + R[k, 0]) - (c if k == 0 else 0.0)
+    n1 = 0.5 * (R[1, k] + R[k, 1]) - (c if k == 1 else 0.0)
+    n2 = 0.5 * (R[2, k] + R[k, 2]) - (c if k == 2 else 0.0)
+    nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    n0, n1, n2 = n0 / nn, n1 / nn, n2 / nn
+    if n0 * s0 + n1 * s1 + n2 * s2 < 0.0:
+        n0, n1, n2 = -n0, -n1, -n2
+    out[0], out[1], out[2] = n0 * th, n1 * th, n2 * th
+    return th
+
+
+@nb.njit(**_opts)
+def se3_errors(g, V, gd, Vd, dVd, e_g, e_V, a_d):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """e_g = log(g_d⁻¹ g)^∨, e_V = V − Ad_{g_e⁻¹} V_d, a_d = Ad_{g_e⁻¹} V̇_d − [e_V, Ad_{g_e⁻¹} V_d]
+    (handdyn.se3_tracking_errors, one state)."""
+    ge = np.empty((4, 4))
+    # g_e = g_d⁻¹ g = (R_dᵀ R, R_dᵀ (p − p_d))
+    for i in range(3):
+        for j in range(3):
+            ge[i, j] = gd[0, i] * g[0, j] + gd[1, i] * g[1, j] + gd[2, i] * g[2, j]
+        ge[i, 3] = gd[0, i] * (g[0, 3] - gd[0, 3]) + gd[1, i] * (g[1, 3] - gd[1, 3]) + gd[2, i] * (g[2, 3] - gd[2, 3])
+    ge[3, 0] = 0.0
+    ge[3, 1] = 0.0
+    ge[3, 2] = 0.0
+    ge[3, 3] = 1.0
+    w = np.empty(3)
+    th = log_so3_into(ge, w)
+    t2 = th * th
+    if th < _SERIES:
+        D = 1.0 / 12 + t2 / 720 + t2 * t2 / 30240 + t2 ** 3 / 1209600
+    else:
+        D = (1.0 - 0.5 * th / math.tan(0.5 * th)) / t2
+    p0, p1, p2 = ge[0, 3], ge[1, 3], ge[2, 3]
+    # v = (I − ½ ŵ + D ŵ²) p,  ŵ² p = w (w·p) − θ² p
+    wxp0 = w[1] * p2 - w[2] * p1
+    wxp1 = w[2] * p0 - w[0] * p2
+    wxp2 = w[0] * p1 - w[1] * p0
+    wp = w[0] * p0 + w[1] * p1 + w[2] * p2
+    e_g[0] = p0 - 0.5 * wxp0 + D * (w[0] * wp - t2 * p0)
+    e_g[1] = p1 - 0.5 * wxp1 + D * (w[1] * wp - t2 * p1)
+    e_g[2] = p2 - 0.5 * wxp2 + D * (w[2] * wp - t2 * p2)
+    e_g[3], e_g[4], e_g[5] = w[0], w[1], w[2]
+    Vt = np.empty(6)
+    adjoint_inv_apply(ge, Vd, Vt)
+    for a in range(6):
+        e_V[a] = V[a] - Vt[a]
+    At = np.empty(6)
+    adjoint_inv_apply(ge, dVd, At)
+    br = np.empty(6)
+    bracket(e_V, Vt, br)
+    for a in range(6):
+        a_d[a] = At[a] - br[a]
+
+
+@nb.njit(**_opts)
+def lu_solve_vec(LU, piv, b, trans):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """x = A⁻¹ b (or A⁻ᵀ b) from lu_factor's output."""
+    B = np.empty((b.shape[0], 1))
+    for i in range(b.shape[0]):
+        B[i, 0] = b[i]
+    lu_solve_mat(LU, piv, B, trans)
+    return B[:, 0].copy()
+
+
+# --------------------------------------------------------------------------------------------- cone QP, warm active set
+@nb.njit(**_opts)
+def cone_qp_active_set(G, W, r, nidx, nlen, ncoef, nnorm, ln, lsign, lb, act_n, act_l, f, lam, nu_n, nu_l,
+                       tol, maxit, maxchanges):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """min ½‖f − r‖² s.t. G f = W, ‖f[nidx_j]‖ ≤ ncoef_j f[nnorm_j] (norm constraints: friction, torsion) and
+    lsign_j f[ln_j] ≤ lb_j (normal-force bounds), by Newton's method on the KKT equations of an active set, warm
+    started from (f, lam, nu, act) and corrected by adding the most violated / dropping the most negative
+    multiplier up to ``maxchanges`` times. Status: 0 optimal (KKT to tol), 1 no convergence or degenerate
+    (a norm constraint active at a zero tangential force), 2 active-set changes exhausted."""
+    m = f.shape[0]
+    d = W.shape[0]
+    K = nlen.shape[0]
+    L = ln.shape[0]
+    for change in range(maxchanges + 1):
+        na = 0
+        for j in range(K):
+            if act_n[j]:
+                na += 1
+        for j in range(L):
+            if act_l[j]:
+                na += 1
+        n = m + d + na
+        A = np.empty((n, n))
+        rhs = np.empty((n, 1))
+        piv = np.empty(n, dtype=np.int32)
+        converged = False
+        for it in range(maxit):
+            for i in range(n):
+                for k in range(n):
+                    A[i, k] = 0.0
+            # residual r1 = f − r + Gᵀλ + Σ ν ∇c
+            for i in range(m):
+                A[i, i] = 1.0
+                s = f[i] - r[i]
+                for a in range(d):
+                    s += G[a, i] * lam[a]
+                rhs[i, 0] = s
+            for a in range(d):
+                s = -W[a]
+                for i in range(m):
+                    s += G[a, i] * f[i]
+                    A[m + a, i] = G[a, i]
+                    A[i, m + a] = G[a, i]
+                rhs[m + a, 0] = s
+            row = m + d
+            bad = False
+            for j in range(K):
+                if not act_n[j]:
+                    continue
+                nt = 0.0
+                for q in range(nlen[j]):
+                    nt += f[nidx[j, q]] ** 2
+                nt = math.sqrt(nt)
+                if nt < 1e-14:
+                    bad = True
+                    break
+                c = nt - ncoef[j] * f[nnorm[j]]
+                for q in range(nlen[j]):
+                    iq = nidx[j, q]
+                    gq = f[iq] / nt
+                    A[row, iq] = gq
+                    A[iq, row] = gq
+                    rhs[iq, 0] += nu_n[j] * gq
+                    # Hessian of ‖f_t‖: (I − t tᵀ)/‖f_t‖
+                    for q2 in range(nlen[j]):
+                        iq2 = nidx[j, q2]
+                        h = -f[iq] * f[iq2] / (nt * nt * nt)
+                        if q == q2:
+                            h += 1.0 / nt
+                        A[iq, iq2] += nu_n[j] * h
+                A[row, nnorm[j]] = -ncoef[j]
+                A[nnorm[j], row] = -ncoef[j]
+                rhs[nnorm[j], 0] += -ncoef[j] * nu_n[j]
+                rhs[row, 0] = c
+                row += 1
+            if bad:
+                return 1
+            for j in range(L):
+                if not act_l[j]:
+                    continue
+                A[row, ln[j]] = lsign[j]
+                A[ln[j], row] = lsign[j]
+                rhs[ln[j], 0] += lsign[j] * nu_l[j]
+                rhs[row, 0] = lsign[j] * f[ln[j]] - lb[j]
+                row += 1
+            res = 0.0
+            for i in range(n):
+                res = max(res, abs(rhs[i, 0]))
+            if res < tol:
+                converged = True
+                break
+            for i in range(n):
+                rhs[i, 0] = -rhs[i, 0]
+            ratio = lu_factor(A, piv)
+            if not ratio > 1e-14:
+                return 1
+            lu_solve_mat(A, piv, rhs, False)
+            for i in range(m):
+                f[i] += rhs[i, 0]
+            for a in range(d):
+                lam[a] += rhs[m + a, 0]
+            row = m + d
+            for j in range(K):
+                if act_n[j]:
+                    nu_n[j] += rhs[row, 0]
+                    row += 1
+            for j in range(L):
+                if act_l[j]:
+                    nu_l[j] += rhs[row, 0]
+                    row += 1
+        if not converged:
+            return 1
+        # optimality: inactive constraints feasible, active multipliers non-negative
+        worst_c, jc, kind_c = tol, -1, 0
+        for j in range(K):
+            if act_n[j]:
+                continue
+            nt = 0.0
+            for q in range(nlen[j]):
+                nt += f[nidx[j, q]] ** 2
+            c = math.sqrt(nt) - ncoef[j] * f[nnorm[j]]
+            if c > worst_c:
+                worst_c, jc, kind_c = c, j, 0
+        for j in range(L):
+            if act_l[j]:
+                continue
+            c = lsign[j] * f[ln[j]] - lb[j]
+            if c > worst_c:
+                worst_c, jc, kind_c = c, j, 1
+        worst_m, jm, kind_m = -tol, -1, 0
+        for j in range(K):
+            if act_n[j] and nu_n[j] < worst_m:
+                worst_m, jm, kind_m = nu_n[j], j, 0
+        for j in range(L):
+            if act_l[j] and nu_l[j] < worst_m:
+                worst_m, jm, kind_m = nu_l[j], j, 1
+        if jc < 0 and jm < 0:
+            return 0
+        if jc >= 0:  # add the most violated constraint
+            if kind_c == 0:
+                act_n[jc] = True
+                nu_n[jc] = 0.0
+            else:
+                act_l[jc] = True
+                nu_l[jc] = 0.0
+        else:  # drop the most negative multiplier
+            if kind_m == 0:
+                act_n[jm] = False
+                nu_n[jm] = 0.0
+            else:
+                act_l[jm] = False
+                nu_l[jm] = 0.0
+    return 2

@@ -42,14 +42,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
+from . import _kernels as _k
 from ._validation import FloatArray, as_array, check_finite
 from .control import gain_matrix
 from .errors import InfeasibleError, InputError, SingularConfigurationError
 from .hand import HandObjectSystem, _lift_pose, _lift_twist, grasp_dynamics
-from .trajectory import se3_tracking_errors
 
 __all__ = ["ControlEvent", "GraspController"]
 
@@ -136,6 +135,7 @@ class GraspController:
             raise InputError(f"alpha: expected a positive integral gain, got {self.alpha!r}")
         self._set_contacts(self.hand.contacts)
         self._solver = ContactForceSolver(self._shrunk, max_normal=self.max_normal)
+        self._qp = _WarmConeQP(self._shrunk, self.hand.row_offsets, self.max_normal, self._solver)
         self._tick = 0
         self._integral = np.zeros(self.hand.m)
         self._last_internal = self._f_ref.copy()
@@ -224,11 +224,11 @@ class GraspController:
         """
         hand = self.hand
         self._tick += 1
-        th = as_array(theta, "theta", (hand.n,), batch=False)
-        dth = as_array(dtheta, "dtheta", (hand.n,), batch=False)
-        V = as_array(Vb_po, "Vb_po", (hand.dim,), batch=False)
-        for name, a in (("theta", th), ("dtheta", dth), ("Vb_po", V)):
-            check_finite(a, name)
+        th = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
+        dth = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
+        V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
+        if not (_k.all_finite(th) and _k.all_finite(dth)):
+            raise InputError("theta, dtheta: expected finite values, got NaN or inf")
         gd = grasp_dynamics(hand, th, g_po, V, check=check)
         a = self._commanded_acceleration(g_po, V, g_d, Vb_d, dVb_d)
         W_obj = gd.M_o @ a + gd.C_o @ V + gd.N_o
@@ -238,16 +238,15 @@ class GraspController:
             f = self._feedback(W_obj, f_measured, dt)
         ddtheta = gd.X @ a + gd.dX @ V
         if self.use_measured_dtheta:
-            from .dynamics import dynamics_terms
+            from .dynamics import inverse_dynamics
 
-            M_f, C_f, N_f = dynamics_terms(hand.fingers, th, dth)
-            finger = M_f @ ddtheta + C_f @ dth + N_f
+            finger = inverse_dynamics(hand.fingers, th, dth, ddtheta)  # M_f θ̈ + C_f(θ, θ̇)θ̇ + N_f(θ, θ̇)
         else:
             finger = gd.M_f @ ddtheta + gd.C_f @ gd.dtheta + gd.N_f
         tau: FloatArray = gd.J_h.T @ f + finger
         # The model's contact forces under these torques (as hd.contact_forces computes them).
         pred = tau - gd.M_f @ ddtheta - gd.C_f @ gd.dtheta - gd.N_f
-        self.contact_forces = scipy.linalg.lu_solve(gd.lu, pred, trans=1, check_finite=False)
+        self.contact_forces = _k.lu_solve_vec(gd.lu[0], gd.lu[1], pred, True)
         if not np.all(np.isfinite(tau)):  # pragma: no cover - every step above is checked
             raise SingularConfigurationError("grasp controller: non-finite torques")
         return tau
@@ -255,21 +254,27 @@ class GraspController:
     def _commanded_acceleration(self, g_po: ArrayLike, V: FloatArray, g_d: ArrayLike, Vb_d: ArrayLike,
                                 dVb_d: ArrayLike) -> FloatArray:
         hand = self.hand
+        d = hand.dim
+        pose = hand.pose_shape
+        g = np.ascontiguousarray(as_array(g_po, "g_po", pose, batch=False))
+        gdes = np.ascontiguousarray(as_array(g_d, "g_d", pose, batch=False))
+        Vd = np.ascontiguousarray(as_array(Vb_d, "Vb_d", (d,), batch=False))
+        dVd = np.ascontiguousarray(as_array(dVb_d, "dVb_d", (d,), batch=False))
+        if not (_k.all_finite(gdes) and _k.all_finite(Vd) and _k.all_finite(dVd)):
+            raise InputError("g_d, Vb_d, dVb_d: expected finite values, got NaN or inf")
+        e_g, e_V, a_d = np.empty(6), np.empty(6), np.empty(6)
         if hand.planar:
-            g = _lift_pose(as_array(g_po, "g_po", (3, 3), batch=False))
-            gdes = _lift_pose(as_array(g_d, "g_d", (3, 3), batch=False))
-            e = se3_tracking_errors(g, _lift_twist(V), gdes, _lift_twist(as_array(Vb_d, "Vb_d", (3,), batch=False)),
-                                    _lift_twist(as_array(dVb_d, "dVb_d", (3,), batch=False)))
-            e_g, e_V, a_d = e.e_g[_PLANAR], e.e_V[_PLANAR], e.a_d[_PLANAR]
+            _k.se3_errors(_lift_pose(g), _lift_twist(V), _lift_pose(gdes), _lift_twist(Vd), _lift_twist(dVd),
+                          e_g, e_V, a_d)
+            e_g, e_V, a_d = e_g[_PLANAR], e_V[_PLANAR], a_d[_PLANAR]
         else:
-            e = se3_tracking_errors(g_po, V, g_d, Vb_d, dVb_d)
-            e_g, e_V, a_d = e.e_g, e.e_V, e.a_d
+            _k.se3_errors(g, V, gdes, Vd, dVd, e_g, e_V, a_d)
         self.last_errors = (e_g, e_V)
         return a_d - self._Kv @ e_V - self._Kp @ e_g
 
     def _optimize(self, W_obj: FloatArray, gd: Any) -> FloatArray:
         try:
-            f = self._solver.solve(W_obj, self.hand.G, f_ref=self._f_ref, check=False)
+            f = self._qp.solve(W_obj, self.hand.G, self._f_ref)
             worst = float(self._solver.margins(f).min())
             if not np.all(np.isfinite(f)) or worst < -1e-6 * (1.0 + float(np.abs(f).max())):
                 raise InfeasibleError(f"contact forces leave the shrunk cones by {-worst:.3g}")
@@ -301,3 +306,94 @@ class GraspController:
 
 def _normal_index(c: Any) -> int:
     return c.cone.normal_index
+
+
+class _WarmConeQP:
+    r"""The contact-force program of method 1, re-solved every tick from the last solution.
+
+    min ½‖f − f_ref‖² s.t. Gf = W, f in the (shrunk) cones (and normal forces below their bounds). Newton's
+    method on the KKT equations of the previous tick's active set (which friction, torsion and normal-force
+    constraints hold with equality) converges in one or two iterations when the set is unchanged; a changed set
+    is corrected by adding the most violated or dropping the most negative multiplier (a few times), and if
+    that fails Clarabel solves the program cold (:class:`handdyn.ContactForceSolver`) and its answer, polished
+    the same way, seeds the next tick. The result is the exact optimum (KKT residual below ``tol``), not an
+    interior-point approximation.
+    """
+
+    def __init__(self, contacts: tuple[Any, ...], row_offsets: tuple[int, ...], max_normal: Any, fallback: Any
+                 ) -> None:
+        nidx, nlen, ncoef, nnorm, ln, lsign, lb = [], [], [], [], [], [], []
+        k = len(contacts)
+        fmax = None if max_normal is None else np.broadcast_to(np.asarray(max_normal, dtype=float), (k,))
+        for i, c in enumerate(contacts):
+            o = row_offsets[i]
+            ni = o + c.cone.normal_index
+            if c.model in ("point", "soft"):
+                tang = [o] if c.planar else [o, o + 1]
+                nidx.append(tang + [-1] * (2 - len(tang)))
+                nlen.append(len(tang))
+                ncoef.append(c.mu)
+                nnorm.append(ni)
+            if c.model == "soft":
+                nidx.append([o + 3, -1])
+                nlen.append(1)
+                ncoef.append(c.gamma)
+                nnorm.append(ni)
+            if c.model == "frictionless":
+                ln.append(ni)
+                lsign.append(-1.0)
+                lb.append(0.0)
+            if fmax is not None:
+                ln.append(ni)
+                lsign.append(1.0)
+                lb.append(float(fmax[i]))
+        self.nidx = np.array(nidx, dtype=np.int64).reshape(-1, 2)
+        self.nlen = np.array(nlen, dtype=np.int64)
+        self.ncoef = np.array(ncoef, dtype=float)
+        self.nnorm = np.array(nnorm, dtype=np.int64)
+        self.ln = np.array(ln, dtype=np.int64)
+        self.lsign = np.array(lsign, dtype=float)
+        self.lb = np.array(lb, dtype=float)
+        self.fallback = fallback
+        self.m = row_offsets[-1]
+        self.warm = False
+        self.cold_solves = 0
+        self.solves = 0
+
+    def _c(self, f: FloatArray) -> tuple[FloatArray, FloatArray]:
+        cn = np.array([np.linalg.norm(f[self.nidx[j, : self.nlen[j]]]) - self.ncoef[j] * f[self.nnorm[j]]
+                       for j in range(len(self.nlen))])
+        cl = self.lsign * f[self.ln] - self.lb if len(self.ln) else np.zeros(0)
+        return cn, cl
+
+    def _newton(self, G: FloatArray, W: FloatArray, r: FloatArray, f: FloatArray, lam: FloatArray,
+                nu_n: FloatArray, nu_l: FloatArray, act_n: np.ndarray, act_l: np.ndarray) -> int:
+        scale = 1.0 + float(np.abs(W).max()) + float(np.abs(r).max())
+        return int(_k.cone_qp_active_set(G, W, r, self.nidx, self.nlen, self.ncoef, self.nnorm, self.ln,
+                                         self.lsign, self.lb, act_n, act_l, f, lam, nu_n, nu_l, 1e-11 * scale,
+                                         8, 4))
+
+    def solve(self, W: FloatArray, G: FloatArray, r: FloatArray) -> FloatArray:
+        self.solves += 1
+        W = np.ascontiguousarray(W, dtype=float)
+        G = np.ascontiguousarray(G, dtype=float)
+        r = np.ascontiguousarray(r, dtype=float)
+        if self.warm:
+            f, lam = self.f.copy(), self.lam.copy()
+            nu_n, nu_l, act_n, act_l = self.nu_n.copy(), self.nu_l.copy(), self.act_n.copy(), self.act_l.copy()
+            if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
+                self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
+                return f.copy()
+        self.cold_solves += 1
+        f0 = np.asarray(self.fallback.solve(W, G, f_ref=r, check=False), dtype=float)
+        cn, cl = self._c(f0)
+        tol = 1e-6 * (1.0 + float(np.abs(f0).max()))
+        act_n, act_l = cn > -tol, cl > -tol
+        f, lam = f0.copy(), np.zeros(W.shape[0])
+        nu_n, nu_l = np.zeros(len(cn)), np.zeros(len(cl))
+        if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
+            self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
+            self.warm = True
+            return f.copy()
+        self.warm = False
+        return f0
