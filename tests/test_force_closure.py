@@ -232,6 +232,85 @@ def test_batched_quality_equals_single(model: object, k: int, planar: bool, kw: 
     assert isinstance(single, float)
 
 
+def _contacts_of(frames: np.ndarray, models: list[str], mus: np.ndarray, gammas: np.ndarray) -> list[hd.Contact]:
+    out = []
+    for g, m, mu, ga in zip(frames, models, mus, gammas):
+        kw = {"frictionless": {}, "point": {"mu": mu}, "soft": {"mu": mu, "gamma": ga}}[m]
+        out.append(hd.Contact(g, m, **kw))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("models", "planar", "n", "per_item"),
+    [
+        (["point"] * 3, False, 500, False),
+        (["soft", "point", "frictionless", "point"], False, 500, True),
+        (["soft"] * 2, False, 300, True),
+        (["point", "frictionless", "point"], True, 400, True),
+        (["frictionless"] * 7, False, 300, False),
+    ],
+)
+def test_compiled_batch_equals_single_on_a_large_random_batch(
+    models: list[str], planar: bool, n: int, per_item: bool, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every item of a large random batch, with rank-deficient items (all contacts at two antipodal points, or at
+    one point) and items without an internal force of positive normal sum (all contacts on one face), against
+    force_closure on Contact objects; and the compiled interior-point method, not the Clarabel fallback, must be
+    what solved every full-rank item."""
+    k = len(models)
+    frames = hd.systems.random_grasp_frames(rng, n, k, planar=planar, spread=0.5)
+    special = rng.choice(n, size=3 * (n // 20), replace=False).reshape(3, -1)
+    if planar:
+        pair = np.array([_se2(-np.pi / 2, [-0.05, 0.0]), _se2(np.pi / 2, [0.05, 0.0])])
+        face = np.array([_se2(0.0, [x, -0.05]) for x in np.linspace(-0.03, 0.03, k)])
+    else:
+        pair = np.array([hd.make_se3(RX, [-0.05, 0, 0]), hd.make_se3(RX.T, [0.05, 0, 0])])
+        a = 2 * np.pi * np.arange(k) / k
+        face = np.array([hd.make_se3(np.eye(3), [0.03 * np.cos(t), 0.03 * np.sin(t), -0.05]) for t in a])
+    frames[special[0]] = pair[[i % 2 for i in range(k)]]  # two antipodal points (rank 5 for point contacts)
+    frames[special[1]] = frames[special[1], :1]  # every contact at one frame: rank-deficient, no internal force
+    frames[special[2]] = face  # one face: nothing can pull the object off it
+    shape = (n, k) if per_item else (k,)
+    mus = np.where([m == "frictionless" for m in models], 0.0, rng.uniform(0.2, 1.0, size=shape))
+    gammas = np.where([m == "soft" for m in models], rng.uniform(0.005, 0.05, size=shape), 0.0)
+    from handdyn import closure
+
+    calls = {"n": 0}
+    single = closure._max_margin
+
+    def counted(*args: object) -> object:
+        calls["n"] += 1
+        return single(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(closure, "_max_margin", counted)
+    batch = (2, n // 2)
+    coeff = (lambda a: a.reshape(batch + (k,))) if per_item else (lambda a: a)
+    q = hd.force_closure_quality(frames.reshape(batch + frames.shape[1:]), models, mu=coeff(mus), gamma=coeff(gammas))
+    monkeypatch.undo()
+    assert q.shape == (2, n // 2)
+    q = q.reshape(-1)
+    mu_b = np.broadcast_to(mus, (n, k))
+    ga_b = np.broadcast_to(gammas, (n, k))
+    rank_deficient = n_inf = fallback = 0
+    for i in range(n):
+        r = hd.force_closure(_contacts_of(frames[i], models, mu_b[i], ga_b[i]))
+        rank_deficient += not r.surjective
+        fallback += not r.surjective or r.margin == -np.inf
+        if r.quality == -np.inf:
+            n_inf += 1
+            assert q[i] == -np.inf
+        else:
+            # IPM (duality gap 1e-9) vs Clarabel (1e-10); the single path reports the smallest margin of Clarabel's
+            # f, whose torsion term |f4|/γ carries Clarabel's feasibility error amplified by 1/γ (≤ 200 here)
+            assert q[i] == pytest.approx(r.quality, abs=1e-7)
+    # the Clarabel path took the rank-deficient items, those without an internal force (where the dual program that
+    # the compiled method solves is unbounded, so that it cannot converge) and at most 1 % of the others (badly
+    # scaled items with t* of some -100 can stall above the stopping tolerances; the fallback solves them exactly)
+    assert fallback <= calls["n"] <= fallback + n // 100
+    assert rank_deficient >= n // 20 and n_inf >= n // 20  # the special items are there ...
+    assert np.sum(q > hd.MARGIN_TOL) >= n // 20 or models == ["frictionless"] * 7  # ... and closed grasps too
+
+
 def test_batched_quality_of_the_book_grasps() -> None:
     grasp = hd.systems.three_soft_finger_grasp()
     frames = np.stack([c.g_oc for c in grasp.contacts])

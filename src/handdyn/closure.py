@@ -31,8 +31,9 @@ torques are commensurable; ε is in newtons per newton of normal force, 0 when t
 **Batched** (:func:`force_closure_quality`): the same quality :math:`t^*` for many grasps at once, from arrays of
 contact frames, computed through the dual program
 :math:`t^* = \min_w\ \nu(w)` s.t. :math:`\nu(w)\,e - G^T w \in FC^*`, :math:`\nu(w) = (1 + e^T G^T w)/k`
-(strong duality holds: the primal is strictly feasible and its optimal set bounded) by a vectorised interior-point
-method; items with a rank-deficient *G* or that do not converge are solved with :func:`force_closure`.
+(strong duality holds: the primal is strictly feasible and its optimal set bounded) by a compiled interior-point
+method (Numba, many grasps side by side in vector lanes); items with a rank-deficient *G* or that do not converge
+(among them those without an internal force, whose dual program is unbounded) are solved with :func:`force_closure`.
 """
 
 from __future__ import annotations
@@ -496,11 +497,14 @@ def force_closure_quality(
 
     Notes
     -----
-    Full-rank items are solved together by a vectorised primal-dual interior-point method on the dual program
-    (module docstring; ``handdyn._socp_batch``) to a relative duality gap of 1e-9 and residuals of 1e-9; they
-    agree with :func:`force_closure` to a few 1e-9 (a verdict can differ only for grasps within that distance of
-    the force-closure boundary). A single grasp, rank-deficient grasp maps (decided from the eigenvalues of
-    :math:`GG^T`) and the rare items that do not converge use the Clarabel path of :func:`force_closure`.
+    Full-rank items are solved by a compiled primal-dual interior-point method on the dual program (module
+    docstring; ``handdyn._socp_batch``) to a relative duality gap of 1e-9 and residuals of 1e-9; they agree with
+    :func:`force_closure` to a few 1e-9 (a verdict can differ only for grasps within that distance of the
+    force-closure boundary; for soft fingers with a small γ up to about 1e-10/γ, because :func:`force_closure`
+    reports the smallest cone margin of Clarabel's force, whose torsion term is divided by γ). A single grasp,
+    rank-deficient grasp maps (decided from the eigenvalues of :math:`GG^T`) and the items that do not converge
+    (those without an internal force of positive normal sum, quality −inf, and rare badly scaled ones) use the
+    Clarabel path of :func:`force_closure`.
     """
     g = np.asarray(g_oc, dtype=np.float64)
     if g.ndim < 3 or g.shape[-2:] not in ((4, 4), (3, 3)):
@@ -541,16 +545,25 @@ def force_closure_quality(
 def _dual_margin_batch(
     G: FloatArray, layout: ConeLayout, mu: FloatArray, gamma: FloatArray
 ) -> tuple[FloatArray, np.ndarray]:
-    """t* for full-rank G (B, p, m) through the dual program; returns (t, converged)."""
+    """t* for full-rank G (B, p, m) through the dual program; returns (t, converged).
+
+    With y = e/k + Y w, Y = e (Ge)ᵀ/k − Gᵀ, and Ψ the dual cone map: F = Ψ Y = (Ψe/k)(Ge)ᵀ − Ψ Gᵀ, h = Ψe/k,
+    c = Ge/k. When every grasp has the same coefficients (the usual case), Ψ is built once.
+    """
     B, p, _ = G.shape
     k = layout.k
-    e = layout.e
-    Ge = G @ e  # (B, p)
-    Y = e[None, :, None] * Ge[:, None, :] / k - np.swapaxes(G, 1, 2)  # (B, m, p): y = e/k + Y w
-    Psi = layout.dual_map(mu, gamma)
-    F = Psi @ Y
-    h = Psi @ (e / k)
-    c = Ge / k
-    res = solve_batch(c, F, h, layout.n_soc_dual, np.zeros((B, p)))
-    t = (1.0 + np.einsum("bp,bp->b", Ge, res.x[:, :p])) / k
+    normal = list(layout.normal)
+    Ge = G[:, :, normal].sum(axis=2)  # G e, (B, p)
+    same = B > 0 and bool(np.all(mu == mu[:1]) and np.all(gamma == gamma[:1]))
+    if same:
+        Psi = layout.dual_map(mu[0], gamma[0])  # (R, m)
+        h1 = Psi[:, normal].sum(axis=1) / k  # Ψ e / k
+        F = h1[None, :, None] * Ge[:, None, :] - np.matmul(Psi, np.swapaxes(G, 1, 2))
+        h = np.broadcast_to(h1, (B, h1.size))
+    else:
+        Psi = layout.dual_map(mu, gamma)  # (B, R, m)
+        h = Psi[:, :, normal].sum(axis=2) / k
+        F = h[:, :, None] * Ge[:, None, :] - Psi @ np.swapaxes(G, 1, 2)
+    res = solve_batch(Ge / k, F, h, layout.n_soc_dual, np.zeros((B, p)))
+    t = (1.0 + np.einsum("bp,bp->b", Ge, res.x)) / k
     return t, res.converged
