@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import handdyn as hd
+from handdyn.grasp import RANK_RTOL
 
 RX = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # contact z axis along +x
 
@@ -309,6 +310,44 @@ def test_compiled_batch_equals_single_on_a_large_random_batch(
     assert fallback <= calls["n"] <= fallback + n // 100
     assert rank_deficient >= n // 20 and n_inf >= n // 20  # the special items are there ...
     assert np.sum(q > hd.MARGIN_TOL) >= n // 20 or models == ["frictionless"] * 7  # ... and closed grasps too
+
+
+def test_batched_quality_of_moved_rank_deficient_grasps(rng: np.random.Generator) -> None:
+    """Antipodal point-contact pairs (rank 5: the object can spin about the line through them) moved by random rigid
+    motions, so that no entry of G is exactly zero: the batch must find the rank deficiency for every one (quality
+    min(t*, 0) = 0, not the t* > 0 of the squeeze), as force_closure does."""
+    n = 200
+    g_oc = np.array([hd.make_se3(RX, [-0.05, 0, 0]), hd.make_se3(RX.T, [0.05, 0, 0])])[[0, 1, 0]]
+    spin = hd.exp_se3(np.concatenate([np.zeros((n, 3)), rng.uniform(-np.pi, np.pi, size=(n, 1)) * [[0, 0, 1]]], 1))
+    move = hd.exp_se3(np.concatenate([0.02 * rng.normal(size=(n, 3)), rng.normal(size=(n, 3))], axis=1))
+    frames = move[:, None] @ g_oc[None] @ spin[:, None]  # tangent axes spun about each normal
+    q = hd.force_closure_quality(frames, "point", mu=0.5)
+    assert np.all(q == 0.0)
+    for g in frames[:20]:
+        r = hd.force_closure([hd.Contact(x, "point", mu=0.5) for x in g])
+        assert r.rank == 5 and r.quality == 0.0 and r.margin > 0.2  # the squeeze exists
+
+
+def test_full_row_rank_equals_the_singular_value_test(rng: np.random.Generator) -> None:
+    """The compiled rank test (QR and two bounds, singular values when undecided) against numpy's SVD on matrices
+    with singular values spread log-uniformly over 1e-12..1 (times a random scale), so that all three branches
+    (certainly full, certainly deficient, undecided) are taken."""
+    from handdyn._socp_batch import _rank_kernel, full_row_rank
+
+    for p, m in ((6, 12), (6, 7), (3, 5)):
+        B = 4000
+        U = np.linalg.qr(rng.normal(size=(B, p, p)))[0]
+        V = np.linalg.qr(rng.normal(size=(B, m, p)))[0]
+        sv = np.sort(10.0 ** rng.uniform(-12, 0, size=(B, p)), axis=1)[:, ::-1]
+        G = (U * sv[:, None, :]) @ np.swapaxes(V, 1, 2) * 10.0 ** rng.uniform(-3, 3, size=(B, 1, 1))
+        s = np.linalg.svd(G, compute_uv=False)
+        ratio = s[:, -1] / s[:, 0]
+        away = np.abs(np.log(ratio / RANK_RTOL)) > 1e-6  # rounding decides within 1e-6 of the threshold
+        assert np.array_equal(full_row_rank(G, RANK_RTOL)[away], (ratio > RANK_RTOL)[away])
+        code = np.empty(B, dtype=np.int8)
+        _rank_kernel(G, RANK_RTOL, code)
+        assert all(np.sum(code == c) > 100 for c in (-1, 0, 1))
+    assert not full_row_rank(np.ones((2, 6, 4)), RANK_RTOL).any()  # fewer columns than rows
 
 
 def test_batched_quality_of_the_book_grasps() -> None:

@@ -50,7 +50,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from . import _clarabel
 from ._conic import ConeLayout, layout_of
-from ._socp_batch import solve_batch
+from ._socp_batch import full_row_rank, solve_batch
 from ._validation import FloatArray
 from .contacts import Contact, as_contacts
 from .errors import InputError, ShapeError, SolverError
@@ -502,9 +502,9 @@ def force_closure_quality(
     :func:`force_closure` to a few 1e-9 (a verdict can differ only for grasps within that distance of the
     force-closure boundary; for soft fingers with a small γ up to about 1e-10/γ, because :func:`force_closure`
     reports the smallest cone margin of Clarabel's force, whose torsion term is divided by γ). A single grasp,
-    rank-deficient grasp maps (decided from the eigenvalues of :math:`GG^T`) and the items that do not converge
-    (those without an internal force of positive normal sum, quality −inf, and rare badly scaled ones) use the
-    Clarabel path of :func:`force_closure`.
+    rank-deficient grasp maps (a singular value below ``RANK_RTOL`` σ_max, as in :func:`force_closure`) and the
+    items that do not converge (those without an internal force of positive normal sum, quality −inf, and rare
+    badly scaled ones) use the Clarabel path of :func:`force_closure`.
     """
     g = np.asarray(g_oc, dtype=np.float64)
     if g.ndim < 3 or g.shape[-2:] not in ((4, 4), (3, 3)):
@@ -529,9 +529,7 @@ def force_closure_quality(
     out = np.empty(B)
     todo = np.ones(B, dtype=bool)
     if m > p and B > 0:
-        ev = np.linalg.eigvalsh(Gf @ np.swapaxes(Gf, -1, -2))
-        full = ev[:, 0] > (RANK_RTOL**2) * ev[:, -1]
-        idx = np.flatnonzero(full)
+        idx = np.flatnonzero(full_row_rank(Gf, RANK_RTOL))
         if idx.size:
             tb, ok = _dual_margin_batch(Gf[idx], layout, muf[idx], gaf[idx])
             out[idx[ok]] = tb[ok]
