@@ -64,9 +64,8 @@ def _w_block(v0, v1, v2, e, u0, u1, u2):  # type: ignore[no-untyped-def]  # prag
 
 
 @nb.njit(**_inline)
-def _winv_block(v0, v1, v2, e, u0, u1, u2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """W⁻¹ u = (2 a aᵀ − J) u / η with a = J v."""
-    ie = 1.0 / e
+def _winv_block(v0, v1, v2, ie, u0, u1, u2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """W⁻¹ u = (2 a aᵀ − J) u / η with a = J v, given ie = 1/η."""
     t = 2.0 * ie * (v0 * u0 - v1 * u1 - v2 * u2)
     return v0 * t - ie * u0, -v1 * t + ie * u1, -v2 * t + ie * u2
 
@@ -78,11 +77,11 @@ def _jmul_block(x0, x1, x2, y0, y1, y2):  # type: ignore[no-untyped-def]  # prag
 
 
 @nb.njit(**_inline)
-def _jdiv_block(l0, l1, l2, d0, d1, d2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """q with λ ∘ q = d, λ in the interior: q0 = (l0 d0 − l1 d1 − l2 d2) / det λ, q_i = (d_i − q0 l_i) / l0."""
-    nl = math.sqrt(l1 * l1 + l2 * l2)
-    q0 = (l0 * d0 - l1 * d1 - l2 * d2) / ((l0 - nl) * (l0 + nl))
-    return q0, (d1 - q0 * l1) / l0, (d2 - q0 * l2) / l0
+def _jdiv_block(l0, l1, l2, idet, il0, d0, d1, d2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """q with λ ∘ q = d, λ in the interior: q0 = (l0 d0 − l1 d1 − l2 d2) / det λ, q_i = (d_i − q0 l_i) / l0,
+    given idet = 1/det λ = 1/(l0² − l1² − l2²) and il0 = 1/l0."""
+    q0 = (l0 * d0 - l1 * d1 - l2 * d2) * idet
+    return q0, (d1 - q0 * l1) * il0, (d2 - q0 * l2) * il0
 
 
 @nb.njit(**_inline)
@@ -135,11 +134,14 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
     fz2 = np.zeros(LANES)
     cx = np.zeros(LANES)
     v = np.ones((R, LANES))  # NT scaling: Q³ rows v, linear rows sqrt(s/z)
-    eta = np.ones((max(nq, 1), LANES))
+    iv = np.ones((R, LANES))  # linear rows: 1/v
+    ie = np.ones((max(nq, 1), LANES))  # 1/η of the Q³ blocks
     lam = np.zeros((R, LANES))
+    ilam = np.ones((R, LANES))  # Q³ blocks: 1/det λ and 1/λ0 (rows 0, 1); linear rows: 1/λ
     ll2 = np.zeros((R, LANES))
     Mp = np.zeros((R, n, LANES))
     L = np.zeros((n, n, LANES))
+    ld = np.ones((n, LANES))  # 1 / L[j, j]
     bs = np.zeros((R, LANES))
     q = np.zeros((R, LANES))
     rt = np.zeros((R, LANES))
@@ -253,17 +255,19 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                 v2 = (s2 - z2) / g2 / sq
                 e = math.sqrt(sn / zn)
                 v[o, ln], v[o + 1, ln], v[o + 2, ln] = v0, v1, v2
-                eta[j, ln] = e
-                lam[o, ln], lam[o + 1, ln], lam[o + 2, ln] = _w_block(
-                    v0, v1, v2, e, sz[1, o, ln], sz[1, o + 1, ln], sz[1, o + 2, ln]
-                )
-                ll2[o, ln], ll2[o + 1, ln], ll2[o + 2, ln] = _jmul_block(
-                    lam[o, ln], lam[o + 1, ln], lam[o + 2, ln], lam[o, ln], lam[o + 1, ln], lam[o + 2, ln]
-                )
+                ie[j, ln] = 1.0 / e
+                l0, l1, l2 = _w_block(v0, v1, v2, e, sz[1, o, ln], sz[1, o + 1, ln], sz[1, o + 2, ln])
+                lam[o, ln], lam[o + 1, ln], lam[o + 2, ln] = l0, l1, l2
+                nl = math.sqrt(l1 * l1 + l2 * l2)
+                ilam[o, ln] = 1.0 / ((l0 - nl) * (l0 + nl))
+                ilam[o + 1, ln] = 1.0 / l0
+                ll2[o, ln], ll2[o + 1, ln], ll2[o + 2, ln] = _jmul_block(l0, l1, l2, l0, l1, l2)
         for r in range(nq3, R):
             for ln in range(LANES):
                 v[r, ln] = math.sqrt(sz[0, r, ln] / sz[1, r, ln])
+                iv[r, ln] = 1.0 / v[r, ln]
                 lam[r, ln] = v[r, ln] * sz[1, r, ln]
+                ilam[r, ln] = 1.0 / lam[r, ln]
                 ll2[r, ln] = lam[r, ln] * lam[r, ln]
         # ---- M = W^{-1} F and the Cholesky factor of H = MᵀM (lower triangle of L; a pivot that rounding made
         # non-positive is clamped to a tiny positive value)
@@ -275,7 +279,7 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                         v[o, ln],
                         v[o + 1, ln],
                         v[o + 2, ln],
-                        eta[j, ln],
+                        ie[j, ln],
                         Fl[o, i, ln],
                         Fl[o + 1, i, ln],
                         Fl[o + 2, i, ln],
@@ -283,7 +287,7 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
         for r in range(nq3, R):
             for i in range(n):
                 for ln in range(LANES):
-                    Mp[r, i, ln] = Fl[r, i, ln] / v[r, ln]
+                    Mp[r, i, ln] = Fl[r, i, ln] * iv[r, ln]
         for i in range(n):
             for j in range(i + 1):
                 for ln in range(LANES):
@@ -306,12 +310,13 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                     L[j, j, ln] -= L[j, k, ln] * L[j, k, ln]
             for ln in range(LANES):
                 L[j, j, ln] = math.sqrt(max(L[j, j, ln], floor[ln]))
+                ld[j, ln] = 1.0 / L[j, j, ln]
             for i in range(j + 1, n):
                 for k in range(j):
                     for ln in range(LANES):
                         L[i, j, ln] -= L[i, k, ln] * L[j, k, ln]
                 for ln in range(LANES):
-                    L[i, j, ln] /= L[j, j, ln]
+                    L[i, j, ln] *= ld[j, ln]
         # ---- phase 0: affine predictor, bs = −λ∘λ; phase 1: corrector, bs = −λ∘λ − (W⁻¹ds_a)∘(W dz_a) + σμe.
         # Both solve −Fᵀdz = rx, −F dx + ds = bz, λ ∘ (W dz + W⁻¹ds) = bs by MᵀM dx = rx − Mᵀ(W⁻¹bz − λ\bs).
         for phase in range(2):
@@ -342,17 +347,24 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                 o = 3 * j
                 for ln in range(LANES):
                     q0, q1, q2 = _jdiv_block(
-                        lam[o, ln], lam[o + 1, ln], lam[o + 2, ln], bs[o, ln], bs[o + 1, ln], bs[o + 2, ln]
+                        lam[o, ln],
+                        lam[o + 1, ln],
+                        lam[o + 2, ln],
+                        ilam[o, ln],
+                        ilam[o + 1, ln],
+                        bs[o, ln],
+                        bs[o + 1, ln],
+                        bs[o + 2, ln],
                     )
                     r0, r1, r2 = _winv_block(
-                        v[o, ln], v[o + 1, ln], v[o + 2, ln], eta[j, ln], bz[o, ln], bz[o + 1, ln], bz[o + 2, ln]
+                        v[o, ln], v[o + 1, ln], v[o + 2, ln], ie[j, ln], bz[o, ln], bz[o + 1, ln], bz[o + 2, ln]
                     )
                     q[o, ln], q[o + 1, ln], q[o + 2, ln] = q0, q1, q2
                     rt[o, ln], rt[o + 1, ln], rt[o + 2, ln] = r0 - q0, r1 - q1, r2 - q2
             for r in range(nq3, R):
                 for ln in range(LANES):
-                    q[r, ln] = bs[r, ln] / lam[r, ln]
-                    rt[r, ln] = bz[r, ln] / v[r, ln] - q[r, ln]
+                    q[r, ln] = bs[r, ln] * ilam[r, ln]
+                    rt[r, ln] = bz[r, ln] * iv[r, ln] - q[r, ln]
             # dx = (L Lᵀ)⁻¹ (rx − Mᵀ rt)
             for i in range(n):
                 for ln in range(LANES):
@@ -366,13 +378,13 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                     for ln in range(LANES):
                         dx[i, ln] -= L[i, j, ln] * dx[j, ln]
                 for ln in range(LANES):
-                    dx[i, ln] /= L[i, i, ln]
+                    dx[i, ln] *= ld[i, ln]
             for i in range(n - 1, -1, -1):
                 for j in range(i + 1, n):
                     for ln in range(LANES):
                         dx[i, ln] -= L[j, i, ln] * dx[j, ln]
                 for ln in range(LANES):
-                    dx[i, ln] /= L[i, i, ln]
+                    dx[i, ln] *= ld[i, ln]
             # ds = bz + F dx, W dz = −W⁻¹ F dx − rt, dz = W⁻¹ (W dz), W⁻¹ds = q − W dz
             for r in range(R):
                 for ln in range(LANES):
@@ -385,15 +397,15 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
             for j in range(nq):
                 o = 3 * j
                 for ln in range(LANES):
-                    v0, v1, v2, e = v[o, ln], v[o + 1, ln], v[o + 2, ln], eta[j, ln]
+                    v0, v1, v2, e = v[o, ln], v[o + 1, ln], v[o + 2, ln], ie[j, ln]
                     w0, w1, w2 = _winv_block(v0, v1, v2, e, Fdx[o, ln], Fdx[o + 1, ln], Fdx[o + 2, ln])
                     w0, w1, w2 = -w0 - rt[o, ln], -w1 - rt[o + 1, ln], -w2 - rt[o + 2, ln]
                     Wdz[o, ln], Wdz[o + 1, ln], Wdz[o + 2, ln] = w0, w1, w2
                     dsz[1, o, ln], dsz[1, o + 1, ln], dsz[1, o + 2, ln] = _winv_block(v0, v1, v2, e, w0, w1, w2)
             for r in range(nq3, R):
                 for ln in range(LANES):
-                    Wdz[r, ln] = -Fdx[r, ln] / v[r, ln] - rt[r, ln]
-                    dsz[1, r, ln] = Wdz[r, ln] / v[r, ln]
+                    Wdz[r, ln] = -Fdx[r, ln] * iv[r, ln] - rt[r, ln]
+                    dsz[1, r, ln] = Wdz[r, ln] * iv[r, ln]
             for r in range(R):
                 for ln in range(LANES):
                     wids[r, ln] = q[r, ln] - Wdz[r, ln]
