@@ -26,6 +26,7 @@ force.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -392,11 +393,12 @@ class ContactForceSolver:
                 )
         if check:
             Gm = self._A_data[self._g_pos].reshape((p, m), order="F")
-            res = float(np.linalg.norm(Gm @ f - Fo))
-            if res > 1e-6 * (1.0 + float(np.linalg.norm(Fo))):
+            r = Gm @ f - Fo
+            res = math.sqrt(float(r @ r))  # = np.linalg.norm, without its dispatch
+            if not res <= 1e-6 * (1.0 + math.sqrt(float(Fo @ Fo))):
                 raise SolverError(f"contact forces: G f = F_o holds only to {res:.3g}")
             worst = float(self._st.margins(f).min())
-            if worst < -1e-7 * (1.0 + float(np.abs(f).max())):
+            if not worst >= -1e-7 * (1.0 + float(np.abs(f).max())):
                 raise FrictionConeViolation(f"contact forces: a force leaves its friction cone by {-worst:.3g} N")
         return f
 
