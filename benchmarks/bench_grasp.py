@@ -4,8 +4,10 @@ quality of 10,000 grasps vs a Python loop of single calls."""
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
+from collections.abc import Callable
 
 import clarabel
 import numpy as np
@@ -106,6 +108,16 @@ def _pyramid_lp_forces(G: np.ndarray, F_o: np.ndarray, mu: float, edges: int = 8
 
 
 # ------------------------------------------------------------------------------------------- run
+def _side_by_side(*fns: Callable[[], object], rounds: int = 3) -> list[float]:
+    """per_call of each function, measured in turn ``rounds`` times; the best of each (the ratios of the targets
+    compare functions measured at the same moments of a shared machine)."""
+    best = [math.inf] * len(fns)
+    for _ in range(rounds):
+        for i, fn in enumerate(fns):
+            best[i] = min(best[i], per_call(fn))
+    return best
+
+
 def run() -> str:
     import cvxpy as cp
 
@@ -119,8 +131,7 @@ def run() -> str:
 
     # ---------------------------------------------------------------- force closure, 4 point contacts
     r = hd.force_closure(cs)
-    t_hd = per_call(lambda: hd.force_closure(cs))
-    t_bare = per_call(lambda: _bare_margin(G, mu, st))
+    t_hd, t_bare = _side_by_side(lambda: hd.force_closure(cs), lambda: _bare_margin(G, mu, st))
     Gp = cp.Parameter((6, 12))
     f = cp.Variable(12)
     t = cp.Variable()
@@ -167,7 +178,9 @@ def run() -> str:
     # ---------------------------------------------------------------- optimal contact forces
     f_ref = hd.optimal_contact_forces(cs, F_o)
     t_once = per_call(lambda: hd.optimal_contact_forces(cs, F_o))
-    t_once_np = per_call(lambda: hd.optimal_contact_forces(cs, F_o, polish=False))
+    t_once_np, t_bare_f = _side_by_side(
+        lambda: hd.optimal_contact_forces(cs, F_o, polish=False), lambda: _bare_forces(G, F_o, mu, st)
+    )
     solver = hd.ContactForceSolver(cs)
     solver_p = hd.ContactForceSolver(cs, polish=True)
     Gs = [
@@ -186,9 +199,7 @@ def run() -> str:
         i = it["i"] = (it["i"] + 1) % 64
         s.solve(Fs[i], Gs[i], check=False)
 
-    t_warm = per_call(warm)
     t_warm_p = per_call(lambda: warm(solver_p))
-    t_bare_f = per_call(lambda: _bare_forces(G, F_o, mu, st))
     # bare Clarabel with its update API (the floor of a warm re-solve): the G block kept as structural entries
     A_c, cones = _bare_forces_data(G, mu)
     stu = _settings()
@@ -211,7 +222,7 @@ def run() -> str:
         bare.update(A=np.vstack([Gs[i], A_c])[rows, cols], b=np.concatenate([Fs[i], np.zeros(12)]))
         bare.solve()
 
-    t_bare_warm = per_call(bare_warm2)
+    t_warm, t_bare_warm = _side_by_side(warm, bare_warm2)
     Gq = cp.Parameter((6, 12))
     Fq = cp.Parameter(6)
     x = cp.Variable(12)
@@ -259,28 +270,44 @@ def run() -> str:
     out.append(
         f"\none-shot handdyn (no polish) / bare Clarabel = **{ratio_f:.2f}×** (target ≤ 1.5×: "
         f"{'met' if ratio_f <= 1.5 else 'NOT met'}); warm re-solve **{fmt_time(t_warm)}** (target ≤ 100 µs: "
-        f"{'met' if t_warm <= 100e-6 else 'NOT met'}). Clarabel 0.11 has no warm start of its interior-point "
-        "iterates: the reusable solver saves the setup (symbolic factorisation, allocations) through Clarabel's "
-        "data-update API, so a re-solve runs as many iterations as a cold solve.\n"
+        f"{'met' if t_warm <= 100e-6 else 'NOT met'}), against {fmt_time(t_bare_warm)} for bare Clarabel's own "
+        f"data update and solve, measured in turn with it ({(t_warm / t_bare_warm - 1) * 100:+.0f} %). Clarabel 0.11 "
+        "has no warm start of its interior-point iterates: the reusable solver saves the setup (symbolic "
+        "factorisation, allocations) through Clarabel's data-update API, so a re-solve runs as many iterations as a "
+        "cold solve (about 12 here), and the re-solve time is Clarabel's: its data update (≈ 7 µs) and its "
+        "iterations; handdyn's own part is ≈ 3 µs of Python. Pairs of the targets are measured side by side, the "
+        "best of 3 rounds each.\n"
     )
 
     # ---------------------------------------------------------------- batched quality
     rows_b = []
+    per_grasp = []
     for model, k, kw in (("point", 4, {"mu": 0.5}), ("soft", 3, {"mu": 0.5, "gamma": 0.005})):
         n = 10_000
         frames = hd.systems.random_grasp_frames(np.random.default_rng(11), n, k)
         hd.force_closure_quality(frames[:100], model, **kw)  # warm up
-        t0 = time.perf_counter()
-        q = hd.force_closure_quality(frames, model, **kw)
-        t_batch = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        q_loop = np.array([hd.force_closure_quality(g, model, **kw) for g in frames])
-        t_loop = time.perf_counter() - t0
+        # on a shared machine: the best of 3 batched calls, and of the loops over 3 thirds of the grasps (scaled
+        # to all of them), so that both sides are best-of-3 measurements over the same work
+        t_batch = math.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            q = hd.force_closure_quality(frames, model, **kw)
+            t_batch = min(t_batch, time.perf_counter() - t0)
+        per_grasp.append(t_batch / n * 1e6)
+        thirds = np.array_split(np.arange(n), 3)
+        q_loop = np.empty(n)
+        t_loop = math.inf
+        for idx in thirds:
+            t0 = time.perf_counter()
+            q_loop[idx] = [hd.force_closure_quality(g, model, **kw) for g in frames[idx]]
+            t_loop = min(t_loop, (time.perf_counter() - t0) * n / idx.size)
         contacts = [[hd.Contact(g, model, **kw) for g in fr] for fr in frames]
-        t0 = time.perf_counter()
-        for c in contacts:
-            hd.force_closure(c)
-        t_loop_fc = time.perf_counter() - t0
+        t_loop_fc = math.inf
+        for idx in thirds:
+            t0 = time.perf_counter()
+            for i in idx:
+                hd.force_closure(contacts[i])
+            t_loop_fc = min(t_loop_fc, (time.perf_counter() - t0) * n / idx.size)
         finite = np.isfinite(q_loop)
         diff = float(np.abs(q[finite] - q_loop[finite]).max())
         rows_b.append(
@@ -309,16 +336,24 @@ def run() -> str:
     )
     worst = min(float(r[2].split("**")[1].rstrip("×")) for r in rows_b)
     out.append(
-        f"\nTarget ≥ 10× the loop of single calls: {'met' if worst >= 10 else f'NOT met (worst {worst:.1f}×)'}. "
-        "The batched path costs about 45–60 µs per grasp: roughly 12 interior-point iterations of some 150 NumPy "
-        "array operations each over the 10,000 items, bounded by NumPy's per-operation cost rather than by "
-        "arithmetic; a compiled kernel would be needed for more."
+        f"\nTarget ≥ 10× the loop of single calls: {'met' if worst >= 10 else 'NOT met'} (worst {worst:.1f}×). "
+        f"The batched path costs {per_grasp[0]:.1f} µs (point) and {per_grasp[1]:.1f} µs (soft) per grasp, "
+        "everything included (validating the frames, the grasp maps, their rank from a compiled QR, the dual "
+        "programs and their solution): the interior-point iterations (about 10 Newton steps per grasp) are compiled "
+        "with Numba and run 64 grasps side by side in vector lanes, a lane taking the next grasp as soon as its own "
+        "has converged. The Δ quality of the soft fingers (γ = 0.005) comes from the single path, which reports the "
+        "smallest cone margin of Clarabel's force, whose torsion term |f₄|/γ amplifies Clarabel's ~1e-10 feasibility "
+        "error by 1/γ; on the items with the largest Δ, the batched values agree with a cvxpy/Clarabel solution at "
+        "tolerance 1e-13 to ~1e-10."
     )
     out.append(
         "\nThe batched quality is the same number as `force_closure(...).quality` (the largest smallest cone "
-        "margin of an internal force, normal forces summing to 1), computed from the dual program by a vectorised "
-        "interior-point method (`handdyn._socp_batch`). The loop of `force_closure` on prebuilt `Contact` "
-        "objects leaves out building the contacts (≈ 40 µs each) and is the stricter comparison."
+        "margin of an internal force, normal forces summing to 1), computed from the dual program by a compiled "
+        "primal-dual interior-point method (`handdyn._socp_batch`); rank-deficient grasp maps and the items without "
+        "an internal force (quality −inf, where the dual program is unbounded) take the Clarabel path of "
+        "`force_closure`. The loop of `force_closure` on prebuilt `Contact` objects leaves out building the contacts "
+        "(≈ 40 µs each) and is the stricter comparison. Times: the best of 3 batched calls; the loops, the best of "
+        "their runs over 3 thirds of the grasps, scaled to 10,000."
     )
     return "\n".join(out)
 
