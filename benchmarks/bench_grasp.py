@@ -223,6 +223,10 @@ def run() -> str:
         bare.solve()
 
     t_warm, t_bare_warm = _side_by_side(warm, bare_warm2)
+    n_it = []
+    for _ in range(64):
+        warm()
+        n_it.append(solver.info["iterations"])
     Gq = cp.Parameter((6, 12))
     Fq = cp.Parameter(6)
     x = cp.Variable(12)
@@ -274,9 +278,9 @@ def run() -> str:
         f"data update and solve, measured in turn with it ({(t_warm / t_bare_warm - 1) * 100:+.0f} %). Clarabel 0.11 "
         "has no warm start of its interior-point iterates: the reusable solver saves the setup (symbolic "
         "factorisation, allocations) through Clarabel's data-update API, so a re-solve runs as many iterations as a "
-        "cold solve (about 12 here), and the re-solve time is Clarabel's: its data update (≈ 7 µs) and its "
-        "iterations; handdyn's own part is ≈ 3 µs of Python. Pairs of the targets are measured side by side, the "
-        "best of 3 rounds each.\n"
+        f"cold solve ({np.mean(n_it):.1f} on average here), and the re-solve time is Clarabel's: its data update "
+        "(≈ 7 µs) and its iterations; handdyn's own part is ≈ 3 µs of Python. Pairs of the targets are measured "
+        "side by side, the best of 3 rounds each.\n"
     )
 
     # ---------------------------------------------------------------- batched quality
