@@ -66,6 +66,7 @@ def run(out: TextIO) -> bool:
 
     rng = np.random.default_rng(0)
     frames = hd.systems.random_grasp_frames(rng, 2000, 3)
+    hd.force_closure_quality(frames[:2], "soft", mu=0.5, gamma=0.005)  # compiles the kernels on a first run ever
     t0 = time.perf_counter()
     q = np.asarray(hd.force_closure_quality(frames, "soft", mu=0.5, gamma=0.005))
     dt = time.perf_counter() - t0
