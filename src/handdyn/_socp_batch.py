@@ -24,6 +24,14 @@ interior of *K* (at most 1), halved while rounding puts a block on the boundary.
 
 Requirements (the callers' problems satisfy them): each :math:`F_b` has full column rank, the primal is strictly
 feasible at the given ``x0`` and its optimal set is bounded.
+
+Layout: ``LANES`` items are solved side by side with the lane axis last, so that every inner loop runs over the
+lanes and is vectorised by the compiler (per lane the arithmetic is the same, in the same order, as for one item
+alone, so results do not depend on the vector width); a lane whose item stops takes the next item at once. 64
+lanes: the compiler fully unrolls shorter loops and then cannot vectorise them (it cannot prove that the arrays do
+not alias), longer ones spill out of the L1 cache.
+
+:func:`full_row_rank` decides, for many small matrices at once, the rank test the callers need first.
 """
 
 from __future__ import annotations
