@@ -941,7 +941,7 @@ def cone_qp_active_set(G, W, r, nidx, nlen, ncoef, nnorm, ln, lsign, lb, act_n, 
     d = W.shape[0]
     K = nlen.shape[0]
     L = ln.shape[0]
-    for change in range(maxchanges + 1):
+    for _change in range(maxchanges + 1):
         na = 0
         for j in range(K):
             if act_n[j]:
@@ -954,7 +954,7 @@ def cone_qp_active_set(G, W, r, nidx, nlen, ncoef, nnorm, ln, lsign, lb, act_n, 
         rhs = np.empty((n, 1))
         piv = np.empty(n, dtype=np.int32)
         converged = False
-        for it in range(maxit):
+        for _it in range(maxit):
             for i in range(n):
                 for k in range(n):
                     A[i, k] = 0.0

@@ -356,6 +356,12 @@ class _WarmConeQP:
         self.lb = np.array(lb, dtype=float)
         self.fallback = fallback
         self.m = row_offsets[-1]
+        self.f: FloatArray = np.zeros(self.m)
+        self.lam: FloatArray = np.zeros(0)
+        self.nu_n: FloatArray = np.zeros(len(self.nlen))
+        self.nu_l: FloatArray = np.zeros(len(self.ln))
+        self.act_n: np.ndarray = np.zeros(len(self.nlen), dtype=bool)
+        self.act_l: np.ndarray = np.zeros(len(self.ln), dtype=bool)
         self.warm = False
         self.cold_solves = 0
         self.solves = 0
