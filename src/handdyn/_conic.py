@@ -11,7 +11,13 @@ point         Q³: (μ f₃, f₁, f₂)                           Q³: (y₃, �
 soft          Q³: (μ f₃, f₁, f₂); ℝ²₊: γ f₃ ∓ f₄           Q³: (y₃ − γ y₄, μ y₁, μ y₂), (y₃ + γ y₄, μ y₁, μ y₂)
 frictionless  ℝ₊: f₃                                       ℝ₊: y₃
 planar point  ℝ²₊: μ f₂ ∓ f₁                               ℝ²₊: y₂ ∓ μ y₁
+rigid         none (every wrench is admissible)            {0} (not representable here, see below)
 ============  ===========================================  ==========================================
+
+A rigid contact's force block is a free variable of the conic programs: it has no rows in Φ, and its normal
+component is left out of the interior direction ``e`` (which normalises the friction contacts' normal forces only).
+The dual description Ψ has no rows for a rigid contact either; its dual cone {0} would need equality rows, and the
+batched dual path (:func:`handdyn.force_closure_quality`) sends grasps with rigid contacts to the primal program.
 
 Rows are ordered second-order blocks first (all contacts), then the linear rows, which is the layout of the batched
 solver :mod:`handdyn._socp_batch`; :func:`clarabel_order` gives the per-contact order Clarabel is given.
@@ -53,10 +59,14 @@ class ConeLayout:
 
     @property
     def e(self) -> FloatArray:
-        """Interior direction: 1 at every normal component."""
+        """Interior direction: 1 at every normal component of a contact with a friction cone (0 for rigid ones)."""
         e = np.zeros(self.m)
-        e[list(self.normal)] = 1.0
+        e[[n for n, mo in zip(self.normal, self.models) if mo != "rigid"]] = 1.0
         return e
+
+    @property
+    def n_rigid(self) -> int:
+        return sum(1 for m in self.models if m == "rigid")
 
     @property
     def n_soc(self) -> int:
@@ -71,6 +81,8 @@ class ConeLayout:
         return sum(1 for m in self.models if m == "soft")
 
     def _lin_rows(self, model: str) -> int:
+        if model == "rigid":
+            return 0
         if model == "frictionless":
             return 1
         if self.planar:
@@ -89,6 +101,8 @@ class ConeLayout:
             o = self.offsets[i]
             mi = mu[..., i]
             gi = gamma[..., i]
+            if model == "rigid":
+                continue
             if model == "frictionless":
                 Phi[..., lin, o] = 1.0
                 lin += 1
@@ -138,7 +152,7 @@ class ConeLayout:
         """
         batch = np.broadcast_shapes(mu.shape[:-1], gamma.shape[:-1])
         nq = self.n_soc_dual
-        n_lin = sum(1 if m == "frictionless" else 2 for m in self.models if m == "frictionless" or self.planar)
+        n_lin = sum(self._lin_rows(m) if m != "soft" else 0 for m in self.models if m == "frictionless" or self.planar)
         Psi = np.zeros(batch + (3 * nq + n_lin, self.m))
         q = 0
         lin = 3 * nq
@@ -146,6 +160,8 @@ class ConeLayout:
             o = self.offsets[i]
             mi = mu[..., i]
             gi = gamma[..., i]
+            if model == "rigid":  # FC* = {0}: no rows here (the callers do not use Ψ for rigid contacts)
+                continue
             if model == "frictionless":
                 Psi[..., lin, o] = 1.0
                 lin += 1

@@ -28,6 +28,14 @@ wrench space built from the pyramids, L1 (convex hull of the union of the primit
 by a characteristic length ρ (default: the largest distance of a contact from the object origin) so that forces and
 torques are commensurable; ε is in newtons per newton of normal force, 0 when the grasp is not force-closure.
 
+**Rigid contacts** (model ``"rigid"``, a weld that transmits every wrench) have no cone: their force blocks are
+free in the margin program, the normalisation and the margins count the friction contacts only, and a grasp with a
+rigid contact is force-closure (G is surjective and the rigid contact balances any friction force). A grasp of
+rigid contacts only has quality :math:`+\infty` and the zero force as certificate. The pyramid-based tests have no
+finite set of primitive wrenches for them: :func:`force_closure_hull` and :func:`ferrari_canny` return a
+force-closure verdict with depth / ε = +inf as soon as one contact is rigid (the grasp wrench space is unbounded
+in every direction), and :func:`primitive_wrenches` raises.
+
 **Batched** (:func:`force_closure_quality`): the same quality :math:`t^*` for many grasps at once, from arrays of
 contact frames, computed through the dual program
 :math:`t^* = \min_w\ \nu(w)` s.t. :math:`\nu(w)\,e - G^T w \in FC^*`, :math:`\nu(w) = (1 + e^T G^T w)/k`
@@ -135,8 +143,9 @@ class _Structure:
         off = np.array(layout.offsets)
         self.normal = np.array(layout.normal)
         self.rolled = np.array([(not planar) and m in ("point", "soft") for m in models])
-        self.has_t = np.array([m != "frictionless" for m in models])
+        self.has_t = np.array([m not in ("frictionless", "rigid") for m in models])
         self.soft = np.array([m == "soft" for m in models])
+        self.rigid = np.array([m == "rigid" for m in models])
         self.t1 = off  # first tangential component (planar: the only one)
         self.t2 = np.where(self.rolled, off + 1, off)
         self.f4 = np.where(self.soft, off + 3, off)
@@ -146,6 +155,8 @@ class _Structure:
     def dual_margin(self, i: int, y: FloatArray) -> float:
         """Dual-cone margin of a multiplier y of contact i: y₃ − μ‖(y₁, y₂)‖ − γ|y₄| (planar y₂ − μ|y₁|)."""
         model, mu, gamma = self.layout.models[i], float(self.mu[i]), float(self.gamma[i])
+        if model == "rigid":  # FC* = {0}
+            return 0.0 if not np.any(y) else -math.inf
         if model == "frictionless":
             return float(y[0])
         if self.layout.planar:
@@ -158,7 +169,8 @@ class _Structure:
         t1 = f[self.t1]
         tang = np.where(self.rolled, np.hypot(t1, f[self.t2]), np.abs(t1)) * self.inv_mu
         tang = np.maximum(tang, np.abs(f[self.f4]) * self.inv_gamma)
-        return f[self.normal] - tang
+        out = f[self.normal] - tang
+        return np.where(self.rigid, np.inf, out) if self.layout.n_rigid else out
 
 
 @functools.lru_cache(maxsize=512)
@@ -187,6 +199,17 @@ def _max_margin(G: FloatArray, st: _Structure) -> tuple[int, FloatArray | None, 
     """rank, argmax f (or None), t*, per-contact margins of f: the primal margin program, solved with Clarabel
     over an orthonormal basis N of N(G) (f = N z, so that G f = 0 to rounding)."""
     r, N = _null_space(G)
+    lay = st.layout
+    if lay.n_rigid == lay.k:  # only rigid contacts: every internal force is strictly admissible
+        return r, np.zeros(lay.m), math.inf, np.full(lay.k, math.inf)
+    if lay.n_rigid and N.shape[1]:
+        # internal forces among the rigid contacts alone leave t unchanged: keep N(G) orthogonal to them, so that
+        # the program is bounded and the rigid components of f are the smallest ones that balance the others
+        friction = np.concatenate([np.arange(o, o + mi) for o, mi, mo in zip(lay.offsets, lay.sizes, lay.models)
+                                   if mo != "rigid"])
+        _, sv, Wt = np.linalg.svd(N[friction], full_matrices=True)
+        keep = int(np.sum(sv > RANK_RTOL * max(1.0, float(sv[0]) if sv.size else 1.0)))
+        N = N @ Wt[:keep].T
     d = N.shape[1]
     if d == 0:
         return r, None, -math.inf, None
@@ -317,6 +340,11 @@ def primitive_wrenches(
         The torque scale used.
     """
     cs = as_contacts(contacts)
+    if any(c.model == "rigid" for c in cs):
+        raise InputError(
+            "contacts: a rigid contact transmits every wrench; it has no finite set of primitive wrenches "
+            "(force_closure_hull and ferrari_canny treat such grasps as force-closure with depth +inf)"
+        )
     rho = _torque_scale(cs, torque_scale)
     p = 3 if cs[0].planar else 6
     scale = np.ones(p)
@@ -386,6 +414,8 @@ def force_closure_hull(
     tol : float
         Depth threshold for "strictly inside".
     """
+    if any(c.model == "rigid" for c in as_contacts(contacts)):  # the wrench space is everything
+        return HullResult(True, math.inf, 0, 0)
     W, _, _ = primitive_wrenches(contacts, k, inscribed=inscribed, torque_scale=torque_scale)
     depth, nf = _hull_depth(W)
     return HullResult(depth > tol, depth, W.shape[0], nf)
@@ -440,6 +470,8 @@ def ferrari_canny(
     """
     if norm not in ("L1", "Linf"):
         raise InputError(f"norm: expected 'L1' or 'Linf', got {norm!r}")
+    if any(c.model == "rigid" for c in as_contacts(contacts)):  # a weld resists every wrench without bound
+        return math.inf
     W, owner, _ = primitive_wrenches(contacts, k, inscribed=inscribed, torque_scale=torque_scale)
     if norm == "L1":
         depth, _ = _hull_depth(W)
@@ -524,7 +556,7 @@ def force_closure_quality(
         return _verdict(rank, p, t)[0]
     out = np.empty(B)
     todo = np.ones(B, dtype=bool)
-    if m > p and B > 0:
+    if m > p and B > 0 and not layout.n_rigid:  # rigid contacts (dual cone {0}) take the primal path below
         ev = np.linalg.eigvalsh(Gf @ np.swapaxes(Gf, -1, -2))
         full = ev[:, 0] > (RANK_RTOL**2) * ev[:, -1]
         idx = np.flatnonzero(full)

@@ -10,21 +10,33 @@ model               m    :math:`f_c`                 friction cone :math:`FC_c`
 ``"frictionless"``  1    :math:`(f_3)`               :math:`f_3 \ge 0`
 ``"point"``         3    :math:`(f_1, f_2, f_3)`     :math:`\|(f_1, f_2)\| \le \mu f_3`
 ``"soft"``          4    :math:`(f_1, \ldots, f_4)`  :math:`\|(f_1, f_2)\| \le \mu f_3,\ |f_4| \le \gamma f_3`
+``"rigid"``         6    :math:`(f_1, \ldots, f_6)`  :math:`\mathbb R^6` (every wrench)
 ==================  ===  ==========================  ==========================================================
 
-with :math:`f_1, f_2` tangential, :math:`f_3` normal and :math:`f_4` the torsion about the normal. The soft-finger
+with :math:`f_1, f_2` tangential, :math:`f_3` normal and :math:`f_4` the torsion about the normal (a rigid
+contact: :math:`f_4, f_5, f_6` the torque about the contact frame's axes). The soft-finger
 cone is the one of MLS §5.2: a circular cone in the forces times an interval in the torsion, both scaled by the
 normal force (some texts use an elliptic cone :math:`f_t^2/\mu^2 + f_4^2/\gamma^2 \le f_3^2` instead; handdyn
 follows MLS). γ has units of length (N·m of torsion per N of normal force).
 
 The wrench basis :math:`B_c` (6×m) maps :math:`f_c` to the wrench (force first) applied at the origin of *c*, in
 *c* coordinates: :math:`B_c = [e_3]` (frictionless), :math:`[e_1\ e_2\ e_3]` (point),
-:math:`[e_1\ e_2\ e_3\ e_6]` (soft).
+:math:`[e_1\ e_2\ e_3\ e_6]` (soft), :math:`I_6` (rigid).
+
+A **rigid** contact is a weld (MLS §6.2: a robot that holds an object, or a tool, rigidly, two arms lifting a
+box): it transmits the full wrench, :math:`f_c = (f, \tau)` in contact coordinates (force first, f_3 the force
+along the z axis), and has no friction cone: every wrench is admissible. Its cone is the whole space, with cone
+margin :math:`+\infty` (its dual cone is :math:`\{0\}`); it takes no friction coefficients. Its grasp-map block
+is :math:`\mathrm{Ad}^T_{g_{oc}^{-1}}`, and the hand Jacobian rows are the whole finger twist at the contact, so
+the relative orientation of the finger and the object matters (unlike point and soft contacts). The force-closure
+tools treat it accordingly: a grasp with a rigid contact is force-closure (:math:`G` is surjective and nothing
+bounds the internal forces), and its margin program only constrains the friction contacts.
 
 **Planar contacts** (MLS's planar examples) are given by a 3×3 pose ``g_oc`` in SE(2): the **y axis of the planar
 contact frame is the inward normal** and *x* the tangent; wrenches are :math:`(f_x, f_y, \tau_z)`, a planar point
 contact with friction transmits :math:`(f_1, f_2)` (tangential, normal) with :math:`|f_1| \le \mu f_2`, a planar
-frictionless contact :math:`(f_2)`. Planar friction cones are polyhedral, so every polyhedral approximation of them
+frictionless contact :math:`(f_2)`, a planar rigid contact :math:`(f_x, f_y, \tau_z)` (:math:`B_c = I_3`).
+Planar friction cones are polyhedral, so every polyhedral approximation of them
 is exact.
 
 **Cone margin.** With :math:`e_c` the unit normal-force direction (:math:`f_3 = 1`, the rest 0), the margin of a
@@ -59,18 +71,25 @@ __all__ = [
     "wrench_basis",
 ]
 
-CONTACT_MODELS: tuple[str, ...] = ("frictionless", "point", "soft")
+CONTACT_MODELS: tuple[str, ...] = ("frictionless", "point", "soft", "rigid")
 
 # Columns of the 6x6 identity (spatial) or 3x3 identity (planar) that B_c selects, per model.
-_SPATIAL_COLUMNS: dict[str, tuple[int, ...]] = {"frictionless": (2,), "point": (0, 1, 2), "soft": (0, 1, 2, 5)}
-_PLANAR_COLUMNS: dict[str, tuple[int, ...]] = {"frictionless": (1,), "point": (0, 1)}
+_SPATIAL_COLUMNS: dict[str, tuple[int, ...]] = {
+    "frictionless": (2,),
+    "point": (0, 1, 2),
+    "soft": (0, 1, 2, 5),
+    "rigid": (0, 1, 2, 3, 4, 5),
+}
+_PLANAR_COLUMNS: dict[str, tuple[int, ...]] = {"frictionless": (1,), "point": (0, 1), "rigid": (0, 1, 2)}
 # Index of the normal component inside f_c.
 _NORMAL_INDEX: dict[tuple[str, bool], int] = {
     ("frictionless", False): 0,
     ("point", False): 2,
     ("soft", False): 2,
+    ("rigid", False): 2,
     ("frictionless", True): 0,
     ("point", True): 1,
+    ("rigid", True): 1,
 }
 
 
@@ -82,7 +101,10 @@ def _readonly(a: np.ndarray) -> FloatArray:
 
 def _check_model(model: object, planar: bool) -> str:
     if not isinstance(model, str) or model not in CONTACT_MODELS:
-        raise InputError(f"model: expected one of 'frictionless', 'point', 'soft', got {model!r}")
+        raise InputError(
+            f"model: expected one of 'frictionless', 'point', 'soft', got {model!r} (or 'rigid' for a welded "
+            "contact that transmits every wrench)"
+        )
     if planar and model == "soft":
         raise InputError(
             "model: a planar contact cannot be 'soft' (the torsion about an in-plane normal is not a planar "
@@ -103,10 +125,10 @@ def _check_coefficients(model: str, mu: float | None, gamma: float | None) -> tu
             raise InputError(f"{name}: expected {what} > 0, got {x!r}")
         return v
 
-    if model == "frictionless":
+    if model in ("frictionless", "rigid"):
         for name, x in (("mu", mu), ("gamma", gamma)):
             if x is not None and float(x) != 0.0:
-                raise InputError(f"{name}: a frictionless contact has no friction coefficient, got {name}={x!r}")
+                raise InputError(f"{name}: a {model} contact has no friction coefficient, got {name}={x!r}")
         return 0.0, 0.0
     if mu is None:
         raise InputError(f"mu: a {model!r} contact needs a friction coefficient mu > 0")
@@ -154,6 +176,8 @@ def _reduced_rows(model: str, planar: bool, mu: float, gamma: float, dual: bool)
     in these coordinates it is polyhedral, exactly. The first ``n_axis`` rows (ρ ≥ 0) are not boundaries of the
     original cone (ρ = 0 is its axis).
     """
+    if model == "rigid":  # the whole space (dual: {0}); no polyhedral rows, handled by the callers
+        return np.zeros((0, 3 if planar else 6)), 0
     if model == "frictionless":
         return np.array([[1.0]]), 0
     if planar:  # (w, z): |w| <= mu z ; dual |w| mu <= z
@@ -189,9 +213,11 @@ class FrictionCone:
 
     Parameters
     ----------
-    model : {"frictionless", "point", "soft"}
+    model : {"frictionless", "point", "soft", "rigid"}
+        A rigid contact's "cone" is the whole wrench space (every wrench is admissible: margin +inf, distance
+        +inf) and its dual cone is :math:`\{0\}`.
     mu : float
-        Coulomb friction coefficient (0 for frictionless).
+        Coulomb friction coefficient (0 for frictionless and rigid).
     gamma : float
         Torsional friction coefficient in metres (soft fingers only, else 0).
     planar : bool
@@ -222,7 +248,9 @@ class FrictionCone:
     def __post_init__(self) -> None:
         _check_model(self.model, self.planar)
         mu, gamma = _check_coefficients(
-            self.model, self.mu if self.model != "frictionless" else None, self.gamma if self.model == "soft" else None
+            self.model,
+            self.mu if self.model not in ("frictionless", "rigid") else None,
+            self.gamma if self.model == "soft" else None,
         )
         object.__setattr__(self, "mu", mu)
         object.__setattr__(self, "gamma", gamma)
@@ -254,7 +282,8 @@ class FrictionCone:
 
     def __repr__(self) -> str:
         kind = "dual of " if self.dual_cone else ""
-        coeffs = {"frictionless": "", "point": f", mu={self.mu:g}", "soft": f", mu={self.mu:g}, gamma={self.gamma:g}"}
+        coeffs = {"frictionless": "", "rigid": "", "point": f", mu={self.mu:g}",
+                  "soft": f", mu={self.mu:g}, gamma={self.gamma:g}"}
         return f"<FrictionCone {kind}{'planar ' if self.planar else ''}{self.model}{coeffs[self.model]}>"
 
     # ---------------------------------------------------------------------------------------- geometry
@@ -285,6 +314,12 @@ class FrictionCone:
 
     def _margin(self, a: FloatArray) -> FloatArray:
         z = a[..., self.normal_index]
+        if self.model == "rigid":
+            if not self.dual_cone:
+                return np.full(z.shape, np.inf)
+            # the dual cone is {0}: y - t e = 0 only for t = y_normal and every other component zero
+            others = np.delete(a, self.normal_index, axis=-1)
+            return np.where(np.all(others == 0.0, axis=-1), z, -np.inf)
         if self.model == "frictionless":
             return z
         mu, gamma = self.mu, self.gamma
@@ -301,7 +336,11 @@ class FrictionCone:
 
     def contains(self, f: ArrayLike, tol: float = 0.0) -> np.ndarray | bool:
         """Whether ``f`` (shape (..., m)) is in the cone: margin ≥ −tol. Returns bool or a bool array."""
-        out = self._margin(self._forces(f, "f")) >= -tol
+        a = self._forces(f, "f")
+        if self.model == "rigid" and self.dual_cone:  # {0} does not contain e_c: test the norm, not the margin
+            out = np.linalg.norm(a, axis=-1) <= tol
+        else:
+            out = self._margin(a) >= -tol
         return bool(out) if out.ndim == 0 else out
 
     def distance(self, f: ArrayLike) -> FloatArray | float:
@@ -313,6 +352,9 @@ class FrictionCone:
         feasible projection onto the linear span of one of its faces.
         """
         a = self._forces(f, "f")
+        if self.model == "rigid":  # the whole space (no boundary), or {0} for the dual
+            out = np.full(a.shape[:-1], np.inf) if not self.dual_cone else -np.linalg.norm(a, axis=-1)
+            return float(out) if out.ndim == 0 else out
         u = self._reduce(a)
         A = self._A
         norms = np.linalg.norm(A, axis=1)
@@ -343,6 +385,11 @@ class FrictionCone:
         """
         if self.dual_cone:
             raise InputError("edges: only implemented for a friction cone, not for its dual")
+        if self.model == "rigid":
+            raise InputError(
+                "edges: a rigid contact's cone is the whole wrench space, it has no polyhedral approximation "
+                "with finitely many edges"
+            )
         if self.model == "frictionless":
             return np.ones((1, 1))
         if self.planar:
@@ -383,8 +430,9 @@ class Contact:
     g_oc : array-like, shape (4, 4) or (3, 3)
         Pose of the contact frame *c* in the object frame *o*. Its z axis is the contact normal pointing into the
         object. A 3×3 SE(2) pose makes a planar contact (y axis = inward normal).
-    model : {"point", "frictionless", "soft"}
-        Contact model; default "point" (point contact with friction).
+    model : {"point", "frictionless", "soft", "rigid"}
+        Contact model; default "point" (point contact with friction). "rigid" welds the finger (or arm, or tool
+        holder) to the object: it transmits every wrench, :math:`B_c = I_6` (planar :math:`I_3`), no friction.
     mu : float
         Coulomb friction coefficient μ > 0 ("point" and "soft").
     gamma : float
@@ -394,7 +442,7 @@ class Contact:
     Attributes
     ----------
     m : int
-        Number of force components (1, 3 or 4; planar 1 or 2).
+        Number of force components (1, 3, 4 or 6; planar 1, 2 or 3).
     B : ndarray, shape (6, m) or (3, m)
         Wrench basis :math:`B_c`.
     G : ndarray, shape (6, m) or (3, m)
@@ -478,14 +526,15 @@ class Contact:
         return Contact(
             g_oc,
             self.model,
-            self.mu if self.model != "frictionless" else None,
+            self.mu if self.model not in ("frictionless", "rigid") else None,
             self.gamma if self.model == "soft" else None,
             name=self.name,
             check=check,
         )
 
     def __repr__(self) -> str:
-        coeffs = {"frictionless": "", "point": f", mu={self.mu:g}", "soft": f", mu={self.mu:g}, gamma={self.gamma:g}"}
+        coeffs = {"frictionless": "", "rigid": "", "point": f", mu={self.mu:g}",
+                  "soft": f", mu={self.mu:g}, gamma={self.gamma:g}"}
         label = f" {self.name!r}" if self.name else ""
         p = np.array2string(self.position, precision=4, suppress_small=True)
         n = np.array2string(self.normal, precision=4, suppress_small=True)
@@ -495,7 +544,8 @@ class Contact:
 
 def _grasp_map_frames(g: FloatArray, models: tuple[str, ...], planar: bool) -> FloatArray:
     """G of batched frames (..., k, 4, 4) (planar (..., k, 3, 3)): only the columns the models keep, computed
-    directly: force columns R e_j, torque columns p × R e_j (plus R e_3 for the torsion of a soft finger)."""
+    directly: force columns R e_j, torque columns p × R e_j (plus R e_3 for the torsion of a soft finger and
+    R e_1, R e_2, R e_3 for the torques of a rigid contact)."""
     table = _PLANAR_COLUMNS if planar else _SPATIAL_COLUMNS
     sizes = [len(table[mo]) for mo in models]
     out = np.zeros(g.shape[:-3] + ((3 if planar else 6), sum(sizes)))
@@ -506,6 +556,9 @@ def _grasp_map_frames(g: FloatArray, models: tuple[str, ...], planar: bool) -> F
             R = g[..., i, :2, :2]
             p = g[..., i, :2, 2]
             for j, col in enumerate(cols):
+                if col == 2:  # the torque of a planar rigid contact
+                    out[..., 2, o + j] = 1.0
+                    continue
                 r = R[..., :, col]
                 out[..., :2, o + j] = r
                 out[..., 2, o + j] = p[..., 0] * r[..., 1] - p[..., 1] * r[..., 0]
@@ -520,8 +573,8 @@ def _grasp_map_frames(g: FloatArray, models: tuple[str, ...], planar: bool) -> F
                 out[..., 3, o : o + len(force)] = py * F[..., 2, :] - pz * F[..., 1, :]
                 out[..., 4, o : o + len(force)] = pz * F[..., 0, :] - px * F[..., 2, :]
                 out[..., 5, o : o + len(force)] = px * F[..., 1, :] - py * F[..., 0, :]
-            if 5 in cols:  # torsion about the normal
-                out[..., 3:, o + len(force)] = R[..., :, 2]
+            for j, col in enumerate(c for c in cols if c >= 3):  # torques: soft (torsion, col 5), rigid (3, 4, 5)
+                out[..., 3:, o + len(force) + j] = R[..., :, col - 3]
         o += sizes[i]
     return out
 
@@ -578,7 +631,7 @@ def wrench_basis(contact: Contact | str, *, planar: bool = False) -> FloatArray:
     Parameters
     ----------
     contact : Contact or str
-        A contact, or a model name ("frictionless", "point", "soft").
+        A contact, or a model name ("frictionless", "point", "soft", "rigid").
     planar : bool
         With a model name: the planar basis.
 

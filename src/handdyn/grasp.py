@@ -66,7 +66,7 @@ RANK_RTOL = 1e-9  # singular values below RANK_RTOL * sigma_max count as zero
 # ============================================================================================ grasp map
 def _models(model: str | Sequence[str] | None, k: int, planar: bool) -> tuple[str, ...]:
     if model is None:
-        raise InputError("model: needed with an array of contact frames ('frictionless', 'point' or 'soft')")
+        raise InputError("model: needed with an array of contact frames ('frictionless', 'point', 'soft' or 'rigid')")
     models = (model,) * k if isinstance(model, str) else tuple(model)
     if len(models) != k:
         raise ShapeError(f"model: expected one model or {k} (one per contact frame), got {len(models)}")
@@ -150,8 +150,11 @@ def contact_frames(g_po: ArrayLike, contacts: Sequence[Contact]) -> FloatArray:
 
 # ============================================================================================ hand Jacobian
 def _contact_rows(contact: Contact) -> tuple[int, ...]:
-    # rows of Ad^{-1}_{g_pc} J^s that B_c^T keeps; a planar contact uses (v_x, v_y) of the lifted frame
-    return contact.columns if not contact.planar else {"point": (0, 1), "frictionless": (1,)}[contact.model]
+    # rows of Ad^{-1}_{g_pc} J^s that B_c^T keeps; a planar contact uses (v_x, v_y) (and ω_z if rigid) of the
+    # lifted frame
+    if not contact.planar:
+        return contact.columns
+    return {"point": (0, 1), "frictionless": (1,), "rigid": (0, 1, 5)}[contact.model]
 
 
 def contact_jacobian(

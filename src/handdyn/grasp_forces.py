@@ -156,7 +156,7 @@ def _force_structure(
     if fs is not None:
         return fs
     layout = st.layout
-    m, p, k = layout.m, layout.p, layout.k
+    m, p = layout.m, layout.p
     n = m + (1 if objective == "max_margin" else 0)
     if objective == "min_norm":
         P = sparse.triu(sparse.csc_matrix(P_dense)).tocsc()
@@ -172,9 +172,10 @@ def _force_structure(
     rows[1][:, :m] = -Phi
     if objective == "max_margin":
         rows[1][:, m] = st.Phi_e
-    if max_normal is not None:
-        Bn = np.zeros((k, n))
-        Bn[np.arange(k), st.normal] = 1.0
+    bounded = np.flatnonzero(~st.rigid)  # a rigid contact's normal force is not bounded
+    if max_normal is not None and bounded.size:
+        Bn = np.zeros((bounded.size, n))
+        Bn[np.arange(bounded.size), st.normal[bounded]] = 1.0
         rows.append(Bn)
     A = np.vstack(rows)
     mask = A != 0
@@ -184,11 +185,11 @@ def _force_structure(
     pos = -np.ones(mask.shape, dtype=np.int64)
     pos[rws, cols] = np.arange(rws.size)
     b = np.zeros(A.shape[0])
-    if max_normal is not None:
-        b[p + R :] = max_normal
+    if max_normal is not None and bounded.size:
+        b[p + R :] = max_normal[bounded]
     cones = [clarabel.ZeroConeT(p)] + _clarabel.cone_list(layout.clarabel_order()[1])
-    if max_normal is not None:
-        cones.append(clarabel.NonnegativeConeT(k))
+    if max_normal is not None and bounded.size:
+        cones.append(clarabel.NonnegativeConeT(int(bounded.size)))
     fs = _ForceStructure(
         P, q, A[rws, cols].copy(), rws.astype(np.int32), indptr, A.shape, pos[:p, :m].ravel(order="F"), b, cones
     )
@@ -210,7 +211,8 @@ class ContactForceSolver:
     weights : array-like, shape (Σm,) or (Σm, Σm), optional
         *W* of the norm objective: positive diagonal weights or a nonsingular matrix; default the identity.
     max_normal : float or array-like (k,), optional
-        Upper bounds on the normal forces (actuator limits), N.
+        Upper bounds on the normal forces (actuator limits), N; not applied to rigid contacts (a weld's force
+        along its z axis is not a unilateral normal force).
     polish : bool
         ``min_norm`` only: refine Clarabel's answer to the exact optimum of its active set (Newton's method on the
         KKT equations of the active friction constraints); the refined point is used only when it passes every
@@ -249,6 +251,11 @@ class ContactForceSolver:
         self.objective = objective
         st = _structure_of(cs)
         self._st = st
+        if objective == "max_margin" and st.layout.n_rigid == st.layout.k:
+            raise InputError(
+                "objective: 'max_margin' needs at least one contact with a friction cone (rigid contacts have "
+                "an infinite margin)"
+            )
         layout = st.layout
         self.p, self.m, self.k = layout.p, layout.m, layout.k
         m, k = self.m, self.k
@@ -490,6 +497,8 @@ def _polish(
         mu, gamma = float(st.mu[i]), float(st.gamma[i])
         mi = layout.sizes[i]
         fi = f0[o : o + mi]
+        if model == "rigid":  # no constraint: always free
+            continue
         if model == "frictionless":
             if fi[0] <= tau:
                 fixed[o] = True
