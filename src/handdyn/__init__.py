@@ -173,6 +173,23 @@ from .hand import (
     object_wrench,
     split_contact_forces,
 )
+from .redundant import (
+    GraspCoordinates,
+    RedundantContactForces,
+    RedundantDynamics,
+    RedundantTrajectory,
+    allowable_motions,
+    extended_hand_jacobian,
+    grasp_coordinates,
+    hand_null_space,
+    pinv_dot,
+    redundant_acceleration,
+    redundant_contact_forces,
+    redundant_coordinates,
+    redundant_dynamics,
+    redundant_velocities,
+    simulate_redundant,
+)
 
 
 # --- MLS 6.5 control
