@@ -190,6 +190,17 @@ from .redundant import (
     redundant_velocities,
     simulate_redundant,
 )
+from .cooperative import (
+    HybridDynamics,
+    PlaneConstraint,
+    hybrid_accelerations,
+    hybrid_dynamics,
+    hybrid_torques,
+    internal_wrench_forces,
+    plane_constraint_system,
+    rigid_grasp,
+    squeeze_forces,
+)
 
 
 # --- MLS 6.5 control

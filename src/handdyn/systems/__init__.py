@@ -16,3 +16,7 @@ from .grasps import *
 # --- MLS 6.4 tendon-driven fingers: handdyn.systems.tendons
 from . import tendons
 from .tendons import *
+
+
+# --- MLS 6.2 cooperative systems (two arms lifting a box, a robot holding a tool, writing on a table)
+from .cooperative import *
