@@ -11,6 +11,8 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import handdyn as hd
 
@@ -139,3 +141,21 @@ def test_hand_jacobian_rows_of_a_weld(ur5: hd.Chain) -> None:
     c2 = hd.Contact(np.eye(3), "rigid")
     J2 = hd.hand_jacobian_from_chains([arm], [th], g_pc2[None], [c2])
     np.testing.assert_allclose(J2, hd.body_jacobian(arm, th)[[0, 1, 5]], atol=1e-12)
+
+
+@settings(max_examples=20)
+@given(st.sampled_from([(), (1,), (3, 1, 2, 1)]), st.integers(0, 2**31 - 1))
+def test_batched_rigid_margins_and_grasp_maps(shape: tuple[int, ...], seed: int) -> None:
+    """Batch shapes (), (1,), (3, 1, 2, 1): margins of a weld are +inf everywhere, mixed margins keep the friction
+    contact's finite margin, and batched grasp maps of welds are the stacked adjoints (to rounding)."""
+    r = np.random.default_rng(seed)
+    f = r.normal(size=shape + (9,))
+    cs = [_rigid([-0.05, 0.0, 0.0]), hd.Contact(hd.make_se3(R_X.T, [0.05, 0.0, 0.0]), "point", mu=0.5)]
+    m = hd.cone_margins(cs, f)
+    assert m.shape == shape + (2,)
+    assert np.all(m[..., 0] == np.inf)
+    np.testing.assert_allclose(m[..., 1], f[..., 8] - np.hypot(f[..., 6], f[..., 7]) / 0.5, atol=1e-15)
+    frames = hd.make_se3(hd.exp_so3(r.normal(size=shape + (2, 3))), r.normal(size=shape + (2, 3)))
+    G = hd.grasp_map(frames, "rigid")
+    A = np.swapaxes(hd.adjoint_inv(frames), -1, -2)
+    np.testing.assert_allclose(G, np.concatenate([A[..., 0, :, :], A[..., 1, :, :]], axis=-1), atol=1e-14)
