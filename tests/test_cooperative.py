@@ -326,3 +326,21 @@ def test_bad_input(writer: hd.systems.WritingArm, lift: hd.systems.CooperativeSy
         hd.internal_wrench_forces(soft, np.zeros(6))
     with pytest.raises(hd.InputError, match="arms: expected a non-empty sequence"):
         hd.rigid_grasp([], [], 1.0, np.eye(3))
+
+
+def test_redundant_writer_null_space_torques() -> None:
+    """A planar 4R arm on the table (3 task coordinates, 4 joints): any null-space torque τ₀ leaves the free-direction
+    accelerations and the normal force of hd.hybrid_torques unchanged (constrained system, 1e-9)."""
+    arm = hd.planar_chain([0.3, 0.3, 0.2, 0.1], [1.5, 1.2, 0.6, 0.3])
+    surface = hd.PlaneConstraint([0.0, -0.3, 0.0], [0.0, 1.0, 0.0])
+    sysm = hd.plane_constraint_system(arm, surface)
+    th, _ = hd.project(sysm, np.array([-0.4, -0.9, -0.8, -0.5]), np.zeros(4))
+    rng = np.random.default_rng(26)
+    dth = np.linalg.svd(sysm.constraint(th))[2][1:].T @ rng.normal(size=3) * 0.5
+    a_f = np.array([0.3, -0.2])
+    hyb = hd.hybrid_dynamics(arm, th, dth, surface)
+    for tau0 in (None, rng.normal(size=4), 10 * rng.normal(size=4)):
+        tau = hd.hybrid_torques(arm, th, dth, surface, a_f, 4.0, tau_null=tau0)
+        ddq, lam = hd.constrained_dynamics(sysm, th, dth, tau)
+        np.testing.assert_allclose((hyb.J @ ddq + hyb.dJ_dtheta)[list(hyb.free)], a_f, atol=1e-9)
+        np.testing.assert_allclose(lam, [4.0], atol=1e-9)
