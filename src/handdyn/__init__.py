@@ -176,6 +176,34 @@ from .hand import (
     split_contact_forces,
 )
 from .hand_sim import GraspSimulation, grasp_constraint_residual, simulate_grasp
+from .redundant import (
+    GraspCoordinates,
+    RedundantContactForces,
+    RedundantDynamics,
+    RedundantTrajectory,
+    allowable_motions,
+    extended_hand_jacobian,
+    grasp_coordinates,
+    hand_null_space,
+    pinv_dot,
+    redundant_acceleration,
+    redundant_contact_forces,
+    redundant_coordinates,
+    redundant_dynamics,
+    redundant_velocities,
+    simulate_redundant,
+)
+from .cooperative import (
+    HybridDynamics,
+    PlaneConstraint,
+    hybrid_accelerations,
+    hybrid_dynamics,
+    hybrid_torques,
+    internal_wrench_forces,
+    plane_constraint_system,
+    rigid_grasp,
+    squeeze_forces,
+)
 
 
 # --- MLS 6.5 control
