@@ -286,3 +286,16 @@ def test_bad_states_and_models() -> None:
     with pytest.raises(hd.SingularConfigurationError, match=r"J_h is 3x9, not square: the hand is redundant .*"
                                                             r"MLS 6.3"):
         H.object_dynamics(hr, TRI_THETA, gr, V)
+
+
+def test_welded_contacts_check_the_orientation() -> None:
+    """A weld fixes the relative orientation: a rotated object is not a consistent welded grasp."""
+    arm = hd.chain_from_urdf(hd.ur5_urdf(), tip="tool0")
+    theta = np.array([0.3, -1.2, 1.5, -1.6, -1.5, 0.2])
+    g_tool = hd.forward_kinematics(arm, theta)
+    g_obj = g_tool @ hd.make_se3(np.eye(3), [0.0, 0.0, 0.05])  # a tool 5 cm beyond the flange
+    hand, g = H.HandObjectSystem.from_fingertips([arm], theta, 1.0, 1e-3 * np.eye(3), model="rigid", g_po=g_obj)
+    H.object_dynamics(hand, theta, g, np.zeros(6))
+    turned = g @ hd.make_se3(hd.exp_so3([0.0, 0.0, 0.5]), [0.0, 0.0, 0.0])
+    with pytest.raises(hd.ConstraintViolationError, match="the welded frames of finger 0 differ by a rotation of 0.5"):
+        H.object_dynamics(hand, theta, turned, np.zeros(6))

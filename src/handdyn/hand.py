@@ -50,7 +50,7 @@ from .chain import Chain, ChainSet, forward_kinematics, spatial_jacobian, spatia
 from .dynamics import dynamics_terms
 from .errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
 from .rigid import RigidBody
-from .screw import ad, adjoint, adjoint_inv, inv_se3
+from .screw import ad, adjoint, adjoint_inv, inv_se3, log_so3
 
 __all__ = [
     "GraspDynamics",
@@ -309,7 +309,7 @@ class HandObjectSystem:
 def _contact_rows(c: Any) -> tuple[int, ...]:
     """Rows of Ad⁻¹_{g_pc} J^s that B_cᵀ keeps (planar contacts: of the lifted frame)."""
     if c.planar:
-        return {"point": (0, 1), "frictionless": (1,)}[c.model]
+        return {"point": (0, 1), "frictionless": (1,), "rigid": (0, 1, 5)}[c.model]
     return tuple(c.columns)
 
 
@@ -361,7 +361,8 @@ def grasp_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike) ->
 
 def _check_grasp(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray) -> None:
     gf = forward_kinematics(hand.fingers, theta) @ hand.g_tc
-    d = np.linalg.norm(gf[:, :3, 3] - (g4 @ hand.g_oc)[:, :3, 3], axis=-1)
+    go = g4 @ hand.g_oc
+    d = np.linalg.norm(gf[:, :3, 3] - go[:, :3, 3], axis=-1)
     bad = np.flatnonzero(d > hand.atol)
     if bad.size:
         i = int(bad[0])
@@ -369,6 +370,14 @@ def _check_grasp(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray) -> N
             f"theta, g_po: not a consistent grasp: the contact point of finger {i} is {d[i]:.3g} m from its contact "
             f"on the object (tolerance {hand.atol:g} m)"
         )
+    for i, c in enumerate(hand.contacts):
+        if c.model == "rigid":  # a weld fixes the relative orientation too
+            ang = float(np.linalg.norm(log_so3(go[i, :3, :3].T @ gf[i, :3, :3], check=False)))
+            if ang > hand.atol:
+                raise ConstraintViolationError(
+                    f"theta, g_po: not a consistent grasp: the welded frames of finger {i} differ by a rotation of "
+                    f"{ang:.3g} rad (tolerance {hand.atol:g})"
+                )
 
 
 # ---------------------------------------------------------------------------------------------- Jacobians
@@ -500,7 +509,8 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     if status == 1:
         for name, a in (("theta", t), ("g_po", g_obj), ("Vb_po", V)):
             check_finite(a, name)
-    if status in (3, 4):  # the slow checks give the detailed message
+    if status in (3, 4) or (check and any(c.model == "rigid" for c in hand.contacts)):
+        # the slow checks give the detailed message (and check the orientations of welded contacts)
         g4c = _pose(hand, g_obj)
         _check_grasp(hand, t, g4c)
     J_h, dJ_h, LU, piv, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t = out
@@ -598,14 +608,24 @@ def split_contact_forces(hand: HandObjectSystem, f: ArrayLike) -> tuple[FloatArr
 
 
 def constrained_accelerations_full(
-    hand: HandObjectSystem, theta: ArrayLike, dtheta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, tau: ArrayLike
+    hand: HandObjectSystem,
+    theta: ArrayLike,
+    dtheta: ArrayLike,
+    g_po: ArrayLike,
+    Vb_po: ArrayLike,
+    tau: ArrayLike,
+    *,
+    dependent: str = "raise",
+    rcond: float = 1e-10,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     r"""The full constrained system: finger and object accelerations and the contact forces as Lagrange multipliers.
 
     With ν = (θ̇, V), :math:`\mathcal M = \mathrm{diag}(M_f, M_o)`, the constraint :math:`A\nu = 0`,
     :math:`A = [J_h\ \ -G^T]`, the equations :math:`\mathcal M\dot\nu + h + A^T\lambda = (\tau, 0)` give
     λ = f_c (the fingers feel −J_hᵀf_c, the object +G f_c). Works for any J_h of full row rank (redundant hands
-    included); θ̇ need not equal J_h⁻¹GᵀV but should satisfy the constraint.
+    included); θ̇ need not equal J_h⁻¹GᵀV but should satisfy the constraint. For rank-deficient constraints (a
+    nonmanipulable grasp such as the SCARA one) pass ``dependent="lstsq"``: the multipliers are then the
+    minimum-norm ones (see :func:`handdyn.solve_constrained`).
 
     Returns
     -------
@@ -632,7 +652,7 @@ def constrained_accelerations_full(
     M[:n, :n], M[n:, n:] = M_f, M_o
     A = np.hstack([J_h, -hand.G.T])
     rhs = np.concatenate([tq - C_f @ dt - N_f, -C_o @ V - N_o])
-    sol = solve_constrained(M, A, rhs, dJ_h @ dt, full_output=True)
+    sol = solve_constrained(M, A, rhs, dJ_h @ dt, full_output=True, dependent=dependent, rcond=rcond)
     assert not isinstance(sol, tuple) or len(sol) == 3
     acc, lam = sol[0], sol[1]
     return acc[:n], acc[n:], lam
