@@ -297,5 +297,5 @@ def test_welded_contacts_check_the_orientation() -> None:
     hand, g = H.HandObjectSystem.from_fingertips([arm], theta, 1.0, 1e-3 * np.eye(3), model="rigid", g_po=g_obj)
     H.object_dynamics(hand, theta, g, np.zeros(6))
     turned = g @ hd.make_se3(hd.exp_so3([0.0, 0.0, 0.5]), [0.0, 0.0, 0.0])
-    with pytest.raises(hd.ConstraintViolationError, match=r"the welded frames of finger 0 differ by a rotation of 0\.5"):
+    with pytest.raises(hd.ConstraintViolationError, match=r"welded frames of finger 0 differ by a rotation of 0\.5"):
         H.object_dynamics(hand, theta, turned, np.zeros(6))
