@@ -2,6 +2,10 @@
 #   make demo   set up the environment and run the main job on a built-in example
 #   make test   set up the environment, then ruff, mypy and the whole test suite
 PYTHON ?= python3
+# handdyn's hot paths are compiled kernels on matrices of at most a few dozen rows; BLAS threads on such sizes only
+# add synchronisation cost (and oversubscribe a 2-core machine), so tests, benchmarks and the demo run single-threaded.
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.handdyn-installed

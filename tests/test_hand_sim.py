@@ -118,3 +118,29 @@ def test_simulation_input_errors() -> None:
         simulate_grasp(hand, TRI_THETA, g0, np.zeros(6), 0.1, lambda *a: np.zeros(8))
     with pytest.raises(hd.InputError, match="t_final: expected a positive time"):
         simulate_grasp(hand, TRI_THETA, g0, np.zeros(6), -1.0, np.zeros(9))
+
+
+def test_step_grasp_converges_to_the_adaptive_solution() -> None:
+    """The compiled semi-implicit Euler step (the benchmark's step) and full_accelerations: the accelerations equal
+    the multiplier form (1e-9), and 0.2 s of steps converge to the adaptive full simulation at first order (halving
+    the step halves the error, to 20 %), with the grasp residual held by the Baumgarte terms."""
+    hand, g0 = trifinger_hand()
+    g1 = g0 @ hd.exp_se3(np.array([0.004, 0.0, 0.004, 0.0, 0.0, 0.1]))
+    tau = _tracking_torques(hand, g0, g1, T=0.2)
+    V0 = np.zeros(6)
+    ref = simulate_grasp(hand, TRI_THETA, g0, V0, 0.2, tau, rtol=1e-10, atol=1e-12, samples=2)
+    th, dth, V = TRI_THETA, hd.hand_state_from_object(hand, TRI_THETA, g0, V0), V0
+    a = hd.full_accelerations(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V))
+    b = hd.constrained_accelerations_full(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V))
+    for x, y in zip(a, b):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-9 * (1 + np.abs(y).max()))
+    errors = []
+    for dt in (1e-3, 5e-4):
+        th, dth, g, V = TRI_THETA.copy(), hd.hand_state_from_object(hand, TRI_THETA, g0, V0), g0.copy(), V0.copy()
+        t = 0.0
+        for _ in range(round(0.2 / dt)):
+            th, dth, g, V, _f = hd.step_grasp(hand, th, dth, g, V, tau(t, th, dth, g, V), dt)
+            t += dt
+        errors.append(np.abs(g - ref.g_po[-1]).max())
+        assert hd.grasp_residual(hand, th, g).max() < 1e-5  # first-order drift O(dt v), held by Baumgarte
+    assert 1.6 < errors[0] / errors[1] < 2.4, errors

@@ -175,7 +175,7 @@ from .hand import (
     object_wrench,
     split_contact_forces,
 )
-from .hand_sim import GraspSimulation, grasp_constraint_residual, simulate_grasp
+from .hand_sim import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
 from .redundant import (
     GraspCoordinates,
     RedundantContactForces,

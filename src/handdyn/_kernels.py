@@ -1081,3 +1081,147 @@ def cone_qp_active_set(G, W, r, nidx, nlen, ncoef, nnorm, ln, lsign, lb, act_n, 
                 act_l[jm] = False
                 nu_l[jm] = 0.0
     return 2
+
+
+@nb.njit(**_opts)
+def hand_kkt(data, offsets, row_offsets, grav, damping, theta, dtheta, g4, g_obj, V, planar, g_oc, comp, G, mass,
+             I_o, tau, alpha, beta, g_st0, g_tc, ddtheta, dV, f):  # type: ignore[no-untyped-def]
+    """Accelerations and contact forces of the full constrained hand–object system (handdyn.hand_sim, method
+    "full"): 𝓜ν̇ + h + Aᵀλ = (τ, 0), A = [J_h, −Gᵀ], Aν̇ + J̇_hθ̇ + 2αAν + β²φ = 0 (φ: translational grasp residual
+    in contact coordinates). Status 0 ok, 1 non-finite input, 2 singular KKT matrix."""
+    N = data.shape[0]  # pragma: no cover - compiled
+    k = offsets.shape[0] - 1
+    d = V.shape[0]
+    mrows = row_offsets[k]
+    if not all_finite(theta) or not all_finite(dtheta) or not all_finite(V) or not all_finite(tau):
+        return 1
+    nmax = 0
+    for c in range(k):
+        nmax = max(nmax, offsets[c + 1] - offsets[c])
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    mm = np.empty(N)
+    hh = np.empty((N, 3))
+    JJ = np.empty((N, 3, 3))
+    Km = np.empty(N)
+    Kh = np.empty((N, 3))
+    KJ = np.empty((N, 3, 3))
+    A6 = np.empty((N, 6))
+    Bw = np.empty((nmax, nmax, 6))
+    Qw = np.empty((nmax, nmax, 6))
+    dMw = np.empty((nmax, nmax, nmax))
+    dummy3 = np.empty((1, 1, 1))
+    Mf = np.zeros((N, N))
+    Cf = np.zeros((N, N))
+    Nf = np.empty(N)
+    for c in range(k):
+        chain_terms(data, offsets[c], offsets[c + 1], theta, dtheta, grav, True, False, True, True, Mf, dummy3,
+                    Cf, Nf, prefix, xi, E, mm, hh, JJ, Km, Kh, KJ, A6, Bw, Qw, dMw)
+    n = N + d + mrows
+    K = np.zeros((n, n))
+    rhs = np.zeros((n, 1))
+    for i in range(N):
+        s = tau[i] - Nf[i] - damping[i] * dtheta[i]
+        for j in range(N):
+            K[i, j] = Mf[i, j]
+            s -= Cf[i, j] * dtheta[j]
+        rhs[i, 0] = s
+    V6 = np.zeros(6)
+    if planar:
+        V6[0], V6[1], V6[5] = V[0], V[1], V[2]
+        K[N, N] = mass
+        K[N + 1, N + 1] = mass
+        K[N + 2, N + 2] = I_o[2, 2]
+        rhs[N, 0] = mass * V[2] * V[1] + mass * (g_obj[0, 0] * grav[0] + g_obj[1, 0] * grav[1])
+        rhs[N + 1, 0] = -mass * V[2] * V[0] + mass * (g_obj[0, 1] * grav[0] + g_obj[1, 1] * grav[1])
+    else:
+        for a in range(6):
+            V6[a] = V[a]
+        w0, w1, w2 = V[3], V[4], V[5]
+        v0, v1, v2 = V[0], V[1], V[2]
+        for a in range(3):
+            K[N + a, N + a] = mass
+            for b in range(3):
+                K[N + 3 + a, N + 3 + b] = I_o[a, b]
+        L0 = I_o[0, 0] * w0 + I_o[0, 1] * w1 + I_o[0, 2] * w2
+        L1 = I_o[1, 0] * w0 + I_o[1, 1] * w1 + I_o[1, 2] * w2
+        L2 = I_o[2, 0] * w0 + I_o[2, 1] * w1 + I_o[2, 2] * w2
+        gb0 = g_obj[0, 0] * grav[0] + g_obj[1, 0] * grav[1] + g_obj[2, 0] * grav[2]
+        gb1 = g_obj[0, 1] * grav[0] + g_obj[1, 1] * grav[1] + g_obj[2, 1] * grav[2]
+        gb2 = g_obj[0, 2] * grav[0] + g_obj[1, 2] * grav[1] + g_obj[2, 2] * grav[2]
+        # −(ω × m v) + m Rᵀg, −ω × Iω
+        rhs[N, 0] = -mass * (w1 * v2 - w2 * v1) + mass * gb0
+        rhs[N + 1, 0] = -mass * (w2 * v0 - w0 * v2) + mass * gb1
+        rhs[N + 2, 0] = -mass * (w0 * v1 - w1 * v0) + mass * gb2
+        rhs[N + 3, 0] = -(w1 * L2 - w2 * L1)
+        rhs[N + 4, 0] = -(w2 * L0 - w0 * L2)
+        rhs[N + 5, 0] = -(w0 * L1 - w1 * L0)
+    Vs = np.empty(6)
+    adjoint_apply(g4, V6, Vs)
+    g_pc = np.empty((4, 4))
+    g_pt = np.empty((4, 4))
+    g_f = np.empty((4, 4))
+    col = np.empty(6)
+    tmp = np.empty(6)
+    Vprev = np.empty(6)
+    drift = np.zeros(6)
+    for c in range(k):
+        r0, r1 = offsets[c], offsets[c + 1]
+        kin(data, r0, r1, theta, prefix, xi, E)
+        matmul4(g4, g_oc[c], g_pc)
+        # finger-side contact point for the position residual
+        matmul4(prefix[r1 - 1], g_st0[c], g_pt)
+        matmul4(g_pt, g_tc[c], g_f)
+        for a in range(6):
+            Vprev[a] = 0.0
+            drift[a] = 0.0
+        # J̇_h θ̇ = Ad⁻¹_{g_pc} Σ_j ([V_{j-1}, ξ'_j] − [V^s, ξ'_j]) θ̇_j
+        for j in range(r0, r1):
+            bracket(Vprev, xi[j], col)
+            bracket(Vs, xi[j], tmp)
+            for a in range(6):
+                drift[a] += (col[a] - tmp[a]) * dtheta[j]
+                Vprev[a] += xi[j, a] * dtheta[j]
+        adjoint_inv_apply(g_pc, drift, tmp)
+        for r in range(row_offsets[c], row_offsets[c + 1]):
+            q = comp[r]
+            # row of J_h
+            Av = 0.0
+            for j in range(r0, r1):
+                adjoint_inv_apply(g_pc, xi[j], col)
+                K[N + d + r, j] = col[q]
+                K[j, N + d + r] = col[q]
+                Av += col[q] * dtheta[j]
+            # row of −Gᵀ
+            for a in range(d):
+                K[N + d + r, N + a] = -G[a, r]
+                K[N + a, N + d + r] = -G[a, r]
+                Av -= G[a, r] * V[a]
+            c_r = tmp[q] + 2.0 * alpha * Av
+            if beta != 0.0 and q < 3:
+                # φ_q = R_pcᵀ (p_finger − p_object), component q
+                phi = (g_pc[0, q] * (g_f[0, 3] - g_pc[0, 3]) + g_pc[1, q] * (g_f[1, 3] - g_pc[1, 3])
+                       + g_pc[2, q] * (g_f[2, 3] - g_pc[2, 3]))
+                c_r += beta * beta * phi
+            rhs[N + d + r, 0] = -c_r
+    piv = np.empty(n, dtype=np.int32)
+    ratio = lu_factor(K, piv)
+    if not ratio > 1e-14:
+        return 2
+    lu_solve_mat(K, piv, rhs, False)
+    for i in range(N):
+        ddtheta[i] = rhs[i, 0]
+    for a in range(d):
+        dV[a] = rhs[N + a, 0]
+    for r in range(mrows):
+        f[r] = rhs[N + d + r, 0]
+    return 0
+
+
+@nb.njit(**_opts)
+def pose_step(g, V, h, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out = g e^{V̂ h} for a body twist V (6,)."""
+    E = np.empty((4, 4))
+    exp_twist(V, h, E)
+    matmul4(g, E, out)

@@ -16,7 +16,7 @@ from .errors import InputError, ShapeError
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["FloatArray", "as_array", "check_finite", "check_rotation", "check_se3", "fmt_shape"]
+__all__ = ["FloatArray", "as_array", "as_state", "check_finite", "check_rotation", "check_se3", "fmt_shape"]
 
 
 def fmt_shape(shape: Sequence[int | None]) -> str:
@@ -59,6 +59,15 @@ def as_array(
         want = fmt_shape(tail) if batch else "(" + ", ".join(exact) + ("," if len(exact) == 1 else "") + ")"
         raise ShapeError(f"{name}: expected shape {want}, got {a.shape}")
     return a
+
+
+def as_state(x: ArrayLike, name: str, shape: tuple[int, ...]) -> FloatArray:
+    """A fixed-shape float64 argument of a hot path: returned as it is when it already is a C-contiguous float64
+    array of exactly ``shape`` (no copy, no checks beyond the shape), else converted by :func:`as_array` (which
+    names the argument in its error). Finiteness is left to the caller (the compiled kernels check it)."""
+    if isinstance(x, np.ndarray) and x.shape == shape and x.dtype == np.float64 and x.flags.c_contiguous:
+        return x
+    return np.ascontiguousarray(as_array(x, name, shape, batch=False))
 
 
 def check_finite(a: np.ndarray, name: str) -> None:

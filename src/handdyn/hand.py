@@ -45,7 +45,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from . import _kernels as _k
-from ._validation import FloatArray, as_array, check_finite, check_se3
+from ._validation import FloatArray, as_array, as_state, check_finite, check_se3
 from .chain import Chain, ChainSet, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
 from .dynamics import dynamics_terms
 from .errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
@@ -131,6 +131,7 @@ class HandObjectSystem:
     g_oc: FloatArray = field(repr=False)  # lifted to SE(3), (k, 4, 4)
     _comp: np.ndarray = field(repr=False)  # (m,) twist component each constraint row keeps
     _row_offsets: np.ndarray = field(repr=False)  # (k + 1,)
+    _has_rigid: bool = field(repr=False)
 
     def __init__(
         self,
@@ -188,6 +189,7 @@ class HandObjectSystem:
         object.__setattr__(self, "row_offsets", offs)
         object.__setattr__(self, "_comp", np.array([r for rr in rows for r in rr], dtype=np.int64))
         object.__setattr__(self, "_row_offsets", np.array(offs, dtype=np.int64))
+        object.__setattr__(self, "_has_rigid", any(c.model == "rigid" for c in cs))
 
     @classmethod
     def from_fingertips(
@@ -493,12 +495,13 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     One compiled call (handdyn._kernels.hand_terms) computes J_h and its LU factors, X, Ẋ, the finger and object
     terms and M̃, C̃, Ñ. ``check=False`` skips the grasp-consistency check (a controller on a compliant plant).
     """
-    _require_square(hand)
-    t = _joints(hand, theta, "theta")
-    g_obj = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
-    g4 = np.ascontiguousarray(_lift_pose(g_obj)) if hand.planar else g_obj
-    V = as_array(Vb_po, "Vb_po", (hand.dim,), batch=False)
+    if hand.m != hand.n:
+        _require_square(hand)
     N, d = hand.n, hand.dim
+    t = as_state(theta, "theta", (N,))
+    g_obj = as_state(g_po, "g_po", hand.pose_shape)
+    g4 = np.ascontiguousarray(_lift_pose(g_obj)) if hand.planar else g_obj
+    V = as_state(Vb_po, "Vb_po", (d,))
     out: list[Any] = [np.empty((N, N)), np.empty((N, N)), np.empty((N, N)), np.empty(N, dtype=np.int32),
                       np.empty((N, d)), np.empty((N, d)), np.empty(N), np.empty((N, N)), np.empty((N, N)), np.empty(N),
                       np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty((d, d)), np.empty((d, d)), np.empty(d)]
@@ -509,12 +512,12 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     if status == 1:
         for name, a in (("theta", t), ("g_po", g_obj), ("Vb_po", V)):
             check_finite(a, name)
-    if status in (3, 4) or (check and any(c.model == "rigid" for c in hand.contacts)):
+    if status in (3, 4) or (check and hand._has_rigid):
         # the slow checks give the detailed message (and check the orientations of welded contacts)
         g4c = _pose(hand, g_obj)
         _check_grasp(hand, t, g4c)
     J_h, dJ_h, LU, piv, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t = out
-    if status == 2 or not np.all(np.isfinite(X)):
+    if status == 2:
         _lu(J_h)  # raises with the condition number
     return GraspDynamics(J_h, dJ_h, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t, (LU, piv))
 

@@ -28,10 +28,11 @@ import scipy.integrate
 import scipy.linalg
 from numpy.typing import ArrayLike
 
+from . import _kernels as _k
 from ._validation import FloatArray, as_array
 from .chain import forward_kinematics, spatial_jacobian, spatial_jacobian_dot
 from .dynamics import dynamics_terms
-from .errors import ConstraintViolationError, InputError
+from .errors import ConstraintViolationError, InputError, SingularConfigurationError
 from .hand import (
     HandObjectSystem,
     _accelerations,
@@ -44,7 +45,7 @@ from .hand import (
 )
 from .screw import adjoint
 
-__all__ = ["GraspSimulation", "grasp_constraint_residual", "simulate_grasp"]
+__all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
 
 TorqueInput = Callable[[float, FloatArray, FloatArray, FloatArray, FloatArray], ArrayLike] | ArrayLike
 
@@ -416,3 +417,86 @@ def _forces_at(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., Floa
         tau = tau_fn(t, th, dth_v, g, V)
         f = _accelerations(hand, gd, V, tau)[2]
     return f, np.asarray(cone_margins(hand.contacts, f, check=False), dtype=float), dth_v
+
+
+def full_accelerations(
+    hand: HandObjectSystem,
+    theta: ArrayLike,
+    dtheta: ArrayLike,
+    g_po: ArrayLike,
+    Vb_po: ArrayLike,
+    tau: ArrayLike,
+    *,
+    baumgarte: tuple[float, float] = (0.0, 0.0),
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    r"""θ̈, V̇ and the contact forces of the full constrained system in one compiled call (the right-hand side of
+    :func:`simulate_grasp` with ``method="full"``, stabilised with ``baumgarte`` = (α, β)).
+
+    Equals :func:`handdyn.constrained_accelerations_full` for (0, 0).
+    """
+    t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
+    dt = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
+    g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+    V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
+    tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
+    return _full_acc(hand, t, dt, g, V, tq, *baumgarte)
+
+
+def _full_acc(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray, tq: FloatArray,
+              alpha: float, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    g4 = np.ascontiguousarray(_lift_pose(g)) if hand.planar else g
+    fs = hand.fingers
+    ddth, dV, f = np.empty(hand.n), np.empty(hand.dim), np.empty(hand.m)
+    status = _k.hand_kkt(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, dt, g4, g,
+                         V, hand.planar, hand.g_oc, hand._comp, hand.G, hand.body.mass, hand.body.inertia, tq,
+                         float(alpha), float(beta), fs._g_st0s, hand.g_tc, ddth, dV, f)
+    if status == 1:
+        raise InputError("theta, dtheta, Vb_po, tau: expected finite values, got NaN or inf")
+    if status == 2:
+        raise SingularConfigurationError("the grasp constraints are dependent at this state (singular KKT matrix)")
+    return ddth, dV, f
+
+
+def step_grasp(
+    hand: HandObjectSystem,
+    theta: ArrayLike,
+    dtheta: ArrayLike,
+    g_po: ArrayLike,
+    Vb_po: ArrayLike,
+    tau: ArrayLike,
+    dt: float,
+    *,
+    baumgarte: tuple[float, float] = (10.0, 10.0),
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    r"""One semi-implicit Euler step of the full constrained system (MuJoCo's scheme): velocities from the
+    accelerations, then positions from the new velocities, the object pose by :math:`g\,e^{\hat V h}`, with
+    Baumgarte stabilisation.
+
+    Returns
+    -------
+    theta, dtheta, g_po, Vb_po, contact_forces
+        The state after the step and the contact forces during it.
+    """
+    t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
+    dth = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
+    g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+    V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
+    tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
+    ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, *baumgarte)
+    dth1 = dth + dt * ddth
+    V1 = V + dt * dV
+    if hand.planar:
+        c, s_ = np.cos(V1[2] * dt), np.sin(V1[2] * dt)
+        step = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        # planar exponential of (v, ω) dt
+        w = V1[2] * dt
+        if abs(w) > 1e-12:
+            Vm = np.array([[np.sin(w), -(1 - np.cos(w))], [1 - np.cos(w), np.sin(w)]]) / w
+        else:
+            Vm = np.eye(2)
+        step[:2, 2] = Vm @ (V1[:2] * dt)
+        g1 = g @ step
+    else:
+        g1 = np.empty((4, 4))
+        _k.pose_step(g, V1, float(dt), g1)
+    return t + dt * dth1, dth1, g1, V1, f
