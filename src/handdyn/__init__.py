@@ -202,6 +202,29 @@ from .mujoco_bridge import (
     pose_from_free_joint,
     qacc_from_body_acceleration,
 )
+from .hierarchy import (
+    Attached,
+    BodyRobot,
+    ChainRobot,
+    ComputedTorqueLaw,
+    Coordinates,
+    HierarchicalController,
+    NodeForces,
+    NodeTerms,
+    PDGravityLaw,
+    Robot,
+    RobotState,
+    Stack,
+    TendonRobot,
+    as_robot,
+    attach,
+    attach_terms,
+    constraint_map,
+    hand_robot,
+    node_computed_torque,
+    node_pd_gravity,
+)
+from .tendon_control import TendonDrive, TendonEvent
 
 
 from . import systems
