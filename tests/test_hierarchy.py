@@ -202,6 +202,7 @@ def test_hand_robot_with_one_robot_per_finger() -> None:
     M, C, N = hd.object_dynamics(hand, th, g, V)
     close(s.M, M)
     close(s.C, C)
+    close(s.N, N)
     # two soft contacts on a line: the points do not fix the rotation about that line
     with pytest.raises(hd.SingularConfigurationError, match="contact points are collinear"):
         robot.state_up([(th[:4], np.zeros(4)), (th[4:], np.zeros(4)), None])
@@ -242,8 +243,8 @@ def finger_node(hand: hd.HandObjectSystem) -> hd.Attached:
                                         + point_rows(p[i]) @ dJi)[rows]
         return out
 
-    return hd.attach([hd.ChainRobot(hand.fingers, name="fingers"), hd.Coordinates(r * k, "tips")], np.eye(r * k), J, dJ=dJ,
-                     pose=lambda fs: points(fs.x)[:, rows].ravel(), name="finger")
+    return hd.attach([hd.ChainRobot(hand.fingers, name="fingers"), hd.Coordinates(r * k, "tips")], np.eye(r * k),
+                     J, dJ=dJ, pose=lambda fs: points(fs.x)[:, rows].ravel(), name="finger")
 
 
 def object_G(hand: hd.HandObjectSystem, which: str) -> tuple[object, object]:
@@ -561,7 +562,7 @@ def simulate_planar(ctrl_torques, g0: np.ndarray, T: float, h: float = 2e-3
     g, V = g0.copy(), np.zeros(3)
     ts, gs, Vs = [0.0], [g.copy()], [V.copy()]
     t = 0.0
-    for _ in range(int(round(T / h))):
+    for _ in range(round(T / h)):
         a1 = f(t, g, V)
         v1 = V
         v2 = V + h / 2 * a1
