@@ -549,15 +549,16 @@ def _se2_exp(x: np.ndarray) -> np.ndarray:
 
 def simulate_planar(ctrl_torques, g0: np.ndarray, T: float, h: float = 2e-3
                     ) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
-    """The planar hand–object system (hand.py's reduced dynamics as the plant; the fingers follow the box by
-    inverse kinematics, so every state is a consistent grasp), RK4 on SE(2) x R^3 with the controller evaluated at
-    every stage (the continuous-time loop). Returns times, poses, twists."""
+    """The planar hand–object system (hand.py's full constrained system, contact forces as multipliers, as the
+    plant; the fingers follow the box by inverse kinematics, so every state is a consistent grasp), RK4 on
+    SE(2) x R^3 with the controller evaluated at every stage (the continuous-time loop). Returns times, poses,
+    twists."""
     hand = planar_hand()
 
     def f(t: float, g: np.ndarray, V: np.ndarray) -> np.ndarray:
         th = planar_ik(g)
         dth = hd.hand_state_from_object(hand, th, g, V)
-        return hd.object_acceleration(hand, th, g, V, ctrl_torques(t, th, dth, g))
+        return hd.constrained_accelerations_full(hand, th, dth, g, V, ctrl_torques(t, th, dth, g))[1]
 
     g, V = g0.copy(), np.zeros(3)
     ts, gs, Vs = [0.0], [g.copy()], [V.copy()]

@@ -47,8 +47,10 @@ class TendonEvent(NamedTuple):
         The drive's call count (0 for its first call).
     kind : str
         ``"tensions"`` or ``"extensions"``.
-    theta, tau : ndarray, shape (n,)
-        The posture and the wanted torques.
+    theta : ndarray, shape (n,), or None
+        The posture (None for a constant-P network called without it).
+    tau : ndarray, shape (n,)
+        The wanted torques.
     held : ndarray, shape (p,)
         What the drive returned: the last feasible tensions (or extensions).
     message : str
@@ -60,7 +62,7 @@ class TendonEvent(NamedTuple):
 
     tick: int
     kind: str
-    theta: FloatArray
+    theta: FloatArray | None
     tau: FloatArray
     held: FloatArray
     message: str
@@ -146,17 +148,18 @@ class TendonDrive:
         self.feasible = True
         self.ticks = 0
 
-    def _inputs(self, theta: ArrayLike, tau: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    def _inputs(self, theta: ArrayLike | None, tau: ArrayLike) -> tuple[FloatArray | None, FloatArray]:
         n = self.network.n_joints
-        t = as_array(theta, "theta", (n,))
+        t = None if theta is None else as_array(theta, "theta", (n,))
         tq = as_array(tau, "tau", (n,))
-        check_finite(t, "theta")
+        if t is not None:
+            check_finite(t, "theta")
         check_finite(tq, "tau")
-        if self.on_infeasible == "hold" and (t.ndim > 1 or tq.ndim > 1):
+        if self.on_infeasible == "hold" and ((t is not None and t.ndim > 1) or tq.ndim > 1):
             raise InputError("theta, tau: on_infeasible='hold' works one tick at a time, got a batch")
         return t, tq
 
-    def _handle(self, kind: str, t: FloatArray, tq: FloatArray, exc: InfeasibleError) -> FloatArray:
+    def _handle(self, kind: str, t: FloatArray | None, tq: FloatArray, exc: InfeasibleError) -> FloatArray:
         tick = self.ticks
         self.ticks += 1
         self.feasible = False
@@ -167,15 +170,18 @@ class TendonDrive:
         if last is None:
             raise InfeasibleError(f"{where}: {exc}; no feasible {kind} yet to hold", direction=exc.direction) from exc
         d = None if exc.direction is None else np.array(exc.direction, dtype=float)
-        self.events.append(TendonEvent(tick, kind, t.copy(), tq.copy(), last.copy(), str(exc), d))
+        self.events.append(TendonEvent(tick, kind, None if t is None else t.copy(), tq.copy(), last.copy(), str(exc),
+                                       d))
         return last.copy()
 
-    def tensions(self, theta: ArrayLike, tau: ArrayLike) -> FloatArray:
+    def tensions(self, theta: ArrayLike | None, tau: ArrayLike) -> FloatArray:
         r"""Tensions f with :math:`P(\theta)f = \tau` and :math:`f_{min} \le f\ (\le f_{max})`, shape (..., p).
 
         Parameters
         ----------
-        theta, tau : array-like, shape (..., n)
+        theta : array-like, shape (..., n), or None
+            None only for pulley networks, whose P is constant.
+        tau : array-like, shape (..., n)
             (One state at a time with ``on_infeasible="hold"``.)
 
         Raises
@@ -201,6 +207,8 @@ class TendonDrive:
         :math:`K(e + h(0) - h(\theta)) \ge f_{min}`, shape (..., p) (:func:`handdyn.elastic_extensions`; in the
         dynamics :math:`M\ddot\theta + C\dot\theta + N + S(\theta) = Qe` this makes the joints feel τ)."""
         t, tq = self._inputs(theta, tau)
+        if t is None:
+            raise InputError("theta: required, the extensions of elastic tendons depend on the posture")
         try:
             e = elastic_extensions(self.network, t, tq, self.stiffness, self.f_min, f_max=self.f_max,
                                    method=self.method)
