@@ -540,6 +540,17 @@ class Robot:
         M, C, N = _state_of(self, state).terms
         return np.linalg.solve(M, FF - C @ state.v - N)
 
+    def tracking_errors(self, state: RobotState, x_d: Any, v_d: ArrayLike, a_d: ArrayLike | None = None
+                        ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r"""The node's tracking errors (e, e_v) and feed-forward acceleration a in its own coordinates, with
+        :math:`\dot e_v = \dot v - a` (see :func:`node_computed_torque` for each kind of node).
+
+        Returns
+        -------
+        e, e_v, a : ndarray, shape (dim,)
+        """
+        return self._errors(_state_of(self, state), x_d, v_d, a_d)
+
     def forces_down(
         self, state: RobotState, F: ArrayLike, internal: Mapping[Robot | str, Any] | None = None
     ) -> NodeForces:
@@ -1486,8 +1497,7 @@ def node_computed_torque(
     ndarray, shape (dim,)
     """
     r = state.robot
-    _state_of(r, state)
-    e, ev, a = r._errors(state, x_d, v_d, a_d)
+    e, ev, a = r.tracking_errors(state, x_d, v_d, a_d)
     P = gain_matrix(Kp, r.dim, "Kp")
     D = gain_matrix(Kv, r.dim, "Kv")
     M, C, N = state.terms
@@ -1501,9 +1511,8 @@ def node_pd_gravity(
     :math:`F = -K_pe - K_ve_v + N(q, 0)`, with the node's errors (see :func:`node_computed_torque`) and
     :math:`N(q, 0)` its gravity terms (:attr:`RobotState.gravity`); ``v_d`` defaults to zero (a set point)."""
     r = state.robot
-    _state_of(r, state)
     vd = np.zeros(r.dim) if v_d is None else v_d
-    e, ev, _ = r._errors(state, x_d, vd, None)
+    e, ev, _ = r.tracking_errors(state, x_d, vd)
     P = gain_matrix(Kp, r.dim, "Kp")
     D = gain_matrix(Kv, r.dim, "Kv")
     return -P @ e - D @ ev + state.gravity
