@@ -393,6 +393,31 @@ def test_hand_holding_a_tool_as_a_tree() -> None:
     out = robot.forces_down(s, F_b)
     F_c = np.linalg.solve(A.T, F_b)
     close(out.torques, hd.hand_jacobian(merged, th, g @ g_oc).T @ np.linalg.pinv(merged.G) @ F_c)
+    # forces can start at any node: the inner grasp node asked for the box wrench the tool's wrench needs
+    F_o = np.linalg.solve(hd.adjoint(g_ob).T, F_b)
+    close(out.node("grasp").F, F_o)
+    close(inner.forces_down(s.node("grasp"), F_o).torques, out.torques)
+
+
+def test_joint_space_law_at_a_stack_node() -> None:
+    """Computed torque at a Stack of two finger robots (x_d a tuple) equals hd.computed_torque of each chain
+    (recursive Newton–Euler, not the tree's M, C, N), 1e-10."""
+    rng = np.random.default_rng(18)
+    chains = [c.with_gravity((0, -9.81, 0)) for c in BG.fingers]
+    stack = hd.Stack([hd.ChainRobot(c, name=f"f{i}") for i, c in enumerate(chains)], name="pair")
+    th, dth = rng.normal(size=4), rng.normal(size=4)
+    s = stack.state_up([(th[:2], dth[:2]), (th[2:], dth[2:])])
+    thd, dthd, ddthd = rng.normal(size=4), rng.normal(size=4), rng.normal(size=4)
+    F = hd.node_computed_torque(s, (thd[:2], thd[2:]), dthd, ddthd, 25.0, 10.0)
+    ref = np.concatenate([hd.computed_torque(c, th[sl], dth[sl], thd[sl], dthd[sl], ddthd[sl], 25.0, 10.0)
+                          for c, sl in zip(chains, (slice(0, 2), slice(2, 4)))])
+    close(F, ref)
+    out = hd.HierarchicalController(stack, {"pair": hd.ComputedTorqueLaw((tuple(np.split(thd, 2)), dthd, ddthd),
+                                                                          25.0, 10.0)})(
+        [(th[:2], dth[:2]), (th[2:], dth[2:])])
+    close(out.torques, ref)
+    with pytest.raises(hd.InputError, match="stack 'pair' expects a tuple of 2 desired configurations"):
+        hd.node_computed_torque(s, thd, dthd, ddthd, 25.0, 10.0)
 
 
 @settings(max_examples=30, deadline=None)
