@@ -732,7 +732,9 @@ class TendonRobot(ChainRobot):
     tensions, :math:`\tau = P(\theta)f` with every :math:`f_i \ge f_{min}`.
 
     A force (joint torque) that comes down to this leaf is realised as tensions by its
-    :class:`~handdyn.TendonDrive` (``NodeForces.input`` = f, ``NodeForces.realised`` = P f).
+    :class:`~handdyn.TendonDrive` (``NodeForces.input`` = f, ``NodeForces.realised`` = P f); with
+    ``on_infeasible="hold"`` the drive's ``events`` record the ticks at which it held the last feasible tensions
+    (``robot.node(name).drive.events``).
 
     Parameters
     ----------
@@ -880,12 +882,12 @@ class BodyRobot(Robot):
                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
         from .trajectory import se3_tracking_errors
 
-        gd = self._config(x_d)
         Vd = _vector(v_d, "v_d", self.dim)
         ad = None if a_d is None else _vector(a_d, "a_d", self.dim)
         if not self.planar:
-            err = se3_tracking_errors(s.x, s.v, gd, Vd, ad)
+            err = se3_tracking_errors(s.x, s.v, x_d, Vd, ad)  # validates g_d
             return err.e_g, err.e_V, err.a_d
+        gd = self._config(x_d)
         lift = np.zeros(6)
         V6, Vd6 = lift.copy(), lift.copy()
         V6[_PLANAR], Vd6[_PLANAR] = s.v, Vd
@@ -1497,9 +1499,12 @@ def node_computed_torque(
     ndarray, shape (dim,)
     """
     r = state.robot
-    e, ev, a = r.tracking_errors(state, x_d, v_d, a_d)
-    P = gain_matrix(Kp, r.dim, "Kp")
-    D = gain_matrix(Kv, r.dim, "Kv")
+    return _computed_torque(state, x_d, v_d, a_d, gain_matrix(Kp, r.dim, "Kp"), gain_matrix(Kv, r.dim, "Kv"))
+
+
+def _computed_torque(state: RobotState, x_d: Any, v_d: ArrayLike, a_d: ArrayLike | None, P: FloatArray,
+                     D: FloatArray) -> FloatArray:
+    e, ev, a = state.robot.tracking_errors(state, x_d, v_d, a_d)
     M, C, N = state.terms
     return M @ (a - D @ ev - P @ e) + C @ state.v + N
 
@@ -1511,10 +1516,12 @@ def node_pd_gravity(
     :math:`F = -K_pe - K_ve_v + N(q, 0)`, with the node's errors (see :func:`node_computed_torque`) and
     :math:`N(q, 0)` its gravity terms (:attr:`RobotState.gravity`); ``v_d`` defaults to zero (a set point)."""
     r = state.robot
-    vd = np.zeros(r.dim) if v_d is None else v_d
-    e, ev, _ = r.tracking_errors(state, x_d, vd)
-    P = gain_matrix(Kp, r.dim, "Kp")
-    D = gain_matrix(Kv, r.dim, "Kv")
+    return _pd_gravity(state, x_d, v_d, gain_matrix(Kp, r.dim, "Kp"), gain_matrix(Kv, r.dim, "Kv"))
+
+
+def _pd_gravity(state: RobotState, x_d: Any, v_d: ArrayLike | None, P: FloatArray, D: FloatArray) -> FloatArray:
+    vd = np.zeros(state.robot.dim) if v_d is None else v_d
+    e, ev, _ = state.robot.tracking_errors(state, x_d, vd)
     return -P @ e - D @ ev + state.gravity
 
 
@@ -1542,10 +1549,18 @@ class ComputedTorqueLaw:
     reference: Reference
     Kp: ArrayLike
     Kv: ArrayLike
+    _gains: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, init=False, repr=False)
+
+    def gains(self, dim: int) -> tuple[FloatArray, FloatArray]:
+        """(K_p, K_v) as validated (dim, dim) matrices (checked once per size)."""
+        if dim not in self._gains:
+            self._gains[dim] = (gain_matrix(self.Kp, dim, "Kp"), gain_matrix(self.Kv, dim, "Kv"))
+        return self._gains[dim]
 
     def __call__(self, state: RobotState, t: float = 0.0) -> FloatArray:
         x_d, v_d, a_d = _reference(self.reference, t)
-        return node_computed_torque(state, x_d, v_d, a_d, self.Kp, self.Kv)
+        _state_of(state.robot, state)
+        return _computed_torque(state, x_d, v_d, a_d, *self.gains(state.robot.dim))
 
 
 @dataclass(frozen=True, eq=False)
@@ -1555,10 +1570,18 @@ class PDGravityLaw:
     reference: Reference
     Kp: ArrayLike
     Kv: ArrayLike
+    _gains: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, init=False, repr=False)
+
+    def gains(self, dim: int) -> tuple[FloatArray, FloatArray]:
+        """(K_p, K_v) as validated (dim, dim) matrices (checked once per size)."""
+        if dim not in self._gains:
+            self._gains[dim] = (gain_matrix(self.Kp, dim, "Kp"), gain_matrix(self.Kv, dim, "Kv"))
+        return self._gains[dim]
 
     def __call__(self, state: RobotState, t: float = 0.0) -> FloatArray:
         x_d, v_d, _ = _reference(self.reference, t)
-        return node_pd_gravity(state, x_d, self.Kp, self.Kv, v_d)
+        _state_of(state.robot, state)
+        return _pd_gravity(state, x_d, v_d, *self.gains(state.robot.dim))
 
 
 def _resolve(robot: Robot, mapping: Mapping[Robot | str, Any], what: str, kind: type | None = None
