@@ -277,8 +277,8 @@ def object_G(hand: hd.HandObjectSystem, which: str) -> tuple[object, object]:
 @pytest.mark.parametrize("which", ["planar", "trifinger"])
 @pytest.mark.parametrize("deriv", ["exact", "complex-step"])
 def test_two_level_tree_of_mls_figure(which: str, deriv: str) -> None:
-    """MLS Fig. 6.14's tree: fingers -> "finger" robot (contact-point coordinates, massless) -> object with a
-    state-dependent G(g_po): the same M~, C~, N~ and torques as the direct formulas (1e-10). With dG by complex
+    """The tree of MLS §6.5.2's grasping controller: fingers -> "finger" robot (contact-point coordinates,
+    massless) -> object with a state-dependent G(g_po): the same M~, C~, N~ and torques as the direct formulas (1e-10). With dG by complex
     step the same to 1e-10 as well."""
     rng = np.random.default_rng(14)
     for _ in range(8):

@@ -52,11 +52,11 @@ the attached robot's force is produced by the fingers alone.
 
 State up, forces down
 ---------------------
-Each node answers "what is your state?" by asking its children (MLS Fig. 6.14): the leaves read their sensors,
-a stack concatenates, an attached robot computes its payload's velocity from its fingers',
-:math:`v_p = G^{+T}J\dot x_f` (:math:`G^{+T} = (GG^T)^{-1}G`), and the payload's configuration from a measurement
-or from a pose map :math:`x_p = g(x_f)` (:meth:`Robot.state_up`). Conversely, given the configurations and the
-root's velocity, velocities go down, :math:`\dot x_f = J^{-1}G^Tv_p` (:meth:`Robot.state_down`). A wanted force
+Each node answers "what is your state?" by asking its children (the hierarchical grasping controller of MLS
+§6.5.2): the leaves read their sensors, a stack concatenates, an attached robot computes its payload's velocity
+from its fingers', :math:`v_p = G^{+T}J\dot x_f` (:math:`G^{+T} = (GG^T)^{-1}G`), and the payload's configuration
+from a measurement or from a pose map :math:`x_p = g(x_f)` (:meth:`Robot.state_up`). Conversely, given the
+configurations and the root's velocity, velocities go down, :math:`\dot x_f = J^{-1}G^Tv_p` (:meth:`Robot.state_down`). A wanted force
 at a node goes down (:meth:`Robot.forces_down`): an attached robot asks its fingers for
 
 .. math:: F_f = J^T(G^+F + f_N), \qquad f_N\in\mathcal N(G)\ \text{(internal forces)},
@@ -428,7 +428,6 @@ class _Context(NamedTuple):
     t: float
 
 
-_NO_CONTEXT = _Context({}, {}, 0.0)
 
 
 # ============================================================================================ robots
@@ -481,7 +480,8 @@ class Robot:
 
     # -- state queries -----------------------------------------------------------------------------------------
     def state_up(self, leaves: Sequence[Entry], *, vtol: float | None = None) -> RobotState:
-        r"""Every node's state from the leaves' measurements: state goes up the tree (MLS Fig. 6.14).
+        r"""Every node's state from the leaves' measurements: state goes up the tree (as in the hierarchical
+        grasping controller of MLS §6.5.2).
 
         Parameters
         ----------
@@ -1275,7 +1275,7 @@ def attach(
         callables written in NumPy that accept complex configurations (analytic functions only: no abs, norm,
         comparisons or compiled kernels). Constants have zero derivatives.
     pose : callable, optional
-        ``pose(fingers_state)`` returns the payload's configuration (:math:`x_p = g(x_f)`, MLS Fig. 6.14), used
+        ``pose(fingers_state)`` returns the payload's configuration (:math:`x_p = g(x_f)`, MLS §6.5.2), used
         when the payload's entry in :meth:`Robot.state_up` is None.
     name : str
 
@@ -1599,7 +1599,7 @@ def _resolve(robot: Robot, mapping: Mapping[Robot | str, Any], what: str, kind: 
 
 
 class HierarchicalController:
-    r"""Controllers attached at the nodes of a robot tree (MLS §6.5.2, Fig. 6.14).
+    r"""Controllers attached at the nodes of a robot tree (MLS §6.5.2).
 
     Each tick: the tree's state comes up from the leaves (:meth:`Robot.state_up`), every law computes a force at
     its node from that node's state and M, C, N, and the forces go down the tree, at each attached robot
