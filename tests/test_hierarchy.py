@@ -278,8 +278,8 @@ def object_G(hand: hd.HandObjectSystem, which: str) -> tuple[object, object]:
 @pytest.mark.parametrize("deriv", ["exact", "complex-step"])
 def test_two_level_tree_of_mls_figure(which: str, deriv: str) -> None:
     """The tree of MLS §6.5.2's grasping controller: fingers -> "finger" robot (contact-point coordinates,
-    massless) -> object with a state-dependent G(g_po): the same M~, C~, N~ and torques as the direct formulas (1e-10). With dG by complex
-    step the same to 1e-10 as well."""
+    massless) -> object with a state-dependent G(g_po): the same M~, C~, N~ and torques as the direct formulas
+    (1e-10). With dG by complex step the same to 1e-10 as well."""
     rng = np.random.default_rng(14)
     for _ in range(8):
         hand, th, g, V = any_state(which, rng)

@@ -56,8 +56,9 @@ Each node answers "what is your state?" by asking its children (the hierarchical
 §6.5.2): the leaves read their sensors, a stack concatenates, an attached robot computes its payload's velocity
 from its fingers', :math:`v_p = G^{+T}J\dot x_f` (:math:`G^{+T} = (GG^T)^{-1}G`), and the payload's configuration
 from a measurement or from a pose map :math:`x_p = g(x_f)` (:meth:`Robot.state_up`). Conversely, given the
-configurations and the root's velocity, velocities go down, :math:`\dot x_f = J^{-1}G^Tv_p` (:meth:`Robot.state_down`). A wanted force
-at a node goes down (:meth:`Robot.forces_down`): an attached robot asks its fingers for
+configurations and the root's velocity, velocities go down, :math:`\dot x_f = J^{-1}G^Tv_p`
+(:meth:`Robot.state_down`). A wanted force at a node goes down (:meth:`Robot.forces_down`): an attached robot asks
+its fingers for
 
 .. math:: F_f = J^T(G^+F + f_N), \qquad f_N\in\mathcal N(G)\ \text{(internal forces)},
 
