@@ -422,13 +422,14 @@ def test_joint_space_law_at_a_stack_node() -> None:
 
 @pytest.mark.parametrize("which", HANDS)
 def test_attach_formula_is_grasp_dynamics_formula(which: str) -> None:
-    """hd.attach_terms on hand.py's intermediate terms reproduces its M~, C~, N~ bit for bit, and
-    hd.constraint_map(J_h, G, dJ_h) its X and dX to rounding: one implementation could serve both."""
+    """hd.attach_terms on hand.py's intermediate terms reproduces its M~, C~, N~, and hd.constraint_map(J_h, G,
+    dJ_h) its X and dX, to rounding (1e-13 relative: the same products in another order): one formula serves
+    both."""
     hand, th, g, V = any_state(which, np.random.default_rng(19))
     gd = hd.grasp_dynamics(hand, th, g, V)
     t = hd.attach_terms((gd.M_f, gd.C_f, gd.N_f), (gd.M_o, gd.C_o, gd.N_o), gd.X, gd.dX)
     for a, b in zip(t, (gd.M_t, gd.C_t, gd.N_t)):
-        np.testing.assert_array_equal(a, b)
+        close(a, b, 1e-13)
     X, dX = hd.constraint_map(gd.J_h, hand.G, gd.dJ_h)
     close(X, gd.X, 1e-13)  # an inverse against an LU solve: cond(J_h) eps
     close(dX, gd.dX, 1e-13)
