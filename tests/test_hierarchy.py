@@ -177,13 +177,16 @@ def test_forces_down_give_the_hand_torques(which: str) -> None:
 
 
 @pytest.mark.parametrize("which", ["planar", "trifinger"])
-def test_hand_robot_builder_and_pose_map(which: str) -> None:
-    """hd.hand_robot(hand) gives the same terms; its pose map recovers g_po from the finger-side contact points
-    (state goes up: x_b = g(x_f)), exactly at a consistent grasp."""
+@pytest.mark.parametrize("fast", [False, True])
+def test_hand_robot_builder_and_pose_map(which: str, fast: bool) -> None:
+    """hd.hand_robot(hand) gives the same terms, through the tree's attach formula (fast_terms=False) or through
+    one hd.grasp_dynamics call (fast_terms=True, which must also agree with the generic X, dX and children's
+    terms); its pose map recovers g_po from the finger-side contact points (state goes up: x_b = g(x_f)), exactly
+    at a consistent grasp."""
     rng = np.random.default_rng(12)
     for _ in range(5):
         hand, th, g, V = any_state(which, rng)
-        robot = hd.hand_robot(hand)
+        robot = hd.hand_robot(hand, fast_terms=fast)
         dth = hd.hand_state_from_object(hand, th, g, V)
         s = robot.state_up([(th, dth), None])
         close(s.x, g, 1e-12)
@@ -192,6 +195,12 @@ def test_hand_robot_builder_and_pose_map(which: str) -> None:
         close(s.C, C)
         close(s.N, N)
         assert robot.leaves[0].name == "fingers" and robot.leaves[1].name == "object"
+        if fast:
+            generic = attach_hand(hand).state_up([(th, dth), g])
+            close(s.X, generic.X)
+            close(s.dX, generic.dX)
+            for a, b in zip(s.fingers.terms + s.payload.terms, generic.fingers.terms + generic.payload.terms):
+                close(a, b)
 
 
 def test_hand_robot_with_one_robot_per_finger() -> None:

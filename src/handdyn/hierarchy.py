@@ -474,7 +474,7 @@ class Robot:
 
     def tree(self, indent: str = "") -> str:
         """The tree as text, one node a line."""
-        lines = [f"{indent}{self.name} [{type(self).__name__}, dim {self.dim}]"]
+        lines = [f"{indent}{self.name} [{self._kind}, dim {self.dim}]"]
         for c in self.children:
             lines.append(c.tree(indent + "  "))
         return "\n".join(lines)
@@ -612,8 +612,12 @@ class Robot:
         """The state with its configuration moved by i·h along its velocity (complex step)."""
         raise InputError(f"dJ: complex-step derivatives are not available through {type(self).__name__}")
 
+    @property
+    def _kind(self) -> str:
+        return "Attached" if isinstance(self, Attached) else type(self).__name__
+
     def __repr__(self) -> str:
-        return f"<{type(self).__name__} {self.name!r}: dim {self.dim}>"
+        return f"<{self._kind} {self.name!r}: dim {self.dim}>"
 
 
 def _entries(robot: Robot, leaves: Sequence[Entry]) -> Iterator[Entry]:
@@ -1244,6 +1248,7 @@ def attach(
     dJ: Callable[[RobotState, RobotState], ArrayLike] | str | None = None,
     pose: Callable[[RobotState], Any] | None = None,
     name: str = "attached",
+    _cls: type[Attached] | None = None,
 ) -> Attached:
     r"""A new robot from robots and a constraint (MLS §6.5.2): fingers and a payload under :math:`J\dot x_f =
     G^Tv_p`, with dynamics :math:`\tilde M\dot v_p + \tilde Cv_p + \tilde N = F` in the payload's coordinates.
@@ -1304,6 +1309,7 @@ def attach(
     >>> round(float(s.M[0, 0]), 9)
     50.0
     """
+    _cls = Attached if _cls is None else _cls
     rs = list(robots) if isinstance(robots, Sequence) and not isinstance(robots, str) else None
     if rs is None or len(rs) < 2:
         raise InputError("robots: expected the fingers followed by the payload, at least two robots")
@@ -1352,7 +1358,7 @@ def attach(
         Gc = Gc.copy()
         Gc.setflags(write=False)
         Gp = _pinv_rows(Gc, f"G of {name!r}")
-    robot = Attached.__new__(Attached)
+    robot = _cls.__new__(_cls)
     items: tuple[tuple[str, Any], ...] = (("fingers", fingers), ("payload", payload), ("G_", G if Gc is None else Gc),
                      ("J_", J if Jc is None else Jc), ("dG_", dG), ("dJ_", dJ), ("pose", pose), ("name", str(name)),
                      ("m", m), ("_Gp", Gp), ("_Jinv", Ji))
@@ -1389,7 +1395,27 @@ def _contact_points_pose(P: FloatArray, Q: FloatArray, planar: bool) -> FloatArr
     return np.asarray(np.vstack([np.column_stack([R, pc - R @ qc]), [0.0, 0.0, 0.0, 1.0]]))
 
 
-def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | None = None) -> Attached:
+@dataclass(frozen=True, eq=False, init=False, repr=False)
+class _HandAttached(Attached):
+    """hand_robot's attached robot with the hand's own chains as its fingers: its terms come from one call of
+    :func:`handdyn.grasp_dynamics` (the same formula; compiled on current main), which also fills in X, Ẋ and the
+    children's terms."""
+
+    hand: Any = field(repr=False)
+
+    def _terms(self, s: RobotState) -> NodeTerms:
+        from .hand import grasp_dynamics
+
+        fs, ps = s.children
+        gd = grasp_dynamics(self.hand, fs.x, ps.x, s.v, check=False)  # consistency checked by J
+        for st, key, val in ((s, "X", gd.X), (s, "dX", gd.dX), (fs, "terms", NodeTerms(gd.M_f, gd.C_f, gd.N_f)),
+                             (ps, "terms", NodeTerms(gd.M_o, gd.C_o, gd.N_o))):
+            st.__dict__.setdefault(key, val)  # the states' cached properties
+        return NodeTerms(gd.M_t, gd.C_t, gd.N_t)
+
+
+def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | None = None,
+               fast_terms: bool = True) -> Attached:
     r"""The hand–object system of MLS §6.2 built with :func:`attach`: fingers and the object under
     :math:`J_h(\theta, g_{po})\dot\theta = G^TV^b_{po}` (MLS (6.13)).
 
@@ -1406,6 +1432,11 @@ def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | N
         One robot per finger (e.g. a :class:`TendonRobot` for a tendon-driven finger), whose chains must be the
         hand's, under the hand's gravity. Default: one :class:`ChainRobot` of all fingers (one kernel call).
     name : str, optional
+    fast_terms : bool
+        With the default fingers, compute the node's M̃, C̃, Ñ (and X, Ẋ, the fingers' and the object's terms)
+        by one call of :func:`handdyn.grasp_dynamics` instead of the tree's generic attach formula: the same
+        numbers to rounding, at the cost of hand.py's kernel. The fingers' terms are then those at the constrained
+        velocity :math:`\dot\theta = XV` (equal to the measured one for a consistent measurement).
 
     Returns
     -------
@@ -1467,7 +1498,11 @@ def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | N
         return _contact_points_pose(P, g_oc[:, :3, 3], hand.planar)
 
     label = name if name is not None else (hand.name or "hand")
-    return attach([*frobots, body], hand.G, J, dJ=dJ, pose=pose, name=label)
+    fast = fast_terms and fingers is None
+    robot = attach([*frobots, body], hand.G, J, dJ=dJ, pose=pose, name=label, _cls=_HandAttached if fast else None)
+    if fast:
+        object.__setattr__(robot, "hand", hand)
+    return robot
 
 
 # ============================================================================================ controllers
