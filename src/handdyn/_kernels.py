@@ -1225,3 +1225,9 @@ def pose_step(g, V, h, out):  # type: ignore[no-untyped-def]  # pragma: no cover
     E = np.empty((4, 4))
     exp_twist(V, h, E)
     matmul4(g, E, out)
+
+
+@nb.njit(**_opts)
+def lu_factor_checked(A, piv):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """lu_factor as a callable kernel: returns the pivot ratio."""
+    return lu_factor(A, piv)

@@ -557,12 +557,26 @@ def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, V
 
 def object_wrench(hand: HandObjectSystem, theta: ArrayLike, tau: ArrayLike, g_po: ArrayLike | None = None
                   ) -> FloatArray:
-    r"""The object wrench the joint torques produce, :math:`F = G J_h^{-T}\tau`, shape (d,) (MLS (6.22))."""
+    r"""The object wrench the joint torques produce, :math:`F = G J_h^{-T}\tau`, shape (d,) (MLS (6.22)).
+
+    Without ``g_po`` the hand Jacobian uses the finger-side contact frames :math:`g_{pt_i}(\theta)g_{t_ic_i}`
+    (see :func:`hand_jacobian`): that is right only when their orientations match the object's contact frames
+    (as for hands built by :meth:`HandObjectSystem.from_fingertips`); otherwise pass the object pose.
+    """
     _require_square(hand)
     tq = _joints(hand, tau, "tau")
     J = hand_jacobian(hand, theta, g_po)
-    lu = _lu(J)
-    return hand.G @ scipy.linalg.lu_solve(lu, tq, trans=1, check_finite=False)
+    LU, piv = _lu_k(J)
+    return hand.G @ _k.lu_solve_vec(LU, piv, tq, True)
+
+
+def _lu_k(J: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """Compiled LU of a square J_h; a (near-)singular one is reported with its condition number."""
+    LU = np.array(J, dtype=float, order="C")
+    piv = np.empty(LU.shape[0], dtype=np.int32)
+    if not _k.lu_factor_checked(LU, piv) > _SING_PIVOT:
+        _lu(J)
+    return LU, piv
 
 
 def _accelerations(hand: HandObjectSystem, gd: GraspDynamics, V: FloatArray, tau: FloatArray
@@ -666,4 +680,5 @@ def hand_state_from_object(hand: HandObjectSystem, theta: ArrayLike, g_po: Array
     r"""The finger velocities that the grasp constraint gives, :math:`\dot\theta = J_h^{-1}G^TV`, shape (N,)."""
     _require_square(hand)
     J = hand_jacobian(hand, theta, g_po)
-    return scipy.linalg.lu_solve(_lu(J), hand.G.T @ _twist(hand, Vb_po), check_finite=False)
+    LU, piv = _lu_k(J)
+    return _k.lu_solve_vec(LU, piv, np.ascontiguousarray(hand.G.T @ _twist(hand, Vb_po)), False)
