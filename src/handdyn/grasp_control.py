@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _kernels as _k
-from ._validation import FloatArray, as_array, check_finite
+from ._validation import FloatArray, as_array, as_state, check_finite
 from .control import gain_matrix
 from .errors import InfeasibleError, InputError, SingularConfigurationError
 from .hand import HandObjectSystem, _lift_pose, _lift_twist, grasp_dynamics
@@ -224,9 +224,9 @@ class GraspController:
         """
         hand = self.hand
         self._tick += 1
-        th = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
-        dth = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
-        V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
+        th = as_state(theta, "theta", (hand.n,))
+        dth = as_state(dtheta, "dtheta", (hand.n,))
+        V = as_state(Vb_po, "Vb_po", (hand.dim,))
         if not (_k.all_finite(th) and _k.all_finite(dth)):
             raise InputError("theta, dtheta: expected finite values, got NaN or inf")
         gd = grasp_dynamics(hand, th, g_po, V, check=check)
@@ -238,16 +238,18 @@ class GraspController:
             f = self._feedback(W_obj, f_measured, dt)
         ddtheta = gd.X @ a + gd.dX @ V
         if self.use_measured_dtheta:
-            from .dynamics import inverse_dynamics
-
-            finger = inverse_dynamics(hand.fingers, th, dth, ddtheta)  # M_f θ̈ + C_f(θ, θ̇)θ̇ + N_f(θ, θ̇)
+            # M_f θ̈ + C_f(θ, θ̇)θ̇ + N_f(θ, θ̇) by Newton–Euler with the measured θ̇ (hd.inverse_dynamics)
+            fs = hand.fingers
+            finger = np.empty((1, hand.n))
+            _k.rnea_batch(fs._packed, fs._offsets, fs.gravity, th[None], dth[None], ddtheta[None], finger)
+            finger = finger[0] + fs.damping * dth
         else:
             finger = gd.M_f @ ddtheta + gd.C_f @ gd.dtheta + gd.N_f
         tau: FloatArray = gd.J_h.T @ f + finger
         # The model's contact forces under these torques (as hd.contact_forces computes them).
         pred = tau - gd.M_f @ ddtheta - gd.C_f @ gd.dtheta - gd.N_f
         self.contact_forces = _k.lu_solve_vec(gd.lu[0], gd.lu[1], pred, True)
-        if not np.all(np.isfinite(tau)):  # pragma: no cover - every step above is checked
+        if not _k.all_finite(tau):  # pragma: no cover - every step above is checked
             raise SingularConfigurationError("grasp controller: non-finite torques")
         return tau
 
@@ -256,10 +258,10 @@ class GraspController:
         hand = self.hand
         d = hand.dim
         pose = hand.pose_shape
-        g = np.ascontiguousarray(as_array(g_po, "g_po", pose, batch=False))
-        gdes = np.ascontiguousarray(as_array(g_d, "g_d", pose, batch=False))
-        Vd = np.ascontiguousarray(as_array(Vb_d, "Vb_d", (d,), batch=False))
-        dVd = np.ascontiguousarray(as_array(dVb_d, "dVb_d", (d,), batch=False))
+        g = as_state(g_po, "g_po", pose)
+        gdes = as_state(g_d, "g_d", pose)
+        Vd = as_state(Vb_d, "Vb_d", (d,))
+        dVd = as_state(dVb_d, "dVb_d", (d,))
         if not (_k.all_finite(gdes) and _k.all_finite(Vd) and _k.all_finite(dVd)):
             raise InputError("g_d, Vb_d, dVb_d: expected finite values, got NaN or inf")
         e_g, e_V, a_d = np.empty(6), np.empty(6), np.empty(6)
@@ -275,9 +277,10 @@ class GraspController:
     def _optimize(self, W_obj: FloatArray, gd: Any) -> FloatArray:
         try:
             f = self._qp.solve(W_obj, self.hand.G, self._f_ref)
-            worst = float(self._solver.margins(f).min())
-            if not np.all(np.isfinite(f)) or worst < -1e-6 * (1.0 + float(np.abs(f).max())):
-                raise InfeasibleError(f"contact forces leave the shrunk cones by {-worst:.3g}")
+            if not self._qp.last_exact:  # Clarabel's answer: check it (the Newton path proved its KKT conditions)
+                worst = float(self._solver.margins(f).min())
+                if not np.all(np.isfinite(f)) or worst < -1e-6 * (1.0 + float(np.abs(f).max())):
+                    raise InfeasibleError(f"contact forces leave the shrunk cones by {-worst:.3g}")
             self._last_internal = self._PN @ f
             return np.asarray(f, dtype=float)
         except InfeasibleError as exc:
@@ -363,6 +366,7 @@ class _WarmConeQP:
         self.act_n: np.ndarray = np.zeros(len(self.nlen), dtype=bool)
         self.act_l: np.ndarray = np.zeros(len(self.ln), dtype=bool)
         self.warm = False
+        self.last_exact = False
         self.cold_solves = 0
         self.solves = 0
 
@@ -389,8 +393,10 @@ class _WarmConeQP:
             nu_n, nu_l, act_n, act_l = self.nu_n.copy(), self.nu_l.copy(), self.act_n.copy(), self.act_l.copy()
             if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
                 self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
+                self.last_exact = True
                 return f.copy()
         self.cold_solves += 1
+        self.last_exact = False
         f0 = np.asarray(self.fallback.solve(W, G, f_ref=r, check=False), dtype=float)
         cn, cl = self._c(f0)
         tol = 1e-6 * (1.0 + float(np.abs(f0).max()))
@@ -400,6 +406,7 @@ class _WarmConeQP:
         if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
             self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
             self.warm = True
+            self.last_exact = True
             return f.copy()
         self.warm = False
         return f0

@@ -20,3 +20,7 @@ from .tendons import *
 
 # --- MLS 6.2 cooperative systems (two arms lifting a box, a robot holding a tool, writing on a table)
 from .cooperative import *
+
+
+# --- MLS 6.2 hands holding objects (TriFinger, Allegro)
+from .hands import *
