@@ -51,5 +51,5 @@ def run(out: TextIO) -> bool:
     print(f"\n  final pose error |log(g_d^-1 g)| = {err:.2e}; every contact force inside its friction cone: "
           f"{sim.min_margin > 0} (smallest margin {sim.min_margin:.3f} N); constraint residual "
           f"{sim.max_position_residual:.1e} m; slip/open events: {sim.events or 'none'}", file=out)
-    ok &= err < 1e-3 and sim.min_margin > 0 and not sim.events and sim.max_position_residual < 1e-8
+    ok &= bool(err < 1e-3 and sim.min_margin > 0 and not sim.events and sim.max_position_residual < 1e-8)
     return ok
