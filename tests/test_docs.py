@@ -1,4 +1,5 @@
-"""The tutorials' code runs: every ```python block of docs/tutorial_*.md, in order, in one namespace per page."""
+"""The documentation's code runs: every ```python block of the README and of docs/tutorial_*.md, in order, in one
+namespace per page."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import matplotlib
 import pytest
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
-PAGES = sorted(DOCS.glob("tutorial_*.md"))
+PAGES = [DOCS.parent / "README.md", *sorted(DOCS.glob("tutorial_*.md"))]
 
 
 def code_blocks(text: str) -> list[str]:

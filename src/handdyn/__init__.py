@@ -7,11 +7,30 @@ The public namespace is flat; each concept of the book lives in its own module:
 module                      MLS
 ==========================  =====================================================================
 ``handdyn.screw``           ch. 2: twists, wrenches, exp/log, adjoints
-``handdyn.chain``           ch. 3: open chains in POE form, forward kinematics, Jacobians
-``handdyn.dynamics``        ch. 4: M, C (Christoffel), N, inverse and forward dynamics
+``handdyn.chain``           ch. 3: open chains in POE form, forward kinematics, Jacobians, ChainSet
+``handdyn.dynamics``        ch. 4: M, C (Christoffel), N, inverse and forward dynamics, energy
+``handdyn.rigid``           §4.3: a free rigid body, Newton–Euler in body coordinates
 ``handdyn.urdf``            real robots from URDF through Pinocchio
 ``handdyn.robots``          models shipped by example-robot-data (Allegro hand, TriFinger, UR5)
-``handdyn.systems``         the book's example systems, grasps and fingers, ready to use
+``handdyn.constrained``     §6.1: Pfaffian constraints, multipliers, Lagrange–d'Alembert (numeric)
+``handdyn.simulation``      §6.1: simulation of constrained systems with stabilisation
+``handdyn.symbolic``        §6.1 in SymPy: equations, multipliers, reduction, holonomy, code generation
+``handdyn.contacts``        §5.2: contact models, friction cones
+``handdyn.grasp``           §5.2–5.5: grasp map, hand Jacobian, manipulability and redundancy
+``handdyn.closure``         §5.3: force closure (exact, hull), Ferrari–Canny ε, batched quality
+``handdyn.grasp_forces``    §5.3: internal forces, optimal contact forces (second-order cone programs)
+``handdyn.hand``            §6.2: hand–object system, object-space dynamics, contact forces
+``handdyn.hand_sim``        §6.2: simulation of the full constrained and the reduced hand–object system
+``handdyn.redundant``       §6.3: redundant and nonmanipulable systems (K_h, H)
+``handdyn.cooperative``     §6.2: coordinated lifting, a robot holding a tool, hybrid position/force
+``handdyn.tendons``         §6.4: extension functions, coupling matrix, elastic tendons, tension distribution
+``handdyn.control``         §4.5, §6.5: computed torque, PD with gravity compensation
+``handdyn.trajectory``      quintic / minimum-jerk and SE(3) trajectories, SE(3) tracking errors
+``handdyn.grasp_control``   §6.5.1: object tracking with internal-force regulation (methods 1 and 2)
+``handdyn.hierarchy``       §6.5.2: robots as objects, attach, controllers in a tree
+``handdyn.tendon_control``  §6.5: controllers' torques realised as tendon tensions
+``handdyn.mujoco_bridge``   MuJoCo as an independent plant (MJCF from chains, state and force conventions)
+``handdyn.systems``         the book's example systems, grasps, fingers and hands, ready to use
 ==========================  =====================================================================
 """
 
