@@ -128,3 +128,13 @@ def test_update_contacts_and_bad_input() -> None:
     fb = hd.GraspController(hand, Kp=1.0, Kv=1.0, method="feedback")
     with pytest.raises(hd.InputError, match="dt: method 2 needs the positive time since the last call"):
         fb.torques(TRI_THETA, np.zeros(9), g, np.zeros(6), g, np.zeros(6), np.zeros(6), f_measured=np.zeros(9))
+
+
+def test_singular_posture_is_an_error_not_nan() -> None:
+    """A desired motion that drives the fingers into a singular posture: at the singular state the controller
+    raises SingularConfigurationError (naming the condition number) instead of returning NaN or huge torques."""
+    straight = np.tile([0.0, 0.0, 0.0], 3)  # every finger stretched out: its Jacobian loses rank
+    hand, g = trifinger_hand(straight)
+    ctrl = hd.GraspController(hand, Kp=100.0, Kv=20.0)
+    with pytest.raises(hd.SingularConfigurationError, match="J_h is singular at this configuration"):
+        ctrl.torques(straight, np.zeros(9), g, np.zeros(6), g, np.zeros(6), np.zeros(6))
