@@ -480,3 +480,113 @@ def test_slip_meter_on_a_frictionless_slide() -> None:
     np.testing.assert_allclose(meter.displacement[0], [u * t, 0, 0], rtol=1e-3, atol=1e-3 * u * t)
     np.testing.assert_allclose(meter.distance[0], u * t, rtol=1e-3)
     np.testing.assert_allclose(plant.object_state()[0][0, 3], u * t, rtol=1e-3)
+
+
+# ------------------------------------------------------------------------------------------ planar object
+def _planar_plant(rng: np.random.Generator, **kw: object) -> mb.MujocoPlant:
+    finger = hd.planar_chain([0.1], [0.1])
+    body = hd.RigidBody(0.7, _random_inertia(rng))
+    g0 = np.array([[np.cos(0.4), -np.sin(0.4), 0.02], [np.sin(0.4), np.cos(0.4), -0.03], [0.0, 0.0, 1.0]])
+    return mb.mujoco_plant([finger], body=body, object_size=[0.1, 0.2, 0.3], contact=False, g_po=g0,
+                           object_joint="planar", palm_pose=hd.exp_se3(rng.normal(size=6)), **kw)  # type: ignore[arg-type]
+
+
+def _se2(phi: float, x: float, y: float) -> np.ndarray:
+    return np.array([[np.cos(phi), -np.sin(phi), x], [np.sin(phi), np.cos(phi), y], [0.0, 0.0, 1.0]])
+
+
+def test_planar_object_joint_kinematics(rng: np.random.Generator) -> None:
+    """object_joint='planar': qpos = (x, y, φ) of g_po = [R(φ), (x, y)] in the palm frame (the slides' ref values
+    make the initial pose qpos0); MuJoCo's body pose is g_wp g_po (1e-14), and stepping MuJoCo's own
+    mj_integratePos by ±h gives the body twist V^b = (R(φ)ᵀ(ẋ, ẏ), φ̇) (central difference, 1e-8)."""
+    plant = _planar_plant(rng)
+    m, d = plant.model, plant.data
+    assert plant.planar_object and plant.object_qpos.shape == (3,) and plant.object_dof.shape == (3,)
+    g_start, V_start = plant.object_state()
+    np.testing.assert_allclose(g_start, _se2(0.4, 0.02, -0.03), atol=1e-15)
+    np.testing.assert_allclose(V_start, 0.0)
+    np.testing.assert_allclose(m.qpos0[plant.object_qpos], [0.02, -0.03, 0.4], atol=1e-15)
+    for _ in range(5):
+        g_po = _se2(rng.uniform(-3, 3), *rng.normal(scale=0.1, size=2))
+        V = rng.normal(size=3)
+        plant.set_state([0.0], [0.0], g_po, V)
+        g_wo = plant.palm_pose @ hd.make_se3(hd.exp_so3([0.0, 0.0, np.arctan2(g_po[1, 0], g_po[0, 0])]),
+                                             [g_po[0, 2], g_po[1, 2], 0.0])
+        ob = plant.object_body
+        np.testing.assert_allclose(d.xpos[ob], g_wo[:3, 3], atol=1e-14)
+        np.testing.assert_allclose(d.xmat[ob].reshape(3, 3), g_wo[:3, :3], atol=1e-14)
+        g_back, V_back = plant.object_state()
+        np.testing.assert_allclose(g_back, g_po, atol=1e-14)
+        np.testing.assert_allclose(V_back, V, atol=1e-14)
+        h = 1e-5
+        poses = []
+        q0 = d.qpos.copy()
+        for s in (h, -h):
+            q = q0.copy()
+            mujoco.mj_integratePos(m, q, d.qvel, s)
+            d.qpos[:] = q
+            mujoco.mj_kinematics(m, d)
+            poses.append(hd.make_se3(d.xmat[ob].reshape(3, 3).copy(), d.xpos[ob].copy()))
+        plant.set_state([0.0], [0.0], g_po, V)
+        g0inv = hd.inv_se3(g_wo)
+        V_fd = (hd.log_se3(g0inv @ poses[0]) - hd.log_se3(g0inv @ poses[1])) / (2 * h)
+        np.testing.assert_allclose(V_fd, [V[0], V[1], 0.0, 0.0, 0.0, V[2]], atol=1e-8)
+
+
+def test_planar_object_acceleration_against_newton_euler(rng: np.random.Generator) -> None:
+    """The planar body acceleration from qacc, v̇ = Rᵀp̈ + φ̇(v_y, −v_x), equals the planar Newton–Euler equations
+    under gravity (palm frame) and an applied body wrench (f_x, f_y, τ_z): m(v̇ − φ̇(v_y, −v_x)) = f + m Rᵀg,
+    I_zz φ̈ = τ (1e-10: the same equations in double precision); and the central difference of V^b along MuJoCo's
+    RK4 integration (h = 1e-4: O(h²), 1e-6 relative)."""
+    plant = _planar_plant(rng, integrator="RK4", timestep=1e-4, gravity=(0.0, -G, 0.0))
+    assert plant.body is not None
+    m_obj, Izz = plant.body.mass, plant.body.inertia[2, 2]
+    for _ in range(3):
+        g_po = _se2(rng.uniform(-3, 3), *rng.normal(scale=0.1, size=2))
+        V, F = rng.normal(size=3), rng.normal(size=3)
+        plant.set_state([0.0], [0.0], g_po, V, forward=False)
+        plant.set_object_wrench(F)
+        plant.forward()
+        dV = plant.object_acceleration()
+        R = g_po[:2, :2]
+        lin = F[:2] / m_obj + R.T @ np.array([0.0, -G]) + V[2] * np.array([V[1], -V[0]])
+        np.testing.assert_allclose(dV, [lin[0], lin[1], F[2] / Izz], rtol=1e-10, atol=1e-10)
+        plant.set_object_wrench(np.zeros(3))
+        d = plant.data
+        states, Vs = [], []
+        for _ in range(3):
+            states.append((d.qpos.copy(), d.qvel.copy()))
+            Vs.append(plant.object_state()[1])
+            plant.step()
+        d.qpos[:], d.qvel[:] = states[1]
+        plant.forward()
+        dV_mid = plant.object_acceleration()
+        np.testing.assert_allclose((Vs[2] - Vs[0]) / (2 * plant.timestep), dV_mid,
+                                   rtol=1e-6, atol=1e-6 * float(np.abs(dV_mid).max()))
+
+
+def test_planar_object_bad_input(rng: np.random.Generator) -> None:
+    chain = hd.planar_chain([0.1], [0.1])
+    box = dict(mass=1.0, object_size=[0.1, 0.1, 0.1])
+    with pytest.raises(hd.InputError, match="object_joint: expected 'free' or 'planar', got 'ball'"):
+        mb.mjcf_hand(chain, object_joint="ball", **box)  # type: ignore[arg-type]
+    with pytest.raises(hd.InputError, match="constraint: contact constraints are implemented for a free object"):
+        mb.mjcf_hand(chain, object_joint="planar", constraint="connect", g_oc=[np.eye(4)], **box)  # type: ignore[arg-type]
+    with pytest.raises(hd.InputError, match="g_po: a planar object must turn about the palm's z axis only"):
+        mb.mjcf_hand(chain, object_joint="planar", g_po=hd.exp_se3([0, 0, 0, 0.3, 0, 0]), **box)  # type: ignore[arg-type]
+    plant = _planar_plant(rng)
+    with pytest.raises(hd.ShapeError, match=r"Vb_po: expected shape \(3,\), got \(6,\)"):
+        plant.set_state([0.0], [0.0], _se2(0.0, 0.0, 0.0), np.zeros(6))
+    with pytest.raises(hd.ShapeError, match=r"F: expected shape \(3,\), got \(6,\)"):
+        plant.set_object_wrench(np.zeros(6))
+
+
+def test_slip_velocity_with_saved_qvel(rng: np.random.Generator) -> None:
+    """slip_velocities(qvel) uses the given velocities with the contacts and kinematics in data: equal to writing
+    them into data.qvel (1e-15), which is what a runner needs after mj_step (contacts of the old state)."""
+    plant = _resting()
+    qv = rng.normal(size=plant.model.nv)
+    v_given = plant.slip_velocities(qv)
+    plant.data.qvel[:] = qv
+    np.testing.assert_allclose(v_given, plant.slip_velocities(), atol=1e-15)
+    assert np.abs(v_given).max() > 0

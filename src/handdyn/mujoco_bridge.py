@@ -25,6 +25,10 @@ generalised force on the free joint, ``qfrc_*[object_dof]`` = (f_w, τ^b), is th
 :math:`F^b = (R_{wo}^T f_w, \tau^b)` about the body origin (the power is :math:`f_w\cdot\dot p + \tau^b\cdot\omega^b`).
 MuJoCo's world *w* and handdyn's palm frame *p* differ by the palm pose ``palm_pose`` = g_wp.
 
+*Planar object* (``object_joint="planar"``, for planar grasps). Slide x, slide y and hinge z in the palm frame:
+``qpos`` = (x, y, φ) of :math:`g_{po} = [R(φ), (x, y)]`, ``qvel`` = (ẋ, ẏ, φ̇), so the planar body twist is
+:math:`V^b = (R(φ)^T(\dot x, \dot y), \dot φ)` and :math:`\dot v^b = R^T\ddot p + \dot φ\,(v^b_y, -v^b_x)`.
+
 *Connect constraints.* For ``<connect site1="finger contact site" site2="object contact site">`` the constraint
 residual is p_1 − p_2 (world), ``efc_J`` its Jacobian and ``qfrc_constraint = efc_Jᵀ efc_force``: the force acting on
 body 2 (the object) at the contact point is :math:`-f_{efc}` in world coordinates. The force the finger applies to
@@ -232,6 +236,29 @@ def qacc_from_body_acceleration(qpos: ArrayLike, Vb: ArrayLike, dVb: ArrayLike) 
     R = quat_to_rotation(qp[..., 3:])
     lin = np.einsum("...ij,...j->...i", R, dV[..., :3] + np.cross(V[..., 3:], V[..., :3]))
     return np.concatenate([lin, np.broadcast_to(dV[..., 3:], lin.shape)], axis=-1)
+
+
+def _planar_pose(g: ArrayLike, name: str) -> FloatArray:
+    """A planar object pose as (4, 4): an SE(2) pose (3, 3), or an SE(3) pose turning about z only."""
+    a = np.asarray(g, dtype=float)
+    if a.shape == (3, 3):
+        from .contacts import _check_se2
+
+        check_finite(a, name)
+        _check_se2(a, name)
+        out = np.eye(4)
+        out[:2, :2], out[:2, 3] = a[:2, :2], a[:2, 2]
+        return out
+    a = as_array(a, name, (4, 4), batch=False)
+    check_se3(a, name)
+    if abs(a[2, 2] - 1.0) > 1e-9:
+        raise InputError(f"{name}: a planar object must turn about the palm's z axis only, got R_zz = {a[2, 2]:.6g}")
+    return a
+
+
+def _planar_coordinates(g4: FloatArray) -> tuple[float, float, float]:
+    """(x, y, φ) of a planar pose (4, 4)."""
+    return float(g4[0, 3]), float(g4[1, 3]), float(np.arctan2(g4[1, 0], g4[0, 0]))
 
 
 # ------------------------------------------------------------------------------------------- MJCF text
@@ -469,6 +496,7 @@ def mjcf_hand(
     object_shape: str = "box",
     object_size: ArrayLike | float | None = None,
     g_po: ArrayLike | None = None,
+    object_joint: str = "free",
     g_oc: ArrayLike | None = None,
     g_tc: ArrayLike | None = None,
     constraint: str | None = None,
@@ -513,7 +541,14 @@ def mjcf_hand(
         ``"box"`` with side lengths (3,) (full lengths, as :meth:`RigidBody.box`) or ``"sphere"`` with a radius;
         the geom ``object_geom`` (contype 2, conaffinity 1, ``object_friction``, default ``friction``).
     g_po : array-like, shape (4, 4), optional
-        Initial object pose in the palm frame (the free joint's ``qpos0``); default identity.
+        Initial object pose in the palm frame (the free joint's ``qpos0``); default identity. With
+        ``object_joint="planar"`` also an SE(2) pose (3, 3); a (4, 4) pose must then turn about the palm's z axis
+        only (its height is the plane of motion).
+    object_joint : {"free", "planar"}
+        The object's joints: a free joint, or slide x, slide y and hinge z in the palm frame (``object_x``,
+        ``object_y``, ``object_rz``), for planar grasps, whose two point contacts leave the rotation about the line
+        through the contacts free in 3D. Planar ``qpos`` = (x, y, φ) of :math:`g_{po} = [R(φ), (x, y)]` (the slides'
+        ``ref`` values make the initial pose ``qpos0``), ``qvel`` = (ẋ, ẏ, φ̇) (see :class:`MujocoPlant`).
     g_oc : array-like, shape (k, 4, 4), optional
         Contact frames on the object (z = inward normal): sites ``object_contact{i}``.
     g_tc : array-like, shape (k, 4, 4), optional
@@ -566,6 +601,10 @@ def mjcf_hand(
         raise InputError(f"impratio: expected a number >= 1, got {impratio!r}")
     if constraint not in (None, "connect", "weld"):
         raise InputError(f"constraint: expected None, 'connect' or 'weld', got {constraint!r}")
+    if object_joint not in ("free", "planar"):
+        raise InputError(f"object_joint: expected 'free' or 'planar', got {object_joint!r}")
+    if object_joint == "planar" and constraint is not None:
+        raise InputError("constraint: contact constraints are implemented for a free object only (object_joint='free')")
     grav_p = fset.gravity if gravity is None else as_array(gravity, "gravity", (3,), batch=False)
     check_finite(grav_p, "gravity")
     has_object = body is not None or mass is not None
@@ -623,14 +662,27 @@ def mjcf_hand(
     lines.append("    </body>")
     if has_object:
         obj, shape, sz = _body_args(body, mass, inertia, object_shape, object_size)
-        gpo = np.eye(4) if g_po is None else as_array(g_po, "g_po", (4, 4), batch=False)
-        check_se3(gpo, "g_po")
+        if object_joint == "planar":
+            gpo = _planar_pose(np.eye(3) if g_po is None else g_po, "g_po")
+            x0, y0, phi0 = _planar_coordinates(gpo)
+            ax, ay = gpo[:3, 0], gpo[:3, 1]  # the palm's x and y axes in the body frame: rows of R0 = R0ᵀ e_x, e_y
+            joints = [
+                f'      <joint name="object_x" type="slide" axis="{_f([ax[0], ay[0], 0.0])}" ref="{_f(x0)}" '
+                'limited="false" damping="0" armature="0"/>',
+                f'      <joint name="object_y" type="slide" axis="{_f([ax[1], ay[1], 0.0])}" ref="{_f(y0)}" '
+                'limited="false" damping="0" armature="0"/>',
+                f'      <joint name="object_rz" type="hinge" axis="0 0 1" pos="0 0 0" ref="{_f(phi0)}" '
+                'limited="false" damping="0" armature="0"/>',
+            ]
+        else:
+            gpo = np.eye(4) if g_po is None else as_array(g_po, "g_po", (4, 4), batch=False)
+            check_se3(gpo, "g_po")
+            joints = ['      <freejoint name="object_free"/>']
         I = obj.inertia
         full = (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
         gsize = _f(sz / 2) if shape == "box" else _f(sz)
+        lines += [f'    <body name="object" {_posquat(g_wp @ gpo)}>', *joints]
         lines += [
-            f'    <body name="object" {_posquat(g_wp @ gpo)}>',
-            '      <freejoint name="object_free"/>',
             f'      <inertial pos="0 0 0" mass="{_f(obj.mass)}" fullinertia="{_f(full)}"/>',
             f'      <geom name="object_geom" type="{shape}" size="{gsize}" friction="{_f(ofr)}" condim="{condim}" '
             f'contype="2" conaffinity="1"{_solattrs(solref, solimp, "")} rgba="0.3 0.5 0.8 0.6"/>',
@@ -741,7 +793,12 @@ class MujocoPlant:
     finger_qpos, finger_dof : ndarray of int, shape (N,)
         MuJoCo ``qpos`` / ``qvel`` indices of the finger joints, in handdyn's stacked order.
     object_qpos, object_dof : ndarray of int, shape (7,), (6,)
-        The object's free joint (empty without an object).
+        The object's free joint (empty without an object); for a planar object (``object_joint="planar"``) the
+        (3,), (3,) indices of its slides and hinge.
+    planar_object : bool
+        The object has the planar joints: :meth:`object_state` and :meth:`set_state` then use SE(2) poses
+        g_po (3, 3) and planar body twists :math:`V^b = (R(φ)^T(\dot x, \dot y), \dot φ)` (3,); wrenches
+        (f_x, f_y, τ_z) (3,).
     object_body, object_geom : int
     finger_bodies : list of ndarray of int
         Body ids of each finger's links; ``tip_bodies`` (k,) the last links.
@@ -791,11 +848,18 @@ class MujocoPlant:
         self.tip_geoms = np.array([idx(gt, f"{p}tip", False) for p in self.prefixes], dtype=np.int64)
         k = self.fingers.k
         self.object_body = idx(bt, "object", self.body is not None)
+        self.planar_object = False
         if self.object_body >= 0:
-            jo = idx(jt, "object_free")
-            a, d = int(m.jnt_qposadr[jo]), int(m.jnt_dofadr[jo])
-            self.object_qpos = np.arange(a, a + 7)
-            self.object_dof = np.arange(d, d + 6)
+            jo = idx(jt, "object_free", False)
+            if jo >= 0:
+                a, d = int(m.jnt_qposadr[jo]), int(m.jnt_dofadr[jo])
+                self.object_qpos = np.arange(a, a + 7)
+                self.object_dof = np.arange(d, d + 6)
+            else:
+                js = [idx(jt, name) for name in ("object_x", "object_y", "object_rz")]
+                self.object_qpos = np.array([m.jnt_qposadr[j] for j in js], dtype=np.int64)
+                self.object_dof = np.array([m.jnt_dofadr[j] for j in js], dtype=np.int64)
+                self.planar_object = True
             self.object_geom = idx(gt, "object_geom")
             self.object_contact_sites = np.array([idx(st, f"object_contact{i}", False) for i in range(k)])
         else:
@@ -842,7 +906,10 @@ class MujocoPlant:
         *,
         forward: bool = True,
     ) -> None:
-        """Write (θ, θ̇, g_po, V^b_po) (palm frame) into ``qpos``/``qvel`` and, by default, run ``mj_forward``."""
+        """Write (θ, θ̇, g_po, V^b_po) (palm frame) into ``qpos``/``qvel`` and, by default, run ``mj_forward``.
+
+        A planar object takes g_po (3, 3) (or (4, 4) turning about z) and V^b_po = (v_x, v_y, ω) (3,).
+        """
         d = self.data
         d.qpos[self.finger_qpos] = as_array(theta, "theta", (self.n,), batch=False)
         d.qvel[self.finger_dof] = 0.0 if dtheta is None else as_array(dtheta, "dtheta", (self.n,), batch=False)
@@ -851,6 +918,15 @@ class MujocoPlant:
                 raise InputError("g_po: this plant has no object")
             if g_po is None:
                 g_po = self.object_state()[0]
+            if self.planar_object:
+                x, y, phi = _planar_coordinates(_planar_pose(g_po, "g_po"))
+                V = np.zeros(3) if Vb_po is None else as_array(Vb_po, "Vb_po", (3,), batch=False)
+                c, s = np.cos(phi), np.sin(phi)
+                d.qpos[self.object_qpos] = (x, y, phi)
+                d.qvel[self.object_dof] = (c * V[0] - s * V[1], s * V[0] + c * V[1], V[2])
+                if forward:
+                    self.forward()
+                return
             g = as_array(g_po, "g_po", (4, 4), batch=False)
             check_se3(g, "g_po")
             qp, qv = free_joint_from_pose(self.palm_pose @ g, Vb_po)
@@ -860,9 +936,15 @@ class MujocoPlant:
             self.forward()
 
     def object_state(self) -> tuple[FloatArray, FloatArray]:
-        """g_po (4, 4) and V^b_po (6,) of the object from ``qpos``/``qvel``."""
+        """g_po (4, 4) and V^b_po (6,) of the object from ``qpos``/``qvel`` (planar object: (3, 3) and (3,))."""
         if self.object_body < 0:
             raise InputError("this plant has no object")
+        if self.planar_object:
+            x, y, phi = self.data.qpos[self.object_qpos]
+            dx, dy, dphi = self.data.qvel[self.object_dof]
+            c, s = np.cos(phi), np.sin(phi)
+            g = np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
+            return g, np.array([c * dx + s * dy, -s * dx + c * dy, dphi])
         g_wo, V = pose_from_free_joint(self.data.qpos[self.object_qpos], self.data.qvel[self.object_dof])
         return self._g_pw @ g_wo, V
 
@@ -881,9 +963,16 @@ class MujocoPlant:
         self.data.qfrc_applied[self.finger_dof] = as_array(tau, "tau", (self.n,), batch=False)
 
     def set_object_wrench(self, F: ArrayLike) -> None:
-        """An external wrench on the object, F = (f, τ) in its body frame about its centre of mass."""
+        """An external wrench on the object, F = (f, τ) in its body frame about its centre of mass (planar object:
+        (f_x, f_y, τ_z))."""
         if self.object_body < 0:
             raise InputError("F: this plant has no object")
+        if self.planar_object:
+            Fp = as_array(F, "F", (3,), batch=False)
+            phi = float(self.data.qpos[self.object_qpos[2]])
+            c, s = np.cos(phi), np.sin(phi)
+            self.data.qfrc_applied[self.object_dof] = (c * Fp[0] - s * Fp[1], s * Fp[0] + c * Fp[1], Fp[2])
+            return
         Fb = as_array(F, "F", (6,), batch=False)
         R = quat_to_rotation(self.data.qpos[self.object_qpos[3:]])
         self.data.qfrc_applied[self.object_dof] = np.concatenate([R @ Fb[:3], Fb[3:]])
@@ -905,10 +994,21 @@ class MujocoPlant:
         return self.data.qacc[self.finger_dof].copy()
 
     def object_acceleration(self) -> FloatArray:
-        r"""The object's MLS body acceleration :math:`\dot V^b_{po}` (6,) from ``qacc`` (the palm is fixed)."""
+        r"""The object's MLS body acceleration :math:`\dot V^b_{po}` (6,) from ``qacc`` (the palm is fixed).
+
+        Planar object: (3,), :math:`\dot v^b = R^T\ddot p - \dot φ\,\hat k\times v^b`, :math:`\ddot φ`.
+        """
         if self.object_body < 0:
             raise InputError("this plant has no object")
         d = self.data
+        if self.planar_object:
+            phi = float(d.qpos[self.object_qpos[2]])
+            dphi = float(d.qvel[self.object_dof[2]])
+            c, s = np.cos(phi), np.sin(phi)
+            vx, vy = d.qvel[self.object_dof[:2]]
+            ax, ay, aphi = d.qacc[self.object_dof]
+            vb = np.array([c * vx + s * vy, -s * vx + c * vy])
+            return np.array([c * ax + s * ay + dphi * vb[1], -s * ax + c * ay - dphi * vb[0], aphi])
         return body_acceleration_from_qacc(d.qpos[self.object_qpos], d.qvel[self.object_dof], d.qacc[self.object_dof])
 
     # ---------------------------------------------------------------- equality constraints
@@ -1093,16 +1193,19 @@ class MujocoPlant:
         point[~active] = np.nan
         return FingerContacts(active, count, point, frame, force, force_c, torsion, gap)
 
-    def slip_velocities(self) -> FloatArray:
+    def slip_velocities(self, qvel: ArrayLike | None = None) -> FloatArray:
         r"""Relative tangential velocity (k, 3) of the object's and the finger's material points at each contact
         (palm frame): :math:`v_t = (I - nn^T)(v_{obj}(p) - v_{finger}(p))`; zero where there is no contact.
 
-        Uses the contact with the largest normal force per finger (``mj_jac`` at its position).
+        Uses the contact with the largest normal force per finger (``mj_jac`` at its position). ``qvel`` (nv,)
+        replaces ``data.qvel``: after ``mj_step`` the contacts and kinematics in ``data`` belong to the state
+        before the step but ``qvel`` to the state after it; pass the velocities saved before the step.
         """
         if self.object_body < 0:
             raise InputError("this plant has no object")
         mj = _mujoco()
         m, d = self.model, self.data
+        qv = d.qvel if qvel is None else as_array(qvel, "qvel", (m.nv,), batch=False)
         out = np.zeros((self.k, 3))
         best = np.full(self.k, -np.inf)
         jp = np.zeros((3, m.nv))
@@ -1123,9 +1226,9 @@ class MujocoPlant:
             best[i] = float(r[0])
             p = np.array(con.pos)
             mj.mj_jac(m, d, jp, None, p, self.object_body)
-            v = jp @ d.qvel
+            v = jp @ qv
             mj.mj_jac(m, d, jp, None, p, fb)
-            v = v - jp @ d.qvel
+            v = v - jp @ qv
             n = np.array(con.frame[:3])
             out[i] = Rpw @ (v - (v @ n) * n)
         return out
@@ -1188,10 +1291,11 @@ class SlipMeter:
         self.distance = np.zeros(plant.k)
         self.peak_speed = np.zeros(plant.k)
 
-    def update(self, dt: float | None = None) -> FloatArray:
-        """Add the current slip velocities times ``dt``; returns them (k, 3)."""
+    def update(self, dt: float | None = None, qvel: ArrayLike | None = None) -> FloatArray:
+        """Add the current slip velocities times ``dt``; returns them (k, 3) (``qvel``: see
+        :meth:`MujocoPlant.slip_velocities`)."""
         h = self.plant.timestep if dt is None else float(dt)
-        v = self.plant.slip_velocities()
+        v = self.plant.slip_velocities(qvel)
         s = np.linalg.norm(v, axis=1)
         self.displacement += v * h
         self.distance += s * h
