@@ -128,3 +128,70 @@ def test_update_contacts_and_bad_input() -> None:
     fb = hd.GraspController(hand, Kp=1.0, Kv=1.0, method="feedback")
     with pytest.raises(hd.InputError, match="dt: method 2 needs the positive time since the last call"):
         fb.torques(TRI_THETA, np.zeros(9), g, np.zeros(6), g, np.zeros(6), np.zeros(6), f_measured=np.zeros(9))
+
+
+def test_update_contacts_equals_a_fresh_controller() -> None:
+    """update_contacts keeps the controller's set-up and shares the fingers: the new hand equals a freshly built
+    HandObjectSystem field by field (exactly), and the torques at the new grasp equal a fresh controller's (1e-9:
+    the cone program is re-solved, interior-point tolerance 1e-9 relative) without a squeeze reference; with
+    refresh_reference=True also with one."""
+    from dataclasses import fields
+
+    hand1, g1 = trifinger_hand()
+    theta2 = TRI_THETA + np.array([0.05, -0.04, 0.03, -0.02, 0.06, -0.05, 0.01, 0.02, -0.03])
+    hand2, g2 = trifinger_hand(theta2)
+    V = np.array([0.01, -0.02, 0.005, 0.1, -0.2, 0.3])
+    dtheta = H.hand_state_from_object(hand2, theta2, g2, V)
+    dV = np.array([0.1, 0.0, -0.2, 1.0, 0.5, -0.5])
+    for squeeze, refresh in ((0.0, False), (1.0, True)):
+        ctrl = hd.GraspController(hand1, Kp=100.0, Kv=20.0, margin=0.1, squeeze=squeeze)
+        ctrl.torques(TRI_THETA, np.zeros(9), g1, np.zeros(6), g1, np.zeros(6), np.zeros(6))
+        ctrl.update_contacts(hand2.contacts, hand2.g_tc, refresh_reference=refresh)
+        for f in fields(H.HandObjectSystem):
+            a, b = getattr(ctrl.hand, f.name), getattr(hand2, f.name)
+            if isinstance(b, np.ndarray):
+                np.testing.assert_array_equal(a, b, err_msg=f.name)
+            elif f.name == "fingers":
+                assert a is hand1.fingers  # shared, not re-packed
+                assert all(np.array_equal(x.twists, y.twists) and np.array_equal(x.link_inertias, y.link_inertias)
+                           for x, y in zip(a.chains, b.chains))
+                np.testing.assert_array_equal(a.gravity, b.gravity)
+            elif f.name == "contacts":
+                assert all(np.array_equal(x.g_oc, y.g_oc) and x.model == y.model and x.mu == y.mu
+                           for x, y in zip(a, b))
+            elif f.name == "body":
+                assert a.mass == b.mass and np.array_equal(a.inertia, b.inertia)
+            else:
+                assert a == b, f.name
+        fresh = hd.GraspController(hand2, Kp=100.0, Kv=20.0, margin=0.1, squeeze=squeeze)
+        tau = ctrl.torques(theta2, dtheta, g2, V, g2, V, dV)
+        tau_fresh = fresh.torques(theta2, dtheta, g2, V, g2, V, dV)
+        np.testing.assert_allclose(tau, tau_fresh, rtol=0, atol=1e-9 * np.abs(tau_fresh).max())
+        np.testing.assert_allclose(H.object_acceleration(hand2, theta2, g2, V, tau), dV, atol=1e-9)
+
+
+def test_update_contacts_carries_the_internal_forces() -> None:
+    """After the contacts move, the carried internal forces lie in the new N(G) (1e-12), a scalar squeeze keeps
+    its mean normal force (1e-12), and method 2 with an explicit f_d commands its projection on the new N(G), so
+    the object wrench the controller produces is still the commanded one (object acceleration = dVb_d, 1e-9)."""
+    hand1, _ = trifinger_hand()
+    theta2 = TRI_THETA + np.array([0.05, -0.04, 0.03, -0.02, 0.06, -0.05, 0.01, 0.02, -0.03])
+    hand2, g2 = trifinger_hand(theta2)
+    normals = [hand2.row_offsets[i] + 2 for i in range(3)]
+    ctrl = hd.GraspController(hand1, Kp=100.0, Kv=20.0, margin=0.1, squeeze=1.5)
+    ctrl.update_contacts(hand2.contacts, hand2.g_tc)
+    np.testing.assert_allclose(hand2.G @ ctrl._f_ref, 0.0, atol=1e-12)
+    np.testing.assert_allclose(ctrl._f_ref[normals].mean(), 1.5, rtol=1e-12)
+    f_d = 2.0 * hd.max_margin_internal_force(hand1.contacts)[0]
+    fb = hd.GraspController(hand1, Kp=100.0, Kv=20.0, method="feedback", f_d=f_d)
+    np.testing.assert_allclose(fb.commanded_internal_force, f_d, atol=1e-12)  # already internal
+    fb.update_contacts(hand2.contacts, hand2.g_tc)
+    fN = fb.commanded_internal_force
+    np.testing.assert_allclose(hand2.G @ fN, 0.0, atol=1e-12)
+    assert np.linalg.norm(fN - f_d) < 0.1 * np.linalg.norm(f_d)  # the same squeeze, nearly
+    V = np.zeros(6)
+    dV = np.array([0.0, 0.1, 0.2, 0.0, -1.0, 0.5])
+    tau = fb.torques(theta2, np.zeros(9), g2, V, g2, V, dV)
+    np.testing.assert_allclose(H.object_acceleration(hand2, theta2, g2, V, tau), dV, atol=1e-9)
+    with pytest.raises(hd.ShapeError, match=r"g_tc: expected shape \(3, 4, 4\)"):
+        fb.update_contacts(hand2.contacts, np.eye(4))

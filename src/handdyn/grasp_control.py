@@ -155,6 +155,7 @@ class GraspController:
         G = self.hand.G
         self._Gpinv = np.linalg.pinv(G)
         self._PN = np.eye(self.hand.m) - self._Gpinv @ G
+        self._normal_rows = np.array([self.hand.row_offsets[i] + _normal_index(c) for i, c in enumerate(contacts)])
         sq = np.asarray(self.squeeze, dtype=float)
         if sq.ndim == 0:
             if sq < 0 or not np.isfinite(sq):
@@ -173,23 +174,68 @@ class GraspController:
         if self.f_d is None:
             self._fd = self._PN @ f_ref
         else:
-            self._fd = as_array(self.f_d, "f_d", (self.hand.m,), batch=False).copy()
+            self._fd = self._PN @ as_array(self.f_d, "f_d", (self.hand.m,), batch=False)  # its part in N(G)
 
-    def update_contacts(self, contacts: Any, g_tc: Any = None) -> None:
+    def update_contacts(self, contacts: Any, g_tc: Any = None, *, refresh_reference: bool = False,
+                        check: bool = True) -> None:
         """New contact frames (object side, and finger side g_tc) for the same contact structure, e.g. re-estimated
-        from the measured fingertip and object geometry on a plant whose fingertips roll. The cone program keeps
-        its set-up (and the internal-force integral of method 2 is kept, re-projected on the new N(G))."""
+        from the measured fingertip and object geometry on a plant whose fingertips roll (called every tick).
+
+        The cone program keeps its set-up (it is re-solved with the new G); the fingers' compiled data are shared
+        with the new hand (only the contact frames, G and g_tc change). The internal forces are carried over to
+        the new N(G): the integral of method 2, the last feasible internal force, the desired f_d of method 2 and
+        the reference f_ref of a scalar ``squeeze`` are projected onto it (f_ref then rescaled to its mean normal
+        force), so that consecutive ticks command the same internal force in contact coordinates; an array
+        ``squeeze`` is used as it is. ``refresh_reference=True`` recomputes the max-margin internal force for the
+        new contacts instead (one more cone program, ~0.2 ms).
+
+        Parameters
+        ----------
+        contacts : sequence of Contact
+            Same number, order and models as the controller's hand (friction coefficients may change).
+        g_tc : array-like, shape (k, 4, 4), optional
+            Finger-side contact frames in the tool frames (default: keep the current ones).
+        refresh_reference : bool
+        check : bool
+            Validate g_tc (SE(3)); a runner that builds the frames itself may skip it.
+        """
         from .contacts import as_contacts
 
         cs = as_contacts(contacts)
-        if len(cs) != self.hand.k or any(a.model != b.model for a, b in zip(cs, self.hand.contacts)):
-            raise InputError("contacts: expected the same number and models of contacts as the controller's hand")
         h = self.hand
-        self.hand = HandObjectSystem(h.fingers, cs, h.body.mass, h.body.inertia,
-                                     g_tc=h.g_tc if g_tc is None else g_tc, gravity=h.gravity, atol=h.atol,
-                                     name=h.name)
-        self._set_contacts(self.hand.contacts)
-        self._integral = self._PN @ self._integral
+        if len(cs) != h.k or any(a.model != b.model for a, b in zip(cs, h.contacts)):
+            raise InputError("contacts: expected the same number and models of contacts as the controller's hand")
+        if any(a.mu != b.mu or a.gamma != b.gamma for a, b in zip(cs, h.contacts)):
+            # the cones themselves change: rebuild the shrunk contacts and the cone program's structure
+            from .grasp_forces import ContactForceSolver
+
+            self.hand = _hand_with_contacts(h, cs, g_tc, check)
+            self._set_contacts(self.hand.contacts)
+            self._solver = ContactForceSolver(self._shrunk, max_normal=self.max_normal)
+            self._integral = self._PN @ self._integral
+            return
+        self.hand = _hand_with_contacts(h, cs, g_tc, check)
+        if refresh_reference:
+            self._set_contacts(self.hand.contacts)
+            self._integral = self._PN @ self._integral
+            return
+        G = self.hand.G
+        self._Gpinv = np.linalg.pinv(G)
+        PN = np.eye(self.hand.m) - self._Gpinv @ G
+        self._PN = PN
+        self._integral = PN @ self._integral
+        self._last_internal = PN @ self._last_internal
+        sq = np.asarray(self.squeeze, dtype=float)
+        if sq.ndim == 0 and (sq > 0 or self.method == "feedback"):
+            target = float(sq) if sq > 0 else 1.0
+            f_ref = PN @ self._f_ref
+            normals = f_ref[self._normal_rows]
+            mean = float(normals.mean())
+            if not mean > 0:  # pragma: no cover - the contacts would have to turn by ~90° within one tick
+                self._set_contacts(self.hand.contacts)
+                return
+            self._f_ref = f_ref * (target / mean)
+        self._fd = PN @ (self._f_ref if self.f_d is None else self._fd)
 
     # ------------------------------------------------------------------ the law
     def torques(
@@ -291,6 +337,12 @@ class GraspController:
         f_N = self._fd + self.alpha * self._PN @ self._integral
         return self._Gpinv @ W_obj + f_N
 
+    @property
+    def commanded_internal_force(self) -> FloatArray:
+        """The internal force (Σm,) the controller commands now: method 2, f_d (in the current N(G)); method 1,
+        the internal part :math:`P_N f` of the last cone-program solution (before the first call, of f_ref)."""
+        return (self._fd if self.method == "feedback" else self._last_internal).copy()
+
     def reset(self) -> None:
         """Forget the integral of method 2, the last feasible internal force and the events."""
         self._integral[:] = 0.0
@@ -301,3 +353,33 @@ class GraspController:
 
 def _normal_index(c: Any) -> int:
     return c.cone.normal_index
+
+
+def _hand_with_contacts(h: HandObjectSystem, contacts: tuple[Any, ...], g_tc: Any, check: bool) -> HandObjectSystem:
+    """``h`` with new contact frames of the same structure, sharing everything else (fingers and their compiled
+    data, body, gravity, rows): equal, field by field, to ``HandObjectSystem(h.fingers, contacts, h.body.mass,
+    h.body.inertia, g_tc=g_tc, gravity=h.gravity, atol=h.atol, name=h.name)`` (tests/test_grasp_control.py
+    checks that), without re-packing the fingers (~0.1 ms)."""
+    from .grasp import grasp_map
+    from .hand import _lift_pose
+
+    if g_tc is None:
+        tc = h.g_tc
+    else:
+        tc = np.array(as_array(g_tc, "g_tc", (h.k, 4, 4), batch=False), dtype=float)
+        if check:
+            from ._validation import check_se3
+
+            check_se3(tc, "g_tc")
+        else:
+            check_finite(tc, "g_tc")
+    new = object.__new__(HandObjectSystem)
+    new.__dict__.update(h.__dict__)
+    g_oc = np.array([_lift_pose(c.g_oc) if h.planar else c.g_oc for c in contacts], dtype=float)
+    G = np.array(grasp_map(contacts, check=False), dtype=float)
+    for key, val in (("g_tc", tc), ("G", G), ("g_oc", g_oc)):
+        val = np.array(val, dtype=float)
+        val.setflags(write=False)
+        object.__setattr__(new, key, val)
+    object.__setattr__(new, "contacts", tuple(contacts))
+    return new
