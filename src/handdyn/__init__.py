@@ -206,6 +206,16 @@ from .mujoco_bridge import (
     pose_from_free_joint,
     qacc_from_body_acceleration,
 )
+from .grasp_mujoco import (
+    BoxFingertips,
+    GraspRun,
+    GraspScene,
+    RunEvent,
+    object_trajectory,
+    planar_box_scene,
+    run_grasp,
+    trifinger_box_scene,
+)
 
 
 from . import systems

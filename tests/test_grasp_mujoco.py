@@ -1,0 +1,239 @@
+"""Closed-loop grasp control on MuJoCo, a plant with real contacts and friction (issue 7, deliverable 6).
+
+Two scenes (``hd.planar_box_scene``: two planar 2R fingers, a 100 g box on planar joints; ``hd.trifinger_box_scene``:
+three TriFinger fingers, one opposing two, a 100 g box on a free joint), fingertip spheres with point contacts with
+friction μ = 1: condim 3, elliptic cones, impratio 10, solref (5 ms, 1), solimp (0.99, 0.999), 1 ms steps, gravity.
+The controller (``hd.GraspController``, object-space computed torque, Kp = 400, Kv = 40: ω = 20 rad/s, ζ = 1) sees
+only θ, θ̇, g_po, V^b_po (and, for method 2, MuJoCo's contact forces) and re-estimates the contact frames from the
+fingertip and box geometry every tick. After 0.3 s of settling under the controller holding still, the box moves
+2 cm up and 2 cm sideways while turning 15° (planar: about z; TriFinger: about (1, 1, 1)/√3) along a 2 s
+minimum-jerk trajectory, and is held for 0.5 s. Everything is measured from the start of the trajectory.
+
+"Internal-force regulation" is method 1's cone program with a margin of 0.3 (no squeeze reference: the program
+alone chooses the internal force). "Without regulation" is the printed law without its internal-force term,
+τ = J_hᵀG⁺F (+ the fingers' dynamics), i.e. f_N = 0 (method 2 with f_d = 0 and no feedback); and, less drastic,
+the cone program with margin 0 (the contact forces just inside the cones, no reserve).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import handdyn as hd
+from handdyn import hand as H
+
+SETTLE, T, HOLD = 0.3, 2.0, 0.5
+GAINS = dict(Kp=400.0, Kv=40.0)
+MARGIN = 0.3
+ALPHA = 20.0
+AXES = {"planar": None, "trifinger": np.ones(3) / np.sqrt(3.0)}
+
+
+def _scene(name: str, **options: object) -> hd.GraspScene:
+    return hd.planar_box_scene(**options) if name == "planar" else hd.trifinger_box_scene(**options)  # type: ignore
+
+
+def _trajectory(name: str, scene: hd.GraspScene) -> hd.grasp_mujoco.Trajectory:
+    if name == "planar":  # up is +y in the planar scene's palm frame
+        return hd.object_trajectory(scene.g_po0, T, [0.02, 0.02], np.radians(15))
+    return hd.object_trajectory(scene.g_po0, T, [0.0, 0.02, 0.02], np.radians(15), AXES[name])
+
+
+def _internal_bias(ctrl: hd.GraspController) -> object:
+    """An unmodelled loss of 40 % of the commanded squeeze: τ_b = −0.4 J_hᵀ f_d at the current contacts."""
+    def bias(t: float, theta: np.ndarray, g_po: np.ndarray) -> np.ndarray:
+        return H.hand_jacobian(ctrl.hand, theta, g_po).T @ (-0.4 * ctrl.commanded_internal_force)
+    return bias
+
+
+@functools.cache
+def _run(name: str, variant: str) -> hd.GraspRun:
+    """One closed-loop run, cached for the tests that look at it."""
+    options = dict(solimp=(0.9, 0.95, 0.001, 0.5, 2.0), solref=(0.02, 1.0), impratio=1.0) \
+        if variant == "mujoco defaults" else {}
+    scene = _scene(name, **options)
+    kw: dict[str, object] = {}
+    if variant in ("regulated", "frozen", "mujoco defaults"):
+        ctrl = scene.controller(margin=MARGIN, squeeze=0.0, **GAINS)
+        kw["update_contacts"] = variant != "frozen"
+    elif variant == "no margin":
+        ctrl = scene.controller(margin=0.0, squeeze=0.0, **GAINS)
+    elif variant == "f_N = 0":
+        ctrl = scene.controller(method="feedback", f_d=np.zeros(scene.hand.m), **GAINS)
+        kw["measured_forces"] = False
+    elif variant in ("method 2", "method 2 open loop"):
+        ctrl = scene.controller(method="feedback", squeeze=2.0, alpha=ALPHA, **GAINS)
+        kw["torque_bias"] = _internal_bias(ctrl)
+        kw["measured_forces"] = variant == "method 2"
+    else:  # pragma: no cover
+        raise ValueError(variant)
+    return hd.run_grasp(scene.plant, ctrl, _trajectory(name, scene), T + HOLD, tips=scene.tips, settle=SETTLE,
+                        **kw)  # type: ignore[arg-type]
+
+
+SCENES = ["planar", "trifinger"]
+
+
+# ------------------------------------------------------------------------------------------ geometry
+@pytest.mark.parametrize("name", SCENES)
+def test_contact_frames_against_mujoco(name: str) -> None:
+    """The contact frames estimated from the geometry agree with MuJoCo's collision detection at the settled
+    grasp: the same inward normal (1e-9: a sphere on a face) and a contact point half the penetration apart along
+    it (MuJoCo puts its point midway between the surfaces; 1e-9 m); g_pt g_tc = g_po g_oc (1e-12)."""
+    scene = _scene(name)
+    ctrl = scene.controller(margin=MARGIN, **GAINS)
+    hd.run_grasp(scene.plant, ctrl, _trajectory(name, scene), 0.05, tips=scene.tips, settle=0.1)
+    plant = scene.plant
+    plant.forward()
+    theta, _, g_po, _ = plant.state()
+    g_oc, g_tc, gap = scene.tips.frames(plant.fingers, theta, g_po)
+    c = plant.finger_contacts()
+    assert np.all(c.active) and np.all(c.n_contacts == 1)
+    R_pc = scene.tips.contact_rotations(g_po)
+    normal = R_pc[:, :, 1] if scene.tips.planar else R_pc[:, :, 2]
+    np.testing.assert_allclose(c.frame[:, :, 2], normal, atol=1e-9)
+    g4 = H._lift_pose(g_po) if scene.tips.planar else g_po
+    g_oc4 = np.array([H._lift_pose(g) for g in g_oc]) if scene.tips.planar else g_oc
+    g_pc = g4 @ g_oc4
+    np.testing.assert_allclose(c.gap, gap, atol=1e-9)
+    np.testing.assert_allclose(c.point, g_pc[:, :3, 3] - 0.5 * gap[:, None] * normal, atol=1e-9)  # gap < 0
+    g_pt = hd.forward_kinematics(plant.fingers, theta).reshape(-1, 4, 4)
+    np.testing.assert_allclose(g_pt @ g_tc, g_pc, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------ acceptance
+@pytest.mark.parametrize("name", SCENES)
+def test_tracking(name: str) -> None:
+    """RMS position error < 0.5 mm and RMS orientation error < 0.5° over the trajectory and the hold, the box never
+    dropped, no infeasible cone program and no lost contact."""
+    run = _run(name, "regulated")
+    assert not run.dropped and run.t[-1] >= T + HOLD - 2e-3
+    assert run.rms_position < 0.5e-3, run.rms_position
+    assert np.degrees(run.rms_orientation) < 0.5, np.degrees(run.rms_orientation)
+    assert run.position_error[run.after].max() < 0.5e-3  # not only in the mean
+    assert not run.events, run.events[:3]
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_no_slip(name: str) -> None:
+    """The slip at every contact, the path length ∫‖v_t‖dt of the finger's material point against the object's at
+    MuJoCo's contact point, stays below 1 mm (the fingertips roll: their contact points travel millimetres over
+    the faces, which is not slip)."""
+    run = _run(name, "regulated")
+    assert np.all(run.max_slip < 1e-3), run.max_slip
+    rolled = np.linalg.norm(run.contact_points[-1] - run.contact_points[0], axis=-1)
+    assert rolled.max() > 2e-3  # the contacts did move on the box: the frames had to be re-estimated
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_mujoco_forces_inside_their_cones(name: str) -> None:
+    """At every tick after settling every finger touches the box and MuJoCo's own contact force lies inside its
+    friction cone, ‖f_t‖ ≤ μ f_n, in fact with the commanded margin 0.3 (less 0.01): the cone program keeps the
+    predicted forces on the shrunk cone ‖f_t‖ = 0.7 μ f_n when friction is needed, and MuJoCo's forces are
+    within 1e-3 N of them (next test)."""
+    run = _run(name, "regulated")
+    after = run.after
+    assert np.all(run.active[after])
+    assert np.all(run.margin_mujoco[after] > 0)
+    assert run.min_margin > MARGIN - 0.01, run.min_margin
+    assert run.min_predicted_margin > MARGIN - 1e-6  # the cone program's own constraint (solver tolerance)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_predicted_forces_match_mujoco(name: str) -> None:
+    """The controller's predicted contact forces (ctrl.contact_forces: the model's forces under the tick's torques)
+    against MuJoCo's (mj_contactForce of the step taken with those torques, in the same MLS contact frames):
+    every component at every tick after settling within 0.05 N (reached: below 1e-3 N)."""
+    run = _run(name, "regulated")
+    assert run.max_force_error < 0.05, run.max_force_error
+    assert run.max_force_error < 1e-3  # what is reached, to notice a regression
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_without_internal_force_the_box_drops(name: str) -> None:
+    """τ = J_hᵀG⁺F plus the fingers' dynamics, no internal force: G⁺F asks friction to carry the weight with no
+    normal force, and the box falls out of the hand while the controller is still holding it still (within 0.1 s
+    of the start of settling)."""
+    run = _run(name, "f_N = 0")
+    assert run.dropped and run.drop_time is not None
+    assert run.drop_time < -SETTLE + 0.1
+    assert any(e.kind == "lost contact" for e in run.events)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_without_margin_the_box_slips(name: str) -> None:
+    """The cone program with margin 0 (forces on the cones' boundary whenever friction is needed): the slightest
+    disturbance leaves the cones, the box slips more than 1 mm and falls during the trajectory."""
+    run = _run(name, "no margin")
+    slipped = bool(np.any(run.slip.max(axis=0) > 1e-3))
+    assert slipped or run.dropped
+    assert run.dropped  # in both scenes it falls (planar at 1.4 s, TriFinger at 2 s)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_frozen_contacts_lose_the_object_pose(name: str) -> None:
+    """Contact frames frozen at their first position (no update_contacts). Departure from the issue's text, which
+    expects the object to be dropped within a second: with fingertip spheres on the flat faces of a box the
+    normals do not change in the object frame as the tips roll, so the frozen frames still point the forces the
+    right way and the box is held (no slip, cones respected); only the contact points are off, by the 2–6 mm the
+    tips roll, and the unmodelled moment of the contact forces about the true points turns the box away: the RMS
+    orientation error is several times the 0.5° of the acceptance runs (which update the contacts)."""
+    frozen, live = _run(name, "frozen"), _run(name, "regulated")
+    assert np.degrees(frozen.rms_orientation) > 1.0, np.degrees(frozen.rms_orientation)
+    assert frozen.rms_orientation > 100 * live.rms_orientation
+    assert not frozen.dropped  # what happens instead of the drop the issue expects (reported to the lead)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_method_2_converges_to_the_commanded_internal_force(name: str) -> None:
+    """Method 2 (integral force feedback on MuJoCo's measured contact forces, α = 20/s) against an unmodelled loss
+    of 40 % of the squeeze (a torque bias −0.4 J_hᵀf_d): the measured internal force P_N f converges to the
+    commanded f_d at the rate the integral sets, e_{k+1} = (1 − α dt) e_k (fitted rate within 5 % of
+    −ln(1 − α dt)/dt), and stays within 1 % of |f_d| through the trajectory; without the feedback it stays 40 % off.
+    The run meets the acceptance numbers too."""
+    run, open_loop = _run(name, "method 2"), _run(name, "method 2 open loop")
+    err = np.linalg.norm(run.internal_force - run.internal_command, axis=1)
+    size = np.linalg.norm(run.internal_command, axis=1)
+    window = (run.t > -SETTLE + 0.02) & (run.t < -SETTLE + 0.12)
+    rate = -np.polyfit(run.t[window], np.log(err[window]), 1)[0]
+    expected = -np.log(1 - ALPHA * 1e-3) / 1e-3
+    assert abs(rate - expected) < 0.05 * expected, rate
+    assert np.all(err[run.after] < 1e-2 * size[run.after])
+    err_open = np.linalg.norm(open_loop.internal_force - open_loop.internal_command, axis=1)
+    np.testing.assert_allclose(err_open[open_loop.after] / size[open_loop.after], 0.4, atol=0.02)
+    assert run.rms_position < 0.5e-3 and np.degrees(run.rms_orientation) < 0.5
+    assert np.all(run.max_slip < 1e-3) and not run.dropped and run.min_margin > 0
+
+
+def test_mujoco_defaults_let_the_box_creep() -> None:
+    """Why the scenes set MuJoCo's contact options: with MuJoCo's defaults (solref 20 ms, impratio 1, solimp
+    (0.9, 0.95)) the same regulated controller, whose predicted forces keep the margin 0.3, lets the box creep by
+    millimetres (MuJoCo's friction is a soft constraint: it slides at a speed proportional to the friction force)."""
+    run = _run("planar", "mujoco defaults")
+    assert np.any(run.slip.max(axis=0) > 1e-3) or run.dropped
+
+
+# ------------------------------------------------------------------------------------------ bad input
+def test_bad_input() -> None:
+    planar, tri = _scene("planar"), _scene("trifinger")
+    ctrl = planar.controller(**GAINS)
+    traj = _trajectory("planar", planar)
+    with pytest.raises(hd.InputError, match="tips: expected 2 planar fingertips for the controller's hand, got 3"):
+        hd.run_grasp(planar.plant, ctrl, traj, 0.1, tips=tri.tips)
+    with pytest.raises(hd.InputError, match="plant: expected 2 fingers with 4 joints, got 3 and 9"):
+        hd.run_grasp(tri.plant, ctrl, traj, 0.1, tips=planar.tips)
+    with pytest.raises(hd.InputError, match="duration: expected a positive number of seconds, got -1"):
+        hd.run_grasp(planar.plant, ctrl, traj, -1, tips=planar.tips)
+    with pytest.raises(hd.ShapeError, match=r"torque_bias: expected shape \(4,\), got \(3,\)"):
+        hd.run_grasp(planar.plant, ctrl, traj, 0.1, tips=planar.tips, torque_bias=np.zeros(3))
+    with pytest.raises(hd.InputError, match="faces: expected names like '\\+x' or '-y', got 'x'"):
+        hd.BoxFingertips([0.1, 0.1, 0.1], ["x"], 0.01)
+    with pytest.raises(hd.InputError, match="faces: a planar box has no face '\\+z'"):
+        hd.BoxFingertips([0.1, 0.1], ["+z"], 0.01)
+    with pytest.raises(hd.InputError, match="radii: expected positive sphere radii"):
+        hd.BoxFingertips([0.1, 0.1, 0.1], ["+x"], -0.01)
+    with pytest.raises(hd.InputError, match="axis: expected a unit vector"):
+        hd.object_trajectory(tri.g_po0, 1.0, [0.0, 0.0, 0.01], 0.1, [0.0, 0.0, 2.0])
