@@ -49,7 +49,7 @@ from .grasp_control import GraspController
 from .hand import HandObjectSystem
 from .mujoco_bridge import MujocoPlant, SlipMeter, mujoco_plant
 from .rigid import RigidBody
-from .screw import exp_so3, hat_so3, inv_se3, log_so3, make_se3
+from .screw import exp_so3, hat_so3, inv_se3, make_se3
 
 __all__ = [
     "BoxFingertips",
@@ -760,7 +760,9 @@ def run_grasp(
             ang = min(ang, 2 * np.pi - ang)
         else:
             pos = float(np.linalg.norm(g_po[:3, 3] - g_d[j][:3, 3]))
-            ang = float(np.linalg.norm(log_so3(g_d[j][:3, :3].T @ g_po[:3, :3])))
+            Re = g_d[j][:3, :3].T @ g_po[:3, :3]  # angle = atan2(sin, cos): accurate at every angle
+            sin = 0.5 * float(np.linalg.norm([Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]]))
+            ang = float(np.arctan2(sin, 0.5 * (float(np.trace(Re)) - 1.0)))
         log["g_po"][j] = g_po
         log["pos"][j], log["rot"][j] = pos, ang
         log["f_mj"][j], log["f_mj3"][j], log["f_pred"][j] = f_mls, f3, fpred
