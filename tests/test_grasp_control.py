@@ -195,3 +195,37 @@ def test_update_contacts_carries_the_internal_forces() -> None:
     np.testing.assert_allclose(H.object_acceleration(hand2, theta2, g2, V, tau), dV, atol=1e-9)
     with pytest.raises(hd.ShapeError, match=r"g_tc: expected shape \(3, 4, 4\)"):
         fb.update_contacts(hand2.contacts, np.eye(4))
+    # new friction coefficients: the cone program is rebuilt for the new cones
+    slippery = [hd.Contact(c.g_oc, "point", 0.5) for c in hand2.contacts]
+    ctrl.update_contacts(slippery, hand2.g_tc)
+    ctrl.torques(theta2, np.zeros(9), g2, V, g2, V, dV)
+    assert _within_cones(ctrl.hand, ctrl.contact_forces, 0.1, tol=1e-7)
+    assert all(c.mu == 0.5 for c in ctrl.hand.contacts)
+
+
+def test_update_contacts_of_a_planar_hand() -> None:
+    """The planar book grasp with its contacts moved along the faces: update_contacts gives the same hand as a
+    fresh HandObjectSystem (G, lifted g_oc, g_tc exactly) and the same torques as a fresh controller (1e-9)."""
+    bg = hd.systems.planar_two_finger_grasp()
+    theta = np.concatenate(bg.theta)
+    hand = H.HandObjectSystem(list(bg.fingers), bg.contacts, bg.mass, bg.inertia[3:, 3:], gravity=(0, -9.81, 0))
+    shift = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    moved = []
+    for c, dy in zip(bg.contacts, (0.002, -0.001)):
+        g = c.g_oc @ shift
+        g[1, 2] += dy
+        moved.append(c.with_frame(g))
+    g_tc = np.tile(np.eye(4), (2, 1, 1))
+    g_tc[0, 1, 3], g_tc[1, 1, 3] = 0.002, -0.001
+    fresh_hand = H.HandObjectSystem(list(bg.fingers), moved, bg.mass, bg.inertia[3:, 3:], g_tc=g_tc,
+                                    gravity=(0, -9.81, 0))
+    ctrl = hd.GraspController(hand, Kp=100.0, Kv=20.0, margin=0.2)
+    ctrl.update_contacts(moved, g_tc)
+    for key in ("G", "g_oc", "g_tc", "gravity"):
+        np.testing.assert_array_equal(getattr(ctrl.hand, key), getattr(fresh_hand, key), err_msg=key)
+    assert ctrl.hand.rows == fresh_hand.rows and ctrl.hand.row_offsets == fresh_hand.row_offsets
+    fresh = hd.GraspController(fresh_hand, Kp=100.0, Kv=20.0, margin=0.2)
+    V = np.array([0.01, -0.02, 0.3])
+    args = (theta, np.zeros(4), bg.g_po, V, bg.g_po, V, np.array([0.1, 0.2, -1.0]))
+    tau, tau_fresh = ctrl.torques(*args, check=False), fresh.torques(*args, check=False)
+    np.testing.assert_allclose(tau, tau_fresh, rtol=0, atol=1e-9 * np.abs(tau_fresh).max())
