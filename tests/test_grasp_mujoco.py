@@ -102,6 +102,11 @@ def test_contact_frames_against_mujoco(name: str) -> None:
     np.testing.assert_allclose(c.point, g_pc[:, :3, 3] - 0.5 * gap[:, None] * normal, atol=1e-9)  # gap < 0
     g_pt = hd.forward_kinematics(plant.fingers, theta).reshape(-1, 4, 4)
     np.testing.assert_allclose(g_pt @ g_tc, g_pc, atol=1e-12)
+    scene.reset()  # back to the grasp posture at rest
+    theta, dtheta, g_po, V = plant.state()
+    np.testing.assert_allclose(theta, scene.theta0, atol=1e-15)
+    np.testing.assert_allclose(g_po, scene.g_po0, atol=1e-15)
+    assert not np.any(dtheta) and not np.any(V) and plant.time == 0.0
 
 
 # ------------------------------------------------------------------------------------------ acceptance

@@ -468,7 +468,10 @@ class GraspRun:
 
     Attributes
     ----------
+    scene : str
+        The controller's hand name (or the ``name`` given to :func:`run_grasp`).
     t : ndarray (T,)
+        Time (s); the trajectory starts at 0.
     g_po, g_d : ndarray (T, 4, 4) (planar (T, 3, 3))
         Measured and desired object poses.
     position_error, orientation_error : ndarray (T,)
