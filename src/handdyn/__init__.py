@@ -276,6 +276,16 @@ from .hierarchy import (
     node_pd_gravity,
 )
 from .tendon_control import TendonDrive, TendonEvent
+from .grasp_mujoco import (
+    BoxFingertips,
+    GraspRun,
+    GraspScene,
+    RunEvent,
+    object_trajectory,
+    planar_box_scene,
+    run_grasp,
+    trifinger_box_scene,
+)
 
 
 from . import systems
