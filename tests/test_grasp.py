@@ -233,8 +233,12 @@ def test_scara_grasp_is_redundant_and_not_manipulable() -> None:
     u = props.unreachable_motions
     assert u.shape == (6, 1)
     np.testing.assert_allclose(np.abs(u[:, 0]), [0, 0, 0, 1, 0, 0], atol=1e-12)
-    # the structural forces are the torsions about the horizontal normals (f_4 of each contact)
-    np.testing.assert_allclose(np.abs(props.structural_forces[[3, 7]]), np.eye(2), atol=1e-12)
+    # the structural forces are the torsions about the horizontal normals (f_4 of each contact): the basis spans
+    # exactly {e_4, e_8} (the two singular values are equal, so the basis is defined only up to a rotation)
+    S = props.structural_forces
+    expected = np.zeros((8, 8))
+    expected[3, 3] = expected[7, 7] = 1.0
+    np.testing.assert_allclose(S @ S.T, expected, atol=1e-12)
     assert props.controllable_internal_forces.shape == (8, 1)  # the squeeze; the opposed torsions are structural
     assert "redundant: yes" in props.describe() and "manipulable: no" in str(props)
     assert hd.force_closure(grasp.contacts).is_force_closure

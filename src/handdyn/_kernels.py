@@ -141,7 +141,7 @@ def dot6(a: np.ndarray, b: np.ndarray) -> float:  # pragma: no cover - compiled
 
 
 # --------------------------------------------------------------------------------------------- packing
-W = 19
+W = 20  # 19: joint kind, 1 = revolute with a unit axis and zero pitch, 2 = prismatic with a unit direction, 0 other
 
 
 def pack(twists: np.ndarray, link_frames: np.ndarray, link_masses: np.ndarray, link_coms: np.ndarray,
@@ -155,21 +155,67 @@ def pack(twists: np.ndarray, link_frames: np.ndarray, link_masses: np.ndarray, l
     R = link_frames[:, :3, :3]
     out[:, 7:10] = np.einsum("nij,nj->ni", R, link_coms) + link_frames[:, :3, 3]
     out[:, 10:19] = (R @ link_Ic @ np.swapaxes(R, 1, 2)).reshape(n, 9)
+    w = np.linalg.norm(twists[:, 3:], axis=1)
+    v = np.linalg.norm(twists[:, :3], axis=1)
+    pitch = np.abs(np.einsum("ni,ni->n", twists[:, :3], twists[:, 3:]))
+    out[:, 19] = np.where((np.abs(w - 1.0) < 1e-12) & (pitch < 1e-12), 1.0,
+                          np.where((w == 0.0) & (np.abs(v - 1.0) < 1e-12), 2.0, 0.0))
     return out
 
 
 # --------------------------------------------------------------------------------------------- per state
 @nb.njit(**_inline)
+def exp_joint(data, i, t, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out = e^{ξ̂_i t} for row i: MLS (2.36) with sin and cos only for a unit-axis revolute joint
+    (R = I + sin t ŵ + (1 − cos t) ŵ², p = (I − R)(ω × v)), a translation for a unit prismatic one, else
+    :func:`exp_twist`."""
+    kind = data[i, 19]
+    if kind == 1.0:
+        w0, w1, w2 = data[i, 3], data[i, 4], data[i, 5]
+        v0, v1, v2 = data[i, 0], data[i, 1], data[i, 2]
+        s = math.sin(t)
+        c1 = 1.0 - math.cos(t)
+        out[0, 0] = 1.0 + c1 * (w0 * w0 - 1.0)
+        out[0, 1] = -s * w2 + c1 * w0 * w1
+        out[0, 2] = s * w1 + c1 * w0 * w2
+        out[1, 0] = s * w2 + c1 * w1 * w0
+        out[1, 1] = 1.0 + c1 * (w1 * w1 - 1.0)
+        out[1, 2] = -s * w0 + c1 * w1 * w2
+        out[2, 0] = -s * w1 + c1 * w2 * w0
+        out[2, 1] = s * w0 + c1 * w2 * w1
+        out[2, 2] = 1.0 + c1 * (w2 * w2 - 1.0)
+        q0 = w1 * v2 - w2 * v1
+        q1 = w2 * v0 - w0 * v2
+        q2 = w0 * v1 - w1 * v0
+        out[0, 3] = q0 - (out[0, 0] * q0 + out[0, 1] * q1 + out[0, 2] * q2)
+        out[1, 3] = q1 - (out[1, 0] * q0 + out[1, 1] * q1 + out[1, 2] * q2)
+        out[2, 3] = q2 - (out[2, 0] * q0 + out[2, 1] * q1 + out[2, 2] * q2)
+        out[3, 0] = 0.0
+        out[3, 1] = 0.0
+        out[3, 2] = 0.0
+        out[3, 3] = 1.0
+    elif kind == 2.0:
+        for a in range(4):
+            for b in range(4):
+                out[a, b] = 1.0 if a == b else 0.0
+        out[0, 3] = data[i, 0] * t
+        out[1, 3] = data[i, 1] * t
+        out[2, 3] = data[i, 2] * t
+    else:
+        exp_twist(data[i, 0:6], t, out)
+
+
+@nb.njit(**_inline)
 def kin(data: np.ndarray, r0: int, r1: int, theta: np.ndarray, prefix: np.ndarray, xi: np.ndarray,
         E: np.ndarray) -> None:  # pragma: no cover - compiled
     """For rows r0:r1 (one chain) and its joint values theta[r0:r1]: prefix[i] = e^{ξ1θ1}···e^{ξiθi};
     xi[i] = Ad_{prefix[i-1]} ξ_i, the spatial joint twists (columns of J^s)."""
-    exp_twist(data[r0, 0:6], theta[r0], prefix[r0])
+    exp_joint(data, r0, theta[r0], prefix[r0])
     for k in range(6):
         xi[r0, k] = data[r0, k]
     for i in range(r0 + 1, r1):
         adjoint_apply(prefix[i - 1], data[i, 0:6], xi[i])
-        exp_twist(data[i, 0:6], theta[i], E)
+        exp_joint(data, i, theta[i], E)
         matmul4(prefix[i - 1], E, prefix[i])
 
 
@@ -218,18 +264,16 @@ def inertia_apply(m: float, h: np.ndarray, J: np.ndarray, x: np.ndarray, out: np
 
 @nb.njit(**_inline)
 def composite(data, r0, r1, prefix, m, h, J, Km, Kh, KJ):  # type: ignore[no-untyped-def]  # pragma: no cover
-    """Link spatial inertias and their suffix sums (composite inertias) for rows r0:r1."""
+    """Composite spatial inertias K_i = Σ_{k≥i} 𝓜^s_k for rows r0:r1 (each link's inertia written straight into
+    its slot, then the next slot's sum added; m, h, J are unused scratch kept for the signature)."""
     for i in range(r1 - 1, r0 - 1, -1):
-        link_inertia(data, i, prefix[i], m, h, J)
-        Km[i] = m[i]
-        for a in range(3):
-            Kh[i, a] = h[i, a]
-            for b in range(3):
-                KJ[i, a, b] = J[i, a, b]
+        link_inertia(data, i, prefix[i], Km, Kh, KJ)
         if i < r1 - 1:
             Km[i] += Km[i + 1]
+            Kh[i, 0] += Kh[i + 1, 0]
+            Kh[i, 1] += Kh[i + 1, 1]
+            Kh[i, 2] += Kh[i + 1, 2]
             for a in range(3):
-                Kh[i, a] += Kh[i + 1, a]
                 for b in range(3):
                     KJ[i, a, b] += KJ[i + 1, a, b]
 
@@ -416,10 +460,11 @@ def chain_terms(data, r0, r1, theta, dtheta, grav, want_M, want_dM, want_C, want
 
 
 @nb.njit(**_opts)
-def terms_batch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G,
-                M_out, dM_out, C_out, G_out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def terms_range(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G,
+                M_out, dM_out, C_out, G_out, lo, hi):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """Block-diagonal M (N, N), ∂M/∂θ (N, N, N) (only the blocks of each chain written), C (N, N) and gravity
-    (N,) for every state; each only if wanted (the others are not touched). Off-block entries of M and C are set 0.
+    (N,) for the states lo:hi; each only if wanted (the others are not touched). Off-block entries of M and C are
+    set 0.
     """
     N = data.shape[0]
     nmax = 0
@@ -441,7 +486,7 @@ def terms_batch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, w
     dummy2 = np.empty((1, 1))
     dummy3 = np.empty((1, 1, 1))
     dummy1 = np.empty(1)
-    for b in range(thetas.shape[0]):
+    for b in range(lo, hi):
         if not row_finite(thetas, b) or not row_finite(dthetas, b):
             return 1
         M2 = M_out[b] if want_M else dummy2
@@ -456,6 +501,70 @@ def terms_batch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, w
             chain_terms(data, offsets[c], offsets[c + 1], thetas[b], dthetas[b], grav, want_M, want_dM, want_C,
                         want_G, M2, dM3, C2, G1, prefix, xi, E, m, h, J, Km, Kh, KJ, A, Bw, Qw, dM)
     return 0
+
+
+@nb.njit(**_opts)
+def mass_gravity_range(data, offsets, grav, thetas, want_M, want_G, M_out, G_out, lo, hi
+                       ):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """The M-only / gravity-only fast path of :func:`terms_range` (no ∂M/∂θ scratch, straight-line code)."""
+    N = data.shape[0]
+    prefix = np.empty((N, 4, 4))
+    xi = np.empty((N, 6))
+    E = np.empty((4, 4))
+    m = np.empty(N)
+    h = np.empty((N, 3))
+    J = np.empty((N, 3, 3))
+    Km = np.empty(N)
+    Kh = np.empty((N, 3))
+    KJ = np.empty((N, 3, 3))
+    A = np.empty((N, 6))
+    g0, g1, g2 = grav[0], grav[1], grav[2]
+    for b in range(lo, hi):
+        if not row_finite(thetas, b):
+            return 1
+        th = thetas[b]
+        if want_M:
+            for i in range(N):
+                for j in range(N):
+                    M_out[b, i, j] = 0.0
+        for c in range(offsets.shape[0] - 1):
+            r0, r1 = offsets[c], offsets[c + 1]
+            kin(data, r0, r1, th, prefix, xi, E)
+            composite(data, r0, r1, prefix, m, h, J, Km, Kh, KJ)
+            if want_M:
+                for k in range(r0, r1):
+                    inertia_apply(Km[k], Kh[k], KJ[k], xi[k], A[k])
+                for k in range(r0, r1):
+                    for j in range(r0, k + 1):
+                        s = dot6(xi[j], A[k])
+                        M_out[b, j, k] = s
+                        M_out[b, k, j] = s
+            if want_G:
+                for j in range(r0, r1):
+                    hx0 = Kh[j, 1] * g2 - Kh[j, 2] * g1
+                    hx1 = Kh[j, 2] * g0 - Kh[j, 0] * g2
+                    hx2 = Kh[j, 0] * g1 - Kh[j, 1] * g0
+                    G_out[b, j] = -(Km[j] * (xi[j, 0] * g0 + xi[j, 1] * g1 + xi[j, 2] * g2)
+                                    + xi[j, 3] * hx0 + xi[j, 4] * hx1 + xi[j, 5] * hx2)
+    return 0
+
+
+@nb.njit(**_opts)
+def terms_dispatch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G,
+                   M_out, dM_out, C_out, G_out, lo, hi):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """The fast path when neither ∂M/∂θ nor C is wanted, else :func:`terms_range`."""
+    if not want_dM and not want_C:
+        return mass_gravity_range(data, offsets, grav, thetas, want_M, want_G, M_out, G_out, lo, hi)
+    return terms_range(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G, M_out, dM_out, C_out,
+                       G_out, lo, hi)
+
+
+@nb.njit(**_opts)
+def terms_batch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G,
+                M_out, dM_out, C_out, G_out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """:func:`terms_range` over the whole batch, in this thread."""
+    return terms_dispatch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G, M_out, dM_out,
+                          C_out, G_out, 0, thetas.shape[0])
 
 
 # --------------------------------------------------------------------------------------------- small dense LA
