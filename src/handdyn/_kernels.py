@@ -675,6 +675,40 @@ def chol_solve(A, b, out, L):  # type: ignore[no-untyped-def]  # pragma: no cove
 
 
 # --------------------------------------------------------------------------------------------- hand-object system
+@nb.njit(**_inline)
+def object_terms(V, g_obj, grav, mass, I_o, planar, Mo, Co, No):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """M_o, C_o (skew), N_o of the object in body coordinates (handdyn.rigid; planar: (v_x, v_y, ω))."""
+    d = V.shape[0]
+    for a in range(d):
+        No[a] = 0.0
+        for b in range(d):
+            Mo[a, b] = 0.0
+            Co[a, b] = 0.0
+    if planar:
+        Mo[0, 0] = mass
+        Mo[1, 1] = mass
+        Mo[2, 2] = I_o[2, 2]
+        Co[0, 1] = -mass * V[2]
+        Co[1, 0] = mass * V[2]
+        No[0] = -mass * (g_obj[0, 0] * grav[0] + g_obj[1, 0] * grav[1])
+        No[1] = -mass * (g_obj[0, 1] * grav[0] + g_obj[1, 1] * grav[1])
+    else:
+        w0, w1, w2 = V[3], V[4], V[5]
+        for a in range(3):
+            Mo[a, a] = mass
+            for b in range(3):
+                Mo[3 + a, 3 + b] = I_o[a, b]
+        Co[0, 1], Co[0, 2], Co[1, 0], Co[1, 2], Co[2, 0], Co[2, 1] = (-mass * w2, mass * w1, mass * w2,
+                                                                      -mass * w0, -mass * w1, mass * w0)
+        L0 = I_o[0, 0] * w0 + I_o[0, 1] * w1 + I_o[0, 2] * w2
+        L1 = I_o[1, 0] * w0 + I_o[1, 1] * w1 + I_o[1, 2] * w2
+        L2 = I_o[2, 0] * w0 + I_o[2, 1] * w1 + I_o[2, 2] * w2
+        # −(I ω)^
+        Co[3, 4], Co[3, 5], Co[4, 3], Co[4, 5], Co[5, 3], Co[5, 4] = L2, -L1, -L2, L0, L1, -L0
+        for a in range(3):
+            No[a] = -mass * (g_obj[0, a] * grav[0] + g_obj[1, a] * grav[1] + g_obj[2, a] * grav[2])
+
+
 @nb.njit(**_opts)
 def hand_terms(data, offsets, row_offsets, grav, damping, theta, g4, g_obj, V, planar, g_oc, comp, G, mass, I_o,
                sing_tol, check, g_st0, g_tc, atol,
@@ -811,34 +845,7 @@ def hand_terms(data, offsets, row_offsets, grav, damping, theta, g4, g_obj, V, p
     for i in range(N):
         Nf[i] += damping[i] * dtheta[i]
     # --- object: M_o, C_o (skew), N_o in body coordinates
-    for a in range(d):
-        No[a] = 0.0
-        for b in range(d):
-            Mo[a, b] = 0.0
-            Co[a, b] = 0.0
-    if planar:
-        Mo[0, 0] = mass
-        Mo[1, 1] = mass
-        Mo[2, 2] = I_o[2, 2]
-        Co[0, 1] = -mass * V[2]
-        Co[1, 0] = mass * V[2]
-        No[0] = -mass * (g_obj[0, 0] * grav[0] + g_obj[1, 0] * grav[1])
-        No[1] = -mass * (g_obj[0, 1] * grav[0] + g_obj[1, 1] * grav[1])
-    else:
-        w0, w1, w2 = V[3], V[4], V[5]
-        for a in range(3):
-            Mo[a, a] = mass
-            for b in range(3):
-                Mo[3 + a, 3 + b] = I_o[a, b]
-        Co[0, 1], Co[0, 2], Co[1, 0], Co[1, 2], Co[2, 0], Co[2, 1] = (-mass * w2, mass * w1, mass * w2,
-                                                                      -mass * w0, -mass * w1, mass * w0)
-        L0 = I_o[0, 0] * w0 + I_o[0, 1] * w1 + I_o[0, 2] * w2
-        L1 = I_o[1, 0] * w0 + I_o[1, 1] * w1 + I_o[1, 2] * w2
-        L2 = I_o[2, 0] * w0 + I_o[2, 1] * w1 + I_o[2, 2] * w2
-        # −(I ω)^
-        Co[3, 4], Co[3, 5], Co[4, 3], Co[4, 5], Co[5, 3], Co[5, 4] = L2, -L1, -L2, L0, L1, -L0
-        for a in range(3):
-            No[a] = -mass * (g_obj[0, a] * grav[0] + g_obj[1, a] * grav[1] + g_obj[2, a] * grav[2])
+    object_terms(V, g_obj, grav, mass, I_o, planar, Mo, Co, No)
     # --- object-space terms: M_t = M_o + Xᵀ M_f X, C_t = C_o + Xᵀ(C_f X + M_f Ẋ), N_t = N_o + Xᵀ N_f
     MX = np.empty((N, d))
     CX = np.empty((N, d))
@@ -1239,33 +1246,19 @@ def hand_kkt(data, offsets, row_offsets, grav, damping, theta, dtheta, g4, g_obj
     V6 = np.zeros(6)
     if planar:
         V6[0], V6[1], V6[5] = V[0], V[1], V[2]
-        K[N, N] = mass
-        K[N + 1, N + 1] = mass
-        K[N + 2, N + 2] = I_o[2, 2]
-        rhs[N, 0] = mass * V[2] * V[1] + mass * (g_obj[0, 0] * grav[0] + g_obj[1, 0] * grav[1])
-        rhs[N + 1, 0] = -mass * V[2] * V[0] + mass * (g_obj[0, 1] * grav[0] + g_obj[1, 1] * grav[1])
     else:
         for a in range(6):
             V6[a] = V[a]
-        w0, w1, w2 = V[3], V[4], V[5]
-        v0, v1, v2 = V[0], V[1], V[2]
-        for a in range(3):
-            K[N + a, N + a] = mass
-            for b in range(3):
-                K[N + 3 + a, N + 3 + b] = I_o[a, b]
-        L0 = I_o[0, 0] * w0 + I_o[0, 1] * w1 + I_o[0, 2] * w2
-        L1 = I_o[1, 0] * w0 + I_o[1, 1] * w1 + I_o[1, 2] * w2
-        L2 = I_o[2, 0] * w0 + I_o[2, 1] * w1 + I_o[2, 2] * w2
-        gb0 = g_obj[0, 0] * grav[0] + g_obj[1, 0] * grav[1] + g_obj[2, 0] * grav[2]
-        gb1 = g_obj[0, 1] * grav[0] + g_obj[1, 1] * grav[1] + g_obj[2, 1] * grav[2]
-        gb2 = g_obj[0, 2] * grav[0] + g_obj[1, 2] * grav[1] + g_obj[2, 2] * grav[2]
-        # −(ω × m v) + m Rᵀg, −ω × Iω
-        rhs[N, 0] = -mass * (w1 * v2 - w2 * v1) + mass * gb0
-        rhs[N + 1, 0] = -mass * (w2 * v0 - w0 * v2) + mass * gb1
-        rhs[N + 2, 0] = -mass * (w0 * v1 - w1 * v0) + mass * gb2
-        rhs[N + 3, 0] = -(w1 * L2 - w2 * L1)
-        rhs[N + 4, 0] = -(w2 * L0 - w0 * L2)
-        rhs[N + 5, 0] = -(w0 * L1 - w1 * L0)
+    Mo = np.empty((d, d))
+    Co = np.empty((d, d))
+    No = np.empty(d)
+    object_terms(V, g_obj, grav, mass, I_o, planar, Mo, Co, No)
+    for a in range(d):
+        s = -No[a]
+        for b in range(d):
+            K[N + a, N + b] = Mo[a, b]
+            s -= Co[a, b] * V[b]
+        rhs[N + a, 0] = s
     Vs = np.empty(6)
     adjoint_apply(g4, V6, Vs)
     g_pc = np.empty((4, 4))

@@ -253,16 +253,24 @@ def _reduced_rhs(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., Fl
                  ) -> Callable[[float, FloatArray], FloatArray]:
     def rhs(t: float, y: FloatArray) -> FloatArray:
         th, _, g, V = coder.unpack(y)
-        gd = grasp_dynamics(hand, th, g, V, check=False)
-        dth = gd.dtheta
-        if beta:
-            g4 = _lift_pose(g) if hand.planar else g
-            dth = dth - beta * scipy.linalg.lu_solve(gd.lu, _phi(hand, th, g4), check_finite=False)
+        gd, dth = _reduced_state(hand, th, g, V, beta)
         tau = tau_fn(t, th, dth, g, V)
         dV = _accelerations(hand, gd, V, tau)[0]
         return np.concatenate([dth, coder.pose_rate(y, g, V), dV])
 
     return rhs
+
+
+def _reduced_state(hand: HandObjectSystem, th: FloatArray, g: FloatArray, V: FloatArray, beta: float
+                   ) -> tuple[Any, FloatArray]:
+    """The object-space terms at a state of the reduced system, and the finger velocities
+    θ̇ = J_h⁻¹(GᵀV − βφ) that keep the fingertips on the contacts."""
+    gd = grasp_dynamics(hand, th, g, V, check=False)
+    dth = gd.dtheta
+    if beta:
+        g4 = _lift_pose(g) if hand.planar else g
+        dth = dth - beta * _k.lu_solve_vec(gd.lu[0], gd.lu[1], _phi(hand, th, g4), False)
+    return gd, dth
 
 
 def _rk4(rhs: Callable[[float, FloatArray], FloatArray], y0: FloatArray, t_eval: FloatArray, dt: float
@@ -409,11 +417,7 @@ def _forces_at(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., Floa
         f = constrained_accelerations_full(hand, th, dth, g, V, tau)[2]
         dth_v = dth
     else:
-        gd = grasp_dynamics(hand, th, g, V, check=False)
-        dth_v = gd.dtheta
-        if beta:
-            g4 = _lift_pose(g) if hand.planar else g
-            dth_v = dth_v - beta * scipy.linalg.lu_solve(gd.lu, _phi(hand, th, g4), check_finite=False)
+        gd, dth_v = _reduced_state(hand, th, g, V, beta)
         tau = tau_fn(t, th, dth_v, g, V)
         f = _accelerations(hand, gd, V, tau)[2]
     return f, np.asarray(cone_margins(hand.contacts, f, check=False), dtype=float), dth_v
