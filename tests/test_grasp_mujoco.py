@@ -24,6 +24,7 @@ import pytest
 
 import handdyn as hd
 from handdyn import hand as H
+from handdyn._validation import check_se3
 
 SETTLE, T, HOLD = 0.3, 2.0, 0.5
 GAINS = dict(Kp=400.0, Kv=40.0)
@@ -241,3 +242,192 @@ def test_bad_input() -> None:
         hd.BoxFingertips([0.1, 0.1, 0.1], ["+x"], -0.01)
     with pytest.raises(hd.InputError, match="axis: expected a unit vector"):
         hd.object_trajectory(tri.g_po0, 1.0, [0.0, 0.0, 0.01], 0.1, [0.0, 0.0, 2.0])
+
+
+# ------------------------------------------------------------------------------------------ a curved object
+# The same hands holding a solid 100 g ball instead of a box (hd.planar_ball_scene: the planar scene's two 2R
+# fingers, ball radius 3 cm, tips 8 mm; hd.trifinger_ball_scene: three TriFinger fingers 120° apart on a 3.5 cm
+# ball, tips 1 cm), same contact options (μ = 1), same gains and the same trajectory as above. On a ball the
+# contact normal at the point a fingertip touches turns in the object frame as the tip rolls (by r/(R + r) times
+# the tip's rotation relative to the ball), so frames frozen at their first position point the forces the wrong
+# way, which on a box's flat face cannot happen.
+BALLS = ["planar ball", "trifinger ball"]
+
+
+def _ball_scene(name: str) -> hd.GraspScene:
+    return hd.planar_ball_scene() if name == "planar ball" else hd.trifinger_ball_scene()
+
+
+@functools.cache
+def _ball_run(name: str, margin: float, update: bool, lift_only: bool = False) -> hd.GraspRun:
+    scene = _ball_scene(name)
+    if lift_only:  # 2 cm straight up, no turn (planar)
+        traj = hd.object_trajectory(scene.g_po0, T, [0.0, 0.02], 0.0)
+    else:
+        traj = _trajectory("planar" if name == "planar ball" else "trifinger", scene)
+    ctrl = scene.controller(margin=margin, squeeze=0.0, **GAINS)
+    return hd.run_grasp(scene.plant, ctrl, traj, T + HOLD, tips=scene.tips, settle=SETTLE, update_contacts=update)
+
+
+@functools.cache
+def _box_lift_frozen() -> hd.GraspRun:
+    scene = hd.planar_box_scene()
+    ctrl = scene.controller(margin=MARGIN, squeeze=0.0, **GAINS)
+    return hd.run_grasp(scene.plant, ctrl, hd.object_trajectory(scene.g_po0, T, [0.0, 0.02], 0.0), T + HOLD,
+                        tips=scene.tips, settle=SETTLE, update_contacts=False)
+
+
+def _normal_turn(run: hd.GraspRun) -> np.ndarray:
+    """(T, k) angle (deg) between each estimated contact normal and the first one, in the object frame: the angle
+    by which frames frozen at their first position are off."""
+    u = run.contact_points / np.linalg.norm(run.contact_points, axis=-1, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.einsum("tki,ki->tk", u, u[0]), -1.0, 1.0)))
+
+
+def test_sphere_fingertips_geometry(rng: np.random.Generator) -> None:
+    """At random finger postures and ball poses: the contact point is on the ball on the line of centres, the
+    frame's z (planar: y) axis is the inward normal, the frames are rigid motions, the finger-side frame is the
+    object-side frame seen from the tool (1e-12: rounding of 4x4 products), and the gap is the distance between
+    the spheres' surfaces."""
+    for scene in (hd.planar_ball_scene(), hd.trifinger_ball_scene()):
+        tips = scene.tips
+        fingers = scene.hand.fingers
+        for _ in range(5):
+            theta = scene.theta0 + 0.05 * rng.normal(size=scene.hand.n)
+            if tips.planar:
+                phi = rng.uniform(-1, 1)
+                g_po = np.array([[np.cos(phi), -np.sin(phi), 0.01 * rng.normal()],
+                                 [np.sin(phi), np.cos(phi), 0.05 + 0.01 * rng.normal()], [0.0, 0.0, 1.0]])
+            else:
+                g_po = hd.make_se3(hd.exp_so3(rng.normal(size=3)), [0.0, 0.0, 0.05] + 0.01 * rng.normal(size=3))
+            g_oc, g_tc, gap = tips.frames(fingers, theta, g_po)
+            g4 = H._lift_pose(g_po) if tips.planar else g_po
+            g_oc4 = np.array([H._lift_pose(g) for g in g_oc]) if tips.planar else g_oc
+            for g in g_oc4:
+                check_se3(g, "g_oc")
+            _, c = tips.centres(fingers, theta)
+            c_o = (np.linalg.inv(g4) @ np.column_stack([c, np.ones(len(c))]).T).T[:, :3]
+            p = g_oc4[:, :3, 3]
+            normal = g_oc4[:, :3, 1] if tips.planar else g_oc4[:, :3, 2]
+            np.testing.assert_allclose(np.linalg.norm(p, axis=1), tips.radius, atol=1e-15)
+            np.testing.assert_allclose(normal, -p / tips.radius, atol=1e-15)
+            np.testing.assert_allclose(np.cross(p, c_o), 0.0, atol=1e-15)  # on the line of centres
+            np.testing.assert_allclose(gap, np.linalg.norm(c_o, axis=1) - tips.radius - tips.radii, atol=1e-15)
+            g_pt = hd.forward_kinematics(fingers, theta).reshape(-1, 4, 4)
+            np.testing.assert_allclose(g_pt @ g_tc, g4 @ g_oc4, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", BALLS)
+def test_sphere_contact_frames_against_mujoco(name: str) -> None:
+    """The ball-contact frames estimated from the geometry against MuJoCo's sphere–sphere collision at the settled
+    grasp: the same inward normal (1e-9), the same gap (1e-9 m) and MuJoCo's point half the gap away along the
+    normal (MuJoCo puts it midway between the surfaces; ours is on the ball)."""
+    scene = _ball_scene(name)
+    ctrl = scene.controller(margin=MARGIN, **GAINS)
+    traj = _trajectory("planar" if name == "planar ball" else "trifinger", scene)
+    hd.run_grasp(scene.plant, ctrl, traj, 0.1, tips=scene.tips, settle=0.1)
+    plant = scene.plant
+    plant.forward()
+    theta, _, g_po, _ = plant.state()
+    g_oc, _, gap = scene.tips.frames(plant.fingers, theta, g_po)
+    c = plant.finger_contacts()
+    assert np.all(c.active) and np.all(c.n_contacts == 1)
+    g4 = H._lift_pose(g_po) if scene.tips.planar else g_po
+    g_oc4 = np.array([H._lift_pose(g) for g in g_oc]) if scene.tips.planar else g_oc
+    g_pc = g4 @ g_oc4
+    normal = g_pc[:, :3, 1] if scene.tips.planar else g_pc[:, :3, 2]
+    np.testing.assert_allclose(c.frame[:, :, 2], normal, atol=1e-9)
+    np.testing.assert_allclose(c.gap, gap, atol=1e-9)
+    np.testing.assert_allclose(c.point, g_pc[:, :3, 3] - 0.5 * gap[:, None] * normal, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", BALLS)
+def test_ball_tracking_with_contacts_re_estimated(name: str) -> None:
+    """The issue's acceptance numbers on a ball, contacts re-estimated every tick (margin 0.3): RMS position
+    < 0.5 mm, orientation < 0.5°, slip < 1 mm at every contact, never dropped, no events, MuJoCo's forces inside
+    their cones with the commanded margin (less 0.01) and within 1e-3 N of the predicted ones (reached: ~1e-4).
+    The normals did turn in the object frame as the tips rolled (planar 9°, TriFinger 2.5°)."""
+    run = _ball_run(name, MARGIN, True)
+    assert not run.dropped and run.t[-1] >= T + HOLD - 2e-3
+    assert run.rms_position < 0.5e-3 and run.position_error[run.after].max() < 0.5e-3, run.rms_position
+    assert np.degrees(run.rms_orientation) < 0.5, np.degrees(run.rms_orientation)
+    assert np.all(run.max_slip < 1e-3), run.max_slip
+    assert not run.events, run.events[:3]
+    assert np.all(run.active[run.after]) and run.min_margin > MARGIN - 0.01, run.min_margin
+    assert run.max_force_error < 1e-3, run.max_force_error
+    assert _normal_turn(run).max() > (5.0 if name == "planar ball" else 2.0)
+
+
+def test_frozen_normals_tilt_on_a_ball_not_on_a_box() -> None:
+    """The mechanism, in its clean form: a pure 2 cm lift (no turn, no sideways motion: both tips roll up the ball
+    alike and the moment errors of the two contacts cancel), contacts frozen at their first position, margin 0.3.
+    The controller keeps its forces on its own shrunk cones, ‖f_t‖ = 0.7 μ f_n about the frozen normals, which the
+    rolling has tilted by δ (3.5° at the end) away from the true ones, so against the true cones the force's
+    angle is atan(0.7 μ) + δ and the true margin 1 − tan(atan(0.7 μ) + δ)/μ. MuJoCo's margins follow that law
+    (to 0.015: the frozen finger Jacobians are off too) and fall from 0.3 to 0.2; on the box, whose normals do
+    not turn, the same run keeps them at 0.3 (less 0.015)."""
+    run = _ball_run("planar ball", MARGIN, False, lift_only=True)
+    a = run.after
+    delta = np.radians(_normal_turn(run))
+    law = 1.0 - np.tan(np.arctan(1.0 - MARGIN) + delta)  # μ = 1
+    np.testing.assert_allclose(run.margin_mujoco[a], law[a], atol=0.015)
+    assert np.degrees(delta[a]).max() > 3.0 and run.min_margin < 0.21
+    assert not run.dropped and np.all(run.max_slip < 1e-3)  # 0.1 of margin is left: held
+    box = _box_lift_frozen()
+    assert box.min_margin > MARGIN - 0.015, box.min_margin
+
+
+@pytest.mark.parametrize("name", BALLS)
+def test_frozen_contacts_on_a_ball(name: str) -> None:
+    """The issue's trajectory with contacts frozen at their first position, margin 0.3: the ball is held, but the
+    frozen normals and moment arms are off by what the tips rolled, the object turns away (RMS orientation error
+    above the 0.5° acceptance bound, > 100x the re-estimated run's) and MuJoCo's forces lose part of their cone
+    margin (planar: 0.3 -> 0.2). Departure from the issue, which expects a drop within a second: with a margin of
+    0.3 the frozen frames are not off by enough (next test)."""
+    frozen, live = _ball_run(name, MARGIN, False), _ball_run(name, MARGIN, True)
+    assert np.degrees(frozen.rms_orientation) > 0.5, np.degrees(frozen.rms_orientation)
+    assert frozen.rms_orientation > 100 * live.rms_orientation
+    assert frozen.min_margin < MARGIN - 0.015
+    assert not frozen.dropped  # what happens instead of the drop (reported)
+
+
+def test_frozen_contacts_drop_the_ball_with_the_default_margin() -> None:
+    """With the controller's default margin 0.1 (3° of friction-angle reserve at μ = 1) the planar ball is held
+    within the acceptance numbers when the contacts are re-estimated, and dropped during the motion when they are
+    frozen: MuJoCo's force at a contact leaves its cone, the finger slips and loses the ball, which falls (the
+    position error passes 5 mm). Departure from the issue's "within a second": this happens 1.7–1.9 s after the
+    start of the motion, not within the first second."""
+    live, frozen = _ball_run("planar ball", 0.1, True), _ball_run("planar ball", 0.1, False)
+    assert not live.dropped and live.rms_position < 0.5e-3 and np.degrees(live.rms_orientation) < 0.5
+    assert np.all(live.max_slip < 1e-3) and live.min_margin > 0.09 and not live.events
+    assert frozen.dropped and frozen.drop_time is not None and frozen.drop_time < T, frozen.drop_time
+    slipped = frozen.t[np.nanmin(np.where(np.isnan(frozen.margin_mujoco), -np.inf, frozen.margin_mujoco),
+                                 axis=1) < 0]
+    assert slipped.size and 1.0 < slipped[0] < frozen.drop_time  # the cone was left first (at 1.67 s)
+    assert any(e.kind == "lost contact" for e in frozen.events)
+
+
+def test_ball_bad_input() -> None:
+    with pytest.raises(hd.InputError, match=r"radius: expected a positive ball radius, got -0\.01"):
+        hd.SphereFingertips(-0.01, 0.01, k=2)
+    with pytest.raises(hd.InputError, match="radii: expected positive sphere radii"):
+        hd.SphereFingertips(0.03, [0.01, 0.0])
+    with pytest.raises(hd.ShapeError, match=r"radii: expected a number or shape \(3,\), got shape \(2,\)"):
+        hd.SphereFingertips(0.03, [0.01, 0.01], k=3)
+    with pytest.raises(hd.InputError, match="k: expected the number of fingers"):
+        hd.SphereFingertips(0.03, 0.01)
+    with pytest.raises(hd.InputError, match="tangents: expected nonzero reference directions"):
+        hd.SphereFingertips(0.03, 0.01, k=1, tangents=[0.0, 0.0, 0.0])
+    with pytest.raises(hd.InputError, match="radius: expected a positive ball radius"):
+        hd.planar_ball_scene(radius=0.0)
+    scene = hd.trifinger_ball_scene()
+    fingers, theta = scene.hand.fingers, scene.theta0
+    up = hd.SphereFingertips(scene.tips.radius, 0.01, k=3, tangents=[1.0, 0.0, 0.0])  # finger 0 sits on +x
+    with pytest.raises(hd.SingularConfigurationError, match="normal of contact 0 is parallel to its tangent"):
+        up.frames(fingers, theta, scene.g_po0)
+    _, c = scene.tips.centres(fingers, theta)
+    with pytest.raises(hd.SingularConfigurationError, match="a fingertip centre is at the ball's centre"):
+        scene.tips.frames(fingers, theta, hd.make_se3(np.eye(3), c[1]))
+    planar = hd.planar_box_scene()
+    with pytest.raises(hd.InputError, match="tips: expected 2 planar fingertips for the controller's hand, got 3"):
+        hd.run_grasp(planar.plant, planar.controller(**GAINS), _trajectory("planar", planar), 0.1, tips=scene.tips)

@@ -281,9 +281,12 @@ from .grasp_mujoco import (
     GraspRun,
     GraspScene,
     RunEvent,
+    SphereFingertips,
     object_trajectory,
+    planar_ball_scene,
     planar_box_scene,
     run_grasp,
+    trifinger_ball_scene,
     trifinger_box_scene,
 )
 

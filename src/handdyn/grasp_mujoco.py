@@ -44,7 +44,7 @@ from numpy.typing import ArrayLike
 
 from ._validation import FloatArray, as_array, check_finite
 from .chain import Chain, ChainSet, forward_kinematics, place_chain, planar_chain, spatial_jacobian
-from .errors import HanddynError, InputError, SingularConfigurationError
+from .errors import HanddynError, InputError, ShapeError, SingularConfigurationError
 from .grasp_control import GraspController
 from .hand import HandObjectSystem
 from .mujoco_bridge import MujocoPlant, SlipMeter, mujoco_plant
@@ -56,9 +56,12 @@ __all__ = [
     "GraspRun",
     "GraspScene",
     "RunEvent",
+    "SphereFingertips",
     "object_trajectory",
+    "planar_ball_scene",
     "planar_box_scene",
     "run_grasp",
+    "trifinger_ball_scene",
     "trifinger_box_scene",
 ]
 
@@ -158,6 +161,11 @@ class BoxFingertips:
     def k(self) -> int:
         return len(self.faces)
 
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Names of the contacts (the faces)."""
+        return self.faces
+
     def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
         g_pt = forward_kinematics(fingers, np.asarray(theta, dtype=float)).reshape(-1, 4, 4)
@@ -219,6 +227,179 @@ class BoxFingertips:
         else:
             R = g[:3, :3]
         return R @ self._R_oc
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class SphereFingertips:
+    r"""Fingertip spheres rolling on a ball (planar: on a disc, the ball's section in the plane of motion): contact
+    frames re-estimated from the measured geometry.
+
+    Finger *i*'s sphere (radius ``radii[i]``, centre at ``tip_offsets[i]`` in its tool frame) touches the ball of
+    radius R centred at the object frame *o* on the line of centres. With the sphere's centre :math:`c_i` in object
+    coordinates and :math:`u_i = c_i/\|c_i\|`, the contact point on the ball and the contact frame's z axis
+    (planar: y axis), the inward normal, are
+
+    .. math:: p_{oc_i} = R\,u_i, \qquad z_{c_i} = -u_i,
+
+    so that, unlike on a box's face, the normal turns in the object frame as the tip rolls. Tangent axes (spatial):
+    :math:`x_{c_i}` is ``tangents[i]`` (object coordinates; default the object's z axis) projected onto the tangent
+    plane and normalised, :math:`y_{c_i} = z_{c_i}\times x_{c_i}`; planar: :math:`x_{c_i}` is the normal turned by
+    −90° about z, as :class:`BoxFingertips` does. The finger-side frame is
+    :math:`g_{t_ic_i} = g_{pt_i}^{-1}g_{po}g_{oc_i}` (same orientation as the object side). The signed gap between
+    the spheres is :math:`\|c_i\| - R - r_i` (negative: MuJoCo's soft contact has let them overlap). MuJoCo's
+    sphere–sphere collision uses the same line of centres, with its contact point midway between the surfaces.
+
+    Parameters
+    ----------
+    radius : float
+        The ball's radius R.
+    radii : float or array-like (k,)
+        The fingertip spheres' radii.
+    k : int, optional
+        Number of fingers (default: the length of ``radii``, or of ``tip_offsets``).
+    tip_offsets : array-like (k, 3), optional
+        Sphere centres in the tool frames (default: at the tool frames).
+    planar : bool
+        Planar contacts (SE(2) frames, y = inward normal; the object pose is then (3, 3)).
+    tangents : array-like (k, 3) or (3,), optional
+        Spatial: reference directions for the first tangent axes, in object coordinates (default (0, 0, 1)); a
+        contact whose normal comes within 1e-6 rad of its reference raises :class:`~handdyn.SingularConfigurationError`
+        (choose a reference far from the contact).
+
+    Examples
+    --------
+    >>> import numpy as np, handdyn as hd
+    >>> tips = hd.SphereFingertips(0.03, 0.01, k=2, planar=True)
+    >>> fingers = hd.ChainSet([hd.place_chain(hd.planar_chain([0.05], [0.1]), hd.make_se3(np.eye(3), [x, 0, 0]))
+    ...                        for x in (-0.1, 0.1)])           # one-link fingers pointing at the disc
+    >>> g_oc, g_tc, gap = tips.frames(fingers, [0.0, np.pi], np.eye(3))
+    >>> np.round(g_oc[:, :2, 2], 12) + 0.0    # the contact points on the disc, at (∓0.03, 0)
+    array([[-0.03,  0.  ],
+           [ 0.03,  0.  ]])
+    >>> np.round(gap, 12)                     # tip spheres at x = ∓0.05: 1 cm from the disc
+    array([0.01, 0.01])
+    >>> np.round(g_oc[0, :2, :2], 12) + 0.0   # left contact: y axis (inward normal) = +x, x axis = −y
+    array([[ 0.,  1.],
+           [-1.,  0.]])
+    """
+
+    radius: float
+    radii: FloatArray
+    tip_offsets: FloatArray
+    planar: bool
+    tangents: FloatArray
+
+    def __init__(self, radius: float, radii: ArrayLike, *, k: int | None = None, tip_offsets: ArrayLike | None = None,
+                 planar: bool = False, tangents: ArrayLike | None = None) -> None:
+        R = float(radius) if np.ndim(radius) == 0 else np.nan
+        if not (np.isfinite(R) and R > 0):
+            raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
+        r_in = np.asarray(radii, dtype=float)
+        if k is None:
+            k = r_in.size if r_in.ndim == 1 else (len(np.asarray(tip_offsets)) if tip_offsets is not None else 0)
+        if not isinstance(k, (int, np.integer)) or k < 1:
+            raise InputError(f"k: expected the number of fingers (>= 1), got {k!r}")
+        k = int(k)
+        if r_in.ndim > 1 or (r_in.ndim == 1 and r_in.size != k):
+            raise ShapeError(f"radii: expected a number or shape ({k},), got shape {r_in.shape}")
+        r = np.broadcast_to(r_in, (k,)).copy()
+        if not np.all(np.isfinite(r)) or np.any(r <= 0):
+            raise InputError(f"radii: expected positive sphere radii, got {r}")
+        off = np.zeros((k, 3)) if tip_offsets is None else as_array(tip_offsets, "tip_offsets", (k, 3), batch=False)
+        check_finite(off, "tip_offsets")
+        if tangents is None:
+            tan = np.tile([0.0, 0.0, 1.0], (k, 1))
+        else:
+            t_in = np.asarray(tangents, dtype=float)
+            tan = np.tile(t_in, (k, 1)) if t_in.shape == (3,) else as_array(t_in, "tangents", (k, 3), batch=False)
+            check_finite(tan, "tangents")
+            norms = np.linalg.norm(tan, axis=1)
+            if np.any(norms == 0):
+                raise InputError("tangents: expected nonzero reference directions")
+            tan = tan / norms[:, None]
+        for key, val in (("radii", r), ("tip_offsets", off), ("tangents", tan)):
+            val.setflags(write=False)
+            object.__setattr__(self, key, val)
+        object.__setattr__(self, "radius", R)
+        object.__setattr__(self, "planar", bool(planar))
+
+    @property
+    def k(self) -> int:
+        return len(self.radii)
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Names of the contacts ("ball 0", ...)."""
+        return tuple(f"{'disc' if self.planar else 'ball'} {i}" for i in range(self.k))
+
+    def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
+        g_pt = forward_kinematics(fingers, np.asarray(theta, dtype=float)).reshape(-1, 4, 4)
+        c = np.einsum("kij,kj->ki", g_pt[:, :3, :3], self.tip_offsets) + g_pt[:, :3, 3]
+        return g_pt, c
+
+    def frames(self, fingers: ChainSet, theta: ArrayLike, g_po: ArrayLike
+               ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r"""The estimated contact frames at a measured state (as :meth:`BoxFingertips.frames`).
+
+        Returns
+        -------
+        g_oc : ndarray, shape (k, 4, 4) (planar (k, 3, 3))
+        g_tc : ndarray, shape (k, 4, 4)
+        gap : ndarray, shape (k,)
+            Signed distance between each fingertip sphere and the ball (m).
+        """
+        g_pt, c = self.centres(fingers, theta)
+        g4 = _lift(np.asarray(g_po, dtype=float), self.planar)
+        c_o = (c - g4[:3, 3]) @ g4[:3, :3]  # R^T (c - p) for each centre
+        if self.planar:
+            c_o[:, 2] = 0.0  # the line of centres in the plane of motion
+        dist = np.linalg.norm(c_o, axis=1)
+        if np.any(dist < 1e-9):
+            raise SingularConfigurationError("SphereFingertips: a fingertip centre is at the ball's centre")
+        u = c_o / dist[:, None]
+        z = -u
+        k = self.k
+        if self.planar:
+            x = np.column_stack([z[:, 1], -z[:, 0], np.zeros(k)])
+            R = np.stack([x, z, np.tile([0.0, 0.0, 1.0], (k, 1))], axis=-1)
+        else:
+            x = self.tangents - np.einsum("ki,ki->k", self.tangents, z)[:, None] * z
+            nx = np.linalg.norm(x, axis=1)
+            if np.any(nx < 1e-6):
+                raise SingularConfigurationError(
+                    f"SphereFingertips: the normal of contact {int(np.argmin(nx))} is parallel to its tangent "
+                    "reference (give other tangents=)")
+            x = x / nx[:, None]
+            R = np.stack([x, np.cross(z, x), z], axis=-1)
+        g_oc4 = np.tile(np.eye(4), (k, 1, 1))
+        g_oc4[:, :3, :3] = R
+        g_oc4[:, :3, 3] = self.radius * u
+        g_tc = inv_se3(g_pt) @ (g4 @ g_oc4)
+        gap = dist - self.radius - self.radii
+        if self.planar:
+            g_oc = np.tile(np.eye(3), (k, 1, 1))
+            g_oc[:, :2, :2] = R[:, :2, :2]
+            g_oc[:, :2, 2] = g_oc4[:, :2, 3]
+            return g_oc, g_tc, gap
+        return g_oc4, g_tc, gap
+
+
+def _lift_frames(g: FloatArray) -> FloatArray:
+    out = np.tile(np.eye(4), (len(g), 1, 1))
+    out[:, :2, :2], out[:, :2, 3] = g[:, :2, :2], g[:, :2, 2]
+    return out
+
+
+def _lift(g: FloatArray, planar: bool) -> FloatArray:
+    if not planar:
+        return g
+    g4 = np.eye(4)
+    g4[:2, :2], g4[:2, 3] = g[:2, :2], g[:2, 2]
+    return g4
+
+
+Fingertips = BoxFingertips | SphereFingertips
 
 
 # ------------------------------------------------------------------------------------------ trajectories
@@ -283,7 +464,7 @@ class GraspScene:
     plant : MujocoPlant
     hand : HandObjectSystem
         The model at the initial grasp, with the contact frames :class:`BoxFingertips` estimates there.
-    tips : BoxFingertips
+    tips : BoxFingertips or SphereFingertips
     theta0 : ndarray (N,)
         The grasp posture.
     g_po0 : ndarray (4, 4) (planar (3, 3))
@@ -293,7 +474,7 @@ class GraspScene:
     name: str
     plant: MujocoPlant
     hand: HandObjectSystem
-    tips: BoxFingertips
+    tips: Fingertips
     theta0: FloatArray
     g_po0: FloatArray
 
@@ -315,12 +496,12 @@ def _contact_options(mu: float, solref: ArrayLike, solimp: ArrayLike, impratio: 
                 solimp=solimp, timestep=timestep, noslip_iterations=noslip_iterations)
 
 
-def _hand_from_tips(fingers: ChainSet, tips: BoxFingertips, theta: FloatArray, g_po: FloatArray, body: RigidBody,
+def _hand_from_tips(fingers: ChainSet, tips: Fingertips, theta: FloatArray, g_po: FloatArray, body: RigidBody,
                     mu: float, gravity: FloatArray, name: str) -> HandObjectSystem:
     from .contacts import Contact
 
     g_oc, g_tc, _ = tips.frames(fingers, theta, g_po)
-    contacts = [Contact(g, "point", mu, name=f"{tips.faces[i]} {i}") for i, g in enumerate(g_oc)]
+    contacts = [Contact(g, "point", mu, name=f"{tips.labels[i]} {i}") for i, g in enumerate(g_oc)]
     return HandObjectSystem(fingers, contacts, body.mass, body.inertia, g_tc=g_tc, gravity=gravity, name=name)
 
 
@@ -390,6 +571,50 @@ def planar_box_scene(
     return GraspScene("planar two-finger box grasp", plant, hand, tips, theta, g_po)
 
 
+def planar_ball_scene(
+    *,
+    mass: float = 0.1,
+    radius: float = 0.03,
+    mu: float = 1.0,
+    tip_radius: float = 0.008,
+    lengths: tuple[float, float] = (0.06, 0.05),
+    link_masses: tuple[float, float] = (0.05, 0.03),
+    depth: float = 1e-5,
+    solref: ArrayLike = (0.005, 1.0),
+    solimp: ArrayLike = (0.99, 0.999, 0.001, 0.5, 2.0),
+    impratio: float = 10.0,
+    timestep: float = 1e-3,
+    noslip_iterations: int = 0,
+) -> GraspScene:
+    r"""Two planar 2R fingers squeezing a ball in the vertical plane: :func:`planar_box_scene` with the box replaced
+    by a solid ball of ``radius`` (3 cm, 100 g by default) on the same planar joints, touched at the ends of its
+    horizontal diameter. The contacts are estimated by :class:`SphereFingertips` (planar: the ball's section is a
+    disc), whose normals turn in the object frame as the tips roll.
+    """
+    from .systems.grasps import _ik_2r
+
+    R = float(radius)
+    if not (np.isfinite(R) and R > 0):
+        raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
+    body = RigidBody.sphere(mass, R)
+    g_po = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.05], [0.0, 0.0, 1.0]])
+    fingers, thetas = [], []
+    for side, base_x, elbow, label in ((-1.0, -0.06, 1.0, "left"), (1.0, 0.06, -1.0, "right")):
+        ch = planar_chain(lengths, link_masses, name=f"{label} finger")
+        ch = place_chain(ch, make_se3(np.eye(3), [base_x, -0.02, 0.0]))
+        target = np.array([side * (R + tip_radius - depth), 0.05]) - np.array([base_x, -0.02])
+        thetas.append(np.array(_ik_2r(float(target[0]), float(target[1]), lengths[0], lengths[1], elbow)))
+        fingers.append(ch)
+    fset = ChainSet(fingers, gravity=np.array([0.0, -9.81, 0.0]))
+    theta = np.concatenate(thetas)
+    tips = SphereFingertips(R, tip_radius, k=2, planar=True)
+    hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "planar two-finger ball grasp")
+    plant = mujoco_plant(fset, theta=theta, body=body, object_shape="sphere", object_size=R, g_po=g_po,
+                         object_joint="planar", tip_radius=tip_radius, link_radius=0.006,
+                         **_contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations))
+    return GraspScene("planar two-finger ball grasp", plant, hand, tips, theta, g_po)
+
+
 def trifinger_box_scene(
     *,
     mass: float = 0.1,
@@ -442,6 +667,58 @@ def trifinger_box_scene(
                          link_radius=0.008, **_contact_options(mu, solref, solimp, impratio, timestep,
                                                                 noslip_iterations))
     return GraspScene("TriFinger box grasp", plant, hand, tips, theta, g_po)
+
+
+def trifinger_ball_scene(
+    *,
+    mass: float = 0.1,
+    radius: float = 0.035,
+    mu: float = 1.0,
+    tip_radius: float = 0.01,
+    azimuths: ArrayLike = (0.0, 120.0, 240.0),
+    height: float = 0.05,
+    depth: float = 1e-5,
+    solref: ArrayLike = (0.005, 1.0),
+    solimp: ArrayLike = (0.99, 0.999, 0.001, 0.5, 2.0),
+    impratio: float = 10.0,
+    timestep: float = 1e-3,
+    noslip_iterations: int = 0,
+) -> GraspScene:
+    r"""Three TriFinger fingers (``finger_edu``) holding a solid ball (``radius``, ``mass``) on a free joint.
+
+    The ball's centre is at (0, 0, ``height``) in the palm frame (gravity −z); finger *i* touches its equator at
+    the azimuth ``azimuths[i]`` (degrees from the palm's x axis; default 120° apart, the TriFinger's own layout).
+    Each finger hangs from above in the vertical plane tangent to the ball at its contact (base turned by
+    azimuth + 90° about z, so that its first joint pushes along the contact normal, as in
+    :func:`trifinger_box_scene`), its knee pointing along the tangent. Fingertip spheres of radius
+    ``tip_radius`` at the tool points, sunk ``depth`` into the ball; point contacts with friction μ, re-estimated by
+    :class:`SphereFingertips`. MuJoCo options as :func:`planar_box_scene`.
+    """
+    R = float(radius)
+    if not (np.isfinite(R) and R > 0):
+        raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
+    az = np.radians(as_array(azimuths, "azimuths", (3,), batch=False))
+    body = RigidBody.sphere(mass, R)
+    g_po = make_se3(np.eye(3), [0.0, 0.0, height])
+    f = _finger_edu()
+    nominal = np.array([0.0, 0.7, -1.4])
+    fingers, thetas = [], []
+    for a in az:
+        u = np.array([np.cos(a), np.sin(a), 0.0])
+        target = np.array([0.0, 0.0, height]) + (R + tip_radius - depth) * u
+        Rb = exp_so3([0.0, 0.0, a + np.pi / 2])
+        tip0 = forward_kinematics(f, nominal)[:3, 3]
+        ch = place_chain(f, make_se3(Rb, target - Rb @ tip0))
+        thetas.append(_tip_ik(ch, target, nominal))
+        fingers.append(ch)
+    fset = ChainSet(fingers, gravity=np.array([0.0, 0.0, -9.81]))
+    theta = np.concatenate(thetas)
+    tips = SphereFingertips(R, tip_radius, k=3)
+    hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "TriFinger ball grasp")
+    plant = mujoco_plant(fset, theta=theta, body=body, object_shape="sphere", object_size=R, g_po=g_po,
+                         tip_radius=tip_radius, link_radius=0.008,
+                         **_contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations))
+    return GraspScene("TriFinger ball grasp", plant, hand, tips, theta, g_po)
 
 
 def _finger_edu() -> Chain:
@@ -614,7 +891,7 @@ def run_grasp(
     trajectory: Trajectory,
     duration: float,
     *,
-    tips: BoxFingertips,
+    tips: Fingertips,
     settle: float = 0.3,
     update_contacts: bool = True,
     measured_forces: bool | None = None,
@@ -636,8 +913,9 @@ def run_grasp(
         grid before the run; before t = 0 it should hold the start pose (the minimum-jerk scalings do).
     duration : float
         Seconds after settling.
-    tips : BoxFingertips
-        The contact geometry for re-estimating the contact frames.
+    tips : BoxFingertips or SphereFingertips
+        The contact geometry for re-estimating the contact frames (and for the true contact frames in which
+        MuJoCo's forces and their cone margins are logged, also when the controller's are frozen).
     settle : float
         Seconds before t = 0 during which the controller holds trajectory(0) (contacts settle into MuJoCo's soft
         contact); summaries count only t ≥ 0, and the slip meter starts at t = 0.
@@ -743,7 +1021,7 @@ def run_grasp(
             last = j
             break
         # MuJoCo's forces of this step: computed at the state and torques above
-        R_pc = tips.contact_rotations(g_po)
+        R_pc = _lift(g_po, planar)[:3, :3] @ (_lift_frames(g_oc) if planar else g_oc)[:, :3, :3]  # true frames
         fc = plant.finger_contacts(frames=R_pc)
         f3 = fc.force_c
         f_mls = np.concatenate([f3[i, :2] if planar else f3[i] for i in range(k)])
