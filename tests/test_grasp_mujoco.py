@@ -407,6 +407,43 @@ def test_frozen_contacts_drop_the_ball_with_the_default_margin() -> None:
     assert any(e.kind == "lost contact" for e in frozen.events)
 
 
+def test_frozen_contacts_why_the_ball_drops() -> None:
+    """Why the frozen run of the previous test drops the ball. Up to the slip, MuJoCo's contact forces are, within
+    2e-3 N (reached: 1e-4), those of handdyn's rigid-contact model with the true contacts (re-estimated from the
+    logged state) under the logged torques (hd.contact_forces): an independent check that the plant is the
+    model with the right contacts. The frozen controller's prediction is not: it put the left contact where it
+    was, 9° (4.6 mm) below where the tip has rolled to, so the moment its forces exert on the ball is not the one
+    it planned; the ball turns away (2° by 1.6 s) and the true grasp, under the same torques, needs more friction
+    at the right finger: there MuJoCo's force leans 4° further out than predicted, more than the 3° the margin
+    0.1 holds in reserve (atan 1 − atan 0.9), and leaves the cone."""
+    run = _ball_run("planar ball", 0.1, False)
+    scene = hd.planar_ball_scene()
+    fingers, base = scene.hand.fingers, scene.hand
+    onset = run.t[np.nanmin(np.where(np.isnan(run.margin_mujoco), -np.inf, run.margin_mujoco), axis=1) < 0][0]
+    ticks = np.flatnonzero((run.t >= 0) & (run.t < onset - 0.02))[::100]
+    lean = []
+    for j in ticks:
+        th, g_po = run.theta[j], run.g_po[j]
+        g_oc, g_tc, _ = scene.tips.frames(fingers, th, g_po)
+        true = H.HandObjectSystem(fingers, [c.with_frame(g) for c, g in zip(base.contacts, g_oc)], base.body.mass,
+                                  base.body.inertia, g_tc=g_tc, gravity=base.gravity)
+        f_true = H.contact_forces(true, th, g_po, run.Vb_po[j], run.tau[j])
+        np.testing.assert_allclose(run.f_mujoco[j], f_true, rtol=0, atol=2e-3)
+        # the angle of each force from its true normal: MuJoCo's against the controller's prediction (its frozen
+        # frames turned with the ball, R_po R_oc(0)), both in the plane
+        R_po = g_po[:2, :2]
+        n = R_po @ g_oc[:, :2, 1].T  # true inward normals (2, k)
+        f_mj = np.array([R_po @ g_oc[i, :2, :2] @ run.f_mujoco[j, 2 * i:2 * i + 2] for i in range(2)])
+        f_pr = np.array([R_po @ base.contacts[i].g_oc[:2, :2] @ run.f_predicted[j, 2 * i:2 * i + 2] for i in range(2)])
+        ang = [np.degrees(np.arccos(np.clip(f @ n[:, i] / np.linalg.norm(f), -1, 1))) for f, i in
+               ((f_mj[1], 1), (f_pr[1], 1))]
+        lean.append(ang[0] - ang[1])
+    assert max(lean) > np.degrees(np.arctan(1.0) - np.arctan(0.9))  # more than the margin's reserve
+    turned = _normal_turn(run)[ticks[-1]]
+    assert turned[0] > 8.0 and turned[1] < 2.0  # the left contact rolled, the right one hardly
+    assert np.degrees(run.orientation_error[ticks[-1]]) > 1.5
+
+
 def test_ball_bad_input() -> None:
     with pytest.raises(hd.InputError, match=r"radius: expected a positive ball radius, got -0\.01"):
         hd.SphereFingertips(-0.01, 0.01, k=2)

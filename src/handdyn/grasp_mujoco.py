@@ -8,8 +8,10 @@ r"""Closed-loop grasp control on MuJoCo: a plant with real contacts and friction
    the force the finger applies to the object, z = inward normal, see :meth:`MujocoPlant.finger_contacts`);
 2. re-estimates the contact frames from the measured geometry (:class:`BoxFingertips`: a fingertip sphere rolling
    on a face of a box touches it at the point of the face nearest the sphere's centre, with the face's inward
-   normal; the finger-side frame :math:`g_{t_ic_i} = g_{pt_i}(\theta)^{-1}g_{po}g_{oc_i}` has the same orientation)
-   and hands them to :meth:`GraspController.update_contacts`, which keeps the cone program's set-up;
+   normal; :class:`SphereFingertips`: on a ball, on the line of centres, with the radial normal, which turns in the
+   object frame as the tip rolls; the finger-side frame :math:`g_{t_ic_i} = g_{pt_i}(\theta)^{-1}g_{po}g_{oc_i}`
+   has the same orientation) and hands them to :meth:`GraspController.update_contacts`, which keeps the cone
+   program's set-up;
 3. computes the torques, applies them (as joint torques, plus an optional unmodelled bias) and steps MuJoCo.
 
 It logs the tracking errors, MuJoCo's contact forces in the controller's contact frames with their friction-cone
@@ -17,13 +19,14 @@ margins, the forces the controller predicts, the slip at each contact (the tange
 material point against the object's at the contact, :class:`~handdyn.SlipMeter`), the torques and the events
 (infeasible cone program, lost contact, singular J_h), in a :class:`GraspRun`.
 
-Two scenes are built with the bridge (:func:`handdyn.mujoco_plant`): :func:`planar_box_scene`, two planar 2R
+Four scenes are built with the bridge (:func:`handdyn.mujoco_plant`): :func:`planar_box_scene`, two planar 2R
 fingers squeezing a box in the plane (the box on slide–slide–hinge joints, since two point contacts leave the
 rotation about the line through them free in 3D), and :func:`trifinger_box_scene`, three TriFinger fingers
-(``finger_edu``, 3 joints each) holding a box, one finger opposing two. Both have fingertip spheres with point
-contacts with friction (condim 3), elliptic cones, impratio 10, a contact time constant of 5 ms (solref
-(0.005, 1)), impedance solimp (0.99, 0.999, 0.001) and 1 ms steps, and gravity. MuJoCo's friction is a soft
-constraint: a contact inside its cone still creeps at a speed proportional to the friction force and to
+(``finger_edu``, 3 joints each) holding a box, one finger opposing two; :func:`planar_ball_scene` and
+:func:`trifinger_ball_scene` hold a ball instead (the TriFinger's fingers 120° apart). All have fingertip
+spheres with point contacts with friction (condim 3), elliptic cones, impratio 10, a contact time constant of
+5 ms (solref (0.005, 1)), impedance solimp (0.99, 0.999, 0.001) and 1 ms steps, and gravity. MuJoCo's friction is
+a soft constraint: a contact inside its cone still creeps at a speed proportional to the friction force and to
 (1 − d)/d (d the impedance) over impratio and the contact's time constant, so MuJoCo's defaults (solref 20 ms,
 impratio 1, solimp (0.9, 0.95)) let a perfectly held box creep by millimetres; the scenes' options bring the
 creep to hundredths of a millimetre over the runs of the tests.
@@ -456,14 +459,14 @@ def object_trajectory(g0: ArrayLike, T: float, displacement: ArrayLike, angle: f
 # ------------------------------------------------------------------------------------------ scenes
 @dataclass(eq=False)
 class GraspScene:
-    """A MuJoCo plant holding a box, the matching handdyn model and the contact geometry.
+    """A MuJoCo plant holding an object (box or ball), the matching handdyn model and the contact geometry.
 
     Attributes
     ----------
     name : str
     plant : MujocoPlant
     hand : HandObjectSystem
-        The model at the initial grasp, with the contact frames :class:`BoxFingertips` estimates there.
+        The model at the initial grasp, with the contact frames ``tips`` estimates there.
     tips : BoxFingertips or SphereFingertips
     theta0 : ndarray (N,)
         The grasp posture.
@@ -754,18 +757,22 @@ class GraspRun:
     position_error, orientation_error : ndarray (T,)
         ‖p − p_d‖ (m) and the angle of :math:`R_d^TR` (rad).
     f_mujoco : ndarray (T, Σm)
-        MuJoCo's contact forces in the controller's MLS contact frames (force the finger applies to the object;
-        planar: the in-plane (f_t, f_n) of each contact).
+        MuJoCo's contact forces in the MLS contact frames ``tips`` estimates at the tick (force the finger applies
+        to the object; planar: the in-plane (f_t, f_n) of each contact): the controller's frames when it
+        re-estimates them; with frozen contacts (``update_contacts=False``) still the true frames, so that the
+        margins are those of the true cones.
     f_mujoco_3d : ndarray (T, k, 3)
         All three components in the (lifted) contact frames (planar: (f_t, f_n, f_z)).
     f_predicted : ndarray (T, Σm)
-        :attr:`GraspController.contact_forces` of the same tick (same state, same torques).
+        :attr:`GraspController.contact_forces` of the same tick (same state, same torques), in the controller's
+        contact frames (with frozen contacts not those of ``f_mujoco``, nor then is ``max_force_error`` a
+        comparison of the same components).
     margin_mujoco, margin_predicted : ndarray (T, k)
         Cone margins 1 − ‖f_t‖/(μ f_n) (NaN where a finger has no contact).
     active : ndarray of bool (T, k)
         MuJoCo reports a contact between the finger and the object.
     gap : ndarray (T, k)
-        The estimated signed sphere–face distance (negative: sunk in).
+        The estimated signed distance between each fingertip sphere and the object (negative: sunk in).
     slip : ndarray (T, k)
         Accumulated slip distance ∫‖v_t‖dt since the trajectory started (0 while settling), m.
     slip_displacement : ndarray (T, k, 3)
@@ -787,6 +794,10 @@ class GraspRun:
         Where each contact's components start in the (Σm,) force vectors.
     seconds : float
         Wall-clock time of the run.
+    theta, dtheta : ndarray (T, N)
+        The measured joint angles and velocities the controller got at each tick (before MuJoCo's step).
+    Vb_po : ndarray (T, 6) (planar (T, 3))
+        The measured object body twist of each tick (the pose is ``g_po``).
     """
 
     scene: str
@@ -814,6 +825,9 @@ class GraspRun:
     internal_command: FloatArray
     contact_points: FloatArray
     seconds: float = 0.0
+    theta: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    dtheta: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    Vb_po: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def after(self) -> np.ndarray:
@@ -975,7 +989,8 @@ def run_grasp(
         m_mj=np.full((n_total, k), np.nan), m_pred=np.full((n_total, k), np.nan),
         active=np.zeros((n_total, k), dtype=bool), gap=np.zeros((n_total, k)), slip=np.zeros((n_total, k)),
         slip_d=np.zeros((n_total, k, 3)), tau=np.zeros((n_total, N)), f_int=np.zeros((n_total, m)),
-        f_int_cmd=np.zeros((n_total, m)), points=np.zeros((n_total, k, 3)),
+        f_int_cmd=np.zeros((n_total, m)), points=np.zeros((n_total, k, 3)), theta=np.zeros((n_total, N)),
+        dtheta=np.zeros((n_total, N)), V=np.zeros((n_total, hand.dim)),
     )
     events: list[RunEvent] = []
     n_events = len(controller.events)
@@ -1052,6 +1067,7 @@ def run_grasp(
         log["active"][j], log["gap"][j] = fc.active, gap
         log["slip"][j], log["slip_d"][j] = meter.distance, meter.displacement
         log["tau"][j] = tau
+        log["theta"][j], log["dtheta"][j], log["V"][j] = theta, dtheta, V
         log["f_int"][j] = PN @ f_mls
         log["f_int_cmd"][j] = controller.commanded_internal_force
         if planar:
@@ -1079,5 +1095,6 @@ def run_grasp(
         slip_displacement=log["slip_d"][sl], tau=log["tau"][sl], events=events, dropped=dropped,
         drop_time=drop_time, mu=mu, row_offsets=tuple(offs), internal_force=log["f_int"][sl],
         internal_command=log["f_int_cmd"][sl], contact_points=log["points"][sl], seconds=seconds,
+        theta=log["theta"][sl], dtheta=log["dtheta"][sl], Vb_po=log["V"][sl],
     )
 
