@@ -1,13 +1,15 @@
 """Runs and plots of docs/tutorial_control_mujoco.md (grasp control on MuJoCo).
 
-    PYTHONPATH=src python docs/plots_grasp_mujoco.py
+    PYTHONPATH=src python docs/plots_grasp_mujoco.py [box] [ball]
 
-writes docs/img/grasp_mujoco_*.png and prints the table of the tutorial. The runs are those of
-tests/test_grasp_mujoco.py (same scenes, gains, trajectory and variants).
+writes docs/img/grasp_mujoco_*.png and prints the tables of the tutorial (both parts by default; ``ball``: only
+the section on a curved object). The runs are those of tests/test_grasp_mujoco.py (same scenes, gains,
+trajectory and variants).
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -189,5 +191,137 @@ def main() -> None:
     plt.close(fig)
 
 
+def ball_run(name: str, margin: float, update: bool, lift_only: bool = False, box: bool = False) -> hd.GraspRun:
+    if box:
+        sc = hd.planar_box_scene()
+    else:
+        sc = hd.planar_ball_scene() if name == "planar" else hd.trifinger_ball_scene()
+    traj = hd.object_trajectory(sc.g_po0, T, [0.0, 0.02], 0.0) if lift_only else trajectory(name, sc)
+    ctrl = sc.controller(margin=margin, squeeze=0.0, **GAINS)
+    return hd.run_grasp(sc.plant, ctrl, traj, T + HOLD, tips=sc.tips, settle=SETTLE,  # type: ignore[arg-type]
+                        update_contacts=update)
+
+
+def normal_turn(r: hd.GraspRun) -> np.ndarray:
+    u = r.contact_points / np.linalg.norm(r.contact_points, axis=-1, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.einsum("tki,ki->tk", u, u[0]), -1.0, 1.0)))
+
+
+def lean(r: hd.GraspRun, sc: hd.GraspScene) -> tuple[np.ndarray, np.ndarray]:
+    """(T, k) angles (deg) of MuJoCo's and of the frozen controller's predicted forces from the true normals
+    (planar runs)."""
+    P = r.contact_points[..., :2]
+    n = -P / np.linalg.norm(P, axis=-1, keepdims=True)  # true inward normals, object frame
+    R = r.g_po[:, :2, :2]
+    n_w = np.einsum("tij,tkj->tki", R, n)
+    R_oc = np.array([c.g_oc[:2, :2] for c in sc.hand.contacts])
+    k = len(R_oc)
+    fp = r.f_predicted.reshape(len(r.t), k, 2)
+    f_pred = np.einsum("tij,kjl,tkl->tki", R, R_oc, fp)
+    x_w = np.stack([n_w[..., 1], -n_w[..., 0]], axis=-1)  # true tangent (frame x axis)
+    fm = r.f_mujoco.reshape(len(r.t), k, 2)
+    f_mj = fm[..., :1] * x_w + fm[..., 1:] * n_w
+
+    def angle(f: np.ndarray) -> np.ndarray:
+        c = np.einsum("tki,tki->tk", f, n_w) / np.maximum(np.linalg.norm(f, axis=-1), 1e-300)
+        return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+    return angle(f_mj), angle(f_pred)
+
+
+def ball() -> None:
+    OUT.mkdir(exist_ok=True)
+    runs = {
+        ("planar", "re-estimated, margin 0.3"): ball_run("planar", 0.3, True),
+        ("planar", "frozen, margin 0.3"): ball_run("planar", 0.3, False),
+        ("planar", "frozen, margin 0.2"): ball_run("planar", 0.2, False),
+        ("planar", "re-estimated, margin 0.1"): ball_run("planar", 0.1, True),
+        ("planar", "frozen, margin 0.1"): ball_run("planar", 0.1, False),
+        ("planar", "lift only, frozen, margin 0.3"): ball_run("planar", 0.3, False, lift_only=True),
+        ("planar box", "lift only, frozen, margin 0.3"): ball_run("planar", 0.3, False, lift_only=True, box=True),
+        ("trifinger", "re-estimated, margin 0.3"): ball_run("trifinger", 0.3, True),
+        ("trifinger", "frozen, margin 0.3"): ball_run("trifinger", 0.3, False),
+        ("trifinger", "frozen, margin 0.1"): ball_run("trifinger", 0.1, False),
+    }
+    print("| scene | run | RMS position (mm) | RMS orientation (°) | max slip (mm) | min MuJoCo cone margin | "
+          "normals turned (°) | dropped |")
+    print("|---|---|---|---|---|---|---|---|")
+    for (n, v), r in runs.items():
+        s = r.summary()
+        drop = f"at t = {s['drop_time']:.2f} s" if r.dropped else "no"
+        turn = np.round(normal_turn(r).max(axis=0), 1) if "box" not in n else "0"
+        mm = np.where(np.isnan(r.margin_mujoco), -np.inf, r.margin_mujoco).min(axis=1)
+        onset = r.t[(r.t >= 0) & (mm < 0)]
+        extra = f" (first outside its cone at t = {onset[0]:.2f} s)" if onset.size else ""
+        print(f"| {n} | {v} | {s['rms_position'] * 1e3:.3f} | {s['rms_orientation_deg']:.3f} | "
+              f"{max(s['max_slip']) * 1e3:.3f} | {s['min_margin']:.3f}{extra} | {turn} | {drop} |")
+
+    sc = hd.planar_ball_scene()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    # (a) the law
+    ax = axes[0]
+    r, b = runs[("planar", "lift only, frozen, margin 0.3")], runs[("planar box", "lift only, frozen, margin 0.3")]
+    a = r.after
+    d = np.radians(normal_turn(r)[:, 0])
+    ax.plot(r.t[a], r.margin_mujoco[a, 0], "C0", label="ball, MuJoCo (both contacts)")
+    ax.plot(r.t[a], 1 - np.tan(np.arctan(0.7) + d[a]), "k:", label="1 − tan(atan 0.7 + δ)")
+    ax.plot(b.t[b.after], b.margin_mujoco[b.after, 0], "C1", label="box, MuJoCo")
+    ax.axhline(0.3, color="m", ls="-.", lw=1, label="commanded margin 0.3")
+    ax.set_ylim(0.15, 0.32)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("cone margin 1 − ‖f_t‖/(μ f_n)")
+    tw = ax.twinx()
+    tw.plot(r.t[a], np.degrees(d[a]), "C2--", lw=1)
+    tw.set_ylabel("δ: frozen normal off the true one (°)", color="C2")
+    ax.set_title("2 cm lift, contacts frozen: the ball's normals tilt by δ", fontsize=10)
+    ax.legend(fontsize=7, loc="lower left")
+    # (b) margins with the default margin 0.1
+    ax = axes[1]
+    rf = runs[("planar", "frozen, margin 0.1")]
+    mm = np.where(np.isnan(rf.margin_mujoco), -np.inf, rf.margin_mujoco).min(axis=1)
+    onset = float(rf.t[(rf.t >= 0) & (mm < 0)][0])
+    for v, style in (("re-estimated, margin 0.1", "-"), ("frozen, margin 0.1", "--")):
+        r = runs[("planar", v)]
+        a = r.after & (r.t < onset + 0.005) if v.startswith("frozen") else r.after
+        for i in range(2):
+            ax.plot(r.t[a], r.margin_mujoco[a, i], style, color=f"C{i}", label=f"{v}, {'left' if i == 0 else 'right'}")
+    ax.axvline(onset, color="0.4", lw=0.8, ls="-.", label=f"frozen: right finger slips (t = {onset:.2f} s)")
+    if rf.drop_time is not None:
+        ax.axvline(rf.drop_time, color="k", lw=0.8, ls=":", label=f"frozen: dropped (t = {rf.drop_time:.2f} s)")
+    ax.axhline(0.0, color="r", ls="--", lw=1, label="cone boundary")
+    ax.set_ylim(-0.1, 0.45)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("MuJoCo's cone margin")
+    ax.set_title("Issue's trajectory, controller margin 0.1", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    # (c) why: the right finger's force leans out
+    ax = axes[2]
+    f_mj, f_pr = lean(rf, sc)
+    a = rf.after & (rf.t < onset + 0.005)
+    ax.plot(rf.t[a], f_mj[a, 1], "C1", label="right finger, MuJoCo")
+    ax.plot(rf.t[a], f_pr[a, 1], "C1:", label="right finger, predicted (frozen)")
+    ax.plot(rf.t[a], f_mj[a, 0], "C0", label="left finger, MuJoCo")
+    ax.plot(rf.t[a], f_pr[a, 0], "C0:", label="left finger, predicted (frozen)")
+    ax.axhline(45.0, color="r", ls="--", lw=1, label="cone (μ = 1)")
+    ax.axhline(np.degrees(np.arctan(0.9)), color="m", ls="-.", lw=1, label="shrunk cone (margin 0.1)")
+    tw = ax.twinx()
+    tw.plot(rf.t[a], normal_turn(rf)[a, 0], "C2--", lw=1)
+    tw.set_ylabel("left contact: frozen normal off (°)", color="C2")
+    ax.set_ylim(36, 46)
+    ax.set_xlim(-0.05, 2.5)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("angle of the force from the true normal (°)")
+    ax.set_title("Frozen, margin 0.1: forces against the true cones", fontsize=10)
+    ax.legend(fontsize=7, loc="lower left")
+    fig.suptitle("A ball in the planar two-finger hand: contact frames frozen at their first position")
+    fig.tight_layout()
+    fig.savefig(OUT / "grasp_mujoco_ball.png", dpi=110)
+    plt.close(fig)
+
+
 if __name__ == "__main__":
-    main()
+    parts = sys.argv[1:] or ["box", "ball"]
+    if "box" in parts:
+        main()
+    if "ball" in parts:
+        ball()
