@@ -25,25 +25,20 @@ from typing import Any
 
 import numpy as np
 import scipy.integrate
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from . import _kernels as _k
 from ._validation import FloatArray, as_array
-from .chain import forward_kinematics, spatial_jacobian, spatial_jacobian_dot
-from .dynamics import dynamics_terms
+from .chain import forward_kinematics, spatial_jacobian
 from .errors import ConstraintViolationError, InputError, SingularConfigurationError
 from .hand import (
     HandObjectSystem,
     _accelerations,
     _jh,
-    _jh_dot,
     _lift_pose,
-    _lift_twist,
     grasp_dynamics,
     hand_state_from_object,
 )
-from .screw import adjoint
 
 __all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
 
@@ -218,33 +213,13 @@ def _torque_fn(hand: HandObjectSystem, torques: TorqueInput) -> Callable[..., Fl
 
 def _full_rhs(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], alpha: float,
               beta: float) -> Callable[[float, FloatArray], FloatArray]:
-    from .constrained import solve_constrained
-
-    n, d = hand.n, hand.dim
-
     def rhs(t: float, y: FloatArray) -> FloatArray:
         th, dth, g, V = coder.unpack(y)
         assert dth is not None
-        g4 = _lift_pose(g) if hand.planar else g
-        V6 = _lift_twist(V) if hand.planar else V
-        g_pc = g4 @ hand.g_oc
-        Js = spatial_jacobian(hand.fingers, th)
-        J_h = _jh(hand, Js, g_pc)
-        dJ_h = _jh_dot(hand, Js, spatial_jacobian_dot(hand.fingers, th, dth), g_pc, adjoint(g4) @ V6)
-        M_f, C_f, N_f = dynamics_terms(hand.fingers, th, dth)
-        M_o, C_o, N_o = hand.object_terms(g, V)
-        tau = tau_fn(t, th, dth, g, V)
-        M = np.zeros((n + d, n + d))
-        M[:n, :n], M[n:, n:] = M_f, M_o
-        A = np.hstack([J_h, -hand.G.T])
-        nu = np.concatenate([dth, V])
-        c = dJ_h @ dth
-        if alpha or beta:
-            c = c + 2 * alpha * (A @ nu) + beta**2 * _phi(hand, th, g4)
-        rhs_ = np.concatenate([tau - C_f @ dth - N_f, -C_o @ V - N_o])
-        sol = solve_constrained(M, A, rhs_, c, full_output=True)
-        acc = sol[0]
-        return np.concatenate([dth, acc[:n], coder.pose_rate(y, g, V), acc[n:]])
+        tau = np.ascontiguousarray(tau_fn(t, th, dth, g, V))
+        ddth, dV, _ = _full_acc(hand, np.ascontiguousarray(th), np.ascontiguousarray(dth), np.ascontiguousarray(g),
+                                np.ascontiguousarray(V), tau, alpha, beta)
+        return np.concatenate([dth, ddth, coder.pose_rate(y, g, V), dV])
 
     return rhs
 
@@ -408,13 +383,13 @@ def _forces_at(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., Floa
                y: FloatArray, alpha: float, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Contact forces, cone margins and finger velocities at a state of the simulation."""
     from .contacts import cone_margins
-    from .hand import constrained_accelerations_full
 
     th, dth, g, V = coder.unpack(y)
     if method == "full":
         assert dth is not None
-        tau = tau_fn(t, th, dth, g, V)
-        f = constrained_accelerations_full(hand, th, dth, g, V, tau)[2]
+        tau = np.ascontiguousarray(tau_fn(t, th, dth, g, V))
+        f = _full_acc(hand, np.ascontiguousarray(th), np.ascontiguousarray(dth), np.ascontiguousarray(g),
+                      np.ascontiguousarray(V), tau, 0.0, 0.0)[2]
         dth_v = dth
     else:
         gd, dth_v = _reduced_state(hand, th, g, V, beta)

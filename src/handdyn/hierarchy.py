@@ -1571,6 +1571,14 @@ def _reference(ref: Reference, t: float) -> tuple[Any, Any, Any]:
     return out[0], out[1], out[2]
 
 
+def _validated_gains(cache: dict[int, tuple[FloatArray, FloatArray]], Kp: ArrayLike, Kv: ArrayLike, dim: int
+                     ) -> tuple[FloatArray, FloatArray]:
+    """(K_p, K_v) as validated (dim, dim) matrices, checked once per size and kept in ``cache``."""
+    if dim not in cache:
+        cache[dim] = (gain_matrix(Kp, dim, "Kp"), gain_matrix(Kv, dim, "Kv"))
+    return cache[dim]
+
+
 @dataclass(frozen=True, eq=False)
 class ComputedTorqueLaw:
     """A computed-torque law to attach at a node (:func:`node_computed_torque`): ``law(state, t)`` is the node's
@@ -1588,10 +1596,7 @@ class ComputedTorqueLaw:
     _gains: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, init=False, repr=False)
 
     def gains(self, dim: int) -> tuple[FloatArray, FloatArray]:
-        """(K_p, K_v) as validated (dim, dim) matrices (checked once per size)."""
-        if dim not in self._gains:
-            self._gains[dim] = (gain_matrix(self.Kp, dim, "Kp"), gain_matrix(self.Kv, dim, "Kv"))
-        return self._gains[dim]
+        return _validated_gains(self._gains, self.Kp, self.Kv, dim)
 
     def __call__(self, state: RobotState, t: float = 0.0) -> FloatArray:
         x_d, v_d, a_d = _reference(self.reference, t)
@@ -1609,10 +1614,7 @@ class PDGravityLaw:
     _gains: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, init=False, repr=False)
 
     def gains(self, dim: int) -> tuple[FloatArray, FloatArray]:
-        """(K_p, K_v) as validated (dim, dim) matrices (checked once per size)."""
-        if dim not in self._gains:
-            self._gains[dim] = (gain_matrix(self.Kp, dim, "Kp"), gain_matrix(self.Kv, dim, "Kv"))
-        return self._gains[dim]
+        return _validated_gains(self._gains, self.Kp, self.Kv, dim)
 
     def __call__(self, state: RobotState, t: float = 0.0) -> FloatArray:
         x_d, v_d, _ = _reference(self.reference, t)
