@@ -168,7 +168,7 @@ def _four_bar() -> str:
     tau = np.zeros(4)
     Qb = fb.assemble(rng.uniform(-3, 3, 1000))
     dQb = fb.velocity(Qb, rng.standard_normal(1000))
-    t = hd.constrained_terms(fb, q, dq)
+    t = hd.constrained.constrained_terms(fb, q, dq)
     rhs = -t.C @ dq - t.N
     c = t.Adot @ dq
     A, gamma = t.A, c

@@ -28,7 +28,7 @@ LOOP = 1_000  # Pinocchio loop length measured (per-state time is what is compar
 def _pin_setup():  # type: ignore[no-untyped-def]
     import pinocchio as pin
 
-    model = pin.buildModelFromUrdf(str(hd.allegro_hand_urdf()))
+    model = pin.buildModelFromUrdf(str(hd.chains.allegro_hand_urdf()))
     return pin, model, model.createData()
 
 
@@ -40,7 +40,7 @@ def run() -> str:
     b = finger.pinocchio
     assert b is not None
     fm, fd, fid = b.model, b.data, b.tip_frame
-    tips = [model.getFrameId(t) for t in hd.robots.ALLEGRO_RIGHT_TIPS]
+    tips = [model.getFrameId(t) for t in hd.chains.ALLEGRO_RIGHT_TIPS]
     rng = np.random.default_rng(0)
 
     rows_single = []

@@ -181,8 +181,8 @@ def run() -> str:
     t_once_np, t_bare_f = _side_by_side(
         lambda: hd.optimal_contact_forces(cs, F_o, polish=False), lambda: _bare_forces(G, F_o, mu, st)
     )
-    solver = hd.ContactForceSolver(cs)
-    solver_p = hd.ContactForceSolver(cs, polish=True)
+    solver = hd.grasp.ContactForceSolver(cs)
+    solver_p = hd.grasp.ContactForceSolver(cs, polish=True)
     Gs = [
         hd.grasp_map(
             [
@@ -195,7 +195,7 @@ def run() -> str:
     Fs = [F_o + 0.05 * rng.normal(size=6) for _ in range(64)]
     it = {"i": 0}
 
-    def warm(s: hd.ContactForceSolver = solver) -> None:
+    def warm(s: hd.grasp.ContactForceSolver = solver) -> None:
         i = it["i"] = (it["i"] + 1) % 64
         s.solve(Fs[i], Gs[i], check=False)
 
@@ -289,13 +289,13 @@ def run() -> str:
     for model, k, kw in (("point", 4, {"mu": 0.5}), ("soft", 3, {"mu": 0.5, "gamma": 0.005})):
         n = 10_000
         frames = hd.systems.random_grasp_frames(np.random.default_rng(11), n, k)
-        hd.force_closure_quality(frames[:100], model, **kw)  # warm up
+        hd.grasp.force_closure_quality(frames[:100], model, **kw)  # warm up
         # on a shared machine: the best of 3 batched calls, and of the loops over 3 thirds of the grasps (scaled
         # to all of them), so that both sides are best-of-3 measurements over the same work
         t_batch = math.inf
         for _ in range(3):
             t0 = time.perf_counter()
-            q = hd.force_closure_quality(frames, model, **kw)
+            q = hd.grasp.force_closure_quality(frames, model, **kw)
             t_batch = min(t_batch, time.perf_counter() - t0)
         per_grasp.append(t_batch / n * 1e6)
         thirds = np.array_split(np.arange(n), 3)
@@ -303,7 +303,7 @@ def run() -> str:
         t_loop = math.inf
         for idx in thirds:
             t0 = time.perf_counter()
-            q_loop[idx] = [hd.force_closure_quality(g, model, **kw) for g in frames[idx]]
+            q_loop[idx] = [hd.grasp.force_closure_quality(g, model, **kw) for g in frames[idx]]
             t_loop = min(t_loop, (time.perf_counter() - t0) * n / idx.size)
         contacts = [[hd.Contact(g, model, **kw) for g in fr] for fr in frames]
         t_loop_fc = math.inf
@@ -321,7 +321,7 @@ def run() -> str:
                 f"{t_loop:.2f} s (**{t_loop / t_batch:.1f}×**)",
                 f"{t_loop_fc:.2f} s (**{t_loop_fc / t_batch:.1f}×**)",
                 f"{diff:.1e}",
-                f"{int(np.sum(q > hd.MARGIN_TOL))}",
+                f"{int(np.sum(q > hd.grasp.MARGIN_TOL))}",
             ]
         )
     out.append("### Batched force-closure quality, 10,000 random grasps\n")

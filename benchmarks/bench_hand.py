@@ -35,7 +35,7 @@ def run() -> str:
     dtheta = hd.hand_state_from_object(hand, THETA, g, V)
     tau = rng.normal(size=16) * 0.02
     # Pinocchio: the full 16-joint hand model, joints in Pinocchio's order
-    model = pin.buildModelFromUrdf(str(hd.allegro_hand_urdf()))
+    model = pin.buildModelFromUrdf(str(hd.chains.allegro_hand_urdf()))
     data = model.createData()
     perm = [model.joints[model.getJointId(nm)].idx_v for nm in hand.fingers.joint_names]
     q, v = np.zeros(16), np.zeros(16)

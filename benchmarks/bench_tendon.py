@@ -36,7 +36,7 @@ def _networks(rng):
     th_f = np.stack([rng.uniform(0.05, 1.5, N_BATCH), rng.uniform(-0.8, 1.2, N_BATCH)], axis=-1)
     n = 16
     r = rng.uniform(0.006, 0.012, n)
-    hand = hd.two_n_network(r, rng.uniform(0.006, 0.012, n), name="2N hand (pulleys)")
+    hand = hd.tendons.two_n_network(r, rng.uniform(0.006, 0.012, n), name="2N hand (pulleys)")
     t = sp.symbols(f"t1:{n + 1}")
     exprs = []
     for j in range(n):  # every flexor crosses its joint off the axis (a = r_j, b = 1.5 r_j), every extensor on a pulley

@@ -37,7 +37,7 @@ def pinocchio_from_chain(chain: hd.Chain) -> tuple[Any, int]:
         x /= np.linalg.norm(x)
         g_j = hd.make_se3(np.column_stack([x, np.cross(z, x), z]), q)
         jid = model.addJoint(parent, joint, pin.SE3(np.linalg.inv(g_prev) @ g_j), f"j{i}")
-        m, com, Ic = hd.rigid_body_parameters(chain.link_inertias[i])
+        m, com, Ic = hd.chains.rigid_body_parameters(chain.link_inertias[i])
         g_jl = np.linalg.inv(g_j) @ chain.link_frames[i]
         R = g_jl[:3, :3]
         model.appendBodyToJoint(jid, pin.Inertia(m, R @ com + g_jl[:3, 3], R @ Ic @ R.T), pin.SE3.Identity())
@@ -134,7 +134,7 @@ def kkt(hand: hd.HandObjectSystem, fm: list[FingerModel], theta: np.ndarray, dth
     M, h, A, c = kkt_terms(hand, fm, theta, dtheta, g_po, V)
     rhs = np.concatenate([tau, np.zeros(6)]) - h
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", hd.RankDeficientWarning)
+        warnings.simplefilter("ignore", hd.constrained.RankDeficientWarning)
         acc, lam = hd.solve_constrained(M, A, rhs, c, dependent="lstsq")
     return acc[:hand.n], acc[hand.n:], lam
 
@@ -166,7 +166,7 @@ def solve_ik(hand: hd.HandObjectSystem, theta: np.ndarray, g_po: np.ndarray, ite
             Ji = Js[6 * i:6 * i + 6, sl]
             if hand.contacts[i].model == "rigid":
                 err = hd.log_se3(np.linalg.inv(g_pt[i]) @ target)
-                err = hd.vee_se3(err) if np.ndim(err) == 2 else err
+                err = hd.lie.vee_se3(err) if np.ndim(err) == 2 else err
                 Jc = hd.adjoint_inv(g_pt[i]) @ Ji
             else:
                 p = g_pt[i][:3, 3]

@@ -31,4 +31,4 @@ def allegro() -> list[hd.Chain]:
 
 @pytest.fixture(scope="session")
 def ur5() -> hd.Chain:
-    return hd.chain_from_urdf(hd.ur5_urdf(), tip="tool0")
+    return hd.chain_from_urdf(hd.chains.ur5_urdf(), tip="tool0")

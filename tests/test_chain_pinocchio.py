@@ -42,11 +42,11 @@ def _case(name: str, urdf: str, tip: str) -> Case:
 
 
 def _cases() -> list[Case]:
-    allegro = str(hd.allegro_hand_urdf())
-    cases = [_case(f"allegro-{tip}", allegro, tip) for tip in hd.robots.ALLEGRO_RIGHT_TIPS]
-    cases.append(_case("ur5", str(hd.ur5_urdf()), "tool0"))
-    cases.append(_case("finger_edu", str(hd.finger_edu_urdf()), "finger_tip_link"))
-    cases.append(_case("panda-leftfinger", str(hd.robot_urdf("panda_description/urdf/panda.urdf")),
+    allegro = str(hd.chains.allegro_hand_urdf())
+    cases = [_case(f"allegro-{tip}", allegro, tip) for tip in hd.chains.ALLEGRO_RIGHT_TIPS]
+    cases.append(_case("ur5", str(hd.chains.ur5_urdf()), "tool0"))
+    cases.append(_case("finger_edu", str(hd.chains.finger_edu_urdf()), "finger_tip_link"))
+    cases.append(_case("panda-leftfinger", str(hd.chains.robot_urdf("panda_description/urdf/panda.urdf")),
                        "panda_leftfinger"))
     return cases
 
@@ -108,8 +108,8 @@ def test_against_pinocchio(case_states: tuple[Case, np.ndarray, np.ndarray, np.n
         "g": hd.forward_kinematics(ch, theta),
         "Js": hd.spatial_jacobian(ch, theta),
         "Jb": hd.body_jacobian(ch, theta),
-        "dJs": hd.spatial_jacobian_dot(ch, theta, dtheta),
-        "dJb": hd.body_jacobian_dot(ch, theta, dtheta),
+        "dJs": hd.chains.spatial_jacobian_dot(ch, theta, dtheta),
+        "dJb": hd.chains.body_jacobian_dot(ch, theta, dtheta),
         "M": hd.mass_matrix(ch, theta),
         "C": hd.coriolis_matrix(ch, theta, dtheta),
         "G": hd.gravity_forces(ch, theta),
@@ -130,8 +130,8 @@ def test_pinocchio_backend_matches_poe(case_states: tuple[Case, np.ndarray, np.n
         (hd.forward_kinematics, (th,)),
         (hd.spatial_jacobian, (th,)),
         (hd.body_jacobian, (th,)),
-        (hd.spatial_jacobian_dot, (th, dth)),
-        (hd.body_jacobian_dot, (th, dth)),
+        (hd.chains.spatial_jacobian_dot, (th, dth)),
+        (hd.chains.body_jacobian_dot, (th, dth)),
         (hd.mass_matrix, (th,)),
         (hd.coriolis_matrix, (th, dth)),
         (hd.gravity_forces, (th,)),
@@ -155,7 +155,7 @@ def test_allegro_fingers_share_the_palm(allegro: list[hd.Chain]) -> None:
 
 def test_place_chain_and_base_frame() -> None:
     """A chain from a non-root base equals the chain from the root moved by the inverse base pose."""
-    urdf = str(hd.ur5_urdf())
+    urdf = str(hd.chains.ur5_urdf())
     full = hd.chain_from_urdf(urdf, tip="tool0")
     sub = hd.chain_from_urdf(urdf, tip="tool0", base="shoulder_link")
     assert sub.n == full.n - 1  # the shoulder pan joint is above the base and is locked
@@ -168,7 +168,7 @@ def test_place_chain_and_base_frame() -> None:
     np.testing.assert_allclose(g_wb @ hd.forward_kinematics(sub, theta), hd.forward_kinematics(full, theta_full),
                                atol=1e-12)
     # place_chain moves the base: the same world poses, Jacobians related by the adjoint, same M and gravity.
-    placed = hd.place_chain(sub, g_wb)
+    placed = hd.chains.place_chain(sub, g_wb)
     np.testing.assert_allclose(hd.forward_kinematics(placed, theta), hd.forward_kinematics(full, theta_full),
                                atol=1e-12)
     np.testing.assert_allclose(hd.spatial_jacobian(placed, theta), hd.spatial_jacobian(full, theta_full)[..., 1:],
@@ -187,13 +187,13 @@ def test_urdf_damping_is_read() -> None:
     fingers = hd.allegro_hand(damping=True)
     np.testing.assert_array_equal(fingers[0].damping, [3.0, 3.0, 8.0, 10.0])  # the URDF's <dynamics damping>
     dtheta = np.array([0.1, -0.2, 0.3, 0.4])
-    N = hd.nonlinear_forces(fingers[0], np.zeros(4), dtheta)
+    N = hd.chains.nonlinear_forces(fingers[0], np.zeros(4), dtheta)
     np.testing.assert_allclose(N - hd.gravity_forces(fingers[0], np.zeros(4)), fingers[0].damping * dtheta)
 
 
 def test_bad_urdf_input(tmp_path: object) -> None:
-    urdf = str(hd.allegro_hand_urdf())
-    with pytest.raises(hd.UnknownFrameError, match=r"tip: frame 'link_3.0_tipp' does not exist in the URDF"):
+    urdf = str(hd.chains.allegro_hand_urdf())
+    with pytest.raises(hd.errors.UnknownFrameError, match=r"tip: frame 'link_3.0_tipp' does not exist in the URDF"):
         hd.chain_from_urdf(urdf, tip="link_3.0_tipp")
     with pytest.raises(KeyError):  # UnknownFrameError is also a KeyError
         hd.chain_from_urdf(urdf, tip="link_3.0_tip", base="nope")
@@ -213,7 +213,7 @@ def test_whole_hand_chainset_against_pinocchio(allegro: list[hd.Chain]) -> None:
     """The four fingers as one ChainSet: block-diagonal M and C, stacked N, block-diagonal Jacobians — equal to
     Pinocchio's full 16-joint model (rows and columns permuted from Pinocchio's joint order to the finger order)."""
     hand = hd.ChainSet(allegro)
-    model = pin.buildModelFromUrdf(str(hd.allegro_hand_urdf()))
+    model = pin.buildModelFromUrdf(str(hd.chains.allegro_hand_urdf()))
     d = model.createData()
     perm = [model.joints[model.getJointId(nm)].idx_v for nm in hand.joint_names]
     rng = np.random.default_rng(9)
@@ -233,7 +233,7 @@ def test_whole_hand_chainset_against_pinocchio(allegro: list[hd.Chain]) -> None:
         pin.computeJointJacobians(model, d, q)
         pin.updateFramePlacements(model, d)
         J_ref = np.vstack([pin.getFrameJacobian(model, d, model.getFrameId(t), pin.LOCAL)[:, perm]
-                           for t in hd.robots.ALLEGRO_RIGHT_TIPS])
+                           for t in hd.chains.ALLEGRO_RIGHT_TIPS])
         assert _rel(Jb[i], J_ref) < RTOL
     # Same through the Pinocchio backend, and the set equals its members one by one.
     np.testing.assert_allclose(hd.mass_matrix(hand, theta[:3], backend="pinocchio"), M[:3], atol=1e-14)
@@ -241,8 +241,8 @@ def test_whole_hand_chainset_against_pinocchio(allegro: list[hd.Chain]) -> None:
     g = hd.forward_kinematics(hand, theta)
     for c, sl, f in zip(hand.chains, hand.slices(), range(4)):
         np.testing.assert_array_equal(g[:, f], hd.forward_kinematics(c, theta[:, sl]))
-        np.testing.assert_array_equal(hd.mass_matrix_derivatives(hand, theta[0])[sl, sl, sl],
-                                      hd.mass_matrix_derivatives(c, theta[0, sl]))
+        np.testing.assert_array_equal(hd.chains.mass_matrix_derivatives(hand, theta[0])[sl, sl, sl],
+                                      hd.chains.mass_matrix_derivatives(c, theta[0, sl]))
     tau = hd.inverse_dynamics(hand, theta, dtheta, dtheta)
     np.testing.assert_allclose(tau, np.einsum("...ij,...j->...i", M, dtheta) + np.einsum("...ij,...j->...i", C, dtheta)
                                + N, atol=1e-12)

@@ -133,7 +133,7 @@ def test_dependent_constraints_least_squares(rng):  # type: ignore[no-untyped-de
     c1 = 0.7
     ddq1, lam1 = hd.solve_constrained(M, a[None], r, [c1])
     A = np.stack([a, a])  # the same constraint twice (consistent: same c)
-    with pytest.warns(hd.RankDeficientWarning, match="minimum-norm"):
+    with pytest.warns(hd.constrained.RankDeficientWarning, match="minimum-norm"):
         sol = hd.solve_constrained(M, A, r, [c1, c1], dependent="lstsq", full_output=True)
     assert int(sol.rank) == 1
     np.testing.assert_allclose(sol.ddq, ddq1, rtol=0, atol=1e-12)
@@ -148,7 +148,7 @@ def test_zero_row_is_dependent(rng):  # type: ignore[no-untyped-def]
 
 def test_full_output_rank_full(rng):  # type: ignore[no-untyped-def]
     sol = hd.solve_constrained(np.eye(3), rng.standard_normal((4, 2, 3)), np.ones(3), np.zeros(2), full_output=True)
-    assert isinstance(sol, hd.KKTSolution)
+    assert isinstance(sol, hd.constrained.KKTSolution)
     np.testing.assert_array_equal(sol.rank, np.full(4, 2))
 
 
@@ -230,7 +230,7 @@ def test_non_vectorized_callables_are_looped(batch, rng):  # type: ignore[no-unt
     np.testing.assert_allclose(a[0], b[0], rtol=0, atol=1e-14)
     np.testing.assert_allclose(a[1], b[1], rtol=0, atol=1e-14)
     np.testing.assert_allclose(hd.multipliers(_slider(False), q, dq, F), a[1], rtol=0, atol=1e-14)
-    e = hd.mechanical_energy(_slider(False), q, dq)
+    e = hd.constrained.mechanical_energy(_slider(False), q, dq)
     assert e.shape == batch
 
 
@@ -247,7 +247,7 @@ def test_constraint_forces_do_no_work(rng):  # type: ignore[no-untyped-def]
     F = rng.standard_normal((20, 4))
     G = hd.constraint_forces(disk, q, dq, F)
     np.testing.assert_allclose(np.einsum("ti,ti->t", dq, G), 0.0, rtol=0, atol=1e-12)
-    t = hd.constrained_terms(disk, q, dq)
+    t = hd.constrained.constrained_terms(disk, q, dq)
     ddq = hd.constrained_accelerations(disk, q, dq, F)
     np.testing.assert_allclose(G, F - np.einsum("tij,tj->ti", t.M, ddq) - t.N, rtol=0, atol=1e-12)
 
@@ -264,14 +264,14 @@ def test_book_systems_broadcast_over_batches(system, batch, rng):  # type: ignor
     dq = rng.uniform(-2, 2, batch + (system.n,))
     ddq, lam = hd.constrained_dynamics(system, q, dq)
     assert ddq.shape == batch + (system.n,) and lam.shape == batch + (system.k,)
-    E = hd.mechanical_energy(system, q, dq)
-    vel = hd.constraint_residuals(system, q, dq)[1]
+    E = hd.constrained.mechanical_energy(system, q, dq)
+    vel = hd.constrained.constraint_residuals(system, q, dq)[1]
     assert E.shape == batch and vel.shape == batch
     for idx in np.ndindex(*batch):
         a, b = hd.constrained_dynamics(system, q[idx], dq[idx])
         np.testing.assert_allclose(ddq[idx], a, rtol=0, atol=1e-12)  # batched and single-state code paths
         np.testing.assert_allclose(lam[idx], b, rtol=0, atol=1e-12)
-        assert abs(E[idx] - hd.mechanical_energy(system, q[idx], dq[idx])) < 1e-12
+        assert abs(E[idx] - hd.constrained.mechanical_energy(system, q[idx], dq[idx])) < 1e-12
 
 
 @pytest.mark.parametrize(
@@ -315,7 +315,7 @@ def test_accelerations_satisfy_the_acceleration_constraint(rng):  # type: ignore
     q = fb.assemble(rng.uniform(-np.pi, np.pi, 30))
     dq = fb.velocity(q, rng.standard_normal(30))
     ddq = hd.constrained_accelerations(fb, q, dq)
-    t = hd.constrained_terms(fb, q, dq)
+    t = hd.constrained.constrained_terms(fb, q, dq)
     res = np.einsum("tki,ti->tk", t.A, ddq) + np.einsum("tki,ti->tk", t.Adot, dq)
     np.testing.assert_allclose(res, 0.0, rtol=0, atol=1e-10)  # accelerations of order 10-100: round-off
 
@@ -412,7 +412,7 @@ def test_mechanical_energy_needs_energy():
         constraint_dot=lambda q, dq: np.zeros((0, 1)),
     )
     with pytest.raises(InputError, match="has no energy callable"):
-        hd.mechanical_energy(sys_, [0.0], [0.0])
+        hd.constrained.mechanical_energy(sys_, [0.0], [0.0])
 
 
 # -------------------------------------------------------------------------------------------------- reduction
@@ -426,9 +426,9 @@ def test_numeric_reduction_equals_multiplier_form(rng):  # type: ignore[no-untyp
     dq1 = rng.standard_normal((25, 2))
     dq = np.einsum("tim,tm->ti", red.velocity_map(q), dq1)
     F = rng.standard_normal((25, 4))
-    np.testing.assert_allclose(hd.constraint_residuals(disk, q, dq)[1], 0.0, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(hd.constrained.constraint_residuals(disk, q, dq)[1], 0.0, rtol=0, atol=1e-14)
     np.testing.assert_allclose(
-        hd.reduced_accelerations(red, q, dq1, F),
+        hd.constrained.reduced_accelerations(red, q, dq1, F),
         hd.constrained_accelerations(disk, q, dq, F)[:, 2:],
         rtol=0,
         atol=1e-12,
@@ -439,7 +439,7 @@ def test_numeric_reduction_equals_multiplier_form(rng):  # type: ignore[no-untyp
     dq = fb.velocity(q, rng.standard_normal(25))
     F = rng.standard_normal((25, 4))
     np.testing.assert_allclose(
-        hd.reduced_accelerations(red4, q, dq[:, :1], F),
+        hd.constrained.reduced_accelerations(red4, q, dq[:, :1], F),
         hd.constrained_accelerations(fb, q, dq, F)[:, :1],
         rtol=1e-9,  # A2^-1 of the linkage has condition ~10: round-off amplified
         atol=1e-9,
@@ -454,10 +454,10 @@ def test_reduction_errors():
         hd.reduce_system(disk, [2, 2])
     red = hd.reduce_system(disk, [0, 1])  # A2 = columns (theta, phi): singular everywhere
     with pytest.raises(SingularConfigurationError, match=r"A2 \(the columns \(2, 3\) of A\) is singular"):
-        hd.reduced_accelerations(red, np.zeros(4), np.zeros(2))
+        hd.constrained.reduced_accelerations(red, np.zeros(4), np.zeros(2))
     red = hd.reduce_system(disk, [2, 3])
     with pytest.raises(ShapeError, match=r"dq1: expected shape \(\.\.\., 2\)"):
-        hd.reduced_accelerations(red, np.zeros(4), np.zeros(3))
+        hd.constrained.reduced_accelerations(red, np.zeros(4), np.zeros(3))
 
 
 # ------------------------------------------------------------------------------------------------- projection
@@ -469,10 +469,10 @@ def test_projection_onto_the_manifold(rng):  # type: ignore[no-untyped-def]
     dq0 = fb.velocity(q0, 1.0)
     q, dq = q0 + 1e-3 * rng.standard_normal(4), dq0 + 1e-2 * rng.standard_normal(4)
     qp, dqp = hd.project(fb, q, dq)
-    pos, vel = hd.constraint_residuals(fb, qp, dqp)
+    pos, vel = hd.constrained.constraint_residuals(fb, qp, dqp)
     assert float(pos) < 1e-12 and float(vel) < 1e-12
     # the velocity correction is M-orthogonal to the admissible velocities: it lies in M^-1 A^T
-    t = hd.constrained_terms(fb, qp, dq)
+    t = hd.constrained.constrained_terms(fb, qp, dq)
     corr = dq - dqp
     coeff = np.linalg.lstsq(np.linalg.solve(t.M, t.A.T), corr, rcond=None)[0]
     np.testing.assert_allclose(np.linalg.solve(t.M, t.A.T) @ coeff, corr, rtol=0, atol=1e-12)

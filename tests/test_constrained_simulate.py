@@ -17,7 +17,7 @@ TIGHT = {"rtol": 1e-10, "atol": 1e-12}
 
 
 @pytest.fixture(scope="module")
-def swing() -> tuple[hd.systems.PlanarPendulum, hd.SimulationResult, float]:
+def swing() -> tuple[hd.systems.PlanarPendulum, hd.constrained.SimulationResult, float]:
     m, l, g, a0 = 1.7, 0.9, 9.81, 1.2
     pend = hd.systems.planar_pendulum(m=m, l=l, g=g)
     q0 = np.array([l * np.sin(a0), -l * np.cos(a0)])

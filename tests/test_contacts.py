@@ -79,7 +79,7 @@ def test_cone_margins_of_a_grasp(rng: np.random.Generator) -> None:
     assert m.shape == (5, 3)
     for i, c in enumerate(cs):
         np.testing.assert_array_equal(m[:, i], c.cone.margin(f[:, 4 * i : 4 * i + 4]))
-    np.testing.assert_array_equal(hd.in_friction_cones(cs, f), np.all(m >= 0, axis=1))
+    np.testing.assert_array_equal(hd.grasp.in_friction_cones(cs, f), np.all(m >= 0, axis=1))
 
 
 # ------------------------------------------------------------------------------------------- distance

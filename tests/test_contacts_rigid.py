@@ -44,7 +44,7 @@ def test_wrench_basis_and_grasp_map(rng: np.random.Generator) -> None:
     frames = np.stack([hd.make_se3(hd.exp_so3(rng.normal(size=3)), rng.normal(size=3)) for _ in range(3)])
     G = hd.grasp_map(frames, "rigid")
     np.testing.assert_allclose(G, np.hstack([hd.adjoint_inv(x).T for x in frames]), atol=1e-14)
-    assert "rigid" in hd.CONTACT_MODELS and "rigid" in repr(c)
+    assert "rigid" in hd.grasp.CONTACT_MODELS and "rigid" in repr(c)
 
 
 def test_cone_of_a_rigid_contact() -> None:
@@ -68,7 +68,7 @@ def test_cone_of_a_rigid_contact() -> None:
     cs = [_rigid([-0.05, 0, 0]), hd.Contact(hd.make_se3(R_X.T, [0.05, 0, 0]), "point", mu=0.5)]
     m = hd.cone_margins(cs, np.concatenate([np.ones(6), [0.1, 0.0, 1.0]]))
     np.testing.assert_allclose(m, [np.inf, 0.8])
-    assert hd.in_friction_cones(cs, np.concatenate([-np.ones(6), [0.1, 0.0, 1.0]]))
+    assert hd.grasp.in_friction_cones(cs, np.concatenate([-np.ones(6), [0.1, 0.0, 1.0]]))
 
 
 def test_force_closure_with_rigid_contacts() -> None:
@@ -89,14 +89,14 @@ def test_force_closure_with_rigid_contacts() -> None:
     np.testing.assert_allclose(f[[8, 11]], 0.5, atol=1e-9)  # the normals of the point contacts
     # the batched quality sends rigid layouts to the primal program and agrees
     frames = np.stack([c.g_oc for c in (r1, *pts)])
-    q = hd.force_closure_quality(np.stack([frames, frames]), model=["rigid", "point", "point"], mu=0.3)
+    q = hd.grasp.force_closure_quality(np.stack([frames, frames]), model=["rigid", "point", "point"], mu=0.3)
     np.testing.assert_allclose(q, [0.5, 0.5], atol=1e-9)
     # no finite set of primitive wrenches: the hull test and Ferrari-Canny report an unbounded wrench space
-    hull = hd.force_closure_hull([r1, *pts])
+    hull = hd.grasp.force_closure_hull([r1, *pts])
     assert hull.is_force_closure and hull.depth == np.inf
     assert hd.ferrari_canny([r1, *pts]) == np.inf
     with pytest.raises(hd.InputError, match="no finite set of primitive wrenches"):
-        hd.primitive_wrenches([r1, *pts])
+        hd.grasp.primitive_wrenches([r1, *pts])
 
 
 def test_optimal_forces_with_rigid_contacts(rng: np.random.Generator) -> None:
@@ -122,7 +122,7 @@ def test_optimal_forces_with_rigid_contacts(rng: np.random.Generator) -> None:
     f = hd.optimal_contact_forces(mixed, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], objective="max_margin", max_normal=4.0)
     np.testing.assert_allclose(hd.cone_margins(mixed, f), [np.inf, 4.0], atol=1e-7)  # solver tolerance
     with pytest.raises(hd.InputError, match="'max_margin' needs at least one contact with a friction cone"):
-        hd.ContactForceSolver(cs, objective="max_margin", max_normal=1.0)
+        hd.grasp.ContactForceSolver(cs, objective="max_margin", max_normal=1.0)
 
 
 def test_hand_jacobian_rows_of_a_weld(ur5: hd.Chain) -> None:
@@ -132,14 +132,14 @@ def test_hand_jacobian_rows_of_a_weld(ur5: hd.Chain) -> None:
     g_tc = hd.make_se3(hd.exp_so3([0.1, 0.2, 0.3]), [0.0, 0.02, 0.1])
     g_pc = hd.forward_kinematics(ur5, theta) @ g_tc
     c = hd.Contact(np.eye(4), "rigid")
-    J = hd.hand_jacobian_from_chains([ur5], [theta], g_pc[None], [c])
+    J = hd.grasp.hand_jacobian_from_chains([ur5], [theta], g_pc[None], [c])
     np.testing.assert_allclose(J, hd.adjoint_inv(g_tc) @ hd.body_jacobian(ur5, theta), atol=1e-12)
     arm = hd.planar_chain([0.3, 0.25, 0.1], [1.0, 0.8, 0.3])
     th = np.array([0.4, -0.7, 0.5])
     g = hd.forward_kinematics(arm, th)
     g_pc2 = np.array([[g[0, 0], g[0, 1], g[0, 3]], [g[1, 0], g[1, 1], g[1, 3]], [0.0, 0.0, 1.0]])
     c2 = hd.Contact(np.eye(3), "rigid")
-    J2 = hd.hand_jacobian_from_chains([arm], [th], g_pc2[None], [c2])
+    J2 = hd.grasp.hand_jacobian_from_chains([arm], [th], g_pc2[None], [c2])
     np.testing.assert_allclose(J2, hd.body_jacobian(arm, th)[[0, 1, 5]], atol=1e-12)
 
 

@@ -42,7 +42,7 @@ def test_exact_model_gives_linear_error_dynamics(
     at random states and references: 1e-9 relative (handdyn's RNEA equals Pinocchio to ~1e-15; the tolerance
     leaves room for the conditioning of M in ABA)."""
     for chains in ([ur5], allegro):
-        target: hd.AnyChain = chains[0] if len(chains) == 1 else hd.ChainSet(chains)
+        target: hd.chains.AnyChain = chains[0] if len(chains) == 1 else hd.ChainSet(chains)
         n = target.n
         Kp: object
         Kv: object
@@ -52,7 +52,7 @@ def test_exact_model_gives_linear_error_dynamics(
             Kp, Kv = rng.uniform(10, 100, n), rng.uniform(5, 20, n)
         else:
             Kp, Kv = _spd(rng, n, 40.0), _spd(rng, n, 10.0)
-        P, D = hd.gain_matrix(Kp, n), hd.gain_matrix(Kv, n)
+        P, D = hd.control.gain_matrix(Kp, n), hd.control.gain_matrix(Kv, n)
         for _ in range(5):
             th, dth, thd, dthd, ddthd = (rng.uniform(-1.5, 1.5, n) for _ in range(5))
             tau = hd.computed_torque(target, th, dth, thd, dthd, ddthd, Kp, Kv)
@@ -140,7 +140,7 @@ def test_pd_gravity_compensation_lyapunov_identity(allegro: list[hd.Chain], rng:
         tau = hd.pd_gravity_compensation(chain, th, dth, thd, Kp, Kv)
         np.testing.assert_allclose(tau, -Kp @ (th - thd) - Kv @ dth + hd.gravity_forces(chain, th), rtol=1e-12)
         ddth = _pin_aba(chain, th, dth, tau)
-        M, Md = hd.mass_matrix(chain, th), hd.mass_matrix_dot(chain, th, dth)
+        M, Md = hd.mass_matrix(chain, th), hd.chains.mass_matrix_dot(chain, th, dth)
         Vdot = dth @ M @ ddth + 0.5 * dth @ Md @ dth + (th - thd) @ Kp @ dth
         np.testing.assert_allclose(Vdot, -dth @ Kv @ dth, rtol=1e-9, atol=1e-12)
 
@@ -160,10 +160,10 @@ def test_pd_gravity_compensation_converges(ur5: hd.Chain) -> None:
 
     x = np.concatenate([thd + 0.3, np.zeros(n)])
     h = 2e-3
-    V = [float(hd.pd_lyapunov(ur5, x[:n], x[n:], thd, Kp))]
+    V = [float(hd.control.pd_lyapunov(ur5, x[:n], x[n:], thd, Kp))]
     for i in range(2000):
         x = _rk4(f, x, i * h, h)
-        V.append(float(hd.pd_lyapunov(ur5, x[:n], x[n:], thd, Kp)))
+        V.append(float(hd.control.pd_lyapunov(ur5, x[:n], x[n:], thd, Kp)))
     assert np.all(np.diff(V) <= 1e-9 * V[0])
     e0 = 0.3 * np.sqrt(n)
     assert np.linalg.norm(x[:n] - thd) < 1e-9 * e0 and np.linalg.norm(x[n:]) < 1e-9 * e0
@@ -173,19 +173,19 @@ def test_pd_gravity_compensation_converges(ur5: hd.Chain) -> None:
 def test_gain_errors() -> None:
     n = 3
     with pytest.raises(hd.InputError, match="Kp: expected a positive definite gain, got the scalar -1 <= 0"):
-        hd.gain_matrix(-1.0, n, "Kp")
+        hd.control.gain_matrix(-1.0, n, "Kp")
     with pytest.raises(hd.InputError, match=r"Kv: expected a positive definite gain, got the diagonal \[1. 0. 2.\]"):
-        hd.gain_matrix([1.0, 0.0, 2.0], n, "Kv")
+        hd.control.gain_matrix([1.0, 0.0, 2.0], n, "Kv")
     with pytest.raises(hd.InputError, match="Kp: expected a symmetric matrix, got max"):
-        hd.gain_matrix(np.array([[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]]), n, "Kp")
+        hd.control.gain_matrix(np.array([[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]]), n, "Kp")
     with pytest.raises(hd.InputError, match="Kp: expected a positive definite matrix, got smallest eigenvalue -1"):
-        hd.gain_matrix(np.diag([1.0, -1.0, 2.0]), n, "Kp")
+        hd.control.gain_matrix(np.diag([1.0, -1.0, 2.0]), n, "Kp")
     with pytest.raises(hd.ShapeError, match=r"Kp: expected a scalar, shape \(3,\) or \(3, 3\), got shape \(2,\)"):
-        hd.gain_matrix([1.0, 2.0], n, "Kp")
+        hd.control.gain_matrix([1.0, 2.0], n, "Kp")
     with pytest.raises(hd.InputError, match="Kv: expected finite values"):
-        hd.gain_matrix(np.nan, n, "Kv")
+        hd.control.gain_matrix(np.nan, n, "Kv")
     with pytest.raises(hd.InputError, match="Kp: expected a number"):
-        hd.gain_matrix("stiff", n, "Kp")
+        hd.control.gain_matrix("stiff", n, "Kp")
 
 
 def test_computed_torque_bad_input(ur5: hd.Chain) -> None:

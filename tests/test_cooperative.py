@@ -55,7 +55,7 @@ def test_two_arm_lift_structure(lift: hd.systems.CooperativeSystem) -> None:
     np.testing.assert_allclose(W1[:3], 10.0 * u, atol=1e-12)
     np.testing.assert_allclose(W1[3:], np.cross(hand.contacts[0].position, 10.0 * u) + 0.5 * u, atol=1e-12)
     W = np.array([1.0, -2.0, 0.5, 0.1, 0.2, -0.3])
-    fw = hd.internal_wrench_forces(hand, W)
+    fw = hd.hand.internal_wrench_forces(hand, W)
     np.testing.assert_allclose(hand.contacts[0].G @ fw[:6], W, atol=1e-13)
     np.testing.assert_allclose(hand.G @ fw, 0.0, atol=1e-13)
 
@@ -69,7 +69,7 @@ def test_two_arm_lift_against_the_independent_kkt(lift: hd.systems.CooperativeSy
     rng = np.random.default_rng(21)
     for _ in range(5):
         th, g = _lift_state(lift, rng)
-        assert hd.grasp_residual(hand, th, g).max() < 1e-12
+        assert hd.hand.grasp_residual(hand, th, g).max() < 1e-12
         V = rng.normal(size=6) * np.array([0.1, 0.1, 0.1, 0.5, 0.5, 0.5])
         tau = hd.gravity_forces(hand.fingers, th) + rng.normal(size=12) * 2.0
         dth = hd.hand_state_from_object(hand, th, g, V)
@@ -77,7 +77,7 @@ def test_two_arm_lift_against_the_independent_kkt(lift: hd.systems.CooperativeSy
         dV = hd.object_acceleration(hand, th, g, V, tau)
         f = hd.contact_forces(hand, th, g, V, tau)
         assert _rel(dV, dV_ref) < 1e-8 and _rel(f, f_ref) < 1e-8
-        ddth, _, _ = hd.constrained_accelerations_full(hand, th, dth, g, V, tau)
+        ddth, _, _ = hd.hand.constrained_accelerations_full(hand, th, dth, g, V, tau)
         assert _rel(ddth, dd_ref) < 1e-8
         f_N = hd.squeeze_forces(hand, squeeze=20.0, twist=-1.0)
         tau2 = tau + hd.hand_jacobian(hand, th, g).T @ f_N
@@ -165,7 +165,7 @@ def writer() -> hd.systems.WritingArm:
 
 def _writer_state(w: hd.systems.WritingArm, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A random posture with the tip on the table and a random velocity along it."""
-    sysm = hd.plane_constraint_system(w.chain, w.surface)
+    sysm = hd.hand.plane_constraint_system(w.chain, w.surface)
     th, _ = hd.project(sysm, w.theta + rng.uniform(-0.2, 0.2, 3), np.zeros(3))
     A = sysm.constraint(th)
     _, _, Vt = np.linalg.svd(A)
@@ -193,9 +193,9 @@ def _pinocchio_writer_kkt(w: hd.systems.WritingArm, th: np.ndarray, dth: np.ndar
 
 
 def test_writing_arm_constrained_system_against_pinocchio(writer: hd.systems.WritingArm) -> None:
-    """hd.plane_constraint_system's accelerations and multiplier equal a KKT built from Pinocchio (1e-10), and the
-    split task-space form (hd.hybrid_accelerations) gives the same motion and force; on the surface ẍ_n = 0."""
-    sysm = hd.plane_constraint_system(writer.chain, writer.surface)
+    """hd.hand.plane_constraint_system's accelerations and multiplier equal a KKT built from Pinocchio (1e-10), and the
+    split task-space form (hd.hand.hybrid_accelerations) gives the same motion and force; on the surface ẍ_n = 0."""
+    sysm = hd.hand.plane_constraint_system(writer.chain, writer.surface)
     rng = np.random.default_rng(23)
     for _ in range(5):
         th, dth = _writer_state(writer, rng)
@@ -203,7 +203,7 @@ def test_writing_arm_constrained_system_against_pinocchio(writer: hd.systems.Wri
         ddq, lam = hd.constrained_dynamics(sysm, th, dth, tau)
         dd_ref, lam_ref = _pinocchio_writer_kkt(writer, th, dth, tau)
         assert _rel(ddq, dd_ref) < 1e-10 and abs(lam[0] - lam_ref) < 1e-10 * max(1.0, abs(lam_ref))
-        a_f, force, ddth = hd.hybrid_accelerations(writer.chain, th, dth, writer.surface, tau)
+        a_f, force, ddth = hd.hand.hybrid_accelerations(writer.chain, th, dth, writer.surface, tau)
         assert _rel(ddth, dd_ref) < 1e-10 and abs(force - lam_ref) < 1e-10 * max(1.0, abs(lam_ref))
         hyb = hd.hybrid_dynamics(writer.chain, th, dth, writer.surface)
         ddx = hyb.J @ ddth + hyb.dJ_dtheta
@@ -215,7 +215,7 @@ def test_pushing_with_a_known_torque_gives_the_known_force(writer: hd.systems.Wr
     """At rest, τ = N(θ) + J_pᵀ(−f n) (the arm pushes on the table with f = 7 N): nothing moves and the multiplier,
     the normal force, is 7 N; adding a 2 N push along the table accelerates the pen and couples into the normal
     force through the task inertia."""
-    sysm = hd.plane_constraint_system(writer.chain, writer.surface)
+    sysm = hd.hand.plane_constraint_system(writer.chain, writer.surface)
     th = writer.theta
     p = hd.forward_kinematics(writer.chain, th)[:3, 3]
     Js = hd.spatial_jacobian(writer.chain, th)
@@ -225,7 +225,7 @@ def test_pushing_with_a_known_torque_gives_the_known_force(writer: hd.systems.Wr
     ddq, lam = hd.constrained_dynamics(sysm, th, np.zeros(3), N + Jp.T @ (-7.0 * n))
     np.testing.assert_allclose(ddq, 0.0, atol=1e-12)
     np.testing.assert_allclose(lam, [7.0], rtol=1e-12)
-    _, force, _ = hd.hybrid_accelerations(writer.chain, th, np.zeros(3), writer.surface, N + Jp.T @ (-7.0 * n))
+    _, force, _ = hd.hand.hybrid_accelerations(writer.chain, th, np.zeros(3), writer.surface, N + Jp.T @ (-7.0 * n))
     assert abs(force - 7.0) < 1e-12
     ddq, lam = hd.constrained_dynamics(sysm, th, np.zeros(3), N + Jp.T @ (-7.0 * n + 2.0 * t))
     # the tangential push F_f = 2 e_t accelerates the free directions, ẍ_f = Λ_ff⁻¹ F_f, and through the coupling
@@ -257,7 +257,7 @@ def test_writing_along_the_table(writer: hd.systems.WritingArm) -> None:
     with 5 N all along (1e-6: Baumgarte-stabilised adaptive integration). Without torques the arm slides on the
     frictionless table conserving energy (1e-8)."""
     chain, surface = writer.chain, writer.surface
-    sysm = hd.plane_constraint_system(chain, surface)
+    sysm = hd.hand.plane_constraint_system(chain, surface)
     th0 = writer.theta
     x0 = hd.forward_kinematics(chain, th0)[0, 3]
 
@@ -288,17 +288,17 @@ def test_writing_along_the_table(writer: hd.systems.WritingArm) -> None:
 def test_spatial_arm_on_a_table() -> None:
     """A UR5 whose flange point must stay on the plane z = 0.3: the 6-row task form (square J_x) agrees with the
     constrained system (1e-9)."""
-    arm = hd.chain_from_urdf(hd.ur5_urdf(), tip="tool0")
+    arm = hd.chain_from_urdf(hd.chains.ur5_urdf(), tip="tool0")
     th = hd.systems.UR5_TOOL_THETA
     z = hd.forward_kinematics(arm, th)[2, 3]
-    surface = hd.PlaneConstraint([0.0, 0.0, z], [0.0, 0.0, 1.0])
-    sysm = hd.plane_constraint_system(arm, surface)
+    surface = hd.hand.PlaneConstraint([0.0, 0.0, z], [0.0, 0.0, 1.0])
+    sysm = hd.hand.plane_constraint_system(arm, surface)
     rng = np.random.default_rng(25)
     A = sysm.constraint(th)
     dth = np.linalg.svd(A)[2][1:].T @ rng.normal(size=5) * 0.3
     tau = hd.gravity_forces(arm, th) + rng.normal(size=6)
     ddq, lam = hd.constrained_dynamics(sysm, th, dth, tau)
-    a_f, force, ddth = hd.hybrid_accelerations(arm, th, dth, surface, tau)
+    a_f, force, ddth = hd.hand.hybrid_accelerations(arm, th, dth, surface, tau)
     assert _rel(ddth, ddq) < 1e-9 and abs(force - lam[0]) < 1e-9 * max(1.0, abs(lam[0]))
     hyb = hd.hybrid_dynamics(arm, th, dth, surface)
     assert hyb.Lambda.shape == (6, 6) and hyb.free == (0, 1, 3, 4, 5) and hyb.normal == 2
@@ -309,9 +309,9 @@ def test_spatial_arm_on_a_table() -> None:
 
 def test_bad_input(writer: hd.systems.WritingArm, lift: hd.systems.CooperativeSystem) -> None:
     with pytest.raises(hd.InputError, match="normal: expected a nonzero vector"):
-        hd.PlaneConstraint([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        hd.hand.PlaneConstraint([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
     two = hd.planar_chain([0.3, 0.3], [1.0, 1.0])
-    surf = hd.PlaneConstraint([0.0, -0.2, 0.0], [0.0, 1.0, 0.0])
+    surf = hd.hand.PlaneConstraint([0.0, -0.2, 0.0], [0.0, 1.0, 0.0])
     with pytest.raises(hd.SingularConfigurationError, match="2 joints cannot move the tool point along all 3"):
         hd.hybrid_dynamics(two, [0.1, 0.2], [0.0, 0.0], surf)
     with pytest.raises(hd.InputError, match=r"surface: expected a handdyn\.PlaneConstraint"):
@@ -323,7 +323,7 @@ def test_bad_input(writer: hd.systems.WritingArm, lift: hd.systems.CooperativeSy
     soft, _ = hd.HandObjectSystem.from_fingertips(hd.allegro_hand(), np.full(16, 0.5), 0.1, 1e-4 * np.eye(3),
                                                   model="soft", mu=1.0, gamma=0.01)
     with pytest.raises(hd.InputError, match=r"contact 0 is a 'soft' contact; internal wrenches between arms need"):
-        hd.internal_wrench_forces(soft, np.zeros(6))
+        hd.hand.internal_wrench_forces(soft, np.zeros(6))
     with pytest.raises(hd.InputError, match="arms: expected a non-empty sequence"):
         hd.rigid_grasp([], [], 1.0, np.eye(3))
 
@@ -332,8 +332,8 @@ def test_redundant_writer_null_space_torques() -> None:
     """A planar 4R arm on the table (3 task coordinates, 4 joints): any null-space torque τ₀ leaves the free-direction
     accelerations and the normal force of hd.hybrid_torques unchanged (constrained system, 1e-9)."""
     arm = hd.planar_chain([0.3, 0.3, 0.2, 0.1], [1.5, 1.2, 0.6, 0.3])
-    surface = hd.PlaneConstraint([0.0, -0.3, 0.0], [0.0, 1.0, 0.0])
-    sysm = hd.plane_constraint_system(arm, surface)
+    surface = hd.hand.PlaneConstraint([0.0, -0.3, 0.0], [0.0, 1.0, 0.0])
+    sysm = hd.hand.plane_constraint_system(arm, surface)
     th, _ = hd.project(sysm, np.array([-0.4, -0.9, -0.8, -0.5]), np.zeros(4))
     rng = np.random.default_rng(26)
     dth = np.linalg.svd(sysm.constraint(th))[2][1:].T @ rng.normal(size=3) * 0.5

@@ -28,7 +28,7 @@ def random_chain(rng: np.random.Generator, n: int) -> hd.Chain:
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
         if kind == "prismatic":
-            twists.append(hd.prismatic_twist(axis))
+            twists.append(hd.lie.prismatic_twist(axis))
         else:
             xi = hd.revolute_twist(axis, rng.normal(size=3))
             if kind == "helical":
@@ -38,9 +38,17 @@ def random_chain(rng: np.random.Generator, n: int) -> hd.Chain:
     inertias = []
     for _ in range(n):
         A = rng.normal(size=(3, 3))
-        inertias.append(hd.generalized_inertia(rng.uniform(0.5, 2.0), A @ A.T + 0.1 * np.eye(3), rng.normal(size=3)))
-    return hd.Chain(np.array(twists), hd.exp_se3(rng.normal(size=6)), frames, np.array(inertias),
-                    gravity=rng.normal(size=3) * 5, damping=rng.uniform(0, 1, n))
+        inertias.append(
+            hd.chains.generalized_inertia(rng.uniform(0.5, 2.0), A @ A.T + 0.1 * np.eye(3), rng.normal(size=3))
+        )
+    return hd.Chain(
+        np.array(twists),
+        hd.exp_se3(rng.normal(size=6)),
+        frames,
+        np.array(inertias),
+        gravity=rng.normal(size=3) * 5,
+        damping=rng.uniform(0, 1, n),
+    )
 
 
 CHAINS = {
@@ -77,8 +85,8 @@ def test_mass_matrix_spd(name: str, shape: tuple[int, ...], seed: int) -> None:
 def test_mdot_minus_2c_is_skew(name: str, shape: tuple[int, ...], seed: int) -> None:
     """MLS Lemma 4.2: Ṁ − 2C is skew-symmetric for the Christoffel C."""
     ch, theta, dtheta = _state(name, shape, seed)
-    S = hd.mass_matrix_dot(ch, theta, dtheta) - 2 * hd.coriolis_matrix(ch, theta, dtheta)
-    scale = np.abs(hd.mass_matrix_dot(ch, theta, dtheta)).max() + 1.0
+    S = hd.chains.mass_matrix_dot(ch, theta, dtheta) - 2 * hd.coriolis_matrix(ch, theta, dtheta)
+    scale = np.abs(hd.chains.mass_matrix_dot(ch, theta, dtheta)).max() + 1.0
     np.testing.assert_allclose(_skew_part(S), 0.0, atol=1e-12 * scale)
 
 
@@ -88,7 +96,7 @@ def test_c_dtheta_equals_newton_euler(name: str, shape: tuple[int, ...], seed: i
     ch, theta, dtheta = _state(name, shape, seed)
     zero = np.zeros_like(theta)
     ne = hd.inverse_dynamics(ch, theta, dtheta, zero) - hd.inverse_dynamics(ch, theta, zero, zero)
-    ne -= hd.damping_forces(ch, dtheta)
+    ne -= hd.chains.damping_forces(ch, dtheta)
     Cq = np.einsum("...ij,...j->...i", hd.coriolis_matrix(ch, theta, dtheta), dtheta)
     np.testing.assert_allclose(Cq, ne, atol=1e-11 * (np.abs(ne).max() + 1))
 
@@ -100,7 +108,8 @@ def test_inverse_and_forward_dynamics_agree(name: str, shape: tuple[int, ...], s
     tau = hd.inverse_dynamics(ch, theta, dtheta, ddtheta)
     M, C, N = hd.dynamics_terms(ch, theta, dtheta)
     np.testing.assert_allclose(
-        tau, np.einsum("...ij,...j->...i", M, ddtheta) + np.einsum("...ij,...j->...i", C, dtheta) + N,
+        tau,
+        np.einsum("...ij,...j->...i", M, ddtheta) + np.einsum("...ij,...j->...i", C, dtheta) + N,
         atol=1e-10 * (np.abs(tau).max() + 1),
     )
     np.testing.assert_allclose(hd.forward_dynamics(ch, theta, dtheta, tau), ddtheta, atol=1e-8)
@@ -120,8 +129,8 @@ def test_jacobians_against_finite_differences(name: str) -> None:
     for i in range(ch.n):
         e = np.eye(ch.n)[i]
         dg = _fd(lambda t: hd.forward_kinematics(ch, t), theta, e)
-        np.testing.assert_allclose(hd.vee_se3(dg @ hd.inv_se3(g)), Js[:, i], rtol=FD_RTOL, atol=FD_RTOL)
-        np.testing.assert_allclose(hd.vee_se3(hd.inv_se3(g) @ dg), Jb[:, i], rtol=FD_RTOL, atol=FD_RTOL)
+        np.testing.assert_allclose(hd.lie.vee_se3(dg @ hd.inv_se3(g)), Js[:, i], rtol=FD_RTOL, atol=FD_RTOL)
+        np.testing.assert_allclose(hd.lie.vee_se3(hd.inv_se3(g) @ dg), Jb[:, i], rtol=FD_RTOL, atol=FD_RTOL)
 
 
 @pytest.mark.parametrize("name", sorted(CHAINS))
@@ -129,11 +138,14 @@ def test_time_derivatives_against_finite_differences(name: str) -> None:
     ch = CHAINS[name]
     rng = np.random.default_rng(6)
     theta, dtheta = rng.uniform(-2, 2, ch.n), rng.uniform(-2, 2, ch.n)
-    for fn, dfn in [(hd.spatial_jacobian, hd.spatial_jacobian_dot), (hd.body_jacobian, hd.body_jacobian_dot),
-                    (hd.mass_matrix, hd.mass_matrix_dot)]:
+    for fn, dfn in [
+        (hd.spatial_jacobian, hd.chains.spatial_jacobian_dot),
+        (hd.body_jacobian, hd.chains.body_jacobian_dot),
+        (hd.mass_matrix, hd.chains.mass_matrix_dot),
+    ]:
         num = _fd(lambda t, fn=fn: fn(ch, t), theta, dtheta)
         np.testing.assert_allclose(dfn(ch, theta, dtheta), num, rtol=FD_RTOL, atol=FD_RTOL * np.abs(num).max())
-    dM = hd.mass_matrix_derivatives(ch, theta)
+    dM = hd.chains.mass_matrix_derivatives(ch, theta)
     for l in range(ch.n):
         num = _fd(lambda t: hd.mass_matrix(ch, t), theta, np.eye(ch.n)[l])
         np.testing.assert_allclose(dM[..., l], num, atol=FD_RTOL * (np.abs(num).max() + 1))
@@ -141,17 +153,17 @@ def test_time_derivatives_against_finite_differences(name: str) -> None:
 
 def _kinetic_and_potential(ch: hd.Chain, theta: np.ndarray, dtheta: np.ndarray) -> tuple[float, float]:
     """Energy from the link motions alone (finite-difference body velocities of the link poses)."""
-    g = hd.link_poses(ch, theta)
-    dg = _fd(lambda t: hd.link_poses(ch, t), theta, dtheta)
+    g = hd.chains.link_poses(ch, theta)
+    dg = _fd(lambda t: hd.chains.link_poses(ch, t), theta, dtheta)
     T = 0.0
     V = 0.0
     for i in range(ch.n):
-        Vb = hd.vee_se3(hd.inv_se3(g[i]) @ dg[i])
+        Vb = hd.lie.vee_se3(hd.inv_se3(g[i]) @ dg[i])
         Mi = ch.link_inertias[i]
         T += 0.5 * Vb @ Mi @ Vb
         m = Mi[0, 0]
         if m > 0:
-            com = hd.vee_so3(Mi[3:, :3] / m)  # M[3:, :3] = m ĉ
+            com = hd.lie.vee_so3(Mi[3:, :3] / m)  # M[3:, :3] = m ĉ
             p = g[i][:3, :3] @ com + g[i][:3, 3]
             V -= m * ch.gravity @ p
     return T, V
@@ -165,15 +177,16 @@ def test_energy_from_link_motion(name: str) -> None:
     theta, dtheta = rng.uniform(-2, 2, ch.n), rng.uniform(-2, 2, ch.n)
     T, _ = _kinetic_and_potential(ch, theta, dtheta)
     np.testing.assert_allclose(0.5 * dtheta @ hd.mass_matrix(ch, theta) @ dtheta, T, rtol=FD_RTOL)
-    grad = np.array([_fd(lambda t: np.array(_kinetic_and_potential(ch, t, dtheta)[1]), theta, np.eye(ch.n)[i])
-                     for i in range(ch.n)])
+    grad = np.array(
+        [_fd(lambda t: np.array(_kinetic_and_potential(ch, t, dtheta)[1]), theta, np.eye(ch.n)[i]) for i in range(ch.n)]
+    )
     np.testing.assert_allclose(hd.gravity_forces(ch, theta), grad, rtol=1e-6, atol=1e-6)
 
 
 def test_ur5_properties(ur5: hd.Chain) -> None:
     rng = np.random.default_rng(8)
     theta, dtheta = rng.uniform(-3, 3, (200, 6)), rng.uniform(-3, 3, (200, 6))
-    S = hd.mass_matrix_dot(ur5, theta, dtheta) - 2 * hd.coriolis_matrix(ur5, theta, dtheta)
+    S = hd.chains.mass_matrix_dot(ur5, theta, dtheta) - 2 * hd.coriolis_matrix(ur5, theta, dtheta)
     np.testing.assert_allclose(_skew_part(S), 0.0, atol=1e-12)
     assert np.all(np.linalg.eigvalsh(hd.mass_matrix(ur5, theta)) > 0)
 
@@ -204,9 +217,9 @@ def test_chain_input_errors() -> None:
     with pytest.raises(hd.InputError, match=r"damping: expected finite values >= 0"):
         hd.Chain(**good, damping=[-1.0, 0.0, 0.0])
     with pytest.raises(hd.InputError, match="mass: expected a positive number, got -1"):
-        hd.generalized_inertia(-1.0, np.eye(3))
+        hd.chains.generalized_inertia(-1.0, np.eye(3))
     with pytest.raises(hd.InputError, match="inertia: expected a symmetric"):
-        hd.generalized_inertia(1.0, [[1, 2, 0], [0, 1, 0], [0, 0, 1]])
+        hd.chains.generalized_inertia(1.0, [[1, 2, 0], [0, 1, 0], [0, 0, 1]])
     with pytest.raises(ValueError, match="read-only"):
         ch.twists[0, 0] = 1.0  # the model's arrays are read-only
     with pytest.raises(AttributeError):

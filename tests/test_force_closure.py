@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import handdyn as hd
-from handdyn.grasp import RANK_RTOL
+from handdyn.grasp._map import RANK_RTOL
 
 RX = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # contact z axis along +x
 
@@ -32,7 +32,7 @@ def _kw(model: str, mu: float = 0.5, gamma: float = 0.01) -> dict[str, float]:
     return {"frictionless": {}, "point": {"mu": mu}, "soft": {"mu": mu, "gamma": gamma}}[model]
 
 
-def _check_certificate(cs: list[hd.Contact], r: hd.ForceClosureResult) -> None:
+def _check_certificate(cs: list[hd.Contact], r: hd.grasp.ForceClosureResult) -> None:
     """The certificate, checked from the definitions: G f = 0 to 1e-9 and every force strictly inside its cone."""
     f = r.internal_force
     assert f is not None
@@ -52,7 +52,7 @@ def test_two_antipodal_soft_fingers_are_force_closure() -> None:
     assert r.is_force_closure and r.rank == 6
     assert r.quality == pytest.approx(0.5, abs=1e-8)  # pure squeeze: each normal force 1/2, no tangential force
     _check_certificate(cs, r)
-    assert hd.force_closure_hull(cs, 8).is_force_closure
+    assert hd.grasp.force_closure_hull(cs, 8).is_force_closure
 
 
 def test_two_antipodal_point_contacts_are_not_force_closure_in_space_but_are_in_the_plane() -> None:
@@ -60,7 +60,7 @@ def test_two_antipodal_point_contacts_are_not_force_closure_in_space_but_are_in_
     assert not r.is_force_closure and r.rank == 5  # the object can spin about the line through the contacts
     assert r.quality == 0.0 and r.margin > 0.4  # yet a strictly internal force (the squeeze) exists
     assert "rank 5 < 6" in r.reason
-    assert not hd.force_closure_hull(_pair("point", mu=0.5)).is_force_closure
+    assert not hd.grasp.force_closure_hull(_pair("point", mu=0.5)).is_force_closure
     planar = [
         hd.Contact(_se2(-np.pi / 2, [-0.05, 0.0]), "point", mu=0.5),
         hd.Contact(_se2(np.pi / 2, [0.05, 0.0]), "point", mu=0.5),
@@ -68,7 +68,7 @@ def test_two_antipodal_point_contacts_are_not_force_closure_in_space_but_are_in_
     rp = hd.force_closure(planar)
     assert rp.is_force_closure and rp.rank == 3 and rp.quality == pytest.approx(0.5, abs=1e-8)
     _check_certificate(planar, rp)
-    assert hd.force_closure_hull(planar).is_force_closure
+    assert hd.grasp.force_closure_hull(planar).is_force_closure
 
 
 def test_two_frictionless_fingers_are_not_force_closure() -> None:
@@ -89,7 +89,7 @@ def test_four_contacts_on_one_face_are_not_force_closure() -> None:
     assert r.rank == 6  # G is surjective: friction resists every wrench direction locally ...
     assert not r.is_force_closure and r.quality == -np.inf  # ... but nothing can pull the box off the face
     assert r.internal_force is None
-    assert not hd.force_closure_hull(cs).is_force_closure
+    assert not hd.grasp.force_closure_hull(cs).is_force_closure
     soft = [c.with_frame(c.g_oc) for c in cs]
     assert not hd.force_closure(soft).is_force_closure
 
@@ -99,7 +99,7 @@ def test_three_soft_fingers_around_a_box_are_force_closure() -> None:
     r = hd.force_closure(grasp.contacts)
     assert r.is_force_closure and r.quality > 0.2
     _check_certificate(list(grasp.contacts), r)
-    assert hd.force_closure_hull(grasp.contacts).is_force_closure
+    assert hd.grasp.force_closure_hull(grasp.contacts).is_force_closure
     assert "yes" in str(r)
 
 
@@ -169,11 +169,13 @@ def test_exact_and_convex_hull_tests_agree_on_random_grasps(rng: np.random.Gener
         for g, mu in zip(frames, mus):
             cs = [hd.Contact(x, model, **_kw(model, mu=mu, gamma=0.002)) for x in g]
             exact = hd.force_closure(cs)
-            inner = hd.force_closure_hull(cs, 6, inscribed=True)
+            inner = hd.grasp.force_closure_hull(cs, 6, inscribed=True)
             if inner.is_force_closure:
                 assert exact.is_force_closure
             outer = (
-                hd.force_closure_hull(cs, 6, inscribed=False) if model in ("point", "soft") and not planar else inner
+                hd.grasp.force_closure_hull(cs, 6, inscribed=False)
+                if model in ("point", "soft") and not planar
+                else inner
             )
             if not outer.is_force_closure:
                 assert not exact.is_force_closure
@@ -203,7 +205,7 @@ def test_batched_quality_equals_single(model: object, k: int, planar: bool, kw: 
         frames[0, 2:] = frames[0, [i % 2 for i in range(k - 2)]]
         frames[1] = hd.make_se3(np.eye(3), [0.0, 0.0, -0.05])
         frames[1, :, 0, 3] = np.linspace(-0.03, 0.03, k)
-    q = hd.force_closure_quality(frames.reshape((4, 30) + frames.shape[1:]), model, **kw)
+    q = hd.grasp.force_closure_quality(frames.reshape((4, 30) + frames.shape[1:]), model, **kw)
     assert q.shape == (4, 30)
     models = [model] * k if isinstance(model, str) else model
     mus = np.broadcast_to(kw.get("mu", 0.0), (k,))
@@ -229,7 +231,7 @@ def test_batched_quality_equals_single(model: object, k: int, planar: bool, kw: 
             assert got == pytest.approx(ref, abs=1e-7)  # IPM vs Clarabel, both to ~1e-9 on the duality gap
     assert q.reshape(-1)[1] in (-np.inf, 0.0) or planar
     # a single grasp returns a float
-    single = hd.force_closure_quality(frames[5], model, **kw)
+    single = hd.grasp.force_closure_quality(frames[5], model, **kw)
     assert isinstance(single, float)
 
 
@@ -274,7 +276,7 @@ def test_compiled_batch_equals_single_on_a_large_random_batch(
     shape = (n, k) if per_item else (k,)
     mus = np.where([m == "frictionless" for m in models], 0.0, rng.uniform(0.2, 1.0, size=shape))
     gammas = np.where([m == "soft" for m in models], rng.uniform(0.005, 0.05, size=shape), 0.0)
-    from handdyn import closure
+    from handdyn.grasp import _closure as closure
 
     calls = {"n": 0}
     single = closure._max_margin
@@ -286,7 +288,9 @@ def test_compiled_batch_equals_single_on_a_large_random_batch(
     monkeypatch.setattr(closure, "_max_margin", counted)
     batch = (2, n // 2)
     coeff = (lambda a: a.reshape(batch + (k,))) if per_item else (lambda a: a)
-    q = hd.force_closure_quality(frames.reshape(batch + frames.shape[1:]), models, mu=coeff(mus), gamma=coeff(gammas))
+    q = hd.grasp.force_closure_quality(
+        frames.reshape(batch + frames.shape[1:]), models, mu=coeff(mus), gamma=coeff(gammas)
+    )
     monkeypatch.undo()
     assert q.shape == (2, n // 2)
     q = q.reshape(-1)
@@ -309,7 +313,7 @@ def test_compiled_batch_equals_single_on_a_large_random_batch(
     # scaled items with t* of some -100 can stall above the stopping tolerances; the fallback solves them exactly)
     assert fallback <= calls["n"] <= fallback + n // 100
     assert rank_deficient >= n // 20 and n_inf >= n // 20  # the special items are there ...
-    assert np.sum(q > hd.MARGIN_TOL) >= n // 20 or models == ["frictionless"] * 7  # ... and closed grasps too
+    assert np.sum(q > hd.grasp.MARGIN_TOL) >= n // 20 or models == ["frictionless"] * 7  # ... and closed grasps too
 
 
 def test_batched_quality_of_moved_rank_deficient_grasps(rng: np.random.Generator) -> None:
@@ -321,7 +325,7 @@ def test_batched_quality_of_moved_rank_deficient_grasps(rng: np.random.Generator
     spin = hd.exp_se3(np.concatenate([np.zeros((n, 3)), rng.uniform(-np.pi, np.pi, size=(n, 1)) * [[0, 0, 1]]], 1))
     move = hd.exp_se3(np.concatenate([0.02 * rng.normal(size=(n, 3)), rng.normal(size=(n, 3))], axis=1))
     frames = move[:, None] @ g_oc[None] @ spin[:, None]  # tangent axes spun about each normal
-    q = hd.force_closure_quality(frames, "point", mu=0.5)
+    q = hd.grasp.force_closure_quality(frames, "point", mu=0.5)
     assert np.all(q == 0.0)
     for g in frames[:20]:
         r = hd.force_closure([hd.Contact(x, "point", mu=0.5) for x in g])
@@ -332,7 +336,7 @@ def test_full_row_rank_equals_the_singular_value_test(rng: np.random.Generator) 
     """The compiled rank test (QR and two bounds, singular values when undecided) against numpy's SVD on matrices
     with singular values spread log-uniformly over 1e-12..1 (times a random scale), so that all three branches
     (certainly full, certainly deficient, undecided) are taken."""
-    from handdyn._socp_batch import _rank_kernel, full_row_rank
+    from handdyn.grasp._conic._socp_batch import _rank_kernel, full_row_rank
 
     for p, m in ((6, 12), (6, 7), (3, 5)):
         B = 4000
@@ -353,18 +357,18 @@ def test_full_row_rank_equals_the_singular_value_test(rng: np.random.Generator) 
 def test_batched_quality_of_the_book_grasps() -> None:
     grasp = hd.systems.three_soft_finger_grasp()
     frames = np.stack([c.g_oc for c in grasp.contacts])
-    q = hd.force_closure_quality(np.stack([frames, frames]), "soft", mu=0.6, gamma=0.005)
+    q = hd.grasp.force_closure_quality(np.stack([frames, frames]), "soft", mu=0.6, gamma=0.005)
     np.testing.assert_allclose(q, hd.force_closure(grasp.contacts).quality, atol=1e-8)
 
 
 def test_batched_quality_errors() -> None:
     g = np.tile(np.eye(4), (3, 2, 1, 1))
     with pytest.raises(hd.InputError, match="mu: needed for the point/soft contacts"):
-        hd.force_closure_quality(g, "point")
+        hd.grasp.force_closure_quality(g, "point")
     with pytest.raises(hd.InputError, match="mu: expected values > 0"):
-        hd.force_closure_quality(g, "point", mu=-1.0)
+        hd.grasp.force_closure_quality(g, "point", mu=-1.0)
     with pytest.raises(hd.ShapeError, match="g_oc: expected contact frames of shape"):
-        hd.force_closure_quality(np.eye(4), "point", mu=0.5)
+        hd.grasp.force_closure_quality(np.eye(4), "point", mu=0.5)
 
 
 # ------------------------------------------------------------------------------------------- Ferrari-Canny
@@ -404,7 +408,7 @@ def test_ferrari_canny_planar_antipodal_pair() -> None:
         hd.Contact(_se2(np.pi / 2, [0.05, 0.0]), "point", mu=mu),
     ]
     assert hd.ferrari_canny(cs, norm="L1") == pytest.approx(mu / np.sqrt(mu**2 + 2), rel=1e-12)
-    W, owner, rho = hd.primitive_wrenches(cs)
+    W, owner, rho = hd.grasp.primitive_wrenches(cs)
     assert rho == pytest.approx(0.05)
     sets = [W[owner == i] for i in range(2)]
     assert hd.ferrari_canny(cs, norm="L1") == pytest.approx(_support_min_planar(sets, False), abs=1e-7)
@@ -426,12 +430,12 @@ def test_ferrari_canny_properties(rng: np.random.Generator) -> None:
     moved = [c.with_frame(g @ c.g_oc) for c in cs]
     assert hd.ferrari_canny(moved, 6) == pytest.approx(e1, rel=1e-9)
     # the ball of radius ε is inside W_L1: the support function is at least ε in every direction
-    W, _, _ = hd.primitive_wrenches(cs, 6)
+    W, _, _ = hd.grasp.primitive_wrenches(cs, 6)
     U = rng.normal(size=(20000, 6))
     U /= np.linalg.norm(U, axis=1, keepdims=True)
     assert np.min(np.max(U @ W.T, axis=1)) >= e1 - 1e-12
     # torque scale: halving ρ doubles the scaled torques, which can only enlarge the wrench space here
-    assert hd.ferrari_canny(cs, 6, torque_scale=hd.characteristic_length(cs) / 2) >= e1 - 1e-12
+    assert hd.ferrari_canny(cs, 6, torque_scale=hd.grasp.characteristic_length(cs) / 2) >= e1 - 1e-12
     assert hd.ferrari_canny(_pair("point", mu=0.5)) == 0.0  # not force-closure
 
 

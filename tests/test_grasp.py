@@ -35,7 +35,7 @@ def _contact_velocity_fd(g_po: np.ndarray, g_oc: np.ndarray, xi: np.ndarray, h: 
     p = g_oc[:3, 3]
     v_p = (gp[:3, :3] @ p + gp[:3, 3] - gm[:3, :3] @ p - gm[:3, 3]) / (2 * h)
     w_hat = (gp[:3, :3] - gm[:3, :3]) / (2 * h) @ g_po[:3, :3].T
-    w_p = hd.vee_so3(w_hat)
+    w_p = hd.lie.vee_so3(w_hat)
     R_pc = g_po[:3, :3] @ g_oc[:3, :3]
     return np.concatenate([R_pc.T @ v_p, R_pc.T @ w_p])
 
@@ -125,8 +125,8 @@ def test_contact_jacobian_against_finite_differences(allegro: list[hd.Chain], mo
     """Rows of J_h: velocity of the fingertip material point at the contact (contact axes) and, for soft
     fingers, the angular velocity about the normal, by central differences of the finger's forward kinematics."""
     chains, thetas, g_po, cs = _allegro_grasp(allegro, model)
-    g_pcs = hd.contact_frames(g_po, cs)
-    J = hd.hand_jacobian_from_chains(chains, thetas, g_pcs, cs)
+    g_pcs = hd.grasp.contact_frames(g_po, cs)
+    J = hd.grasp.hand_jacobian_from_chains(chains, thetas, g_pcs, cs)
     m = cs[0].m
     assert J.shape == (4 * m, 16)
     rng = np.random.default_rng(3)
@@ -138,10 +138,10 @@ def test_contact_jacobian_against_finite_differences(allegro: list[hd.Chain], mo
             dth = rng.normal(size=4)
             gp, gm = hd.forward_kinematics(ch, th + h * dth), hd.forward_kinematics(ch, th - h * dth)
             v = ((gp @ p_t) - (gm @ p_t))[:3] / (2 * h)
-            w = hd.vee_so3((gp[:3, :3] - gm[:3, :3]) / (2 * h) @ g0[:3, :3].T)
+            w = hd.lie.vee_so3((gp[:3, :3] - gm[:3, :3]) / (2 * h) @ g0[:3, :3].T)
             R = gpc[:3, :3]
             fd = np.concatenate([R.T @ v, R.T @ w])[list(cs[i].columns)]
-            Ji = hd.contact_jacobian(ch, th, gpc, cs[i])
+            Ji = hd.grasp.contact_jacobian(ch, th, gpc, cs[i])
             np.testing.assert_allclose(Ji @ dth, fd, atol=1e-8)  # central differences, h = 1e-6
             np.testing.assert_allclose(J[m * i : m * (i + 1), 4 * i : 4 * (i + 1)], Ji, atol=0)
 
@@ -164,7 +164,7 @@ def test_grasp_constraint_along_a_motion_that_keeps_the_contacts(allegro: list[h
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         ths = np.split(y, 4)
-        J = hd.hand_jacobian_from_chains(chains, ths, g_po(t) @ g_oc, cs, check=False)
+        J = hd.grasp.hand_jacobian_from_chains(chains, ths, g_po(t) @ g_oc, cs, check=False)
         return np.linalg.lstsq(J, G.T @ xi, rcond=None)[0]
 
     T = 0.25  # the fingers stay well away from singular postures (smallest singular value of J_h > 0.015)
@@ -177,7 +177,7 @@ def test_grasp_constraint_along_a_motion_that_keeps_the_contacts(allegro: list[h
             finger_point = (hd.forward_kinematics(ch, th) @ pt)[:3]
             object_point = (g_po(t) @ c.g_oc)[:3, 3]
             worst = max(worst, float(np.linalg.norm(finger_point - object_point)))
-        J = hd.hand_jacobian_from_chains(chains, ths, g_po(t) @ g_oc, cs)
+        J = hd.grasp.hand_jacobian_from_chains(chains, ths, g_po(t) @ g_oc, cs)
         np.testing.assert_allclose(J @ rhs(t, sol.sol(t)), G.T @ xi, atol=1e-12)  # the fingers keep up exactly
     assert worst < 1e-8  # integration tolerance (rtol 1e-10 over 0.25 s of a ~5 mm, 6° motion)
 
@@ -196,13 +196,13 @@ def test_planar_grasp_constraint_and_square_hand_jacobian() -> None:
         return grasp.g_po @ g2
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        frames = hd.contact_frames(g_po(t), grasp.contacts)
-        Jt = hd.hand_jacobian_from_chains(grasp.fingers, np.split(y, 2), frames, grasp.contacts)
+        frames = hd.grasp.contact_frames(g_po(t), grasp.contacts)
+        Jt = hd.grasp.hand_jacobian_from_chains(grasp.fingers, np.split(y, 2), frames, grasp.contacts)
         return np.linalg.solve(Jt, grasp.G.T @ v)
 
     sol = solve_ivp(rhs, (0.0, 0.3), np.concatenate(grasp.theta), rtol=1e-10, atol=1e-12)
     ths = np.split(sol.y[:, -1], 2)
-    frames = hd.contact_frames(g_po(0.3), grasp.contacts)
+    frames = hd.grasp.contact_frames(g_po(0.3), grasp.contacts)
     for ch, th, gpc in zip(grasp.fingers, ths, frames):
         # a planar point contact with friction keeps the fingertip (the tool point) on the contact point
         np.testing.assert_allclose(hd.forward_kinematics(ch, th)[:2, 3], gpc[:2, 2], atol=1e-8)
@@ -211,11 +211,11 @@ def test_planar_grasp_constraint_and_square_hand_jacobian() -> None:
 def test_hand_jacobian_errors(allegro: list[hd.Chain]) -> None:
     chains, thetas, g_po, cs = _allegro_grasp(allegro)
     with pytest.raises(hd.ShapeError, match="chains, thetas: expected one finger per contact"):
-        hd.hand_jacobian_from_chains(chains[:3], thetas, hd.contact_frames(g_po, cs), cs)
+        hd.grasp.hand_jacobian_from_chains(chains[:3], thetas, hd.grasp.contact_frames(g_po, cs), cs)
     with pytest.raises(hd.ShapeError, match=r"g_pc: expected shape \(\.\.\., 4, 4\)"):
-        hd.contact_jacobian(chains[0], thetas[0], np.eye(3), cs[0])
+        hd.grasp.contact_jacobian(chains[0], thetas[0], np.eye(3), cs[0])
     with pytest.raises(hd.InputError, match=r"chain: expected a handdyn\.Chain"):
-        hd.contact_jacobian("finger", thetas[0], np.eye(4), cs[0])  # type: ignore[arg-type]
+        hd.grasp.contact_jacobian("finger", thetas[0], np.eye(4), cs[0])  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------------------------------------- properties
@@ -246,7 +246,7 @@ def test_scara_grasp_is_redundant_and_not_manipulable() -> None:
 
 def test_allegro_point_grasp_is_manipulable_and_redundant(allegro: list[hd.Chain]) -> None:
     chains, thetas, g_po, cs = _allegro_grasp(allegro)
-    J = hd.hand_jacobian_from_chains(chains, thetas, hd.contact_frames(g_po, cs), cs)
+    J = hd.grasp.hand_jacobian_from_chains(chains, thetas, hd.grasp.contact_frames(g_po, cs), cs)
     props = hd.grasp_properties(hd.grasp_map(cs), J)
     assert props.manipulable and props.redundant and props.internal_motions.shape == (16, 4)
     assert props.structural_forces.shape == (12, 0) and props.internal_forces.shape == (12, 6)
@@ -281,4 +281,4 @@ def test_scara_finger_kinematics_closed_form() -> None:
             h + th[3],
         ]
         np.testing.assert_allclose(g[:3, 3], p, atol=1e-15)
-        np.testing.assert_allclose(g[:3, :3], hd.exp_rotation([0, 0, 1], s123), atol=1e-15)
+        np.testing.assert_allclose(g[:3, :3], hd.lie.exp_rotation([0, 0, 1], s123), atol=1e-15)

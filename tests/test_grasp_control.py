@@ -7,7 +7,7 @@ import pytest
 
 import handdyn as hd
 from handdyn import hand as H
-from handdyn.hand_sim import simulate_grasp
+from handdyn.hand import simulate_grasp
 
 from .test_hand import ALLEGRO_THETA, TRI_THETA, allegro_hand, trifinger_hand
 
@@ -72,7 +72,7 @@ def test_integral_force_feedback_converges() -> None:
     hand, g = trifinger_hand()
     V = np.zeros(6)
     dtheta = np.zeros(hand.n)
-    f_int, _ = hd.max_margin_internal_force(hand.contacts)
+    f_int, _ = hd.grasp.max_margin_internal_force(hand.contacts)
     f_d = 3.0 * f_int
     ctrl = hd.GraspController(hand, Kp=100.0, Kv=20.0, method="feedback", f_d=f_d, alpha=30.0)
     gd = H.grasp_dynamics(hand, TRI_THETA, g, V)
@@ -192,7 +192,7 @@ def test_update_contacts_carries_the_internal_forces() -> None:
     ctrl.update_contacts(hand2.contacts, hand2.g_tc)
     np.testing.assert_allclose(hand2.G @ ctrl._f_ref, 0.0, atol=1e-12)
     np.testing.assert_allclose(ctrl._f_ref[normals].mean(), 1.5, rtol=1e-12)
-    f_d = 2.0 * hd.max_margin_internal_force(hand1.contacts)[0]
+    f_d = 2.0 * hd.grasp.max_margin_internal_force(hand1.contacts)[0]
     fb = hd.GraspController(hand1, Kp=100.0, Kv=20.0, method="feedback", f_d=f_d)
     np.testing.assert_allclose(fb.commanded_internal_force, f_d, atol=1e-12)  # already internal
     fb.update_contacts(hand2.contacts, hand2.g_tc)

@@ -94,7 +94,7 @@ def test_max_margin_forces_equal_cvxpy(rng: np.random.Generator) -> None:
     for cs in _fc_grasps(rng, 8):
         G = hd.grasp_map(cs)
         F_o = rng.normal(size=6) * np.array([1, 1, 1, 0.03, 0.03, 0.03])
-        solver = hd.ContactForceSolver(cs, objective="max_margin", max_normal=10.0)
+        solver = hd.grasp.ContactForceSolver(cs, objective="max_margin", max_normal=10.0)
         x, t = cp.Variable(G.shape[1]), cp.Variable()
         cons = [G @ x == F_o, *_cvxpy_cones(cs, x, t), x[_normals(cs)] <= 10.0]
         prob = cp.Problem(cp.Maximize(t), cons)
@@ -123,8 +123,8 @@ def test_holding_the_three_finger_box_against_gravity() -> None:
 
 def test_reusable_solver_equals_cold_solves(rng: np.random.Generator) -> None:
     cs = _fc_grasps(rng, 1)[0]
-    solver = hd.ContactForceSolver(cs)
-    polished = hd.ContactForceSolver(cs, polish=True)
+    solver = hd.grasp.ContactForceSolver(cs)
+    polished = hd.grasp.ContactForceSolver(cs, polish=True)
     for _ in range(5):
         # a new grasp map each tick: the object (and its contact frames) rotates a little
         g = hd.exp_se3(0.05 * rng.normal(size=6))
@@ -179,11 +179,11 @@ def test_infeasible_wrench_raises_with_a_certificate() -> None:
 def test_contact_force_errors() -> None:
     cs = hd.systems.three_soft_finger_grasp().contacts
     with pytest.raises(hd.InputError, match="max_normal: the 'max_margin' objective needs bounds"):
-        hd.ContactForceSolver(cs, objective="max_margin")
+        hd.grasp.ContactForceSolver(cs, objective="max_margin")
     with pytest.raises(hd.InputError, match="objective: expected 'min_norm' or 'max_margin'"):
-        hd.ContactForceSolver(cs, objective="min_work")
+        hd.grasp.ContactForceSolver(cs, objective="min_work")
     with pytest.raises(hd.ShapeError, match=r"weights: expected shape \(12,\) or \(12, 12\)"):
-        hd.ContactForceSolver(cs, weights=np.ones(3))
+        hd.grasp.ContactForceSolver(cs, weights=np.ones(3))
     with pytest.raises(hd.ShapeError, match=r"F_o: expected shape \(6,\)"):
         hd.optimal_contact_forces(cs, np.zeros(3))
     with pytest.raises(hd.InputError, match="contacts: expected at least one contact"):
@@ -197,12 +197,12 @@ def test_internal_forces(rng: np.random.Generator) -> None:
     assert N.shape == (12, 6)
     np.testing.assert_allclose(N.T @ N, np.eye(6), atol=1e-14)
     np.testing.assert_allclose(grasp.G @ N, 0.0, atol=1e-15)
-    f, t = hd.max_margin_internal_force(grasp.contacts)
+    f, t = hd.grasp.max_margin_internal_force(grasp.contacts)
     r = hd.force_closure(grasp.contacts)
     np.testing.assert_allclose(f, r.internal_force, atol=0)
     assert t == pytest.approx(r.quality, abs=1e-15) and t > 0
     with pytest.raises(hd.InfeasibleError, match="no strictly internal force exists"):
-        hd.max_margin_internal_force(
+        hd.grasp.max_margin_internal_force(
             [hd.Contact(hd.make_se3(np.eye(3), [0.01 * i, 0, 0]), "point", mu=0.5) for i in range(3)]
         )
 

@@ -1,6 +1,6 @@
 """Closed-loop grasp control on MuJoCo, a plant with real contacts and friction (issue 7, deliverable 6).
 
-Two scenes (``hd.planar_box_scene``: two planar 2R fingers, a 100 g box on planar joints; ``hd.trifinger_box_scene``:
+Two scenes (``planar_box_scene``: two planar 2R fingers, a 100 g box on planar joints; ``trifinger_box_scene``:
 three TriFinger fingers, one opposing two, a 100 g box on a free joint), fingertip spheres with point contacts with
 friction μ = 1: condim 3, elliptic cones, impratio 10, solref (5 ms, 1), solimp (0.99, 0.999), 1 ms steps, gravity.
 The controller (``hd.GraspController``, object-space computed torque, Kp = 400, Kv = 40: ω = 20 rad/s, ζ = 1) sees
@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 import handdyn as hd
-from handdyn import hand as H
 from handdyn._validation import check_se3
+from handdyn.hand import _system as H
 
 SETTLE, T, HOLD = 0.3, 2.0, 0.5
 GAINS = dict(Kp=400.0, Kv=40.0)
@@ -33,11 +33,11 @@ ALPHA = 20.0
 AXES = {"planar": None, "trifinger": np.ones(3) / np.sqrt(3.0)}
 
 
-def _scene(name: str, **options: object) -> hd.GraspScene:
-    return hd.planar_box_scene(**options) if name == "planar" else hd.trifinger_box_scene(**options)  # type: ignore
+def _scene(name: str, **options: object) -> hd.mujoco.GraspScene:
+    return hd.mujoco.planar_box_scene(**options) if name == "planar" else hd.mujoco.trifinger_box_scene(**options)  # type: ignore
 
 
-def _trajectory(name: str, scene: hd.GraspScene) -> hd.grasp_mujoco.Trajectory:
+def _trajectory(name: str, scene: hd.mujoco.GraspScene) -> hd.mujoco._runner.Trajectory:
     if name == "planar":  # up is +y in the planar scene's palm frame
         return hd.object_trajectory(scene.g_po0, T, [0.02, 0.02], np.radians(15))
     return hd.object_trajectory(scene.g_po0, T, [0.0, 0.02, 0.02], np.radians(15), AXES[name])
@@ -45,16 +45,21 @@ def _trajectory(name: str, scene: hd.GraspScene) -> hd.grasp_mujoco.Trajectory:
 
 def _internal_bias(ctrl: hd.GraspController) -> object:
     """An unmodelled loss of 40 % of the commanded squeeze: τ_b = −0.4 J_hᵀ f_d at the current contacts."""
+
     def bias(t: float, theta: np.ndarray, g_po: np.ndarray) -> np.ndarray:
         return H.hand_jacobian(ctrl.hand, theta, g_po).T @ (-0.4 * ctrl.commanded_internal_force)
+
     return bias
 
 
 @functools.cache
-def _run(name: str, variant: str) -> hd.GraspRun:
+def _run(name: str, variant: str) -> hd.mujoco.GraspRun:
     """One closed-loop run, cached for the tests that look at it."""
-    options = dict(solimp=(0.9, 0.95, 0.001, 0.5, 2.0), solref=(0.02, 1.0), impratio=1.0) \
-        if variant == "mujoco defaults" else {}
+    options = (
+        dict(solimp=(0.9, 0.95, 0.001, 0.5, 2.0), solref=(0.02, 1.0), impratio=1.0)
+        if variant == "mujoco defaults"
+        else {}
+    )
     scene = _scene(name, **options)
     kw: dict[str, object] = {}
     if variant in ("regulated", "frozen", "mujoco defaults"):
@@ -71,8 +76,7 @@ def _run(name: str, variant: str) -> hd.GraspRun:
         kw["measured_forces"] = variant == "method 2"
     else:  # pragma: no cover
         raise ValueError(variant)
-    return hd.run_grasp(scene.plant, ctrl, _trajectory(name, scene), T + HOLD, tips=scene.tips, settle=SETTLE,
-                        **kw)  # type: ignore[arg-type]
+    return hd.run_grasp(scene.plant, ctrl, _trajectory(name, scene), T + HOLD, tips=scene.tips, settle=SETTLE, **kw)  # type: ignore[arg-type]
 
 
 SCENES = ["planar", "trifinger"]
@@ -235,18 +239,18 @@ def test_bad_input() -> None:
     with pytest.raises(hd.ShapeError, match=r"torque_bias: expected shape \(4,\), got \(3,\)"):
         hd.run_grasp(planar.plant, ctrl, traj, 0.1, tips=planar.tips, torque_bias=np.zeros(3))
     with pytest.raises(hd.InputError, match="faces: expected names like '\\+x' or '-y', got 'x'"):
-        hd.BoxFingertips([0.1, 0.1, 0.1], ["x"], 0.01)
+        hd.mujoco.BoxFingertips([0.1, 0.1, 0.1], ["x"], 0.01)
     with pytest.raises(hd.InputError, match="faces: a planar box has no face '\\+z'"):
-        hd.BoxFingertips([0.1, 0.1], ["+z"], 0.01)
+        hd.mujoco.BoxFingertips([0.1, 0.1], ["+z"], 0.01)
     with pytest.raises(hd.InputError, match="radii: expected positive sphere radii"):
-        hd.BoxFingertips([0.1, 0.1, 0.1], ["+x"], -0.01)
+        hd.mujoco.BoxFingertips([0.1, 0.1, 0.1], ["+x"], -0.01)
     with pytest.raises(hd.InputError, match="axis: expected a unit vector"):
         hd.object_trajectory(tri.g_po0, 1.0, [0.0, 0.0, 0.01], 0.1, [0.0, 0.0, 2.0])
 
 
 # ------------------------------------------------------------------------------------------ a curved object
-# The same hands holding a solid 100 g ball instead of a box (hd.planar_ball_scene: the planar scene's two 2R
-# fingers, ball radius 3 cm, tips 8 mm; hd.trifinger_ball_scene: three TriFinger fingers 120° apart on a 3.5 cm
+# The same hands holding a solid 100 g ball instead of a box (hd.mujoco.planar_ball_scene: the planar scene's two 2R
+# fingers, ball radius 3 cm, tips 8 mm; hd.mujoco.trifinger_ball_scene: three TriFinger fingers 120° apart on a 3.5 cm
 # ball, tips 1 cm), same contact options (μ = 1), same gains and the same trajectory as above. On a ball the
 # contact normal at the point a fingertip touches turns in the object frame as the tip rolls (by r/(R + r) times
 # the tip's rotation relative to the ball), so frames frozen at their first position point the forces the wrong
@@ -254,12 +258,12 @@ def test_bad_input() -> None:
 BALLS = ["planar ball", "trifinger ball"]
 
 
-def _ball_scene(name: str) -> hd.GraspScene:
-    return hd.planar_ball_scene() if name == "planar ball" else hd.trifinger_ball_scene()
+def _ball_scene(name: str) -> hd.mujoco.GraspScene:
+    return hd.mujoco.planar_ball_scene() if name == "planar ball" else hd.mujoco.trifinger_ball_scene()
 
 
 @functools.cache
-def _ball_run(name: str, margin: float, update: bool, lift_only: bool = False) -> hd.GraspRun:
+def _ball_run(name: str, margin: float, update: bool, lift_only: bool = False) -> hd.mujoco.GraspRun:
     scene = _ball_scene(name)
     if lift_only:  # 2 cm straight up, no turn (planar)
         traj = hd.object_trajectory(scene.g_po0, T, [0.0, 0.02], 0.0)
@@ -270,14 +274,21 @@ def _ball_run(name: str, margin: float, update: bool, lift_only: bool = False) -
 
 
 @functools.cache
-def _box_lift_frozen() -> hd.GraspRun:
-    scene = hd.planar_box_scene()
+def _box_lift_frozen() -> hd.mujoco.GraspRun:
+    scene = hd.mujoco.planar_box_scene()
     ctrl = scene.controller(margin=MARGIN, squeeze=0.0, **GAINS)
-    return hd.run_grasp(scene.plant, ctrl, hd.object_trajectory(scene.g_po0, T, [0.0, 0.02], 0.0), T + HOLD,
-                        tips=scene.tips, settle=SETTLE, update_contacts=False)
+    return hd.run_grasp(
+        scene.plant,
+        ctrl,
+        hd.object_trajectory(scene.g_po0, T, [0.0, 0.02], 0.0),
+        T + HOLD,
+        tips=scene.tips,
+        settle=SETTLE,
+        update_contacts=False,
+    )
 
 
-def _normal_turn(run: hd.GraspRun) -> np.ndarray:
+def _normal_turn(run: hd.mujoco.GraspRun) -> np.ndarray:
     """(T, k) angle (deg) between each estimated contact normal and the first one, in the object frame: the angle
     by which frames frozen at their first position are off."""
     u = run.contact_points / np.linalg.norm(run.contact_points, axis=-1, keepdims=True)
@@ -289,15 +300,20 @@ def test_sphere_fingertips_geometry(rng: np.random.Generator) -> None:
     frame's z (planar: y) axis is the inward normal, the frames are rigid motions, the finger-side frame is the
     object-side frame seen from the tool (1e-12: rounding of 4x4 products), and the gap is the distance between
     the spheres' surfaces."""
-    for scene in (hd.planar_ball_scene(), hd.trifinger_ball_scene()):
+    for scene in (hd.mujoco.planar_ball_scene(), hd.mujoco.trifinger_ball_scene()):
         tips = scene.tips
         fingers = scene.hand.fingers
         for _ in range(5):
             theta = scene.theta0 + 0.05 * rng.normal(size=scene.hand.n)
             if tips.planar:
                 phi = rng.uniform(-1, 1)
-                g_po = np.array([[np.cos(phi), -np.sin(phi), 0.01 * rng.normal()],
-                                 [np.sin(phi), np.cos(phi), 0.05 + 0.01 * rng.normal()], [0.0, 0.0, 1.0]])
+                g_po = np.array(
+                    [
+                        [np.cos(phi), -np.sin(phi), 0.01 * rng.normal()],
+                        [np.sin(phi), np.cos(phi), 0.05 + 0.01 * rng.normal()],
+                        [0.0, 0.0, 1.0],
+                    ]
+                )
             else:
                 g_po = hd.make_se3(hd.exp_so3(rng.normal(size=3)), [0.0, 0.0, 0.05] + 0.01 * rng.normal(size=3))
             g_oc, g_tc, gap = tips.frames(fingers, theta, g_po)
@@ -401,8 +417,7 @@ def test_frozen_contacts_drop_the_ball_with_the_default_margin() -> None:
     assert not live.dropped and live.rms_position < 0.5e-3 and np.degrees(live.rms_orientation) < 0.5
     assert np.all(live.max_slip < 1e-3) and live.min_margin > 0.09 and not live.events
     assert frozen.dropped and frozen.drop_time is not None and frozen.drop_time < T, frozen.drop_time
-    slipped = frozen.t[np.nanmin(np.where(np.isnan(frozen.margin_mujoco), -np.inf, frozen.margin_mujoco),
-                                 axis=1) < 0]
+    slipped = frozen.t[np.nanmin(np.where(np.isnan(frozen.margin_mujoco), -np.inf, frozen.margin_mujoco), axis=1) < 0]
     assert slipped.size and 1.0 < slipped[0] < frozen.drop_time  # the cone was left first (at 1.67 s)
     assert any(e.kind == "lost contact" for e in frozen.events)
 
@@ -417,7 +432,7 @@ def test_frozen_contacts_why_the_ball_drops() -> None:
     at the right finger: there MuJoCo's force leans 4° further out than predicted, more than the 3° the margin
     0.1 holds in reserve (atan 1 − atan 0.9), and leaves the cone."""
     run = _ball_run("planar ball", 0.1, False)
-    scene = hd.planar_ball_scene()
+    scene = hd.mujoco.planar_ball_scene()
     fingers, base = scene.hand.fingers, scene.hand
     onset = run.t[np.nanmin(np.where(np.isnan(run.margin_mujoco), -np.inf, run.margin_mujoco), axis=1) < 0][0]
     ticks = np.flatnonzero((run.t >= 0) & (run.t < onset - 0.02))[::100]
@@ -425,18 +440,28 @@ def test_frozen_contacts_why_the_ball_drops() -> None:
     for j in ticks:
         th, g_po = run.theta[j], run.g_po[j]
         g_oc, g_tc, _ = scene.tips.frames(fingers, th, g_po)
-        true = H.HandObjectSystem(fingers, [c.with_frame(g) for c, g in zip(base.contacts, g_oc)], base.body.mass,
-                                  base.body.inertia, g_tc=g_tc, gravity=base.gravity)
+        true = H.HandObjectSystem(
+            fingers,
+            [c.with_frame(g) for c, g in zip(base.contacts, g_oc)],
+            base.body.mass,
+            base.body.inertia,
+            g_tc=g_tc,
+            gravity=base.gravity,
+        )
         f_true = H.contact_forces(true, th, g_po, run.Vb_po[j], run.tau[j])
         np.testing.assert_allclose(run.f_mujoco[j], f_true, rtol=0, atol=2e-3)
         # the angle of each force from its true normal: MuJoCo's against the controller's prediction (its frozen
         # frames turned with the ball, R_po R_oc(0)), both in the plane
         R_po = g_po[:2, :2]
         n = R_po @ g_oc[:, :2, 1].T  # true inward normals (2, k)
-        f_mj = np.array([R_po @ g_oc[i, :2, :2] @ run.f_mujoco[j, 2 * i:2 * i + 2] for i in range(2)])
-        f_pr = np.array([R_po @ base.contacts[i].g_oc[:2, :2] @ run.f_predicted[j, 2 * i:2 * i + 2] for i in range(2)])
-        ang = [np.degrees(np.arccos(np.clip(f @ n[:, i] / np.linalg.norm(f), -1, 1))) for f, i in
-               ((f_mj[1], 1), (f_pr[1], 1))]
+        f_mj = np.array([R_po @ g_oc[i, :2, :2] @ run.f_mujoco[j, 2 * i : 2 * i + 2] for i in range(2)])
+        f_pr = np.array(
+            [R_po @ base.contacts[i].g_oc[:2, :2] @ run.f_predicted[j, 2 * i : 2 * i + 2] for i in range(2)]
+        )
+        ang = [
+            np.degrees(np.arccos(np.clip(f @ n[:, i] / np.linalg.norm(f), -1, 1)))
+            for f, i in ((f_mj[1], 1), (f_pr[1], 1))
+        ]
         lean.append(ang[0] - ang[1])
     assert max(lean) > np.degrees(np.arctan(1.0) - np.arctan(0.9))  # more than the margin's reserve
     turned = _normal_turn(run)[ticks[-1]]
@@ -446,25 +471,25 @@ def test_frozen_contacts_why_the_ball_drops() -> None:
 
 def test_ball_bad_input() -> None:
     with pytest.raises(hd.InputError, match=r"radius: expected a positive ball radius, got -0\.01"):
-        hd.SphereFingertips(-0.01, 0.01, k=2)
+        hd.mujoco.SphereFingertips(-0.01, 0.01, k=2)
     with pytest.raises(hd.InputError, match="radii: expected positive sphere radii"):
-        hd.SphereFingertips(0.03, [0.01, 0.0])
+        hd.mujoco.SphereFingertips(0.03, [0.01, 0.0])
     with pytest.raises(hd.ShapeError, match=r"radii: expected a number or shape \(3,\), got shape \(2,\)"):
-        hd.SphereFingertips(0.03, [0.01, 0.01], k=3)
+        hd.mujoco.SphereFingertips(0.03, [0.01, 0.01], k=3)
     with pytest.raises(hd.InputError, match="k: expected the number of fingers"):
-        hd.SphereFingertips(0.03, 0.01)
+        hd.mujoco.SphereFingertips(0.03, 0.01)
     with pytest.raises(hd.InputError, match="tangents: expected nonzero reference directions"):
-        hd.SphereFingertips(0.03, 0.01, k=1, tangents=[0.0, 0.0, 0.0])
+        hd.mujoco.SphereFingertips(0.03, 0.01, k=1, tangents=[0.0, 0.0, 0.0])
     with pytest.raises(hd.InputError, match="radius: expected a positive ball radius"):
-        hd.planar_ball_scene(radius=0.0)
-    scene = hd.trifinger_ball_scene()
+        hd.mujoco.planar_ball_scene(radius=0.0)
+    scene = hd.mujoco.trifinger_ball_scene()
     fingers, theta = scene.hand.fingers, scene.theta0
-    up = hd.SphereFingertips(scene.tips.radius, 0.01, k=3, tangents=[1.0, 0.0, 0.0])  # finger 0 sits on +x
+    up = hd.mujoco.SphereFingertips(scene.tips.radius, 0.01, k=3, tangents=[1.0, 0.0, 0.0])  # finger 0 sits on +x
     with pytest.raises(hd.SingularConfigurationError, match="normal of contact 0 is parallel to its tangent"):
         up.frames(fingers, theta, scene.g_po0)
     _, c = scene.tips.centres(fingers, theta)
     with pytest.raises(hd.SingularConfigurationError, match="a fingertip centre is at the ball's centre"):
         scene.tips.frames(fingers, theta, hd.make_se3(np.eye(3), c[1]))
-    planar = hd.planar_box_scene()
+    planar = hd.mujoco.planar_box_scene()
     with pytest.raises(hd.InputError, match="tips: expected 2 planar fingertips for the controller's hand, got 3"):
         hd.run_grasp(planar.plant, planar.controller(**GAINS), _trajectory("planar", planar), 0.1, tips=scene.tips)

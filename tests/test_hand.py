@@ -19,8 +19,8 @@ from handdyn import hand as H
 
 def trifinger_fingers() -> list[hd.Chain]:
     """Three TriFinger fingers around the vertical axis, 120° apart, from example-robot-data's finger_edu."""
-    f = hd.chain_from_urdf(hd.finger_edu_urdf(), tip="finger_tip_link")
-    return [hd.place_chain(f, hd.make_se3(hd.exp_so3([0, 0, 2 * np.pi * i / 3]), [0, 0, 0])) for i in range(3)]
+    f = hd.chain_from_urdf(hd.chains.finger_edu_urdf(), tip="finger_tip_link")
+    return [hd.chains.place_chain(f, hd.make_se3(hd.exp_so3([0, 0, 2 * np.pi * i / 3]), [0, 0, 0])) for i in range(3)]
 
 
 TRI_THETA = np.tile([0.0, 0.7, -1.4], 3)
@@ -60,7 +60,7 @@ def test_object_space_properties(which: str) -> None:
         gd = H.grasp_dynamics(hand, theta, g, V)
         np.testing.assert_allclose(gd.M_t, gd.M_t.T, atol=1e-14)
         assert np.linalg.eigvalsh(gd.M_t).min() > 0
-        dMf = hd.mass_matrix_dot(hand.fingers, theta, gd.dtheta)
+        dMf = hd.chains.mass_matrix_dot(hand.fingers, theta, gd.dtheta)
         dMt = gd.dX.T @ gd.M_f @ gd.X + gd.X.T @ dMf @ gd.X + gd.X.T @ gd.M_f @ gd.dX
         S = dMt - 2 * gd.C_t
         scale = np.abs(dMt).max() + np.abs(gd.C_t).max()
@@ -76,13 +76,13 @@ def _flow(hand: H.HandObjectSystem, theta: np.ndarray, g: np.ndarray, V: np.ndar
     for _ in range(steps):
         def f(t_: np.ndarray, g_: np.ndarray) -> np.ndarray:
             return H.hand_state_from_object(hand, t_, g_, V)
-        g_half = hd.integrate_pose(gk, V, dt / 2)
+        g_half = hd.chains.integrate_pose(gk, V, dt / 2)
         k1 = f(th, gk)
         k2 = f(th + dt / 2 * k1, g_half)
         k3 = f(th + dt / 2 * k2, g_half)
-        k4 = f(th + dt * k3, hd.integrate_pose(gk, V, dt))
+        k4 = f(th + dt * k3, hd.chains.integrate_pose(gk, V, dt))
         th = th + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        gk = hd.integrate_pose(gk, V, dt)
+        gk = hd.chains.integrate_pose(gk, V, dt)
     return th, gk
 
 
@@ -101,7 +101,7 @@ def test_time_derivatives_along_the_constrained_motion(which: str) -> None:
         num = (getattr(gp, key) - getattr(gm, key)) / (2 * h)
         exact = {"J_h": gd.dJ_h, "X": gd.dX}.get(key)
         if key == "M_t":
-            dMf = hd.mass_matrix_dot(hand.fingers, theta, gd.dtheta)
+            dMf = hd.chains.mass_matrix_dot(hand.fingers, theta, gd.dtheta)
             exact = gd.dX.T @ gd.M_f @ gd.X + gd.X.T @ dMf @ gd.X + gd.X.T @ gd.M_f @ gd.dX
         np.testing.assert_allclose(exact, num, atol=1e-6 * np.abs(num).max())
 
@@ -290,7 +290,7 @@ def test_bad_states_and_models() -> None:
 
 def test_welded_contacts_check_the_orientation() -> None:
     """A weld fixes the relative orientation: a rotated object is not a consistent welded grasp."""
-    arm = hd.chain_from_urdf(hd.ur5_urdf(), tip="tool0")
+    arm = hd.chain_from_urdf(hd.chains.ur5_urdf(), tip="tool0")
     theta = np.array([0.3, -1.2, 1.5, -1.6, -1.5, 0.2])
     g_tool = hd.forward_kinematics(arm, theta)
     g_obj = g_tool @ hd.make_se3(np.eye(3), [0.0, 0.0, 0.05])  # a tool 5 cm beyond the flange

@@ -45,11 +45,11 @@ def test_trifinger_connects_against_mujoco() -> None:
         qacc = np.zeros(m.nv)
         dV = H.object_acceleration(hand, theta, g, V, tau)
         ddtheta = H.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)[0]
-        qacc[plant.object_dof] = hd.qacc_from_body_acceleration(d.qpos[plant.object_qpos], V, dV)
+        qacc[plant.object_dof] = hd.mujoco.qacc_from_body_acceleration(d.qpos[plant.object_qpos], V, dV)
         qacc[plant.finger_dof] = ddtheta
         np.testing.assert_allclose(d.qacc, qacc + dq, rtol=0, atol=1e-6 * np.abs(qacc).max())
         # the object's body acceleration MuJoCo reports is handdyn's plus that correction, which κ bounds
-        corrected = hd.body_acceleration_from_qacc(d.qpos[plant.object_qpos], d.qvel[plant.object_dof],
+        corrected = hd.mujoco.body_acceleration_from_qacc(d.qpos[plant.object_qpos], d.qvel[plant.object_dof],
                                                    (qacc + dq)[plant.object_dof])
         np.testing.assert_allclose(plant.object_acceleration(), corrected, rtol=0, atol=1e-6 * np.abs(dV).max())
         assert np.linalg.norm(err.force - err.ideal) <= 1.01 * err.kappa * np.linalg.norm(err.ideal)

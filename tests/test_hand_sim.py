@@ -8,7 +8,7 @@ import pytest
 
 import handdyn as hd
 from handdyn import hand as H
-from handdyn.hand_sim import grasp_constraint_residual, simulate_grasp
+from handdyn.hand import grasp_constraint_residual, simulate_grasp
 
 from .test_hand import ALLEGRO_THETA, TRI_THETA, allegro_hand, trifinger_hand
 
@@ -47,7 +47,7 @@ def test_full_and_reduced_agree() -> None:
     assert full.min_margin > 0 and not full.events
     # the contact forces are the multipliers of the full system at every sample
     k = 40
-    f_mult = hd.constrained_accelerations_full(hand, full.theta[k], full.dtheta[k], full.g_po[k], full.Vb_po[k],
+    f_mult = hd.hand.constrained_accelerations_full(hand, full.theta[k], full.dtheta[k], full.g_po[k], full.Vb_po[k],
                                                tau(full.t[k], full.theta[k], full.dtheta[k], full.g_po[k],
                                                    full.Vb_po[k]))[2]
     f_fing = hd.contact_forces(hand, full.theta[k], full.g_po[k], full.Vb_po[k],
@@ -61,7 +61,7 @@ def test_fixed_step_and_stabilisation() -> None:
     hand, g0 = allegro_hand()
     assert np.abs(grasp_constraint_residual(hand, ALLEGRO_THETA, g0)).max() < 1e-12
     gd = H.grasp_dynamics(hand, ALLEGRO_THETA, g0, np.zeros(6))
-    f_int, _ = hd.max_margin_internal_force(hand.contacts)
+    f_int, _ = hd.grasp.max_margin_internal_force(hand.contacts)
     f_c = hd.optimal_contact_forces(hand.contacts, gd.N_o) + 2.0 * f_int
     tau = gd.N_f + gd.J_h.T @ f_c
     sim = simulate_grasp(hand, ALLEGRO_THETA, g0, np.zeros(6), 0.2, tau, method="full", integrator="rk4",
@@ -79,7 +79,7 @@ def test_energy_of_the_passive_system() -> None:
                                gravity=(0, 0, 0))
     V0 = np.array([0.01, -0.01, 0.005, 0.3, -0.2, 0.4])
     sim = simulate_grasp(hand0, TRI_THETA, g0, V0, 0.3, np.zeros(9), rtol=1e-11, atol=1e-13, samples=31)
-    T = np.array([hd.kinetic_energy_chain(hand0.fingers, th, dth) + hd.kinetic_energy(hand0.body, V)
+    T = np.array([hd.chains.kinetic_energy_chain(hand0.fingers, th, dth) + hd.chains.kinetic_energy(hand0.body, V)
                   for th, dth, V in zip(sim.theta, sim.dtheta, sim.Vb_po)])
     np.testing.assert_allclose(T, T[0], rtol=1e-8)
     assert sim.max_position_residual < 1e-9
@@ -99,7 +99,7 @@ def test_slip_and_open_events() -> None:
     stopped = simulate_grasp(hand, TRI_THETA, g0, np.zeros(6), 0.1, tau, samples=11, stop_on_slip=True)
     assert stopped.status.startswith("stopped") or stopped.t[-1] <= 0.1
     # pulling instead of pushing: negative normal forces open the contacts
-    tau_pull = gd.N_f - gd.J_h.T @ (f + 5.0 * hd.max_margin_internal_force(hand.contacts)[0])
+    tau_pull = gd.N_f - gd.J_h.T @ (f + 5.0 * hd.grasp.max_margin_internal_force(hand.contacts)[0])
     pulled = simulate_grasp(hand, TRI_THETA, g0, np.zeros(6), 0.05, tau_pull, samples=6)
     assert any(kind == "open" for _, _, kind in pulled.events)
 
@@ -130,8 +130,8 @@ def test_step_grasp_converges_to_the_adaptive_solution() -> None:
     V0 = np.zeros(6)
     ref = simulate_grasp(hand, TRI_THETA, g0, V0, 0.2, tau, rtol=1e-10, atol=1e-12, samples=2)
     th, dth, V = TRI_THETA, hd.hand_state_from_object(hand, TRI_THETA, g0, V0), V0
-    a = hd.full_accelerations(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V))
-    b = hd.constrained_accelerations_full(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V))
+    a = hd.hand.full_accelerations(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V))
+    b = hd.hand.constrained_accelerations_full(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V))
     for x, y in zip(a, b):
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-9 * (1 + np.abs(y).max()))
     errors = []
@@ -142,5 +142,5 @@ def test_step_grasp_converges_to_the_adaptive_solution() -> None:
             th, dth, g, V, _f = hd.step_grasp(hand, th, dth, g, V, tau(t, th, dth, g, V), dt)
             t += dt
         errors.append(np.abs(g - ref.g_po[-1]).max())
-        assert hd.grasp_residual(hand, th, g).max() < 1e-5  # first-order drift O(dt v), held by Baumgarte
+        assert hd.hand.grasp_residual(hand, th, g).max() < 1e-5  # first-order drift O(dt v), held by Baumgarte
     assert 1.6 < errors[0] / errors[1] < 2.4, errors

@@ -65,8 +65,8 @@ def planar_state(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def trifinger_fingers() -> list[hd.Chain]:
-    f = hd.chain_from_urdf(hd.finger_edu_urdf(), tip="finger_tip_link")
-    return [hd.place_chain(f, hd.make_se3(hd.exp_so3([0, 0, 2 * np.pi * i / 3]), [0, 0, 0])) for i in range(3)]
+    f = hd.chain_from_urdf(hd.chains.finger_edu_urdf(), tip="finger_tip_link")
+    return [hd.chains.place_chain(f, hd.make_se3(hd.exp_so3([0, 0, 2 * np.pi * i / 3]), [0, 0, 0])) for i in range(3)]
 
 
 TRI = trifinger_fingers()
@@ -79,16 +79,19 @@ def random_rotation(rng: np.random.Generator, size: float = 1.0) -> np.ndarray:
     return hd.exp_so3(rng.normal(size=3) * size)
 
 
-def spatial_hand(which: str, rng: np.random.Generator) -> tuple[hd.HandObjectSystem, np.ndarray, np.ndarray,
-                                                               np.ndarray]:
+def spatial_hand(
+    which: str, rng: np.random.Generator
+) -> tuple[hd.HandObjectSystem, np.ndarray, np.ndarray, np.ndarray]:
     """A consistent grasp at a random posture with the object frame turned at random, and a random twist."""
     if which == "trifinger":
         theta = TRI_THETA + rng.uniform(-0.25, 0.25, 9)
         fingers, kw = TRI, dict(mass=0.08, inertia=3e-5 * np.eye(3), model="point", mu=1.0)
     else:
         theta = ALLEGRO2_THETA + rng.uniform(-0.15, 0.15, 8)
-        fingers, kw = [ALLEGRO[0], ALLEGRO[3]], dict(mass=0.1, inertia=np.diag([1e-4, 1.2e-4, 0.8e-4]),
-                                                     model="soft", mu=1.0, gamma=0.01)
+        fingers, kw = (
+            [ALLEGRO[0], ALLEGRO[3]],
+            dict(mass=0.1, inertia=np.diag([1e-4, 1.2e-4, 0.8e-4]), model="soft", mu=1.0, gamma=0.01),
+        )
     pts = (hd.forward_kinematics(hd.ChainSet(fingers), theta))[:, :3, 3]
     g0 = hd.make_se3(random_rotation(rng), pts.mean(axis=0))
     hand, g = hd.HandObjectSystem.from_fingertips(fingers, theta, kw.pop("mass"), kw.pop("inertia"), g_po=g0, **kw)
@@ -96,24 +99,27 @@ def spatial_hand(which: str, rng: np.random.Generator) -> tuple[hd.HandObjectSys
     return hand, theta, g, V
 
 
-def any_state(which: str, rng: np.random.Generator) -> tuple[hd.HandObjectSystem, np.ndarray, np.ndarray,
-                                                            np.ndarray]:
+def any_state(which: str, rng: np.random.Generator) -> tuple[hd.HandObjectSystem, np.ndarray, np.ndarray, np.ndarray]:
     if which == "planar":
         th, g, V = planar_state(rng)
         return planar_hand(), th, g, V
     return spatial_hand(which, rng)
 
 
-def attach_hand(hand: hd.HandObjectSystem, per_finger: bool = False) -> hd.Attached:
+def attach_hand(hand: hd.HandObjectSystem, per_finger: bool = False) -> hd.control.hierarchy.Attached:
     """The hand–object system built with attach in the test: fingers + object + (G, J_h)."""
     if per_finger:
         fingers = [hd.ChainRobot(c.with_gravity(hand.gravity)) for c in hand.fingers.chains]
     else:
         fingers = [hd.ChainRobot(hand.fingers)]
     body = hd.BodyRobot(hand.body, hand.gravity, planar=hand.planar, name="box")
-    return hd.attach([*fingers, body], hand.G,
-                     J=lambda fs, ps: hd.hand_jacobian(hand, fs.flat_x, ps.x),
-                     dJ=lambda fs, ps: hd.hand_jacobian_dot(hand, fs.flat_x, fs.v, ps.x, ps.v), name="hand")
+    return hd.attach(
+        [*fingers, body],
+        hand.G,
+        J=lambda fs, ps: hd.hand_jacobian(hand, fs.flat_x, ps.x),
+        dJ=lambda fs, ps: hd.hand.hand_jacobian_dot(hand, fs.flat_x, fs.v, ps.x, ps.v),
+        name="hand",
+    )
 
 
 HANDS = ["planar", "allegro2", "trifinger"]
@@ -170,8 +176,11 @@ def test_forces_down_give_the_hand_torques(which: str) -> None:
         f1 = hd.contact_forces(hand, th, g, V, out.torques)
         f2 = hd.contact_forces(hand, th, g, V, out2.torques)
         close(f2 - f1, fN, 1e-9)  # differences of forces of size ~|F|: 1e-9 of |f_N|
-        close(hd.object_acceleration(hand, th, g, V, out2.torques), hd.object_acceleration(hand, th, g, V,
-                                                                                           out.torques), 1e-9)
+        close(
+            hd.object_acceleration(hand, th, g, V, out2.torques),
+            hd.object_acceleration(hand, th, g, V, out.torques),
+            1e-9,
+        )
         # the tree's own contact-force query is hd.contact_forces
         close(robot.constraint_forces(s, out2.torques), f2)
 
@@ -223,7 +232,7 @@ def point_rows(p: np.ndarray) -> np.ndarray:
     return np.hstack([np.eye(3), -hd.hat_so3(p)])
 
 
-def finger_node(hand: hd.HandObjectSystem) -> hd.Attached:
+def finger_node(hand: hd.HandObjectSystem) -> hd.control.hierarchy.Attached:
     """MLS's "finger" robot: the fingers in the coordinates of their contact points' velocities (palm frame;
     planar: x, y), a massless payload, G = I, J(θ) = [I, -p^] J^s per finger, exact dJ."""
     rows = [0, 1] if hand.planar else [0, 1, 2]
@@ -231,29 +240,40 @@ def finger_node(hand: hd.HandObjectSystem) -> hd.Attached:
     k, n = hand.k, hand.n
 
     def points(t: np.ndarray) -> np.ndarray:
-        return hd.contact_frames_finger(hand, t)[:, :3, 3]
+        return hd.hand.contact_frames_finger(hand, t)[:, :3, 3]
 
-    def J(fs: hd.RobotState, ps: hd.RobotState) -> np.ndarray:
+    def J(fs: hd.control.hierarchy.RobotState, ps: hd.control.hierarchy.RobotState) -> np.ndarray:
         t = fs.x
         Js, p = hd.spatial_jacobian(hand.fingers, t), points(t)
         out = np.zeros((r * k, n))
         for i, sl in enumerate(hand.fingers.slices()):
-            out[r * i:r * i + r, sl] = (point_rows(p[i]) @ Js[6 * i:6 * i + 6, sl])[rows]
+            out[r * i : r * i + r, sl] = (point_rows(p[i]) @ Js[6 * i : 6 * i + 6, sl])[rows]
         return out
 
-    def dJ(fs: hd.RobotState, ps: hd.RobotState) -> np.ndarray:
+    def dJ(fs: hd.control.hierarchy.RobotState, ps: hd.control.hierarchy.RobotState) -> np.ndarray:
         t, dt = fs.x, fs.v
-        Js, dJs, p = hd.spatial_jacobian(hand.fingers, t), hd.spatial_jacobian_dot(hand.fingers, t, dt), points(t)
+        Js, dJs, p = (
+            hd.spatial_jacobian(hand.fingers, t),
+            hd.chains.spatial_jacobian_dot(hand.fingers, t, dt),
+            points(t),
+        )
         out = np.zeros((r * k, n))
         for i, sl in enumerate(hand.fingers.slices()):
-            Ji, dJi = Js[6 * i:6 * i + 6, sl], dJs[6 * i:6 * i + 6, sl]
+            Ji, dJi = Js[6 * i : 6 * i + 6, sl], dJs[6 * i : 6 * i + 6, sl]
             dp = point_rows(p[i]) @ Ji @ dt[sl]
-            out[r * i:r * i + r, sl] = (np.hstack([np.zeros((3, 3)), -hd.hat_so3(dp)]) @ Ji
-                                        + point_rows(p[i]) @ dJi)[rows]
+            out[r * i : r * i + r, sl] = (np.hstack([np.zeros((3, 3)), -hd.hat_so3(dp)]) @ Ji + point_rows(p[i]) @ dJi)[
+                rows
+            ]
         return out
 
-    return hd.attach([hd.ChainRobot(hand.fingers, name="fingers"), hd.Coordinates(r * k, "tips")], np.eye(r * k),
-                     J, dJ=dJ, pose=lambda fs: points(fs.x)[:, rows].ravel(), name="finger")
+    return hd.attach(
+        [hd.ChainRobot(hand.fingers, name="fingers"), hd.control.hierarchy.Coordinates(r * k, "tips")],
+        np.eye(r * k),
+        J,
+        dJ=dJ,
+        pose=lambda fs: points(fs.x)[:, rows].ravel(),
+        name="finger",
+    )
 
 
 def object_G(hand: hd.HandObjectSystem, which: str) -> tuple[object, object]:
@@ -262,24 +282,25 @@ def object_G(hand: hd.HandObjectSystem, which: str) -> tuple[object, object]:
     if hand.planar:
         blocks = [np.array([[1.0, 0.0, -qi[1]], [0.0, 1.0, qi[0]]]) for qi in q]
 
-        def G(fs: hd.RobotState, ps: hd.RobotState) -> np.ndarray:
+        def G(fs: hd.control.hierarchy.RobotState, ps: hd.control.hierarchy.RobotState) -> np.ndarray:
             R = ps.x[:2, :2]
             return np.vstack([R @ b for b in blocks]).T
 
-        def dG(fs: hd.RobotState, ps: hd.RobotState) -> np.ndarray:
+        def dG(fs: hd.control.hierarchy.RobotState, ps: hd.control.hierarchy.RobotState) -> np.ndarray:
             R, w = ps.x[:2, :2], ps.v[2]
             dR = R @ np.array([[0.0, -w], [w, 0.0]])
             return np.vstack([dR @ b for b in blocks]).T
     else:
         blocks = [point_rows(qi) for qi in q]
 
-        def G(fs: hd.RobotState, ps: hd.RobotState) -> np.ndarray:
+        def G(fs: hd.control.hierarchy.RobotState, ps: hd.control.hierarchy.RobotState) -> np.ndarray:
             R = ps.x[:3, :3]
             return np.vstack([R @ b for b in blocks]).T
 
-        def dG(fs: hd.RobotState, ps: hd.RobotState) -> np.ndarray:
+        def dG(fs: hd.control.hierarchy.RobotState, ps: hd.control.hierarchy.RobotState) -> np.ndarray:
             R = ps.x[:3, :3]
             return np.vstack([R @ hd.hat_so3(ps.v[3:]) @ b for b in blocks]).T
+
     return G, (dG if which == "exact" else "complex-step")
 
 
@@ -306,7 +327,7 @@ def test_two_level_tree_of_mls_figure(which: str, deriv: str) -> None:
         close(s.N, N)
         # the finger node's own coordinates: the contact points, their velocities J θ̇
         tips = s.node("finger")
-        close(tips.x, hd.contact_frames_finger(hand, th)[:, : (2 if hand.planar else 3), 3].ravel())
+        close(tips.x, hd.hand.contact_frames_finger(hand, th)[:, : (2 if hand.planar else 3), 3].ravel())
         F = rng.normal(size=hand.dim)
         out = robot.forces_down(s, F)
         close(out.torques, hd.hand_jacobian(hand, th, g).T @ np.linalg.pinv(hand.G) @ F)
@@ -333,13 +354,14 @@ def test_two_level_tree_against_independent_kkt() -> None:
         close(dV, dV_ref, 1e-8)
 
 
-def _flow(hand: hd.HandObjectSystem, theta: np.ndarray, g: np.ndarray, V: np.ndarray, h: float, steps: int = 20
-          ) -> tuple[np.ndarray, np.ndarray]:
+def _flow(
+    hand: hd.HandObjectSystem, theta: np.ndarray, g: np.ndarray, V: np.ndarray, h: float, steps: int = 20
+) -> tuple[np.ndarray, np.ndarray]:
     """The grasp moved along a constant body twist for time h (RK4 on θ̇ = J_h^-1 G^T V, exact pose steps)."""
     dt = h / steps
     th, gk = theta.copy(), g.copy()
     for _ in range(steps):
-        g_half, g_full = hd.integrate_pose(gk, V, dt / 2), hd.integrate_pose(gk, V, dt)
+        g_half, g_full = hd.chains.integrate_pose(gk, V, dt / 2), hd.chains.integrate_pose(gk, V, dt)
         k1 = hd.hand_state_from_object(hand, th, gk, V)
         k2 = hd.hand_state_from_object(hand, th + dt / 2 * k1, g_half, V)
         k3 = hd.hand_state_from_object(hand, th + dt / 2 * k2, g_half, V)
@@ -386,8 +408,7 @@ def test_hand_holding_a_tool_as_a_tree() -> None:
     c = m_b * g_ob[:3, 3] / m
     d = g_ob[:3, 3] - c
     R = g_ob[:3, :3]
-    I_c = (I_o + m_o * (c @ c * np.eye(3) - np.outer(c, c)) + R @ I_b @ R.T
-           + m_b * (d @ d * np.eye(3) - np.outer(d, d)))
+    I_c = I_o + m_o * (c @ c * np.eye(3) - np.outer(c, c)) + R @ I_b @ R.T + m_b * (d @ d * np.eye(3) - np.outer(d, d))
     g_oc = hd.make_se3(np.eye(3), c)
     contacts = [hd.Contact(hd.inv_se3(g_oc) @ ct.g_oc, ct.model, ct.mu, name=ct.name) for ct in hand.contacts]
     merged = hd.HandObjectSystem(hand.fingers, contacts, m, I_c, g_tc=hand.g_tc, gravity=hand.gravity)
@@ -417,29 +438,33 @@ def test_joint_space_law_at_a_stack_node() -> None:
     th, dth = rng.normal(size=4), rng.normal(size=4)
     s = stack.state_up([(th[:2], dth[:2]), (th[2:], dth[2:])])
     thd, dthd, ddthd = rng.normal(size=4), rng.normal(size=4), rng.normal(size=4)
-    F = hd.node_computed_torque(s, (thd[:2], thd[2:]), dthd, ddthd, 25.0, 10.0)
-    ref = np.concatenate([hd.computed_torque(c, th[sl], dth[sl], thd[sl], dthd[sl], ddthd[sl], 25.0, 10.0)
-                          for c, sl in zip(chains, (slice(0, 2), slice(2, 4)))])
+    F = hd.control.hierarchy.node_computed_torque(s, (thd[:2], thd[2:]), dthd, ddthd, 25.0, 10.0)
+    ref = np.concatenate(
+        [
+            hd.computed_torque(c, th[sl], dth[sl], thd[sl], dthd[sl], ddthd[sl], 25.0, 10.0)
+            for c, sl in zip(chains, (slice(0, 2), slice(2, 4)))
+        ]
+    )
     close(F, ref)
-    out = hd.HierarchicalController(stack, {"pair": hd.ComputedTorqueLaw((tuple(np.split(thd, 2)), dthd, ddthd),
-                                                                          25.0, 10.0)})(
-        [(th[:2], dth[:2]), (th[2:], dth[2:])])
+    out = hd.HierarchicalController(
+        stack, {"pair": hd.ComputedTorqueLaw((tuple(np.split(thd, 2)), dthd, ddthd), 25.0, 10.0)}
+    )([(th[:2], dth[:2]), (th[2:], dth[2:])])
     close(out.torques, ref)
     with pytest.raises(hd.InputError, match="stack 'pair' expects a tuple of 2 desired configurations"):
-        hd.node_computed_torque(s, thd, dthd, ddthd, 25.0, 10.0)
+        hd.control.hierarchy.node_computed_torque(s, thd, dthd, ddthd, 25.0, 10.0)
 
 
 @pytest.mark.parametrize("which", HANDS)
 def test_attach_formula_is_grasp_dynamics_formula(which: str) -> None:
-    """hd.attach_terms on hand.py's intermediate terms reproduces its M~, C~, N~, and hd.constraint_map(J_h, G,
-    dJ_h) its X and dX, to rounding (1e-13 relative: the same products in another order): one formula serves
-    both."""
+    """hierarchy.attach_terms on hand.py's intermediate terms reproduces its M~, C~, N~, and
+    hierarchy.constraint_map(J_h, G, dJ_h) its X and dX, to rounding (1e-13 relative: the same products in
+    another order): one formula serves both."""
     hand, th, g, V = any_state(which, np.random.default_rng(19))
     gd = hd.grasp_dynamics(hand, th, g, V)
-    t = hd.attach_terms((gd.M_f, gd.C_f, gd.N_f), (gd.M_o, gd.C_o, gd.N_o), gd.X, gd.dX)
+    t = hd.control.hierarchy.attach_terms((gd.M_f, gd.C_f, gd.N_f), (gd.M_o, gd.C_o, gd.N_o), gd.X, gd.dX)
     for a, b in zip(t, (gd.M_t, gd.C_t, gd.N_t)):
         close(a, b, 1e-13)
-    X, dX = hd.constraint_map(gd.J_h, hand.G, gd.dJ_h)
+    X, dX = hd.control.hierarchy.constraint_map(gd.J_h, hand.G, gd.dJ_h)
     close(X, gd.X, 1e-13)  # an inverse against an LU solve: cond(J_h) eps
     close(dX, gd.dX, 1e-13)
 
@@ -457,9 +482,9 @@ def test_attach_formula_composes(n: int, d: int, seed: int) -> None:
     zero = (np.zeros((n, n)), np.zeros((n, n)), np.zeros(n))
     X1, dX1 = rng.normal(size=(n, n)), rng.normal(size=(n, n))
     X2, dX2 = rng.normal(size=(n, d)), rng.normal(size=(n, d))
-    mid = hd.attach_terms(fingers, zero, X1, dX1)
-    two = hd.attach_terms(mid, payload, X2, dX2)
-    one = hd.attach_terms(fingers, payload, X1 @ X2, dX1 @ X2 + X1 @ dX2)
+    mid = hd.control.hierarchy.attach_terms(fingers, zero, X1, dX1)
+    two = hd.control.hierarchy.attach_terms(mid, payload, X2, dX2)
+    one = hd.control.hierarchy.attach_terms(fingers, payload, X1 @ X2, dX1 @ X2 + X1 @ dX2)
     for a, b in zip(two, one):
         scale = max(np.abs(b).max(), 1.0)
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * scale)  # rounding of products of O(1) matrices
@@ -467,6 +492,7 @@ def test_attach_formula_composes(n: int, d: int, seed: int) -> None:
 
 def test_constraint_map_against_finite_differences() -> None:
     """X = J^-1 G^T and its exact derivative for J(t), G(t) given in closed form (central differences, 1e-7)."""
+
     def JG(t: float) -> tuple[np.ndarray, np.ndarray]:
         return (np.array([[2 + np.sin(t), t], [np.cos(t), 3.0]]), np.array([[1.0, t**2]]))
 
@@ -474,8 +500,10 @@ def test_constraint_map_against_finite_differences() -> None:
         return (np.array([[np.cos(t), 1.0], [-np.sin(t), 0.0]]), np.array([[0.0, 2 * t]]))
 
     t, h = 0.4, 1e-6
-    X, dX = hd.constraint_map(*JG(t), *dJG(t))
-    num = (hd.constraint_map(*JG(t + h))[0] - hd.constraint_map(*JG(t - h))[0]) / (2 * h)
+    X, dX = hd.control.hierarchy.constraint_map(*JG(t), *dJG(t))
+    num = (hd.control.hierarchy.constraint_map(*JG(t + h))[0] - hd.control.hierarchy.constraint_map(*JG(t - h))[0]) / (
+        2 * h
+    )
     np.testing.assert_allclose(dX, num, atol=1e-7)  # central differences, h = 1e-6: O(h^2) + rounding/h ~ 1e-10
     np.testing.assert_allclose(JG(t)[0] @ X, JG(t)[1].T, atol=1e-15)
 
@@ -556,7 +584,7 @@ def test_computed_torque_at_the_object_node_spatial(which: str) -> None:
         V_d, dV_d = rng.normal(size=6), rng.normal(size=6)
         dth = hd.hand_state_from_object(hand, th, g, V)
         s = robot.state_up([(th, dth), g])
-        F = hd.node_computed_torque(s, g_d, V_d, dV_d, 100.0, 20.0)
+        F = hd.control.hierarchy.node_computed_torque(s, g_d, V_d, dV_d, 100.0, 20.0)
         err = hd.se3_tracking_errors(g, V, g_d, V_d, dV_d)
         M, C, N = hd.object_dynamics(hand, th, g, V)
         a = err.a_d - 20.0 * err.e_V - 100.0 * err.e_g
@@ -576,12 +604,13 @@ def test_laws_at_several_nodes_add() -> None:
     dth = hd.hand_state_from_object(hand, th, g, V)
     obj = hd.ComputedTorqueLaw((g, np.zeros(3), np.zeros(3)), 100.0, 20.0)
 
-    def damping(s: hd.RobotState, t: float) -> np.ndarray:
+    def damping(s: hd.control.hierarchy.RobotState, t: float) -> np.ndarray:
         return -0.01 * s.v
 
     fN = hd.internal_force_basis(hand.G)[:, 0]
     both = hd.HierarchicalController(robot, {robot: obj, "fingers": damping}, internal={robot: fN})(
-        [(th, dth), g]).torques
+        [(th, dth), g]
+    ).torques
     s = robot.state_up([(th, dth), g])
     only_obj = robot.forces_down(s, obj(s, 0.0)).torques
     J_h = hd.hand_jacobian(hand, th, g)
@@ -596,8 +625,9 @@ def _se2_exp(x: np.ndarray) -> np.ndarray:
     return se2(w, A @ x[:2])
 
 
-def simulate_planar(ctrl_torques, g0: np.ndarray, T: float, h: float = 2e-3
-                    ) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
+def simulate_planar(
+    ctrl_torques, g0: np.ndarray, T: float, h: float = 2e-3
+) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
     """The planar hand–object system (hand.py's full constrained system, contact forces as multipliers, as the
     plant; the fingers follow the box by inverse kinematics, so every state is a consistent grasp), RK4 on
     SE(2) x R^3 with the controller evaluated at every stage (the continuous-time loop). Returns times, poses,
@@ -607,7 +637,7 @@ def simulate_planar(ctrl_torques, g0: np.ndarray, T: float, h: float = 2e-3
     def f(t: float, g: np.ndarray, V: np.ndarray) -> np.ndarray:
         th = planar_ik(g)
         dth = hd.hand_state_from_object(hand, th, g, V)
-        return hd.constrained_accelerations_full(hand, th, dth, g, V, ctrl_torques(t, th, dth, g))[1]
+        return hd.hand.constrained_accelerations_full(hand, th, dth, g, V, ctrl_torques(t, th, dth, g))[1]
 
     g, V = g0.copy(), np.zeros(3)
     ts, gs, Vs = [0.0], [g.copy()], [V.copy()]
@@ -732,12 +762,12 @@ def test_bad_states() -> None:
     with pytest.raises(hd.InputError, match="expected a state of robot 'hand'"):
         robot.forces_down(s.node("fingers"), np.zeros(3))
     with pytest.raises(hd.InputError, match="expected a positive definite gain"):
-        hd.node_computed_torque(s, BG.g_po, np.zeros(3), None, -1.0, 1.0)
+        hd.control.hierarchy.node_computed_torque(s, BG.g_po, np.zeros(3), None, -1.0, 1.0)
     bad_law = hd.ComputedTorqueLaw((BG.g_po, np.zeros(3), np.zeros(3)), np.diag([1.0, -1.0, 1.0]), 1.0)
     with pytest.raises(hd.InputError, match=r"Kp: expected a positive definite matrix, got smallest eigenvalue -1"):
         hd.HierarchicalController(robot, {robot: bad_law})([(th, np.zeros(4)), BG.g_po])
     with pytest.raises(hd.InputError, match="not in SE\\(2\\)"):
-        hd.node_computed_torque(s, np.eye(3) * 2, np.zeros(3), None, 1.0, 1.0)
+        hd.control.hierarchy.node_computed_torque(s, np.eye(3) * 2, np.zeros(3), None, 1.0, 1.0)
     # a singular finger posture: J_h loses rank
     tri, g = hd.HandObjectSystem.from_fingertips(TRI, np.zeros(9), 0.1, 1e-5 * np.eye(3), model="point", mu=1.0)
     with pytest.raises(hd.SingularConfigurationError, match="J of 'hand' is singular at this configuration"):

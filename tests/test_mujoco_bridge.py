@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import handdyn as hd
-from handdyn import mujoco_bridge as mb
+from handdyn import mujoco as mb
 
 G = 9.81
 
@@ -31,17 +31,20 @@ def _random_chain(rng: np.random.Generator, n: int = 5) -> hd.Chain:
     for i in range(n):
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
-        twists.append(hd.prismatic_twist(axis) if i == 2 else hd.revolute_twist(axis, rng.normal(size=3)))
+        twists.append(hd.lie.prismatic_twist(axis) if i == 2 else hd.revolute_twist(axis, rng.normal(size=3)))
     frames = hd.exp_se3(rng.normal(size=(n, 6)))
-    inert = [hd.generalized_inertia(rng.uniform(0.2, 2.0), _random_inertia(rng), rng.normal(scale=0.1, size=3))
-             for _ in range(n)]
-    return hd.Chain(twists, hd.exp_se3(rng.normal(size=6)), frames, inert, gravity=rng.normal(size=3) * 3,
-                    name="random")
+    inert = [
+        hd.chains.generalized_inertia(rng.uniform(0.2, 2.0), _random_inertia(rng), rng.normal(scale=0.1, size=3))
+        for _ in range(n)
+    ]
+    return hd.Chain(
+        twists, hd.exp_se3(rng.normal(size=6)), frames, inert, gravity=rng.normal(size=3) * 3, name="random"
+    )
 
 
 @pytest.fixture(scope="module")
 def ur5_chain() -> hd.Chain:
-    return hd.chain_from_urdf(hd.ur5_urdf(), tip="tool0")
+    return hd.chain_from_urdf(hd.chains.ur5_urdf(), tip="tool0")
 
 
 # ------------------------------------------------------------------------------------------ quaternions
@@ -163,8 +166,9 @@ def test_unrepresentable_chains_raise(rng: np.random.Generator) -> None:
 def _object_plant(rng: np.random.Generator, **kw: object) -> mb.MujocoPlant:
     finger = hd.planar_chain([0.1], [0.1], gravity=(0, 0, -G))
     body = hd.RigidBody(1.3, _random_inertia(rng))
-    return mb.mujoco_plant([finger], body=body, object_size=[0.1, 0.2, 0.3], contact=False,
-                           palm_pose=hd.exp_se3(rng.normal(size=6)), **kw)  # type: ignore[arg-type]
+    return mb.mujoco_plant(
+        [finger], body=body, object_size=[0.1, 0.2, 0.3], contact=False, palm_pose=hd.exp_se3(rng.normal(size=6)), **kw
+    )  # type: ignore[arg-type]
 
 
 def test_free_joint_velocity_against_mujoco_integration(rng: np.random.Generator) -> None:
@@ -194,7 +198,7 @@ def test_free_joint_velocity_against_mujoco_integration(rng: np.random.Generator
 
 
 def test_object_acceleration_against_fd_and_newton_euler(rng: np.random.Generator) -> None:
-    """V̇^b from qacc (v̇_b = Rᵀa_w − ω × v_b) equals hd.body_forward_dynamics under gravity (palm frame) and an
+    """V̇^b from qacc (v̇_b = Rᵀa_w − ω × v_b) equals hd.chains.body_forward_dynamics under gravity (palm frame) and an
     applied body wrench (1e-10: same equations in double precision), and the central difference of V^b along
     MuJoCo's RK4 integration (h = 1e-4, O(h²) truncation: 1e-6 relative)."""
     plant = _object_plant(rng, integrator="RK4", timestep=1e-4)
@@ -205,12 +209,13 @@ def test_object_acceleration_against_fd_and_newton_euler(rng: np.random.Generato
         plant.forward()
         dV = plant.object_acceleration()
         assert plant.body is not None
-        ref = hd.body_forward_dynamics(plant.body, g_po, V, F, gravity=plant.fingers.gravity)
+        ref = hd.chains.body_forward_dynamics(plant.body, g_po, V, F, gravity=plant.fingers.gravity)
         np.testing.assert_allclose(dV, ref, rtol=1e-10, atol=1e-10)
         # qacc back from the body acceleration
         d = plant.data
-        np.testing.assert_allclose(mb.qacc_from_body_acceleration(d.qpos[plant.object_qpos], V, dV),
-                                   d.qacc[plant.object_dof], atol=1e-10)
+        np.testing.assert_allclose(
+            mb.qacc_from_body_acceleration(d.qpos[plant.object_qpos], V, dV), d.qacc[plant.object_dof], atol=1e-10
+        )
         # along MuJoCo's own RK4 integration, under gravity alone (a body-fixed wrench would be held constant in
         # the world frame over each step by qfrc_applied, an O(h) modelling error of its own)
         plant.set_object_wrench(np.zeros(6))
@@ -223,8 +228,9 @@ def test_object_acceleration_against_fd_and_newton_euler(rng: np.random.Generato
         d.qpos[:], d.qvel[:] = states[1]
         plant.forward()
         dV_mid = plant.object_acceleration()
-        np.testing.assert_allclose((Vs[2] - Vs[0]) / (2 * plant.timestep), dV_mid,
-                                   rtol=1e-6, atol=1e-6 * float(np.abs(dV_mid).max()))
+        np.testing.assert_allclose(
+            (Vs[2] - Vs[0]) / (2 * plant.timestep), dV_mid, rtol=1e-6, atol=1e-6 * float(np.abs(dV_mid).max())
+        )
 
 
 # ------------------------------------------------------------------------------- connect / weld forces
@@ -232,8 +238,14 @@ def _slider(m_link: float = 0.5) -> hd.Chain:
     """A one-joint vertical slider (z) whose tool frame is 0.3 m above the palm."""
     g_l = np.eye(4)
     g_l[2, 3] = 0.3
-    return hd.Chain([hd.prismatic_twist([0, 0, 1])], g_l, [g_l], [hd.generalized_inertia(m_link, 0.01 * np.eye(3))],
-                    gravity=(0, 0, -G), name="slider")
+    return hd.Chain(
+        [hd.lie.prismatic_twist([0, 0, 1])],
+        g_l,
+        [g_l],
+        [hd.chains.generalized_inertia(m_link, 0.01 * np.eye(3))],
+        gravity=(0, 0, -G),
+        name="slider",
+    )
 
 
 def _hanging(constraint: str, solimp: tuple[float, ...] = (0.9999, 0.9999, 0.001, 0.5, 2.0)) -> mb.MujocoPlant:
@@ -247,8 +259,17 @@ def _hanging(constraint: str, solimp: tuple[float, ...] = (0.9999, 0.9999, 0.001
     g_oc[:3, :3], g_oc[2, 3] = flip, 0.05
     g_tc = np.eye(4)
     g_tc[:3, :3], g_tc[2, 3] = flip, -0.05
-    plant = mb.mujoco_plant([_slider()], body=hd.RigidBody.box(m_obj, [0.1] * 3), object_size=[0.1] * 3, g_po=g_po,
-                            g_oc=[g_oc], g_tc=[g_tc], constraint=constraint, eq_solimp=solimp, theta=[0.0])
+    plant = mb.mujoco_plant(
+        [_slider()],
+        body=hd.RigidBody.box(m_obj, [0.1] * 3),
+        object_size=[0.1] * 3,
+        g_po=g_po,
+        g_oc=[g_oc],
+        g_tc=[g_tc],
+        constraint=constraint,
+        eq_solimp=solimp,
+        theta=[0.0],
+    )
     plant.set_torques([(0.5 + m_obj) * G])
     plant.forward()
     return plant
@@ -299,7 +320,7 @@ def _point_kinematics(chain: hd.Chain, th: np.ndarray, dth: np.ndarray) -> tuple
     """Tool point p, its Jacobian J_p = [I, −p̂] J^s and the velocity-product term of its acceleration."""
     p = hd.forward_kinematics(chain, th)[:3, 3]
     Js = hd.spatial_jacobian(chain, th)
-    dJs = hd.spatial_jacobian_dot(chain, th, dth)
+    dJs = hd.chains.spatial_jacobian_dot(chain, th, dth)
     P = np.hstack([np.eye(3), -hd.hat_so3(p)])
     Vs = Js @ dth
     vp = P @ Vs
@@ -319,8 +340,16 @@ def test_connect_forces_and_accelerations_against_kkt(allegro: list[hd.Chain], r
     g_oc = hd.inv_se3(g_po) @ tool  # contact frames = tool frames (g_tc = I): a consistent grasp
     body = hd.RigidBody.box(0.15, [0.05, 0.06, 0.04])
     palm = hd.exp_se3(rng.normal(size=6))
-    plant = mb.mujoco_plant(fingers, body=body, object_size=[0.05, 0.06, 0.04], g_po=g_po, g_oc=g_oc,
-                            constraint="connect", contact=False, palm_pose=palm)
+    plant = mb.mujoco_plant(
+        fingers,
+        body=body,
+        object_size=[0.05, 0.06, 0.04],
+        g_po=g_po,
+        g_oc=g_oc,
+        constraint="connect",
+        contact=False,
+        palm_pose=palm,
+    )
     R, V = g_po[:3, :3], rng.normal(size=6) * 0.3
     r = g_oc[:, :3, 3]
     dth = np.zeros(8)
@@ -337,7 +366,7 @@ def test_connect_forces_and_accelerations_against_kkt(allegro: list[hd.Chain], r
     plant.forward()
     # KKT: x = (θ̈ (8), V̇ (6), f (6): forces on the object at the contacts, palm coordinates)
     Mf, Cf, Nf = hd.dynamics_terms(fs, th, dth)
-    Mo, Co, No = hd.body_dynamics(body, g_po, V, fs.gravity)
+    Mo, Co, No = hd.chains.body_dynamics(body, g_po, V, fs.gravity)
     K = np.zeros((20, 20))
     rhs = np.zeros(20)
     K[:8, :8], rhs[:8] = Mf, tau - Cf @ dth - Nf
@@ -375,8 +404,14 @@ def test_connect_forces_and_accelerations_against_kkt(allegro: list[hd.Chain], r
 
 
 # ------------------------------------------------------------------------------------------ real contacts
-def _resting(object_shape: str = "box", tip_capsule: bool = False, friction: float = 1.0,
-             inertia: float | None = None, condim: int = 3, torque: float = 0.0) -> mb.MujocoPlant:
+def _resting(
+    object_shape: str = "box",
+    tip_capsule: bool = False,
+    friction: float = 1.0,
+    inertia: float | None = None,
+    condim: int = 3,
+    torque: float = 0.0,
+) -> mb.MujocoPlant:
     """An object resting on the fingertip sphere (radius 2 cm) of the vertical slider, which carries the total
     weight, after 0.3 s of settling."""
     m_obj = 0.4
@@ -387,10 +422,17 @@ def _resting(object_shape: str = "box", tip_capsule: bool = False, friction: flo
         body = hd.RigidBody(m_obj, inertia * np.eye(3))
     else:
         body = hd.RigidBody.box(m_obj, [0.1] * 3) if object_shape == "box" else hd.RigidBody.sphere(m_obj, 0.05)
-    options = dict(body=body,
-                   object_shape=object_shape, object_size=size, g_po=g_po, tip_radius=0.02,
-                   friction=(friction, 0.005, 0.0001), condim=condim if friction > 0 else 1, cone="elliptic",
-                   solref=(0.005, 1.0))
+    options = dict(
+        body=body,
+        object_shape=object_shape,
+        object_size=size,
+        g_po=g_po,
+        tip_radius=0.02,
+        friction=(friction, 0.005, 0.0001),
+        condim=condim if friction > 0 else 1,
+        cone="elliptic",
+        solref=(0.005, 1.0),
+    )
     if not tip_capsule:
         plant = mb.mujoco_plant([_slider()], theta=[0.0], **options)  # type: ignore[arg-type]
     else:
@@ -398,8 +440,9 @@ def _resting(object_shape: str = "box", tip_capsule: bool = False, friction: flo
         xml = mb.mjcf_hand(_slider(), **options)  # type: ignore[arg-type]
         xml = xml.replace('type="sphere" size="0.02"', 'type="capsule" size="0.02 1e-06"', 1)
         model = mujoco.MjModel.from_xml_string(xml)
-        plant = mb.MujocoPlant(model, mujoco.MjData(model), xml, hd.ChainSet([_slider()]), np.eye(4),
-                               options["body"], None, ("f0_",))  # type: ignore[arg-type]
+        plant = mb.MujocoPlant(
+            model, mujoco.MjData(model), xml, hd.ChainSet([_slider()]), np.eye(4), options["body"], None, ("f0_",)
+        )  # type: ignore[arg-type]
     plant.set_torques([(0.5 + m_obj) * G])
     for _ in range(300):
         plant.set_object_wrench([0.0, 0.0, 0.0, 0.0, 0.0, torque])  # body frame: re-applied as the object turns
@@ -487,8 +530,16 @@ def _planar_plant(rng: np.random.Generator, **kw: object) -> mb.MujocoPlant:
     finger = hd.planar_chain([0.1], [0.1])
     body = hd.RigidBody(0.7, _random_inertia(rng))
     g0 = np.array([[np.cos(0.4), -np.sin(0.4), 0.02], [np.sin(0.4), np.cos(0.4), -0.03], [0.0, 0.0, 1.0]])
-    return mb.mujoco_plant([finger], body=body, object_size=[0.1, 0.2, 0.3], contact=False, g_po=g0,
-                           object_joint="planar", palm_pose=hd.exp_se3(rng.normal(size=6)), **kw)  # type: ignore[arg-type]
+    return mb.mujoco_plant(
+        [finger],
+        body=body,
+        object_size=[0.1, 0.2, 0.3],
+        contact=False,
+        g_po=g0,
+        object_joint="planar",
+        palm_pose=hd.exp_se3(rng.normal(size=6)),
+        **kw,
+    )  # type: ignore[arg-type]
 
 
 def _se2(phi: float, x: float, y: float) -> np.ndarray:
@@ -510,8 +561,9 @@ def test_planar_object_joint_kinematics(rng: np.random.Generator) -> None:
         g_po = _se2(rng.uniform(-3, 3), *rng.normal(scale=0.1, size=2))
         V = rng.normal(size=3)
         plant.set_state([0.0], [0.0], g_po, V)
-        g_wo = plant.palm_pose @ hd.make_se3(hd.exp_so3([0.0, 0.0, np.arctan2(g_po[1, 0], g_po[0, 0])]),
-                                             [g_po[0, 2], g_po[1, 2], 0.0])
+        g_wo = plant.palm_pose @ hd.make_se3(
+            hd.exp_so3([0.0, 0.0, np.arctan2(g_po[1, 0], g_po[0, 0])]), [g_po[0, 2], g_po[1, 2], 0.0]
+        )
         ob = plant.object_body
         np.testing.assert_allclose(d.xpos[ob], g_wo[:3, 3], atol=1e-14)
         np.testing.assert_allclose(d.xmat[ob].reshape(3, 3), g_wo[:3, :3], atol=1e-14)
@@ -561,8 +613,9 @@ def test_planar_object_acceleration_against_newton_euler(rng: np.random.Generato
         d.qpos[:], d.qvel[:] = states[1]
         plant.forward()
         dV_mid = plant.object_acceleration()
-        np.testing.assert_allclose((Vs[2] - Vs[0]) / (2 * plant.timestep), dV_mid,
-                                   rtol=1e-6, atol=1e-6 * float(np.abs(dV_mid).max()))
+        np.testing.assert_allclose(
+            (Vs[2] - Vs[0]) / (2 * plant.timestep), dV_mid, rtol=1e-6, atol=1e-6 * float(np.abs(dV_mid).max())
+        )
 
 
 def test_planar_object_bad_input(rng: np.random.Generator) -> None:

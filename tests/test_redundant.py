@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import handdyn as hd
-from handdyn import redundant as R
+from handdyn import hand as R
 
 from . import _kkt_reference as ref
 
@@ -61,7 +61,7 @@ def random_state(which: str, rng: np.random.Generator
         theta = ALLEGRO_THETA + rng.uniform(-0.2, 0.2, 16)
         hand, g = allegro_hand(theta, which)
         extra = None
-    assert hd.grasp_residual(hand, theta, g).max() < 1e-12
+    assert hd.hand.grasp_residual(hand, theta, g).max() < 1e-12
     return hand, theta, g, ref.finger_models(hand), extra
 
 
@@ -164,7 +164,7 @@ def test_scara_rank_changes_are_reported() -> None:
         R.redundant_dynamics(hand, theta, g, w, np.zeros(2), coords=cs)
     g_t = g @ hd.make_se3(hd.exp_so3([0.0, 0.05, 0.0]), [0.0, 0.0, 0.0])
     th_t = ref.solve_ik(hand, theta, g_t)
-    assert hd.grasp_residual(hand, th_t, g_t).max() < 1e-12
+    assert hd.hand.grasp_residual(hand, th_t, g_t).max() < 1e-12
     with pytest.raises(hd.SingularConfigurationError, match=r"J_h has rank 8 here but 6 at the reference state"):
         R.redundant_dynamics(hand, th_t, g_t, np.zeros(5), np.zeros(2), coords=cs)
 
@@ -241,7 +241,7 @@ def test_square_hand_is_object_dynamics() -> None:
 @pytest.mark.parametrize("which", ["scara", "mixed"])
 def test_reduced_inertia_and_skew_symmetry(which: str) -> None:
     """M̃ = TᵀMT is symmetric positive definite and dM̃/dt − 2C̃ is skew, with the exact
-    dM̃/dt = ṪᵀMT + TᵀṀT + TᵀMṪ (Ṁ_f from hd.mass_matrix_dot), at 20 random states (1e-12 of the terms)."""
+    dM̃/dt = ṪᵀMT + TᵀṀT + TᵀMṪ (Ṁ_f from hd.chains.mass_matrix_dot), at 20 random states (1e-12 of the terms)."""
     rng = np.random.default_rng(9)
     for _ in range(20):
         hand, theta, g, fm, extra = random_state(which, rng)
@@ -255,7 +255,7 @@ def test_reduced_inertia_and_skew_symmetry(which: str) -> None:
         M = np.zeros((n + 6, n + 6))
         M[:n, :n], M[n:, n:] = rd.M_f, rd.M_o
         dM = np.zeros_like(M)
-        dM[:n, :n] = hd.mass_matrix_dot(hand.fingers, theta, rd.dtheta)
+        dM[:n, :n] = hd.chains.mass_matrix_dot(hand.fingers, theta, rd.dtheta)
         dMt = rd.dT.T @ M @ rd.T + rd.T.T @ dM @ rd.T + rd.T.T @ M @ rd.dT
         S = dMt - 2 * rd.C_t
         np.testing.assert_allclose(S + S.T, 0.0, atol=1e-12 * (np.abs(dMt).max() + np.abs(rd.C_t).max()))
@@ -293,7 +293,7 @@ def test_exact_derivatives_along_the_constrained_motion(which: str) -> None:
     rd = R.redundant_dynamics(hand, theta, g, nu[:cs.p], nu[cs.p:], coords=cs)
     h = 1e-5
     plus, minus = _flow(hand, theta, g, nu, cs, h), _flow(hand, theta, g, nu, cs, -h)
-    assert hd.grasp_residual(hand, *plus).max() < 1e-13
+    assert hd.hand.grasp_residual(hand, *plus).max() < 1e-13
     rp = R.redundant_dynamics(hand, *plus, nu[:cs.p], nu[cs.p:], coords=cs)
     rm = R.redundant_dynamics(hand, *minus, nu[:cs.p], nu[cs.p:], coords=cs)
     for field, deriv in (("T", "dT"), ("H", "dH"), ("K_h", "dK_h"), ("J_h", "dJ_h")):
@@ -353,8 +353,8 @@ def test_simulation_matches_the_full_system_scara() -> None:
 
 def test_planar_redundant_grasp() -> None:
     """Two planar 3R fingers with planar point contacts on a box (J_h 4x6, two internal motions): the reduced
-    accelerations and forces equal handdyn's full KKT (hd.constrained_accelerations_full; 1e-9)."""
-    fingers = [hd.place_chain(hd.planar_chain([0.05, 0.04, 0.03], [0.05, 0.04, 0.02]),
+    accelerations and forces equal handdyn's full KKT (hd.hand.constrained_accelerations_full; 1e-9)."""
+    fingers = [hd.chains.place_chain(hd.planar_chain([0.05, 0.04, 0.03], [0.05, 0.04, 0.02]),
                               hd.make_se3(np.eye(3), [s * 0.08, -0.02, 0.0])) for s in (-1.0, 1.0)]
     theta = np.array([1.2, 0.6, 0.5, np.pi - 1.2, -0.6, -0.5])
     tips = hd.forward_kinematics(hd.ChainSet(fingers), theta)[:, :2, 3]
@@ -375,7 +375,7 @@ def test_planar_redundant_grasp() -> None:
         tau = rng.normal(size=6) * 0.01
         out = R.redundant_contact_forces(hand, theta, g, w, v_N, tau, coords=cs)
         dtheta, V = R.redundant_velocities(hand, theta, g, w, v_N, coords=cs)
-        dd, dV, f = hd.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)
+        dd, dV, f = hd.hand.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)
         assert _rel(out.ddtheta, dd) < 1e-9 and _rel(out.dVb_po, dV) < 1e-9 and _rel(out.f, f) < 1e-9
     tr = R.simulate_redundant(hand, theta, g, np.array([0.0, 0.01, 0.1]), np.zeros(2), 0.05, 1e-3, coords=cs)
     assert tr.g_po.shape == (51, 3, 3) and tr.grasp_residual.max() < 1e-10

@@ -44,7 +44,7 @@ def test_against_mujoco_free_body() -> None:
         d.qvel[:3], d.qvel[3:] = R @ V[:3], V[3:]
         d.qfrc_applied[:3], d.qfrc_applied[3:] = R @ F[:3], F[3:]  # world force, body torque
         mujoco.mj_forward(m, d)
-        dV = hd.body_forward_dynamics(body, g, V, F, gravity=(0, 0, -9.81))
+        dV = hd.chains.body_forward_dynamics(body, g, V, F, gravity=(0, 0, -9.81))
         np.testing.assert_allclose(d.qacc[3:], dV[3:], rtol=1e-10, atol=1e-10)
         np.testing.assert_allclose(d.qacc[:3], R @ (dV[:3] + np.cross(V[3:], V[:3])), rtol=1e-10, atol=1e-10)
 
@@ -53,7 +53,7 @@ def test_coriolis_is_skew_and_energy_is_conserved() -> None:
     rng = np.random.default_rng(1)
     body = _random_body(rng)
     g, V = hd.exp_se3(rng.normal(size=(5, 6))), rng.normal(size=(5, 6))
-    M, C, N = hd.body_dynamics(body, g, V, gravity=(0, 0, 0))
+    M, C, N = hd.chains.body_dynamics(body, g, V, gravity=(0, 0, 0))
     np.testing.assert_allclose(C + np.swapaxes(C, -1, -2), 0.0, atol=1e-15)
     np.testing.assert_allclose(np.einsum("...ij,...j->...i", C, V)[..., 3:],
                                np.cross(V[..., 3:], V[..., 3:] @ body.inertia), atol=1e-13)
@@ -64,7 +64,7 @@ def test_coriolis_is_skew_and_energy_is_conserved() -> None:
     h, steps = 1e-3, 2000
 
     def f(Vk: np.ndarray) -> np.ndarray:
-        return hd.body_forward_dynamics(body, g0, Vk, np.zeros(6), gravity=(0, 0, 0))
+        return hd.chains.body_forward_dynamics(body, g0, Vk, np.zeros(6), gravity=(0, 0, 0))
 
     gk, Vk = g0, V0
     for _ in range(steps):
@@ -73,9 +73,9 @@ def test_coriolis_is_skew_and_energy_is_conserved() -> None:
         k3 = f(Vk + 0.5 * h * k2)
         k4 = f(Vk + h * k3)
         Vn = Vk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        gk = hd.integrate_pose(gk, 0.5 * (Vk + Vn), h)
+        gk = hd.chains.integrate_pose(gk, 0.5 * (Vk + Vn), h)
         Vk = Vn
-    np.testing.assert_allclose(hd.kinetic_energy(body, Vk), hd.kinetic_energy(body, V0), rtol=1e-9)
+    np.testing.assert_allclose(hd.chains.kinetic_energy(body, Vk), hd.chains.kinetic_energy(body, V0), rtol=1e-9)
     L0 = g0[:3, :3] @ body.inertia @ V0[3:]
     L1 = gk[:3, :3] @ body.inertia @ Vk[3:]
     np.testing.assert_allclose(L1, L0, rtol=1e-5)  # the midpoint pose update is 2nd order in the rotation

@@ -38,8 +38,8 @@ def test_hat_vee_roundtrip(shape: tuple[int, ...], seed: int) -> None:
     xi = rng.normal(size=shape + (6,))
     W = hd.hat_so3(w)
     assert W.shape == shape + (3, 3)
-    np.testing.assert_array_equal(hd.vee_so3(W), w)
-    np.testing.assert_array_equal(hd.vee_se3(hd.hat_se3(xi)), xi)
+    np.testing.assert_array_equal(hd.lie.vee_so3(W), w)
+    np.testing.assert_array_equal(hd.lie.vee_se3(hd.hat_se3(xi)), xi)
     x = rng.normal(size=shape + (3,))
     np.testing.assert_allclose(np.einsum("...ij,...j->...i", W, x), np.cross(w, x), atol=1e-14)
 
@@ -87,7 +87,7 @@ def test_log_near_pi(gap: float) -> None:
         axis /= np.linalg.norm(axis)
         w = axis * (np.pi - gap)
         R = hd.exp_so3(w)
-        w_back = hd.log_so3(R)
+        w_back = hd.lie.log_so3(R)
         # The rotation is recovered to machine precision everywhere; the vector itself too, except at θ = π
         # exactly, where ±axis are both logarithms.
         np.testing.assert_allclose(hd.exp_so3(w_back), R, atol=1e-14)
@@ -108,7 +108,7 @@ def test_exp_twist_scaling_and_revolute_example() -> None:
     gs = hd.exp_twist(xi, np.array([[0.1, 0.2, 0.3]]))
     assert gs.shape == (1, 3, 4, 4)
     # Prismatic: a pure translation by θ v (MLS (2.32)).
-    np.testing.assert_allclose(hd.exp_twist(hd.prismatic_twist([0, 1, 0]), 0.7)[:3, 3], [0, 0.7, 0])
+    np.testing.assert_allclose(hd.exp_twist(hd.lie.prismatic_twist([0, 1, 0]), 0.7)[:3, 3], [0, 0.7, 0])
 
 
 # ------------------------------------------------------------------------------------------- adjoints
@@ -128,8 +128,8 @@ def test_adjoint_of_bracket(shape: tuple[int, ...], seed: int) -> None:
     g = _poses(rng, shape)
     xi = rng.normal(size=shape + (6,))
     Ad = hd.adjoint(g)
-    lhs = Ad @ hd.ad(xi) @ hd.adjoint_inv(g)
-    rhs = hd.ad(np.einsum("...ij,...j->...i", Ad, xi))
+    lhs = Ad @ hd.lie.ad(xi) @ hd.adjoint_inv(g)
+    rhs = hd.lie.ad(np.einsum("...ij,...j->...i", Ad, xi))
     np.testing.assert_allclose(lhs, rhs, atol=1e-11)
 
 
@@ -143,7 +143,7 @@ def test_adjoint_maps_twists_like_conjugation(shape: tuple[int, ...], seed: int)
     np.testing.assert_allclose(lhs, g @ hd.hat_se3(xi) @ hd.inv_se3(g), atol=1e-12)
     X, Y = hd.hat_se3(xi), hd.hat_se3(eta)
     np.testing.assert_allclose(
-        np.einsum("...ij,...j->...i", hd.ad(xi), eta), hd.vee_se3(X @ Y - Y @ X), atol=1e-12
+        np.einsum("...ij,...j->...i", hd.lie.ad(xi), eta), hd.lie.vee_se3(X @ Y - Y @ X), atol=1e-12
     )
 
 
@@ -184,7 +184,7 @@ def test_non_unit_axis() -> None:
     with pytest.raises(hd.InputError, match=r"axis: expected a unit vector .* got norm 2"):
         hd.revolute_twist([0, 0, 2], [0, 0, 0])
     with pytest.raises(hd.InputError, match="axis: expected a unit vector"):
-        hd.prismatic_twist([1, 1, 0])
+        hd.lie.prismatic_twist([1, 1, 0])
 
 
 def test_not_in_se3() -> None:
@@ -200,4 +200,4 @@ def test_not_in_se3() -> None:
     with pytest.raises(hd.InputError, match="det R <= 0"):
         hd.log_se3(g)
     with pytest.raises(hd.InputError, match="expected finite values"):
-        hd.log_so3(np.full((3, 3), np.nan))
+        hd.lie.log_so3(np.full((3, 3), np.nan))

@@ -274,7 +274,9 @@ def test_lagrange_dalembert_matches_multipliers_on_the_four_bar(rng):  # type: i
     q = fb.assemble(rng.uniform(-3, 3, 10))
     dq = fb.velocity(q, rng.standard_normal(10))
     np.testing.assert_allclose(
-        hd.reduced_accelerations(red, q, dq[:, :1]), hd.constrained_accelerations(fb, q, dq)[:, :1], rtol=1e-9
+        hd.constrained.reduced_accelerations(red, q, dq[:, :1]),
+        hd.constrained_accelerations(fb, q, dq)[:, :1],
+        rtol=1e-9,
     )  # different algebra of the same equations; A2^-1 amplifies round-off ~10x
 
 
@@ -298,7 +300,10 @@ def test_reduction_numeric_equals_numeric_reduction(rng):  # type: ignore[no-unt
     red_n = hd.reduce_system(disk, disk.independent)
     q, dq1, F = rng.standard_normal((8, 4)), rng.standard_normal((8, 2)), rng.standard_normal((8, 4))
     np.testing.assert_allclose(
-        hd.reduced_accelerations(red_s, q, dq1, F), hd.reduced_accelerations(red_n, q, dq1, F), rtol=0, atol=1e-13
+        hd.constrained.reduced_accelerations(red_s, q, dq1, F),
+        hd.constrained.reduced_accelerations(red_n, q, dq1, F),
+        rtol=0,
+        atol=1e-13,
     )
     np.testing.assert_allclose(red_s.velocity_map(q), red_n.velocity_map(q), rtol=0, atol=1e-15)
 

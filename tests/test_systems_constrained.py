@@ -231,7 +231,7 @@ def test_four_bar_dynamics_equal_the_open_chain(rng):  # type: ignore[no-untyped
     np.testing.assert_allclose(fb.coriolis(q, dq), C, rtol=0, atol=1e-13)
     np.testing.assert_allclose(fb.forces(q, dq), N, rtol=0, atol=1e-13)
     E = fb.energy(q, dq)
-    com = hd.link_poses(chain, q)[..., :3, 3]
+    com = hd.chains.link_poses(chain, q)[..., :3, 3]
     V = 9.81 * np.einsum("i,...i->...", np.array(ms), com[..., 1])
     np.testing.assert_allclose(E, 0.5 * np.einsum("...i,...ij,...j->...", dq, M, dq) + V, rtol=0, atol=1e-12)
 

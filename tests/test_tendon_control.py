@@ -69,7 +69,7 @@ def test_computed_torque_as_tensions_tracks_like_the_ideal_loop() -> None:
         f = drive.tensions(th, tau)
         tensions.append(f)
         np.testing.assert_allclose(hd.tendon_torques(net, th, f), tau, rtol=0, atol=1e-10 * np.abs(tau).max())
-        return hd.tendon_forward_dynamics(chain, net, th, dth, f)
+        return hd.tendons.tendon_forward_dynamics(chain, net, th, dth, f)
 
     def ideal_plant(t: float, th: np.ndarray, dth: np.ndarray) -> np.ndarray:
         return hd.forward_dynamics(chain, th, dth, control(t, th, dth))
@@ -105,7 +105,7 @@ def test_elastic_tendons_commanded_extensions() -> None:
     def elastic_plant(t: float, th: np.ndarray, dth: np.ndarray) -> np.ndarray:
         e = drive.extensions(th, control(t, th, dth))
         lowest[0] = min(lowest[0], float(drive.elastic_tensions(th, e).min()))
-        return hd.elastic_forward_dynamics(chain, net, th, dth, e)
+        return hd.tendons.elastic_forward_dynamics(chain, net, th, dth, e)
 
     def ideal_plant(t: float, th: np.ndarray, dth: np.ndarray) -> np.ndarray:
         return hd.forward_dynamics(chain, th, dth, control(t, th, dth))
@@ -170,7 +170,7 @@ def test_saturating_loop_reports_events_and_recovers() -> None:
         f = drive.tensions(th, hd.computed_torque(chain, th, dth, q, dq, ddq, 400.0, 40.0))
         applied.append(f)
         for _sub in range(4):  # the tensions held over the sample (Euler sub-steps of the plant)
-            dd = hd.tendon_forward_dynamics(chain, net, th, dth, f)
+            dd = hd.tendons.tendon_forward_dynamics(chain, net, th, dth, f)
             th, dth = th + h / 4 * dth, dth + h / 4 * dd
     A = np.array(applied)
     assert A.min() >= F_MIN and A.max() <= 4.0
@@ -210,7 +210,7 @@ def test_drive_input_checks_and_batches() -> None:
 
 
 # ----------------------------------------------------------------------------------------------- in a tree
-def tendon_grasp(f_min: float = F_MIN) -> tuple[hd.Attached, hd.TendonRobot]:
+def tendon_grasp(f_min: float = F_MIN) -> tuple[hd.control.hierarchy.Attached, hd.TendonRobot]:
     """The planar two-finger grasp with the left finger driven by the book's tendon network."""
     hand = planar_hand()
     net = hd.systems.planar_tendon_finger().network
@@ -243,7 +243,7 @@ def test_tendon_finger_node_forces_down() -> None:
 def planar_reference(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The box lifted 1 cm and turned 0.1 rad along a screw motion with a minimum-jerk time scaling (0.8 s)."""
     xi = np.array([0.0, 0.01, 0.1])
-    s, ds, dds = hd.min_jerk_scaling(t, 0.8)
+    s, ds, dds = hd.lie.min_jerk_scaling(t, 0.8)
     return BG.g_po @ _se2_exp(float(s) * xi), float(ds) * xi, float(dds) * xi
 
 

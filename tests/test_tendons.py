@@ -60,15 +60,15 @@ def test_book_finger_P_is_the_printed_matrix(finger, rng):
         printed = np.array([[s, -R1, R1, R1], [-R2, 0.0, 0.0, R2]])
         # SymPy lambdified vs the printed formula: both double precision, a few ulps of 0.01.
         np.testing.assert_allclose(hd.coupling_matrix(net, th), printed, rtol=0, atol=1e-15)
-    h = hd.tendon_extensions(net, [0.0, 0.0])
+    h = hd.tendons.tendon_extensions(net, [0.0, 0.0])
     np.testing.assert_allclose(h, [0.2, 0.2, 0.2, 0.2], atol=1e-15)  # h(0) = l
 
 
 def test_P_against_finite_differences(finger, elastic, rng):
-    for net in (finger.network, elastic.network, hd.n_plus_one_network([0.01, 0.012, 0.008])):
+    for net in (finger.network, elastic.network, hd.tendons.n_plus_one_network([0.01, 0.012, 0.008])):
         th = random_theta(rng, (5,)) if net.n_joints == 2 else rng.uniform(-1, 1, (5, net.n_joints))
         P = hd.coupling_matrix(net, th)
-        P_fd = np.swapaxes(fd_jacobian(lambda t, net=net: hd.tendon_extensions(net, t), th), -1, -2)
+        P_fd = np.swapaxes(fd_jacobian(lambda t, net=net: hd.tendons.tendon_extensions(net, t), th), -1, -2)
         # Central differences with step 1e-6: truncation ~1e-12 * |h'''| ~ 1e-14, rounding ~ eps * 0.2 m / 1e-6.
         np.testing.assert_allclose(P, P_fd, rtol=0, atol=1e-9)
 
@@ -76,7 +76,7 @@ def test_P_against_finite_differences(finger, elastic, rng):
 def test_dP_against_finite_differences(finger, rng):
     net = finger.network
     th = random_theta(rng, (4,))
-    dP = hd.coupling_matrix_derivative(net, th)  # [j, i, k] = dP_ji / dtheta_k
+    dP = hd.tendons.coupling_matrix_derivative(net, th)  # [j, i, k] = dP_ji / dtheta_k
     dP_fd = fd_jacobian(lambda t: hd.coupling_matrix(net, t), th)
     np.testing.assert_allclose(dP, dP_fd, rtol=0, atol=1e-9)  # as above, P is O(0.01)
     assert np.abs(dP[..., 0, 0, 0]).min() > 1e-4  # the off-axis tendon is nonlinear in theta_1
@@ -94,7 +94,9 @@ def test_sympy_pulleys_and_callables_agree(rng):
     )
     th = rng.uniform(-1, 1, (7, 3))
     for other in (net_s, net_c):
-        np.testing.assert_allclose(hd.tendon_extensions(other, th), hd.tendon_extensions(net_p, th), atol=1e-15)
+        np.testing.assert_allclose(
+            hd.tendons.tendon_extensions(other, th), hd.tendons.tendon_extensions(net_p, th), atol=1e-15
+        )
         np.testing.assert_allclose(hd.coupling_matrix(other, th), hd.coupling_matrix(net_p, th), atol=1e-17)
     assert net_p.is_linear and not net_s.is_linear
     np.testing.assert_array_equal(net_s.pattern, R.T != 0)
@@ -106,7 +108,7 @@ def test_from_sympy_params_by_name_and_symbol():
     h = l + off_axis_extension(th, a, b)
     net1 = hd.TendonNetwork.from_sympy([h], [th], {"a": 0.006, b: 0.01, "l": 0.1}, domain=th >= 0)
     assert net1.domain_text == "theta >= 0"
-    np.testing.assert_allclose(hd.tendon_extensions(net1, [0.0]), [0.1], atol=1e-16)
+    np.testing.assert_allclose(hd.tendons.tendon_extensions(net1, [0.0]), [0.1], atol=1e-16)
     # The moment arm at theta = 0 is -a, and it grows to -sqrt(a^2+b^2) as the chord swings out.
     np.testing.assert_allclose(hd.coupling_matrix(net1, [0.0]), [[-0.006]], atol=1e-16)
     np.testing.assert_allclose(
@@ -132,13 +134,13 @@ def test_batch_shapes(finger, rng, shape):
     net = finger.network
     th = random_theta(rng, shape)
     P = hd.coupling_matrix(net, th)
-    h = hd.tendon_extensions(net, th)
-    dP = hd.coupling_matrix_derivative(net, th)
+    h = hd.tendons.tendon_extensions(net, th)
+    dP = hd.tendons.coupling_matrix_derivative(net, th)
     assert P.shape == shape + (2, 4) and h.shape == shape + (4,) and dP.shape == shape + (2, 4, 2)
     flat = th.reshape(-1, 2)
     for k, t in enumerate(flat):
         np.testing.assert_array_equal(P.reshape(-1, 2, 4)[k], hd.coupling_matrix(net, t))
-        np.testing.assert_array_equal(h.reshape(-1, 4)[k], hd.tendon_extensions(net, t))
+        np.testing.assert_array_equal(h.reshape(-1, 4)[k], hd.tendons.tendon_extensions(net, t))
     f = rng.uniform(1, 5, shape + (4,))
     tau = hd.tendon_torques(net, th, f)
     np.testing.assert_allclose(tau, np.einsum("...ji,...i->...j", P, f), atol=1e-15)
@@ -164,18 +166,20 @@ def test_power_balance_along_motions(finger, th0, v, acc, f):
     def theta(s):
         return np.asarray(th0) + np.asarray(v) * s + 0.5 * np.asarray(acc) * s**2
 
-    de = (hd.tendon_extensions(net, theta(t + dt)) - hd.tendon_extensions(net, theta(t - dt))) / (2 * dt)
+    de = (hd.tendons.tendon_extensions(net, theta(t + dt)) - hd.tendons.tendon_extensions(net, theta(t - dt))) / (
+        2 * dt
+    )
     dtheta = np.asarray(v) + np.asarray(acc) * t
     f = np.asarray(f)
     tau = hd.tendon_torques(net, theta(t), f)
     # The time difference has O(dt^2) truncation and ~eps*0.2/dt rounding in de: 1e-10 m/s times f <= 50 N.
     assert abs(tau @ dtheta - f @ de) <= 1e-8
-    np.testing.assert_allclose(hd.tendon_velocities(net, theta(t), dtheta), de, atol=1e-10)
+    np.testing.assert_allclose(hd.tendons.tendon_velocities(net, theta(t), dtheta), de, atol=1e-10)
 
 
 def _energy(chain, th, dth):
     M = hd.mass_matrix(chain, th)
-    poses = hd.link_poses(chain, th)
+    poses = hd.chains.link_poses(chain, th)
     masses = chain.link_inertias[:, 0, 0]
     V = -np.sum(masses * (poses[:, :3, 3] @ chain.gravity))
     return 0.5 * dth @ M @ dth + V
@@ -190,14 +194,14 @@ def test_work_energy_with_constant_tensions(finger):
     f = hd.tendon_tensions(net, th0, tau, f_min=2.0)
 
     def rhs(_t, y):
-        return np.concatenate([y[2:], hd.tendon_forward_dynamics(chain, net, y[:2], y[2:], f)])
+        return np.concatenate([y[2:], hd.tendons.tendon_forward_dynamics(chain, net, y[:2], y[2:], f)])
 
     sol = solve_ivp(rhs, (0, 0.15), np.concatenate([th0, [0.0, 0.0]]), rtol=1e-11, atol=1e-13, method="DOP853")
     assert sol.success
     thT, dthT = sol.y[:2, -1], sol.y[2:, -1]
     assert np.all(sol.y[0] > 0.05) and np.abs(thT - th0).max() > 0.05  # in the domain, and it moved
     dE = _energy(chain, thT, dthT) - _energy(chain, th0, np.zeros(2))
-    work = f @ (hd.tendon_extensions(net, thT) - hd.tendon_extensions(net, th0))
+    work = f @ (hd.tendons.tendon_extensions(net, thT) - hd.tendons.tendon_extensions(net, th0))
     # Integration error at rtol 1e-11 on energies of ~1e-3 J.
     assert abs(dE - work) <= 1e-9 * (1 + abs(work))
 
@@ -208,10 +212,10 @@ def test_tendon_forward_dynamics_is_the_chain_with_tau_Pf(finger, rng):
     f = rng.uniform(0, 10, (3, 4))
     tau = hd.tendon_torques(net, th, f)
     np.testing.assert_allclose(
-        hd.tendon_forward_dynamics(chain, net, th, dth, f), hd.forward_dynamics(chain, th, dth, tau), atol=1e-12
+        hd.tendons.tendon_forward_dynamics(chain, net, th, dth, f), hd.forward_dynamics(chain, th, dth, tau), atol=1e-12
     )
     # and through the inverse dynamics of the foundation: M ddtheta + C dtheta + N = P f
-    dd = hd.tendon_forward_dynamics(chain, net, th, dth, f)
+    dd = hd.tendons.tendon_forward_dynamics(chain, net, th, dth, f)
     np.testing.assert_allclose(hd.inverse_dynamics(chain, th, dth, dd), tau, atol=1e-12)
 
 
@@ -233,27 +237,32 @@ def test_elastic_finger_S_and_Q_are_the_printed_ones(elastic, rng):
     )
     Q = np.array([[k1 * r11, -k2 * r21, k3 * r31, -k4 * r41], [-k1 * r12, 0, 0, k4 * r42]])
     th = rng.uniform(-1, 1, (6, 2))
-    np.testing.assert_allclose(hd.tendon_stiffness_torque(net, th, k), th @ S_mat.T, rtol=1e-13, atol=1e-16)
-    np.testing.assert_allclose(hd.elastic_coupling_matrix(net, th[0], k), Q, rtol=1e-15)
+    np.testing.assert_allclose(hd.tendons.tendon_stiffness_torque(net, th, k), th @ S_mat.T, rtol=1e-13, atol=1e-16)
+    np.testing.assert_allclose(hd.tendons.elastic_coupling_matrix(net, th[0], k), Q, rtol=1e-15)
     # For pulleys the joint stiffness is P K P^T, the matrix of S(theta) = P K P^T theta, at any e.
-    np.testing.assert_allclose(hd.joint_stiffness(net, th[0], rng.normal(size=4), k), S_mat, rtol=1e-13)
+    np.testing.assert_allclose(hd.tendons.joint_stiffness(net, th[0], rng.normal(size=4), k), S_mat, rtol=1e-13)
     # the network's own stiffness is used by default
     np.testing.assert_allclose(
-        hd.elastic_tensions(net, th[0], np.zeros(4)), 5000.0 * (0.2 - hd.tendon_extensions(net, th[0])), rtol=1e-14
+        hd.tendons.elastic_tensions(net, th[0], np.zeros(4)),
+        5000.0 * (0.2 - hd.tendons.tendon_extensions(net, th[0])),
+        rtol=1e-14,
     )
 
 
 def test_elastic_dynamics_identities(elastic, rng):
     chain, net = elastic.chain, elastic.network
     th, dth, e = rng.uniform(-1, 1, (4, 2)), rng.normal(size=(4, 2)), rng.uniform(0, 0.01, (4, 4))
-    Qe = np.einsum("...ji,...i->...j", hd.elastic_coupling_matrix(net, th), e)
-    S = hd.tendon_stiffness_torque(net, th)
+    Qe = np.einsum("...ji,...i->...j", hd.tendons.elastic_coupling_matrix(net, th), e)
+    S = hd.tendons.tendon_stiffness_torque(net, th)
     np.testing.assert_allclose(
-        hd.elastic_forward_dynamics(chain, net, th, dth, e), hd.forward_dynamics(chain, th, dth, Qe - S), atol=1e-10
+        hd.tendons.elastic_forward_dynamics(chain, net, th, dth, e),
+        hd.forward_dynamics(chain, th, dth, Qe - S),
+        atol=1e-10,
     )
-    f = hd.elastic_tensions(net, th, e)
+    f = hd.tendons.elastic_tensions(net, th, e)
     np.testing.assert_allclose(
-        hd.elastic_forward_dynamics(chain, net, th, dth, e), hd.tendon_forward_dynamics(chain, net, th, dth, f)
+        hd.tendons.elastic_forward_dynamics(chain, net, th, dth, e),
+        hd.tendons.tendon_forward_dynamics(chain, net, th, dth, f),
     )
 
 
@@ -262,10 +271,10 @@ def test_joint_stiffness_includes_the_geometric_term(finger, rng):
     net = finger.network.with_stiffness([3000.0, 4000.0, 5000.0, 6000.0])
     e = np.array([0.01, 0.004, 0.003, 0.006])
     for th in random_theta(rng, (4,)):
-        K = hd.joint_stiffness(net, th, e)
+        K = hd.tendons.joint_stiffness(net, th, e)
 
         def tau(t):
-            return hd.tendon_torques(net, t, hd.elastic_tensions(net, t, e))
+            return hd.tendon_torques(net, t, hd.tendons.elastic_tensions(net, t, e))
 
         K_fd = -fd_jacobian(tau, th)
         # torques O(1e-1) N m, step 1e-6: rounding ~1e-11 / 1e-6.
@@ -282,18 +291,18 @@ def test_elastic_equilibrium_against_fsolve_and_a_damped_simulation(elastic):
     chain = hd.planar_chain([0.05, 0.04], [0.05, 0.03], damping=[2e-3, 2e-3])
     net = elastic.network
     e = np.array([0.004, 0.001, 0.006, 0.002])
-    eq = hd.elastic_equilibrium(net, e, chain=chain)
+    eq = hd.tendons.elastic_equilibrium(net, e, chain=chain)
     assert eq.is_stable and eq.taut and eq.residual < 1e-13
 
     def resid(t):
-        return hd.tendon_torques(net, t, hd.elastic_tensions(net, t, e)) - hd.gravity_forces(chain, t)
+        return hd.tendon_torques(net, t, hd.tendons.elastic_tensions(net, t, e)) - hd.gravity_forces(chain, t)
 
     th_fs = fsolve(resid, np.zeros(2), xtol=1e-12)
     np.testing.assert_allclose(eq.theta, th_fs, atol=1e-10)  # fsolve's relative xtol 1e-12 on O(1) rad
-    np.testing.assert_allclose(eq.tensions, hd.elastic_tensions(net, eq.theta, e), rtol=1e-14)
+    np.testing.assert_allclose(eq.tensions, hd.tendons.elastic_tensions(net, eq.theta, e), rtol=1e-14)
 
     def rhs(_t, y):
-        return np.concatenate([y[2:], hd.elastic_forward_dynamics(chain, net, y[:2], y[2:], e)])
+        return np.concatenate([y[2:], hd.tendons.elastic_forward_dynamics(chain, net, y[:2], y[2:], e)])
 
     sol = solve_ivp(rhs, (0, 1.5), [0.0, 0.0, 0.0, 0.0], rtol=1e-9, atol=1e-12, method="LSODA")
     # A damped, stable equilibrium attracts the motion: after 1.5 s (about 20 decay times) it is there.
@@ -303,14 +312,14 @@ def test_elastic_equilibrium_against_fsolve_and_a_damped_simulation(elastic):
 def test_elastic_equilibrium_of_the_nonlinear_finger(finger):
     net = finger.network.with_stiffness([4000.0] * 4)
     e = np.array([0.002, 0.0005, 0.006, 0.003])
-    eq = hd.elastic_equilibrium(net, e, chain=finger.chain, theta0=[0.5, 0.2])
-    r = hd.tendon_torques(net, eq.theta, hd.elastic_tensions(net, eq.theta, e)) - hd.gravity_forces(
+    eq = hd.tendons.elastic_equilibrium(net, e, chain=finger.chain, theta0=[0.5, 0.2])
+    r = hd.tendon_torques(net, eq.theta, hd.tendons.elastic_tensions(net, eq.theta, e)) - hd.gravity_forces(
         finger.chain, eq.theta
     )
     assert np.abs(r).max() < 1e-13 and eq.theta[0] > 0
     # the reported stiffness is the network's plus gravity's
     Kg = fd_jacobian(lambda t: hd.gravity_forces(finger.chain, t), eq.theta)  # -d(-G)/dtheta
-    K = hd.joint_stiffness(net, eq.theta, e) + Kg
+    K = hd.tendons.joint_stiffness(net, eq.theta, e) + Kg
     np.testing.assert_allclose(eq.stiffness, 0.5 * (K + K.T), atol=1e-7)  # central differences of gravity
 
 
@@ -339,10 +348,13 @@ def cvx_internal(P):
 def test_n_plus_one_and_2n_are_force_closure(rng, n):
     r, c = rng.uniform(0.005, 0.02, n), rng.uniform(0.005, 0.02, n)
     # on one joint the two configurations coincide (two antagonists), reported as the fewest, "N+1"
-    for net, conf in ((hd.n_plus_one_network(r, c), "N+1"), (hd.two_n_network(r, c), "2N" if n > 1 else "N+1")):
+    for net, conf in (
+        (hd.tendons.n_plus_one_network(r, c), "N+1"),
+        (hd.tendons.two_n_network(r, c), "2N" if n > 1 else "N+1"),
+    ):
         res = hd.tendon_force_closure(net)
         assert res.is_force_closure and res.configuration == conf and res.rank == n
-        assert hd.classify_tendon_network(net) == conf
+        assert hd.tendons.classify_tendon_network(net) == conf
         P = hd.coupling_matrix(net, None)
         fN = res.internal_tension
         assert fN is not None and fN.min() > 0
@@ -350,7 +362,7 @@ def test_n_plus_one_and_2n_are_force_closure(rng, n):
         np.testing.assert_allclose(fN, cvx_internal(P), rtol=1e-6)  # Clarabel's default tolerances (~1e-8)
         assert abs(res.margin - cvx_margin(P)) < 1e-6
     np.testing.assert_allclose(
-        hd.tendon_force_closure(hd.n_plus_one_network(r, c)).internal_tension,
+        hd.tendon_force_closure(hd.tendons.n_plus_one_network(r, c)).internal_tension,
         np.append(c / r, 1.0) / min(1.0, (c / r).min()),
         rtol=1e-12,
     )
@@ -412,15 +424,15 @@ def test_book_fingers_are_force_closure(finger, elastic, rng):
 
 def test_fewest_tendons():
     for n in range(1, 7):
-        assert hd.fewest_tendons(n) == n + 1
-        assert hd.tendon_force_closure(hd.n_plus_one_network(np.full(n, 0.01))).is_force_closure
+        assert hd.tendons.fewest_tendons(n) == n + 1
+        assert hd.tendon_force_closure(hd.tendons.n_plus_one_network(np.full(n, 0.01))).is_force_closure
     with pytest.raises(hd.InputError, match="n_joints: expected a positive integer"):
-        hd.fewest_tendons(0)
+        hd.tendons.fewest_tendons(0)
 
 
 def test_coupled_2n_is_classified_force_closure_not_2n():
     R = np.array([[0.01, 0.01], [-0.01, 0.0], [0.0, -0.01], [-0.005, -0.005]])
-    assert hd.classify_tendon_network(hd.TendonNetwork.from_pulleys(R)) == "force-closure"
+    assert hd.tendons.classify_tendon_network(hd.TendonNetwork.from_pulleys(R)) == "force-closure"
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -432,11 +444,11 @@ def test_negative_stiffness_is_refused(elastic):
     with pytest.raises(hd.InputError, match=r"stiffness: expected positive tendon stiffnesses k_i > 0"):
         hd.TendonNetwork.from_pulleys(np.eye(2), stiffness=[1000.0, -5.0])
     with pytest.raises(hd.InputError, match=r"stiffness: expected positive tendon stiffnesses"):
-        hd.elastic_tensions(elastic.network, [0.1, 0.2], np.zeros(4), stiffness=[1, 2, 0, 4])
+        hd.tendons.elastic_tensions(elastic.network, [0.1, 0.2], np.zeros(4), stiffness=[1, 2, 0, 4])
     with pytest.raises(hd.InputError, match=r"stiffness: expected positive"):
         elastic.network.with_stiffness([1, 2, 3, np.nan])
     with pytest.raises(hd.InputError, match=r"has no tendon stiffnesses; pass stiffness="):
-        hd.elastic_tensions(hd.n_plus_one_network([0.01]), [0.1], np.zeros(2))
+        hd.tendons.elastic_tensions(hd.tendons.n_plus_one_network([0.01]), [0.1], np.zeros(2))
 
 
 def test_mismatched_shapes_are_refused(finger, elastic):
@@ -451,11 +463,11 @@ def test_mismatched_shapes_are_refused(finger, elastic):
     with pytest.raises(hd.ShapeError, match=r"f: expected shape \(\.\.\., 4\), got \(3,\)"):
         hd.tendon_torques(finger.network, [0.1, 0.2], [1.0, 2.0, 3.0])
     with pytest.raises(hd.ShapeError, match=r"stiffness: expected shape \(4,\), got \(3,\)"):
-        hd.elastic_tensions(elastic.network, [0.1, 0.2], np.zeros(4), stiffness=[1.0, 2.0, 3.0])
+        hd.tendons.elastic_tensions(elastic.network, [0.1, 0.2], np.zeros(4), stiffness=[1.0, 2.0, 3.0])
     with pytest.raises(hd.InputError, match=r"network: expected a tendon network on the chain's 3 joints, got 2"):
         hd.TendonFinger(hd.planar_chain([1, 1, 1], [1, 1, 1]), finger.network)
     with pytest.raises(hd.InputError, match=r"net: expected a tendon network on the chain's 3 joints, got 2"):
-        hd.tendon_forward_dynamics(
+        hd.tendons.tendon_forward_dynamics(
             hd.planar_chain([1, 1, 1], [1, 1, 1]), finger.network, [0, 0, 0], [0, 0, 0], np.zeros(4)
         )
     with pytest.raises(hd.ShapeError, match=r"h\(theta\) of tendon network 'bad': the callable returned shape \(3,\)"):
@@ -470,7 +482,7 @@ def test_theta_outside_the_domain_is_refused(finger):
     with pytest.raises(hd.InputError, match=r"theta: outside the domain of tendon network .*theta1 >= 0"):
         hd.coupling_matrix(finger.network, [-0.1, 0.3])
     with pytest.raises(hd.InputError, match=r"outside the domain .* at batch index \(1,\)"):
-        hd.tendon_extensions(finger.network, [[0.1, 0.0], [-0.2, 0.0], [0.3, 0.0]])
+        hd.tendons.tendon_extensions(finger.network, [[0.1, 0.0], [-0.2, 0.0], [0.3, 0.0]])
     with pytest.raises(hd.InputError, match=r"theta1 <= 2\.06"):
         hd.tendon_tensions(finger.network, [2.5, 0.0], [0.0, 0.0])
     with pytest.raises(hd.InputError, match=r"theta: outside the domain"):
@@ -479,7 +491,7 @@ def test_theta_outside_the_domain_is_refused(finger):
     t = sp.Symbol("t")
     net = hd.TendonNetwork.from_sympy([sp.sqrt(t)], [t], name="sqrt")
     with pytest.raises(hd.InputError, match=r"theta: h\(theta\) of tendon network 'sqrt' is not finite"):
-        hd.tendon_extensions(net, [-1.0])
+        hd.tendons.tendon_extensions(net, [-1.0])
 
 
 def test_other_bad_input(finger):
@@ -492,9 +504,9 @@ def test_other_bad_input(finger):
         hd.coupling_matrix(finger.network, None)
     with pytest.raises(hd.InputError, match=r"has no second derivatives of h; pass hessian="):
         net = hd.TendonNetwork(lambda th: th, lambda th: np.ones(th.shape[:-1] + (1, 1)), 1, 1, stiffness=[1.0])
-        hd.joint_stiffness(net, [0.1], [0.0])
+        hd.tendons.joint_stiffness(net, [0.1], [0.0])
     with pytest.raises(hd.InputError, match=r"radii: expected positive pulley radii"):
-        hd.two_n_network([0.01, -0.01])
+        hd.tendons.two_n_network([0.01, -0.01])
     with pytest.raises(hd.ShapeError, match=r"theta: expected shape \(2,\), one posture, got \(3, 2\)"):
         hd.tendon_force_closure(finger.network, np.full((3, 2), 0.2))
 
@@ -521,9 +533,9 @@ def test_callables_network_with_domain_and_no_hessian(finger):
         name="callables",
     )
     with pytest.raises(hd.InputError, match=r"outside the domain of tendon network 'callables' \(theta_1 >= 0\)"):
-        hd.tendon_extensions(net, [-0.2, 0.0])
+        hd.tendons.tendon_extensions(net, [-0.2, 0.0])
     e = np.array([0.002, 0.0005, 0.006, 0.003])
-    eq1 = hd.elastic_equilibrium(net, e, chain=finger.chain, theta0=[0.5, 0.2])
-    eq2 = hd.elastic_equilibrium(sym, e, chain=finger.chain, theta0=[0.5, 0.2])
+    eq1 = hd.tendons.elastic_equilibrium(net, e, chain=finger.chain, theta0=[0.5, 0.2])
+    eq2 = hd.tendons.elastic_equilibrium(sym, e, chain=finger.chain, theta0=[0.5, 0.2])
     np.testing.assert_allclose(eq1.theta, eq2.theta, atol=1e-12)  # both converge to a 1e-12 torque residual
     np.testing.assert_allclose(eq1.stiffness, eq2.stiffness, atol=1e-6)  # central differences of the residual

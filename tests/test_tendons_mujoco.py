@@ -84,7 +84,7 @@ def test_fixed_tendons(rng, sign):
         data.ctrl[:] = sign * f
         mujoco.mj_forward(model, data)
         P = hd.coupling_matrix(net, th)
-        h = hd.tendon_extensions(net, th)
+        h = hd.tendons.tendon_extensions(net, th)
         # MuJoCo sums the coefficients in double precision: agreement to rounding.
         np.testing.assert_allclose(data.ten_length, sign * (h - l), rtol=0, atol=1e-15)
         np.testing.assert_allclose(_ten_J(model, data), sign * P.T, rtol=0, atol=1e-16)
@@ -117,8 +117,8 @@ def test_tendon_finger_dynamics_against_mujoco(rng):
         data.qpos[:], data.qvel[:], data.ctrl[:] = th, dth, -f
         mujoco.mj_forward(model, data)
         want = (
-            hd.tendon_forward_dynamics(chain, net, th, dth, f)
-            + hd.elastic_forward_dynamics(chain, net, th, dth, e)
+            hd.tendons.tendon_forward_dynamics(chain, net, th, dth, f)
+            + hd.tendons.elastic_forward_dynamics(chain, net, th, dth, e)
             - hd.forward_dynamics(chain, th, dth, np.zeros(2))
         )  # both inputs at once: the torques add
         # MuJoCo's composite-rigid-body M and RNE bias forces, double precision: ~1e-12 of accelerations ~1e3.
@@ -195,7 +195,7 @@ def test_spatial_tendon_lengths_are_the_printed_extension_functions(spatial):
     for th in _grid():
         data.qpos[:] = th
         mujoco.mj_forward(model, data)
-        h = hd.tendon_extensions(fing.network, th)
+        h = hd.tendons.tendon_extensions(fing.network, th)
         P = hd.coupling_matrix(fing.network, th)
         offsets.append(data.ten_length - h[[0, 3]])
         # MuJoCo's wrapping geometry (tangent points, arcs) in double precision: ~1e-15 m, ~1e-13 on ten_J.
@@ -232,7 +232,7 @@ def test_spatial_tendon_pulling_torques(spatial, rng):
         data.qpos[:], data.ctrl[:] = th, -f
         mujoco.mj_forward(model, data)
         P = hd.coupling_matrix(fing.network, th)[:, [0, 3]]
-        sums.append(data.ten_length + hd.tendon_extensions(fing.network, th)[[0, 3]])
+        sums.append(data.ten_length + hd.tendons.tendon_extensions(fing.network, th)[[0, 3]])
         np.testing.assert_allclose(_ten_J(model, data), -P.T, rtol=0, atol=1e-12)
         np.testing.assert_allclose(data.qfrc_actuator, P @ f, rtol=0, atol=1e-12)
     sums = np.array(sums)

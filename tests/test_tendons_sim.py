@@ -51,7 +51,7 @@ def test_inelastic_tendon_finger_tracks_under_computed_torque():
         tau = computed_torque(chain, t, th, dth)
         f = hd.tendon_tensions(net, th, tau, f_min=F_MIN)
         seen.append((f, tau, th.copy()))
-        return np.concatenate([dth, hd.tendon_forward_dynamics(chain, net, th, dth, f)])
+        return np.concatenate([dth, hd.tendons.tendon_forward_dynamics(chain, net, th, dth, f)])
 
     th0 = desired(0.0)[0] + np.array([0.05, -0.05])
     ts, err = _run(rhs, np.concatenate([th0, desired(0.0)[1]]))
@@ -75,9 +75,9 @@ def test_elastic_tendon_finger_tracks_with_taut_tendons():
     def rhs(t, y):
         th, dth = y[:2], y[2:]
         tau = computed_torque(chain, t, th, dth)
-        e = hd.elastic_extensions(net, th, tau, f_min=F_MIN)
-        tensions.append(hd.elastic_tensions(net, th, e))
-        return np.concatenate([dth, hd.elastic_forward_dynamics(chain, net, th, dth, e)])
+        e = hd.tendons.elastic_extensions(net, th, tau, f_min=F_MIN)
+        tensions.append(hd.tendons.elastic_tensions(net, th, e))
+        return np.concatenate([dth, hd.tendons.elastic_forward_dynamics(chain, net, th, dth, e)])
 
     th0 = desired(0.0)[0] + np.array([-0.04, 0.06])
     ts, err = _run(rhs, np.concatenate([th0, desired(0.0)[1]]))

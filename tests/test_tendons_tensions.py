@@ -66,13 +66,17 @@ def cases(rng, finger):
     out.append((hd.systems.elastic_tendon_finger().network, None, rng.uniform(-0.1, 0.1, 2)))
     out.append(
         (
-            hd.n_plus_one_network(rng.uniform(0.005, 0.015, 3), rng.uniform(0.005, 0.015, 3)),
+            hd.tendons.n_plus_one_network(rng.uniform(0.005, 0.015, 3), rng.uniform(0.005, 0.015, 3)),
             None,
             rng.uniform(-0.1, 0.1, 3),
         )
     )
     out.append(
-        (hd.two_n_network(rng.uniform(0.005, 0.015, 4), rng.uniform(0.005, 0.015, 4)), None, rng.uniform(-0.1, 0.1, 4))
+        (
+            hd.tendons.two_n_network(rng.uniform(0.005, 0.015, 4), rng.uniform(0.005, 0.015, 4)),
+            None,
+            rng.uniform(-0.1, 0.1, 4),
+        )
     )
     out.append((fc_network(rng, 3, 6), None, rng.uniform(-0.05, 0.05, 3)))
     out.append((fc_network(rng, 2, 5), None, rng.uniform(-0.05, 0.05, 2)))
@@ -128,13 +132,13 @@ def test_one_dimensional_null_space_closed_forms_agree(rng):
     """N+1: f = P+ tau + alpha n with n > 0; all three methods take the smallest alpha meeting f_min (alpha >= 0,
     since P+ tau is orthogonal to n > 0): the componentwise smallest tensions, one tendon at f_min. 2N: min_norm
     and min_max do so for each joint's pair, internal with one alpha for the whole network (so it pulls harder)."""
-    net = hd.n_plus_one_network(rng.uniform(0.005, 0.015, 4))
+    net = hd.tendons.n_plus_one_network(rng.uniform(0.005, 0.015, 4))
     tau = rng.uniform(-0.1, 0.1, (50, 4))
     f = {m: hd.tendon_tensions(net, None, tau, f_min=1.0, method=m) for m in ("min_norm", "min_max", "internal")}
     np.testing.assert_allclose(f["min_max"], f["internal"], rtol=1e-12)
     np.testing.assert_allclose(f["min_norm"], f["internal"], rtol=1e-12)
     np.testing.assert_allclose(f["min_max"].min(axis=-1), 1.0, rtol=1e-12)
-    net2 = hd.two_n_network(rng.uniform(0.005, 0.015, 4))
+    net2 = hd.tendons.two_n_network(rng.uniform(0.005, 0.015, 4))
     tau = rng.uniform(-0.1, 0.1, (50, 4))
     g = {m: hd.tendon_tensions(net2, None, tau, f_min=1.0, method=m) for m in ("min_norm", "min_max", "internal")}
     np.testing.assert_allclose(g["min_norm"], g["min_max"], rtol=1e-12)
@@ -175,8 +179,8 @@ def test_every_result_is_admissible(finger, th, tau, f_min, method):
 
 
 _NETS = [
-    hd.n_plus_one_network([0.01, 0.007, 0.012]),
-    hd.two_n_network([0.01, 0.007, 0.012], [0.005, 0.01, 0.01]),
+    hd.tendons.n_plus_one_network([0.01, 0.007, 0.012]),
+    hd.tendons.two_n_network([0.01, 0.007, 0.012], [0.005, 0.01, 0.01]),
     fc_network(np.random.default_rng(1), 3, 6),
     hd.systems.elastic_tendon_finger().network,
     hd.TendonNetwork.from_pulleys(np.diag([0.01, 0.01])),  # not force-closure: infeasible for half the torques
@@ -296,21 +300,21 @@ def test_elastic_extensions_internal_is_the_book_formula(rng):
     k = net.stiffness
     for _ in range(5):
         th, tau = rng.uniform(-1, 1, 2), rng.uniform(-0.1, 0.1, 2)
-        e = hd.elastic_extensions(net, th, tau, f_min=2.0)
-        f = hd.elastic_tensions(net, th, e)
+        e = hd.tendons.elastic_extensions(net, th, tau, f_min=2.0)
+        f = hd.tendons.elastic_tensions(net, th, e)
         P = hd.coupling_matrix(net, th)
         np.testing.assert_allclose(P @ f, tau, atol=1e-14)
         assert np.all(f >= 2.0 - 1e-10) and np.isclose(f.min(), 2.0)
         # e = (PK)+ (tau + S) + alpha K^-1 f_N, from numpy's pinv and cvxpy's internal tension
-        S = hd.tendon_stiffness_torque(net, th)
+        S = hd.tendons.tendon_stiffness_torque(net, th)
         e1 = np.linalg.pinv(P * k) @ (tau + S)
         fN = solve_cvx(P, np.zeros(2), 1.0, None, "internal")  # tau = 0, f_min = 1: the internal tension itself
-        f1 = k * (e1 + 0.2 - hd.tendon_extensions(net, th))
+        f1 = k * (e1 + 0.2 - hd.tendons.tendon_extensions(net, th))
         alpha = np.max((2.0 - f1) / fN)
         np.testing.assert_allclose(e, e1 + alpha * fN / k, rtol=0, atol=1e-9)  # cvxpy's f_N to ~1e-8
         # Q e = tau + S: the elastic dynamics then read M ddtheta + C dtheta + N = tau
-        np.testing.assert_allclose(hd.elastic_coupling_matrix(net, th) @ e, tau + S, atol=1e-14)
-        dd = hd.elastic_forward_dynamics(fing.chain, net, th, [0.3, -0.2], e)
+        np.testing.assert_allclose(hd.tendons.elastic_coupling_matrix(net, th) @ e, tau + S, atol=1e-14)
+        dd = hd.tendons.elastic_forward_dynamics(fing.chain, net, th, [0.3, -0.2], e)
         np.testing.assert_allclose(dd, hd.forward_dynamics(fing.chain, th, [0.3, -0.2], tau), atol=1e-9)
 
 
@@ -319,11 +323,11 @@ def test_elastic_extensions_other_methods_and_batches(rng, finger):
     th = np.stack([rng.uniform(0.05, 1.5, 6), rng.uniform(-0.8, 1.2, 6)], axis=-1)
     tau = rng.uniform(-0.1, 0.1, (6, 2))
     for method in ("internal", "min_norm", "min_max"):
-        e = hd.elastic_extensions(net, th, tau, f_min=1.0, method=method)
-        f = hd.elastic_tensions(net, th, e)
+        e = hd.tendons.elastic_extensions(net, th, tau, f_min=1.0, method=method)
+        f = hd.tendons.elastic_tensions(net, th, e)
         np.testing.assert_allclose(np.einsum("bji,bi->bj", hd.coupling_matrix(net, th), f), tau, atol=1e-13)
         assert np.all(f >= 1.0 - 1e-9)
         if method != "internal":
             np.testing.assert_allclose(f, hd.tendon_tensions(net, th, tau, f_min=1.0, method=method), rtol=1e-9)
     with pytest.raises(hd.InputError, match=r"has no tendon stiffnesses"):
-        hd.elastic_extensions(finger.network, th[0], tau[0])
+        hd.tendons.elastic_extensions(finger.network, th[0], tau[0])

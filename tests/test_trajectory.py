@@ -31,20 +31,20 @@ def test_quintic_boundary_conditions_and_derivatives(rng: np.random.Generator) -
     differences, 1e-7 relative)."""
     n, T = 4, 1.7
     q0, q1, v0, v1, a0, a1 = (rng.normal(size=n) for _ in range(6))
-    q, dq, ddq = hd.quintic(np.array([0.0, T]), T, q0, q1, v0, v1, a0, a1)
+    q, dq, ddq = hd.lie.quintic(np.array([0.0, T]), T, q0, q1, v0, v1, a0, a1)
     for got, want in ((q, [q0, q1]), (dq, [v0, v1]), (ddq, [a0, a1])):
         np.testing.assert_allclose(got, want, atol=1e-12)
     t = np.linspace(0.01, T - 0.01, 17)
 
     def f(i: int):  # type: ignore[no-untyped-def]
-        return lambda s: hd.quintic(s, T, q0, q1, v0, v1, a0, a1)[i]
+        return lambda s: hd.lie.quintic(s, T, q0, q1, v0, v1, a0, a1)[i]
 
     scale = float(np.abs(ddq).max())
-    np.testing.assert_allclose(_fd(f(0), t), hd.quintic(t, T, q0, q1, v0, v1, a0, a1)[1], atol=1e-7 * scale)
-    np.testing.assert_allclose(_fd(f(1), t), hd.quintic(t, T, q0, q1, v0, v1, a0, a1)[2], atol=1e-7 * scale)
+    np.testing.assert_allclose(_fd(f(0), t), hd.lie.quintic(t, T, q0, q1, v0, v1, a0, a1)[1], atol=1e-7 * scale)
+    np.testing.assert_allclose(_fd(f(1), t), hd.lie.quintic(t, T, q0, q1, v0, v1, a0, a1)[2], atol=1e-7 * scale)
     # a quintic: its sixth finite difference on a uniform grid vanishes
     tt = np.linspace(0, T, 7)
-    assert np.abs(np.diff(hd.quintic(tt, T, q0, q1, v0, v1, a0, a1)[0], 6, axis=0)).max() < 1e-12
+    assert np.abs(np.diff(hd.lie.quintic(tt, T, q0, q1, v0, v1, a0, a1)[0], 6, axis=0)).max() < 1e-12
 
 
 @given(shape=st.sampled_from(BATCH_SHAPES))
@@ -56,10 +56,10 @@ def test_min_jerk_shapes_and_symmetry(shape: tuple[int, ...]) -> None:
     q0, q1 = rng.normal(size=3), rng.normal(size=3)
     q, dq, ddq = hd.min_jerk(t, T, q0, q1)
     assert q.shape == dq.shape == ddq.shape == shape + (3,)
-    for a, b in zip((q, dq, ddq), hd.quintic(t, T, q0, q1)):
+    for a, b in zip((q, dq, ddq), hd.lie.quintic(t, T, q0, q1)):
         np.testing.assert_allclose(a, b, atol=1e-13)
-    s, _, _ = hd.min_jerk_scaling(t, T)
-    s2, _, _ = hd.min_jerk_scaling(T - t, T)
+    s, _, _ = hd.lie.min_jerk_scaling(t, T)
+    s2, _, _ = hd.lie.min_jerk_scaling(T - t, T)
     np.testing.assert_allclose(s + s2, 1.0, atol=1e-14)
     out = (t < 0) | (t > T)
     np.testing.assert_array_equal(dq[out], 0.0)
@@ -87,9 +87,9 @@ def test_min_jerk_minimises_jerk(rng: np.random.Generator) -> None:
 
 def test_quintic_errors() -> None:
     with pytest.raises(hd.InputError, match=r"T: expected a positive duration, got 0\.0"):
-        hd.quintic(0.5, 0.0, [0.0], [1.0])
+        hd.lie.quintic(0.5, 0.0, [0.0], [1.0])
     with pytest.raises(hd.InputError, match=r"t: a quintic with non-zero end velocity .* defined on \[0, T\]"):
-        hd.quintic(1.5, 1.0, [0.0], [1.0], dq1=[1.0])
+        hd.lie.quintic(1.5, 1.0, [0.0], [1.0], dq1=[1.0])
     with pytest.raises(hd.InputError, match="t: expected finite values"):
         hd.min_jerk(np.nan, 1.0, [0.0], [1.0])
     with pytest.raises(hd.ShapeError, match=r"q1: expected shape \(2,\), got \(3,\)"):
@@ -103,32 +103,32 @@ def test_via_points(rng: np.random.Generator) -> None:
     velocity at an interior extremum."""
     times = np.array([0.0, 0.7, 1.5, 2.0])
     points = np.array([[0.0, 1.0], [1.0, 2.0], [0.5, 3.0], [2.0, 3.5]])
-    q, dq, ddq = hd.via_points(times, times, points)
+    q, dq, ddq = hd.lie.via_points(times, times, points)
     np.testing.assert_allclose(q, points, atol=1e-13)
     np.testing.assert_allclose(dq[1, 0], 0.0)  # joint 0 turns back at the second via point
     np.testing.assert_allclose(dq[[0, -1]], 0.0)
     np.testing.assert_allclose(ddq, 0.0, atol=1e-12)
     np.testing.assert_allclose(dq[1, 1], 0.5 * (1.0 / 0.7 + 1.0 / 0.8))  # mean of the adjacent slopes
     for tk in times[1:-1]:
-        left = hd.via_points(tk - 1e-9, times, points)
-        right = hd.via_points(tk + 1e-9, times, points)
+        left = hd.lie.via_points(tk - 1e-9, times, points)
+        right = hd.lie.via_points(tk + 1e-9, times, points)
         for a, b in zip(left, right):
             np.testing.assert_allclose(a, b, atol=1e-6)
     t = rng.uniform(0.05, 1.95, 20)
     t = t[np.min(np.abs(t[:, None] - times[None]), axis=1) > 1e-3]  # away from the knots
-    np.testing.assert_allclose(_fd(lambda s: hd.via_points(s, times, points)[0], t),
-                               hd.via_points(t, times, points)[1], atol=1e-6)
-    np.testing.assert_allclose(_fd(lambda s: hd.via_points(s, times, points)[1], t),
-                               hd.via_points(t, times, points)[2], atol=1e-6)
+    np.testing.assert_allclose(_fd(lambda s: hd.lie.via_points(s, times, points)[0], t),
+                               hd.lie.via_points(t, times, points)[1], atol=1e-6)
+    np.testing.assert_allclose(_fd(lambda s: hd.lie.via_points(s, times, points)[1], t),
+                               hd.lie.via_points(t, times, points)[2], atol=1e-6)
     # given velocities, and errors
     V = rng.normal(size=points.shape)
-    np.testing.assert_allclose(hd.via_points(times[1:3], times, points, V)[1], V[1:3], atol=1e-12)
+    np.testing.assert_allclose(hd.lie.via_points(times[1:3], times, points, V)[1], V[1:3], atol=1e-12)
     with pytest.raises(hd.InputError, match="times: expected strictly increasing times"):
-        hd.via_points(0.5, [0.0, 1.0, 1.0], np.zeros((3, 2)))
+        hd.lie.via_points(0.5, [0.0, 1.0, 1.0], np.zeros((3, 2)))
     with pytest.raises(hd.ShapeError, match="times: expected at least 2 via points, got 1"):
-        hd.via_points(0.5, [0.0], np.zeros((1, 2)))
+        hd.lie.via_points(0.5, [0.0], np.zeros((1, 2)))
     with pytest.raises(hd.InputError, match=r"t: outside \[times\[0\], times\[-1\]\]"):
-        hd.via_points(3.0, times, points, V)
+        hd.lie.via_points(3.0, times, points, V)
 
 
 # ---------------------------------------------------------------------------------------------- SE(3)
@@ -153,7 +153,7 @@ def test_se3_trajectories_against_finite_differences(rng: np.random.Generator, k
     np.testing.assert_allclose(_body_fd(traj, t), V, atol=1e-7 * scale)
     np.testing.assert_allclose(_fd(lambda s: traj(s)[1], t), dV, atol=1e-7 * scale)
     if kind == "decoupled":  # the origin on the straight line, the rotation on the geodesic
-        s = hd.min_jerk_scaling(t, T)[0]
+        s = hd.lie.min_jerk_scaling(t, T)[0]
         np.testing.assert_allclose(g[:, :3, 3], g0[:3, 3] + s[:, None] * (g1[:3, 3] - g0[:3, 3]), atol=1e-14)
     else:  # a constant body twist direction ξ = log(g0⁻¹g1)
         xi = hd.log_se3(hd.inv_se3(g0) @ g1)
@@ -208,7 +208,7 @@ def test_tracking_error_kinematics_against_finite_differences(rng: np.random.Gen
     de_g = _fd(lambda s: errs(s)[0].e_g, t)
     de_V = _fd(lambda s: errs(s)[0].e_V, t)
     scale = float(np.abs(de_g).max())
-    np.testing.assert_allclose(de_g, np.einsum("...ij,...j->...i", hd.dlog_se3(e.e_g), e.e_V), atol=1e-7 * scale)
+    np.testing.assert_allclose(de_g, np.einsum("...ij,...j->...i", hd.lie.dlog_se3(e.e_g), e.e_V), atol=1e-7 * scale)
     np.testing.assert_allclose(de_V, dV - e.a_d, atol=1e-7 * float(np.abs(de_V).max()))
 
 
@@ -219,7 +219,7 @@ def test_error_dynamics_to_first_order(rng: np.random.Generator) -> None:
     ratios = []
     for eps in (1e-1, 5e-2, 2.5e-2):
         xi, V = eps * xi0, eps * V0
-        lin = hd.dlog_se3(xi) @ V - V - 0.5 * hd.ad(xi) @ V
+        lin = hd.lie.dlog_se3(xi) @ V - V - 0.5 * hd.lie.ad(xi) @ V
         ratios.append(np.linalg.norm(lin) / (np.linalg.norm(xi) ** 2 * np.linalg.norm(V)))
     assert max(ratios) < 1.0 and np.ptp(ratios) < 0.05 * max(ratios)
 
@@ -233,16 +233,16 @@ def test_dlog_se3(rng: np.random.Generator) -> None:
         V = rng.normal(size=6)
         g = hd.exp_se3(xi)
         fd = (hd.log_se3(g @ hd.exp_se3(H * V)) - hd.log_se3(g @ hd.exp_se3(-H * V))) / (2 * H)
-        np.testing.assert_allclose(hd.dlog_se3(xi) @ V, fd, atol=1e-8 * np.abs(fd).max())
-        np.testing.assert_allclose(hd.dlog_se3(xi) @ xi, xi, atol=1e-12)
+        np.testing.assert_allclose(hd.lie.dlog_se3(xi) @ V, fd, atol=1e-8 * np.abs(fd).max())
+        np.testing.assert_allclose(hd.lie.dlog_se3(xi) @ xi, xi, atol=1e-12)
     small = 1e-3 * rng.normal(size=6)
-    A = hd.ad(small)
-    np.testing.assert_allclose(hd.dlog_se3(small), np.eye(6) + 0.5 * A + A @ A / 12, atol=1e-12)
+    A = hd.lie.ad(small)
+    np.testing.assert_allclose(hd.lie.dlog_se3(small), np.eye(6) + 0.5 * A + A @ A / 12, atol=1e-12)
     batch = rng.normal(size=(3, 1, 2, 6))
-    assert hd.dlog_se3(batch).shape == (3, 1, 2, 6, 6)
-    np.testing.assert_allclose(hd.dlog_se3(batch)[1, 0, 1], hd.dlog_se3(batch[1, 0, 1]), atol=1e-14)
+    assert hd.lie.dlog_se3(batch).shape == (3, 1, 2, 6, 6)
+    np.testing.assert_allclose(hd.lie.dlog_se3(batch)[1, 0, 1], hd.lie.dlog_se3(batch[1, 0, 1]), atol=1e-14)
     with pytest.raises(hd.ShapeError, match=r"xi: expected shape \(\.\.\., 6\), got \(3,\)"):
-        hd.dlog_se3(np.zeros(3))
+        hd.lie.dlog_se3(np.zeros(3))
 
 
 def test_tracking_errors_bad_input() -> None:

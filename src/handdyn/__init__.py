@@ -1,70 +1,145 @@
 """handdyn: hand dynamics and control after Murray, Li and Sastry, *A Mathematical Introduction to Robotic
-Manipulation*, chapter 6, on top of chapters 2 to 5.
+Manipulation* (MLS), chapter 6, on top of chapters 2 to 5.
 
-The public namespace is flat; each concept of the book lives in its own module:
+The package is the book's table of contents; each subpackage holds one part and exports it in ``__all__``:
 
-==========================  =====================================================================
-module                      MLS
-==========================  =====================================================================
-``handdyn.screw``           ch. 2: twists, wrenches, exp/log, adjoints
-``handdyn.chain``           ch. 3: open chains in POE form, forward kinematics, Jacobians, ChainSet
-``handdyn.dynamics``        ch. 4: M, C (Christoffel), N, inverse and forward dynamics, energy
-``handdyn.rigid``           §4.3: a free rigid body, Newton–Euler in body coordinates
-``handdyn.urdf``            real robots from URDF through Pinocchio
-``handdyn.robots``          models shipped by example-robot-data (Allegro hand, TriFinger, UR5)
-``handdyn.constrained``     §6.1: Pfaffian constraints, multipliers, Lagrange–d'Alembert (numeric)
-``handdyn.simulation``      §6.1: simulation of constrained systems with stabilisation
-``handdyn.symbolic``        §6.1 in SymPy: equations, multipliers, reduction, holonomy, code generation
-``handdyn.contacts``        §5.2: contact models, friction cones
-``handdyn.grasp``           §5.2–5.5: grasp map, hand Jacobian, manipulability and redundancy
-``handdyn.closure``         §5.3: force closure (exact, hull), Ferrari–Canny ε, batched quality
-``handdyn.grasp_forces``    §5.3: internal forces, optimal contact forces (second-order cone programs)
-``handdyn.hand``            §6.2: hand–object system, object-space dynamics, contact forces
-``handdyn.hand_sim``        §6.2: simulation of the full constrained and the reduced hand–object system
-``handdyn.redundant``       §6.3: redundant and nonmanipulable systems (K_h, H)
-``handdyn.cooperative``     §6.2: coordinated lifting, a robot holding a tool, hybrid position/force
-``handdyn.tendons``         §6.4: extension functions, coupling matrix, elastic tendons, tension distribution
-``handdyn.control``         §4.5, §6.5: computed torque, PD with gravity compensation
-``handdyn.trajectory``      quintic / minimum-jerk and SE(3) trajectories, SE(3) tracking errors
-``handdyn.grasp_control``   §6.5.1: object tracking with internal-force regulation (methods 1 and 2)
-``handdyn.hierarchy``       §6.5.2: robots as objects, attach, controllers in a tree
-``handdyn.tendon_control``  §6.5: controllers' torques realised as tendon tensions
-``handdyn.mujoco_bridge``   MuJoCo as an independent plant (MJCF from chains, state and force conventions)
-``handdyn.systems``         the book's example systems, grasps, fingers and hands, ready to use
-==========================  =====================================================================
+=================================  ========================================================================
+subpackage                         MLS
+=================================  ========================================================================
+:mod:`handdyn.lie`                 ch. 2: twists, wrenches, exp/log, adjoints; SE(3) trajectories and errors
+:mod:`handdyn.chains`              ch. 3–4: open chains (POE), Jacobians, M, C, N; a rigid body; URDF robots
+:mod:`handdyn.constrained`         §6.1: Pfaffian constraints, multipliers, Lagrange–d'Alembert, simulation
+:mod:`handdyn.constrained.symbolic` §6.1 in SymPy (imported on first use; also ``hd.symbolic``)
+:mod:`handdyn.grasp`               ch. 5: contacts, friction cones, grasp map, force closure, contact forces
+:mod:`handdyn.hand`                §6.2–6.3: the hand–object system, object-space dynamics, simulation,
+                                   redundant and nonmanipulable hands, lifting, tools, hybrid control
+:mod:`handdyn.tendons`             §6.4: tendon networks, coupling matrix, elastic tendons, tensions
+:mod:`handdyn.control`             §4.5, §6.5: computed torque, grasp control, tendon drives, hierarchy
+:mod:`handdyn.mujoco`              MuJoCo as an independent plant: MJCF, plant, slip, the grasp runner
+:mod:`handdyn.systems`             the book's systems, grasps, fingers, hands and MuJoCo scenes
+:mod:`handdyn.errors`              the exception hierarchy
+=================================  ========================================================================
+
+The top level re-exports what a reader of the chapter needs (the names of the README's tour and the tutorials);
+everything else is in its subpackage (``hd.grasp.force_closure_hull``, ``hd.control.hierarchy.Stack``).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from . import errors
-from .chain import (
-    AnyChain,
+
+from .lie import (
+    adjoint,
+    adjoint_inv,
+    exp_se3,
+    exp_so3,
+    exp_twist,
+    hat_se3,
+    hat_so3,
+    inv_se3,
+    log_se3,
+    make_se3,
+    min_jerk,
+    revolute_twist,
+    se3_decoupled_trajectory,
+    se3_tracking_errors,
+    se3_trajectory,
+)
+from .chains import (
     Chain,
     ChainSet,
+    RigidBody,
+    allegro_hand,
     body_jacobian,
-    body_jacobian_dot,
-    forward_kinematics,
-    generalized_inertia,
-    link_poses,
-    place_chain,
-    planar_chain,
-    rigid_body_parameters,
-    spatial_jacobian,
-    spatial_jacobian_dot,
-)
-from .dynamics import (
+    chain_from_urdf,
     coriolis_matrix,
-    damping_forces,
     dynamics_terms,
     forward_dynamics,
+    forward_kinematics,
     gravity_forces,
+    hand_from_urdf,
     inverse_dynamics,
-    kinetic_energy_chain,
     mass_matrix,
-    mass_matrix_derivatives,
-    mass_matrix_dot,
-    nonlinear_forces,
-    potential_energy,
+    planar_chain,
+    spatial_jacobian,
+)
+from .constrained import (
+    ConstrainedSystem,
+    constrained_accelerations,
+    constrained_dynamics,
+    constraint_forces,
+    multipliers,
+    project,
+    reduce_system,
+    simulate,
+    solve_constrained,
+)
+from .grasp import (
+    Contact,
+    FrictionCone,
+    cone_margins,
+    controllable_internal_forces,
+    ferrari_canny,
+    force_closure,
+    grasp_map,
+    grasp_properties,
+    internal_force_basis,
+    optimal_contact_forces,
+    wrench_basis,
+)
+from .hand import (
+    HandObjectSystem,
+    allowable_motions,
+    contact_forces,
+    grasp_coordinates,
+    grasp_dynamics,
+    hand_jacobian,
+    hand_null_space,
+    hand_state_from_object,
+    hybrid_dynamics,
+    hybrid_torques,
+    object_acceleration,
+    object_dynamics,
+    object_wrench,
+    redundant_contact_forces,
+    redundant_dynamics,
+    rigid_grasp,
+    simulate_grasp,
+    simulate_redundant,
+    squeeze_forces,
+    step_grasp,
+)
+from .tendons import (
+    TendonFinger,
+    TendonNetwork,
+    coupling_matrix,
+    tendon_force_closure,
+    tendon_tensions,
+    tendon_torques,
+)
+from .control import (
+    GraspController,
+    TendonDrive,
+    computed_torque,
+    pd_gravity_compensation,
+)
+from .control.hierarchy import (
+    BodyRobot,
+    ChainRobot,
+    ComputedTorqueLaw,
+    HierarchicalController,
+    PDGravityLaw,
+    Stack,
+    TendonRobot,
+    attach,
+    hand_robot,
+)
+from .mujoco import (
+    mujoco_plant,
+    object_trajectory,
+    run_grasp,
 )
 from .errors import (
     ConstraintViolationError,
@@ -76,221 +151,135 @@ from .errors import (
     RankDeficientError,
     ShapeError,
     SingularConfigurationError,
-    SolverError,
-    UnknownFrameError,
 )
-from .robots import allegro_hand, allegro_hand_urdf, example_robot_data_dir, finger_edu_urdf, robot_urdf, ur5_urdf
-from .screw import (
-    ad,
-    adjoint,
-    adjoint_inv,
-    exp_rotation,
-    exp_se3,
-    exp_so3,
-    exp_twist,
-    hat_se3,
-    hat_so3,
-    inv_se3,
-    log_se3,
-    log_so3,
-    make_se3,
-    prismatic_twist,
-    revolute_twist,
-    vee_se3,
-    vee_so3,
-)
-from .rigid import RigidBody, body_dynamics, body_forward_dynamics, integrate_pose, kinetic_energy
-from .urdf import chain_from_urdf, hand_from_urdf
-
-# --- MLS 6.1 constrained Lagrangian systems (numeric; handdyn.symbolic is imported on demand)
-from .constrained import (
-    ConstrainedSystem,
-    ConstrainedTerms,
-    KKTSolution,
-    RankDeficientWarning,
-    ReducedSystem,
-    constrained_accelerations,
-    constrained_dynamics,
-    constrained_terms,
-    constraint_forces,
-    constraint_residuals,
-    mechanical_energy,
-    multipliers,
-    project,
-    reduce_system,
-    reduced_accelerations,
-    solve_constrained,
-)
-from .simulation import SimulationResult, simulate
+from . import lie, chains, constrained, grasp, hand, tendons, control, mujoco
+from . import systems
 
 
-def __getattr__(name: str) -> object:
-    # ``hd.symbolic`` without importing SymPy at ``import handdyn``
+def __getattr__(name: str) -> Any:
+    # ``hd.symbolic`` is ``handdyn.constrained.symbolic``, imported on first use (SymPy is not imported by
+    # ``import handdyn``).
     if name == "symbolic":
         import importlib
 
-        return importlib.import_module(".symbolic", __name__)
+        return importlib.import_module(".constrained.symbolic", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-# --- MLS 5 contacts and grasps
-from .contacts import (
-    CONTACT_MODELS,
-    Contact,
-    FrictionCone,
-    cone_margins,
-    friction_cone,
-    in_friction_cones,
-    wrench_basis,
-)
-from .grasp import (
-    GraspProperties,
-    contact_frames,
-    contact_jacobian,
-    grasp_map,
-    grasp_properties,
-    hand_jacobian_from_chains,
-)
-from .closure import (
-    MARGIN_TOL,
-    ForceClosureResult,
-    HullResult,
-    characteristic_length,
-    ferrari_canny,
-    force_closure,
-    force_closure_hull,
-    force_closure_quality,
-    primitive_wrenches,
-)
-from .grasp_forces import (
-    ContactForceSolver,
-    controllable_internal_forces,
-    internal_force_basis,
-    max_margin_internal_force,
-    optimal_contact_forces,
-)
-
-
-# --- MLS 6.4 tendons
-from . import tendons
-from .tendons import *
-
-
-# --- MLS 6.2-6.3 hand dynamics
-from .hand import (
-    GraspDynamics,
-    HandObjectSystem,
-    constrained_accelerations_full,
-    contact_forces,
-    contact_frames_finger,
-    contact_frames_object,
-    grasp_dynamics,
-    grasp_residual,
-    hand_jacobian,
-    hand_jacobian_dot,
-    hand_state_from_object,
-    object_acceleration,
-    object_dynamics,
-    object_wrench,
-    split_contact_forces,
-)
-from .hand_sim import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
-from .redundant import (
-    GraspCoordinates,
-    RedundantContactForces,
-    RedundantDynamics,
-    RedundantTrajectory,
-    allowable_motions,
-    extended_hand_jacobian,
-    grasp_coordinates,
-    hand_null_space,
-    pinv_dot,
-    redundant_acceleration,
-    redundant_contact_forces,
-    redundant_coordinates,
-    redundant_dynamics,
-    redundant_velocities,
-    simulate_redundant,
-)
-from .cooperative import (
-    HybridDynamics,
-    PlaneConstraint,
-    hybrid_accelerations,
-    hybrid_dynamics,
-    hybrid_torques,
-    internal_wrench_forces,
-    plane_constraint_system,
-    rigid_grasp,
-    squeeze_forces,
-)
-
-
-# --- MLS 6.5 control
-from .grasp_control import ControlEvent, GraspController
-from .control import computed_torque, gain_matrix, pd_gravity_compensation, pd_lyapunov
-from .trajectory import (
-    SE3Errors,
-    dlog_se3,
-    min_jerk,
-    min_jerk_scaling,
-    quintic,
-    se3_decoupled_trajectory,
-    se3_tracking_errors,
-    se3_trajectory,
-    via_points,
-)
-from .mujoco_bridge import (
-    EqualityError,
-    FingerContacts,
-    MujocoPlant,
-    PlantState,
-    SlipMeter,
-    body_acceleration_from_qacc,
-    free_joint_from_pose,
-    mjcf_chain,
-    mjcf_hand,
-    mujoco_plant,
-    pose_from_free_joint,
-    qacc_from_body_acceleration,
-)
-from .hierarchy import (
-    Attached,
-    BodyRobot,
-    ChainRobot,
-    ComputedTorqueLaw,
-    Coordinates,
-    HierarchicalController,
-    NodeForces,
-    NodeTerms,
-    PDGravityLaw,
-    Robot,
-    RobotState,
-    Stack,
-    TendonRobot,
-    as_robot,
-    attach,
-    attach_terms,
-    constraint_map,
-    hand_robot,
-    node_computed_torque,
-    node_pd_gravity,
-)
-from .tendon_control import TendonDrive, TendonEvent
-from .grasp_mujoco import (
-    BoxFingertips,
-    GraspRun,
-    GraspScene,
-    RunEvent,
-    SphereFingertips,
-    object_trajectory,
-    planar_ball_scene,
-    planar_box_scene,
-    run_grasp,
-    trifinger_ball_scene,
-    trifinger_box_scene,
-)
-
-
-from . import systems
-
 __version__ = "0.1.0"
+
+__all__ = [
+    "BodyRobot",
+    "Chain",
+    "ChainRobot",
+    "ChainSet",
+    "ComputedTorqueLaw",
+    "ConstrainedSystem",
+    "ConstraintViolationError",
+    "Contact",
+    "FrictionCone",
+    "FrictionConeViolation",
+    "GraspController",
+    "HandObjectSystem",
+    "HanddynError",
+    "HierarchicalController",
+    "InfeasibleError",
+    "InputError",
+    "NotForceClosureError",
+    "PDGravityLaw",
+    "RankDeficientError",
+    "RigidBody",
+    "ShapeError",
+    "SingularConfigurationError",
+    "Stack",
+    "TendonDrive",
+    "TendonFinger",
+    "TendonNetwork",
+    "TendonRobot",
+    "adjoint",
+    "adjoint_inv",
+    "allegro_hand",
+    "allowable_motions",
+    "attach",
+    "body_jacobian",
+    "chain_from_urdf",
+    "chains",
+    "computed_torque",
+    "cone_margins",
+    "constrained",
+    "constrained_accelerations",
+    "constrained_dynamics",
+    "constraint_forces",
+    "contact_forces",
+    "control",
+    "controllable_internal_forces",
+    "coriolis_matrix",
+    "coupling_matrix",
+    "dynamics_terms",
+    "errors",
+    "exp_se3",
+    "exp_so3",
+    "exp_twist",
+    "ferrari_canny",
+    "force_closure",
+    "forward_dynamics",
+    "forward_kinematics",
+    "grasp",
+    "grasp_coordinates",
+    "grasp_dynamics",
+    "grasp_map",
+    "grasp_properties",
+    "gravity_forces",
+    "hand",
+    "hand_from_urdf",
+    "hand_jacobian",
+    "hand_null_space",
+    "hand_robot",
+    "hand_state_from_object",
+    "hat_se3",
+    "hat_so3",
+    "hybrid_dynamics",
+    "hybrid_torques",
+    "internal_force_basis",
+    "inv_se3",
+    "inverse_dynamics",
+    "lie",
+    "log_se3",
+    "make_se3",
+    "mass_matrix",
+    "min_jerk",
+    "mujoco",
+    "mujoco_plant",
+    "multipliers",
+    "object_acceleration",
+    "object_dynamics",
+    "object_trajectory",
+    "object_wrench",
+    "optimal_contact_forces",
+    "pd_gravity_compensation",
+    "planar_chain",
+    "project",
+    "reduce_system",
+    "redundant_contact_forces",
+    "redundant_dynamics",
+    "revolute_twist",
+    "rigid_grasp",
+    "run_grasp",
+    "se3_decoupled_trajectory",
+    "se3_tracking_errors",
+    "se3_trajectory",
+    "simulate",
+    "simulate_grasp",
+    "simulate_redundant",
+    "solve_constrained",
+    "spatial_jacobian",
+    "squeeze_forces",
+    "step_grasp",
+    "symbolic",
+    "systems",
+    "tendon_force_closure",
+    "tendon_tensions",
+    "tendon_torques",
+    "tendons",
+    "wrench_basis",
+]

@@ -15,7 +15,7 @@ def run(out: TextIO) -> bool:
     import handdyn as hd
 
     fingers = hd.allegro_hand()
-    model = hd.urdf.load_urdf_model(hd.allegro_hand_urdf())
+    model = hd.chains.load_urdf_model(hd.chains.allegro_hand_urdf())
     data = model.createData()
     rng = np.random.default_rng(6)
     theta = [rng.uniform(0.1, 0.8, ch.n) for ch in fingers]
@@ -36,7 +36,7 @@ def run(out: TextIO) -> bool:
     def fmt(a: np.ndarray) -> str:
         return np.array2string(np.asarray(a), formatter={"float_kind": lambda x: f"{x: .3e}"}, max_line_width=110)
 
-    print(f"URDF: {hd.allegro_hand_urdf()}", file=out)
+    print(f"URDF: {hd.chains.allegro_hand_urdf()}", file=out)
     worst = 0.0
     for ch, t, dt in zip(fingers, theta, dtheta):
         M, C, N = hd.dynamics_terms(ch, t, dt)

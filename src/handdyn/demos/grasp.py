@@ -33,16 +33,16 @@ def run(out: TextIO) -> bool:
     print(f"  certificate (strictly internal force, normal forces sum to 1): {f_int}", file=out)
     print(f"  |G f| = {res:.2e}, cone margins {margins} (all > 0: strictly inside)", file=out)
     ok &= r.is_force_closure and res < 1e-9 and bool(np.all(margins > 0))
-    hull = hd.force_closure_hull(cs, 8)
+    hull = hd.grasp.force_closure_hull(cs, 8)
     e1 = hd.ferrari_canny(cs, 8, norm="L1")
     einf = hd.ferrari_canny(cs, 8, norm="Linf")
-    rho = hd.characteristic_length(cs)
+    rho = hd.grasp.characteristic_length(cs)
     print(f"  independent check (Qhull, 8-edge inscribed pyramids): force closure {hull.is_force_closure}", file=out)
     print(f"  Ferrari-Canny epsilon (torques / rho = {rho:.4g} m): L1 {e1:.4f}, Linf {einf:.4f}", file=out)
     ok &= hull.is_force_closure and 0 < e1 <= einf
 
     F_o = -grasp.gravity_wrench()
-    solver = hd.ContactForceSolver(cs)
+    solver = hd.grasp.ContactForceSolver(cs)
     f = solver.solve(F_o)
     print(f"\nholding the box against gravity: G f = {G @ f}", file=out)
     for c, fi, mi in zip(cs, np.split(f, 3), hd.cone_margins(cs, f)):
@@ -66,13 +66,13 @@ def run(out: TextIO) -> bool:
 
     rng = np.random.default_rng(0)
     frames = hd.systems.random_grasp_frames(rng, 2000, 3)
-    hd.force_closure_quality(frames[:2], "soft", mu=0.5, gamma=0.005)  # compiles the kernels on a first run ever
+    hd.grasp.force_closure_quality(frames[:2], "soft", mu=0.5, gamma=0.005)  # compiles the kernels on a first run ever
     t0 = time.perf_counter()
-    q = np.asarray(hd.force_closure_quality(frames, "soft", mu=0.5, gamma=0.005))
+    q = np.asarray(hd.grasp.force_closure_quality(frames, "soft", mu=0.5, gamma=0.005))
     dt = time.perf_counter() - t0
     print(
         f"\nbatched quality of 2000 random 3-soft-finger grasps: {dt * 1e3:.0f} ms, "
-        f"{int(np.sum(q > hd.MARGIN_TOL))} force-closure",
+        f"{int(np.sum(q > hd.grasp.MARGIN_TOL))} force-closure",
         file=out,
     )
     q0 = hd.force_closure([hd.Contact(g, "soft", mu=0.5, gamma=0.005) for g in frames[0]]).quality

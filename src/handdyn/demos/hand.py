@@ -43,7 +43,7 @@ def run(out: TextIO) -> bool:
           "          smallest cone margin [N]", file=out)
     for k in range(len(sim.t)):
         p = (sim.g_po[k][:3, 3] - g0[:3, 3]) * 1e3
-        ang = np.degrees(np.linalg.norm(hd.log_so3(g0[:3, :3].T @ sim.g_po[k][:3, :3])))
+        ang = np.degrees(np.linalg.norm(hd.lie.log_so3(g0[:3, :3].T @ sim.g_po[k][:3, :3])))
         f = sim.contact_forces[k].reshape(3, 3)
         fs = "  ".join(_fmt(fi) for fi in f)
         print(f"  {sim.t[k]:4.2f}  {_fmt(p):28s}  {ang:6.2f}        {fs}  {sim.margins[k].min():.3f}", file=out)

@@ -56,14 +56,14 @@ def run(out: TextIO) -> bool:
     tau_ct = M @ np.array([2.0, -1.0]) + C @ np.array([0.5, -0.3]) + N
     f = hd.tendon_tensions(net, th, tau_ct, f_min=f_min)
     print(f"\ncomputed torque M ddth + C dth + N = {tau_ct} N m needs tensions {f} N", file=out)
-    dd = hd.tendon_forward_dynamics(chain, net, th, np.array([0.5, -0.3]), f)
+    dd = hd.tendons.tendon_forward_dynamics(chain, net, th, np.array([0.5, -0.3]), f)
     check(np.abs(dd - [2.0, -1.0]).max() < 1e-9, "M ddtheta + C dtheta + N = P f gives the wanted acceleration")
 
     # -- verdicts on other routings ----------------------------------------------------------------------------
     print("\nother routings on two joints:", file=out)
     nets = {
-        "N+1 (two flexors, one common extensor)": hd.n_plus_one_network([0.01, 0.008]),
-        "2N (an antagonistic pair per joint)": hd.two_n_network([0.01, 0.008]),
+        "N+1 (two flexors, one common extensor)": hd.tendons.n_plus_one_network([0.01, 0.008]),
+        "2N (an antagonistic pair per joint)": hd.tendons.two_n_network([0.01, 0.008]),
         "N (two tendons only)": hd.TendonNetwork.from_pulleys([[0.01, 0.0], [-0.01, -0.008]]),
         "degenerate (proportional rows)": hd.TendonNetwork.from_pulleys([[0.01, 0.02], [0.02, 0.04], [-0.01, -0.02]]),
     }
@@ -72,7 +72,9 @@ def run(out: TextIO) -> bool:
         r = hd.tendon_force_closure(nw)
         print(f"  {name:42s} -> {r.configuration}: {r.reason}", file=out)
         check(r.is_force_closure == want[name.split(" ")[0]], f"{name.split(' ')[0]} verdict")
-    print(f"  the fewest tendons a force-closure network on 2 joints can have: {hd.fewest_tendons(2)}", file=out)
+    print(
+        f"  the fewest tendons a force-closure network on 2 joints can have: {hd.tendons.fewest_tendons(2)}", file=out
+    )
     try:
         hd.tendon_tensions(nets["N (two tendons only)"], None, [-0.05, 0.02], f_min=1.0)
         check(False, "N tendons cannot produce every torque")
@@ -84,21 +86,22 @@ def run(out: TextIO) -> bool:
     el = hd.systems.elastic_tendon_finger()
     en = el.network
     print("\nPlanar finger with four elastic tendons (MLS 6.4.2), k_i = 5 kN/m:", file=out)
-    Q = hd.elastic_coupling_matrix(en, th)
-    Kt = hd.joint_stiffness(en, th, np.zeros(4))
+    Q = hd.tendons.elastic_coupling_matrix(en, th)
+    Kt = hd.tendons.joint_stiffness(en, th, np.zeros(4))
     print(
-        f"  Q = P K [N]:\n{Q}\n  S(theta) = P K (h(theta) - h(0)) = {hd.tendon_stiffness_torque(en, th)} N m", file=out
+        f"  Q = P K [N]:\n{Q}\n  S(theta) = P K (h(theta) - h(0)) = {hd.tendons.tendon_stiffness_torque(en, th)} N m",
+        file=out,
     )
     print(f"  joint stiffness P K P^T [N m/rad]:\n{Kt}", file=out)
-    e = hd.elastic_extensions(en, th, tau, f_min=f_min)
-    fe = hd.elastic_tensions(en, th, e)
+    e = hd.tendons.elastic_extensions(en, th, tau, f_min=f_min)
+    fe = hd.tendons.elastic_tensions(en, th, e)
     print(f"  commanded extensions for tau = {tau}: e = (PK)^+ (tau + S) + e_N = {e * 1e3} mm", file=out)
     print(f"  tendon tensions K (e + h(0) - h(theta)) = {fe} N", file=out)
     check(
         np.abs(hd.tendon_torques(en, th, fe) - tau).max() < 1e-14 and fe.min() >= f_min - 1e-9,
         "elastic: P f = tau with every tendon taut (f >= f_min)",
     )
-    eq = hd.elastic_equilibrium(en, e, chain=el.chain, theta0=th)
+    eq = hd.tendons.elastic_equilibrium(en, e, chain=el.chain, theta0=th)
     print(
         f"  with these extensions held, under gravity the finger rests at theta = {eq.theta} rad "
         f"(stable: {eq.is_stable}, taut: {eq.taut})",

@@ -28,7 +28,7 @@ from ..constrained import ConstrainedSystem, multipliers
 from ..errors import InputError, SingularConfigurationError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..symbolic import LagrangianModel
+    from ..constrained.symbolic import LagrangianModel
 
 __all__ = [
     "FourBar",
@@ -228,7 +228,7 @@ def planar_pendulum_symbolic(m: Any = None, l: Any = None, g: Any = None) -> Lag
     """The SymPy model of :func:`planar_pendulum` (symbols m, l, g unless numbers are given)."""
     import sympy as sp
 
-    from ..symbolic import LagrangianModel
+    from ..constrained.symbolic import LagrangianModel
 
     m_, l_, g_ = (
         sp.Symbol(s, positive=True) if v is None else sp.sympify(v) for s, v in (("m", m), ("l", l), ("g", g))
@@ -350,7 +350,7 @@ def rolling_disk_symbolic(
     """The SymPy model of :func:`rolling_disk`, with F = (0, 0, tau_s, tau_d) in the symbols ``tau_s``, ``tau_d``."""
     import sympy as sp
 
-    from ..symbolic import LagrangianModel
+    from ..constrained.symbolic import LagrangianModel
 
     m_ = sp.Symbol("m", positive=True) if m is None else sp.sympify(m)
     r_ = sp.Symbol("rho", positive=True) if radius is None else sp.sympify(radius)
@@ -550,7 +550,7 @@ def four_bar_symbolic(lengths: Any = None, masses: Any = None, g: Any = None) ->
     """The SymPy model of :func:`four_bar` (L of the chain built from the link kinematics, h and A = dh/dq)."""
     import sympy as sp
 
-    from ..symbolic import LagrangianModel
+    from ..constrained.symbolic import LagrangianModel
 
     ls = list(sp.symbols("l1:5", positive=True)) if lengths is None else [sp.sympify(v) for v in lengths]
     ms = list(sp.symbols("m1:5", positive=True)) if masses is None else [sp.sympify(v) for v in masses]
@@ -662,7 +662,7 @@ def knife_edge_symbolic(m: Any = None, inertia: Any = None, form: str = "regular
     """The SymPy model of :func:`knife_edge`; ``form="tan"`` gives MLS's printed ẏ − ẋ tan θ = 0 instead."""
     import sympy as sp
 
-    from ..symbolic import LagrangianModel
+    from ..constrained.symbolic import LagrangianModel
 
     m_ = sp.Symbol("m", positive=True) if m is None else sp.sympify(m)
     I_ = sp.Symbol("I", positive=True) if inertia is None else sp.sympify(inertia)
@@ -777,7 +777,7 @@ def rs_example_symbolic(a: Any = "nonintegrable", masses: Any = None) -> Lagrang
     """The SymPy model of :func:`rs_example`; ``a`` may also be a pair of expressions in the symbols r1, r2."""
     import sympy as sp
 
-    from ..symbolic import LagrangianModel
+    from ..constrained.symbolic import LagrangianModel
 
     r1, r2, s, dr1, dr2, ds = sp.symbols("r1 r2 s dr1 dr2 ds")
     ms = list(sp.symbols("m1:4", positive=True)) if masses is None else [sp.sympify(v) for v in masses]

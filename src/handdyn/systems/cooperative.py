@@ -16,10 +16,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .._validation import FloatArray
-from ..chain import Chain, forward_kinematics, place_chain, planar_chain, spatial_jacobian
-from ..cooperative import PlaneConstraint, rigid_grasp
-from ..hand import HandObjectSystem
-from ..screw import exp_so3, hat_so3, make_se3
+from ..chains import Chain, forward_kinematics, place_chain, planar_chain, spatial_jacobian
+from ..hand import HandObjectSystem, PlaneConstraint, rigid_grasp
+from ..lie import exp_so3, hat_so3, make_se3
 
 __all__ = ["UR5_LIFT_THETA", "UR5_TOOL_THETA", "CooperativeSystem", "WritingArm", "planar_writer",
            "robot_with_tool", "two_arm_lift"]
@@ -43,8 +42,7 @@ class CooperativeSystem:
 
 
 def _ur5() -> Chain:
-    from ..robots import ur5_urdf
-    from ..urdf import chain_from_urdf
+    from ..chains import chain_from_urdf, ur5_urdf
 
     return chain_from_urdf(ur5_urdf(), tip="tool0")
 

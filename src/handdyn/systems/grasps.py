@@ -21,11 +21,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray
-from ..chain import Chain, forward_kinematics, generalized_inertia, place_chain, planar_chain
-from ..contacts import Contact, lift_se2
+from ..chains import Chain, forward_kinematics, generalized_inertia, place_chain, planar_chain
 from ..errors import ConstraintViolationError, InputError
-from ..grasp import contact_frames, grasp_map, hand_jacobian_from_chains
-from ..screw import make_se3, revolute_twist
+from ..grasp import Contact, contact_frames, grasp_map, hand_jacobian_from_chains
+from ..grasp._contacts import lift_se2
+from ..lie import make_se3, revolute_twist
 
 __all__ = [
     "BoxGrasp",

@@ -8,11 +8,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray
-from ..chain import Chain, place_chain
+from ..chains import Chain, allegro_hand, chain_from_urdf, finger_edu_urdf, place_chain
 from ..hand import HandObjectSystem
-from ..robots import allegro_hand, finger_edu_urdf
-from ..screw import exp_so3, make_se3
-from ..urdf import chain_from_urdf
+from ..lie import exp_so3, make_se3
 
 __all__ = ["ALLEGRO_GRASP_THETA", "TRIFINGER_THETA", "allegro_grasp", "trifinger_fingers", "trifinger_grasp"]
 

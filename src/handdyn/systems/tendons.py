@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..chain import planar_chain
+from ..chains import planar_chain
 from ..errors import InputError
 from ..tendons import TendonFinger, TendonNetwork
 

@@ -1,0 +1,1 @@
+"""Private: Numba kernels, grouped by concept."""

@@ -1,0 +1,55 @@
+"""MLS §6.1: constrained Lagrangian systems (Pfaffian constraints, multipliers, Lagrange–d'Alembert), numeric
+core and simulation. The SymPy layer, :mod:`handdyn.constrained.symbolic`, is imported on first use.
+"""
+
+from __future__ import annotations
+
+from ._core import (
+    ConstrainedSystem,
+    ConstrainedTerms,
+    KKTSolution,
+    RankDeficientWarning,
+    ReducedSystem,
+    constrained_accelerations,
+    constrained_dynamics,
+    constrained_terms,
+    constraint_forces,
+    constraint_residuals,
+    mechanical_energy,
+    multipliers,
+    project,
+    reduce_system,
+    reduced_accelerations,
+    solve_constrained,
+)
+from ._simulation import SimulationResult, simulate
+
+__all__ = [
+    "ConstrainedSystem",
+    "ConstrainedTerms",
+    "KKTSolution",
+    "RankDeficientWarning",
+    "ReducedSystem",
+    "SimulationResult",
+    "constrained_accelerations",
+    "constrained_dynamics",
+    "constrained_terms",
+    "constraint_forces",
+    "constraint_residuals",
+    "mechanical_energy",
+    "multipliers",
+    "project",
+    "reduce_system",
+    "reduced_accelerations",
+    "simulate",
+    "solve_constrained",
+]
+
+
+def __getattr__(name: str) -> object:
+    # ``handdyn.constrained.symbolic`` on first use: SymPy is not imported with the numeric core.
+    if name == "symbolic":
+        import importlib
+
+        return importlib.import_module(".symbolic", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,57 @@
+"""MLS §6.1 in SymPy: Lagrange's equations, Christoffel symbols, multipliers, Lagrange–d'Alembert reduction,
+spurious terms, the Frobenius test of holonomy and code generation.
+"""
+
+from __future__ import annotations
+
+from ._symbolic import (
+    Body,
+    ChainEquations,
+    ConstrainedEquations,
+    LagrangianModel,
+    Reduction,
+    christoffel_coriolis,
+    combine_trig,
+    constrained_equations,
+    constraint_dot,
+    energy_function,
+    generate,
+    holonomic_constraint,
+    is_holonomic,
+    is_zero,
+    lagrange_dalembert,
+    lagrange_equations,
+    multipliers,
+    numeric_system,
+    pfaffian,
+    planar_chain_equations,
+    rigid_body_equations,
+    spurious_terms,
+    system_from_terms,
+)
+
+__all__ = [
+    "Body",
+    "ChainEquations",
+    "ConstrainedEquations",
+    "LagrangianModel",
+    "Reduction",
+    "christoffel_coriolis",
+    "combine_trig",
+    "constrained_equations",
+    "constraint_dot",
+    "energy_function",
+    "generate",
+    "holonomic_constraint",
+    "is_holonomic",
+    "is_zero",
+    "lagrange_dalembert",
+    "lagrange_equations",
+    "multipliers",
+    "numeric_system",
+    "pfaffian",
+    "planar_chain_equations",
+    "rigid_body_equations",
+    "spurious_terms",
+    "system_from_terms",
+]

@@ -1,0 +1,71 @@
+"""Chapter 5 of MLS: contact models and friction cones, the grasp map and the hand Jacobian, force closure
+(exact cone program, hull cross-check, Ferrari–Canny ε), internal and optimal contact forces.
+"""
+
+from __future__ import annotations
+
+from ._closure import (
+    MARGIN_TOL,
+    ForceClosureResult,
+    HullResult,
+    characteristic_length,
+    ferrari_canny,
+    force_closure,
+    force_closure_hull,
+    force_closure_quality,
+    primitive_wrenches,
+)
+from ._contacts import (
+    CONTACT_MODELS,
+    Contact,
+    FrictionCone,
+    cone_margins,
+    friction_cone,
+    in_friction_cones,
+    wrench_basis,
+)
+from ._forces import (
+    ContactForceSolver,
+    controllable_internal_forces,
+    internal_force_basis,
+    max_margin_internal_force,
+    optimal_contact_forces,
+)
+from ._map import (
+    GraspProperties,
+    contact_frames,
+    contact_jacobian,
+    grasp_map,
+    grasp_properties,
+    hand_jacobian_from_chains,
+)
+
+__all__ = [
+    "CONTACT_MODELS",
+    "MARGIN_TOL",
+    "Contact",
+    "ContactForceSolver",
+    "ForceClosureResult",
+    "FrictionCone",
+    "GraspProperties",
+    "HullResult",
+    "characteristic_length",
+    "cone_margins",
+    "contact_frames",
+    "contact_jacobian",
+    "controllable_internal_forces",
+    "ferrari_canny",
+    "force_closure",
+    "force_closure_hull",
+    "force_closure_quality",
+    "friction_cone",
+    "grasp_map",
+    "grasp_properties",
+    "hand_jacobian_from_chains",
+    "in_friction_cones",
+    "internal_force_basis",
+    "max_margin_internal_force",
+    "optimal_contact_forces",
+    "primitive_wrenches",
+    "wrench_basis",
+]

@@ -1,0 +1,1 @@
+"""Private: the only way into Clarabel and the compiled cone solvers."""

@@ -1,0 +1,600 @@
+r"""Internal forces and optimal contact forces (MLS §5.3 and §6.2/§6.5, where the hand controller needs them).
+
+**Internal forces** are contact forces that exert no net wrench on the object, :math:`f \in \mathcal N(G)`
+(MLS §5.3); they squeeze the object without moving it. :func:`internal_force_basis` gives an orthonormal basis,
+:func:`max_margin_internal_force` the strictly internal force whose smallest cone margin is largest (normal forces
+summing to one; the certificate of :func:`handdyn.force_closure`), and :func:`controllable_internal_forces` the
+internal forces the joint torques can set, :math:`\mathcal N(G) \cap \mathcal R(J_h)`: with
+:math:`\tau = J_h^T f`, the part of *f* in :math:`\mathcal N(J_h^T)` produces no torque and is held by the finger
+structure (it is determined by the compliance, not by the actuators; Bicchi, "On the closure properties of robotic
+grasping", IJRR 1995).
+
+**Optimal contact forces** for a wanted object wrench :math:`F_o` (object body coordinates, force first):
+
+.. math:: \min_f\ \tfrac12\|W f\|^2 \quad\text{or}\quad \max_{f,t}\ t
+   \qquad\text{s.t.}\quad G f = F_o,\quad f_{c_i} - t\,e_{c_i} \in FC_{c_i},\quad f_{i,\mathrm{normal}} \le f_{\max}
+
+(for the norm objective *t* = 0, i.e. plain cone membership). Both are second-order cone programs, solved by calling
+Clarabel directly. :class:`ContactForceSolver` is built once for a grasp structure (number and models of the
+contacts, friction, objective) and re-solved with a new *G* and :math:`F_o` every control tick through Clarabel's
+data-update API (``DefaultSolver.update(A=..., b=...)``, which needs presolve off and structural zeros kept): the
+symbolic factorisation and all allocations are reused. Clarabel (0.11) has no warm start of the interior-point
+iterates, so a re-solve runs as many iterations as a cold solve; what it saves is the setup. An infeasible wrench
+raises :class:`handdyn.InfeasibleError` with Clarabel's status and a separating wrench direction, never a wrong
+force.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import clarabel
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy import sparse
+
+from .._validation import FloatArray, as_array, check_finite
+from ..errors import FrictionConeViolation, InfeasibleError, InputError, ShapeError, SolverError
+from ._closure import MARGIN_TOL, _max_margin, _structure_of
+from ._conic import _clarabel
+from ._contacts import Contact, as_contacts
+from ._map import RANK_RTOL, _intersection, _svd_spaces, grasp_map
+
+__all__ = [
+    "ContactForceSolver",
+    "controllable_internal_forces",
+    "internal_force_basis",
+    "max_margin_internal_force",
+    "optimal_contact_forces",
+]
+
+
+# ============================================================================================ internal forces
+def internal_force_basis(G: ArrayLike, *, rtol: float = RANK_RTOL) -> FloatArray:
+    r"""An orthonormal basis of the internal forces :math:`\mathcal N(G)`, shape (m, d) (MLS §5.3).
+
+    Parameters
+    ----------
+    G : array-like, shape (p, m)
+        Grasp map.
+    rtol : float
+        Singular values below ``rtol`` · σ_max count as zero.
+    """
+    Gm = as_array(G, "G", (None, None), batch=False)
+    check_finite(Gm, "G")
+    return _svd_spaces(Gm, rtol)[4]
+
+
+def max_margin_internal_force(contacts: Sequence[Contact]) -> tuple[FloatArray, float]:
+    r"""The strictly internal force with the largest smallest cone margin, and that margin.
+
+    Solves :math:`\max t` s.t. :math:`Gf = 0`, :math:`\sum_i f_{i,\mathrm{normal}} = 1`,
+    :math:`f_{c_i} - t\,e_{c_i} \in FC_{c_i}` (the program of :func:`handdyn.force_closure`).
+
+    Returns
+    -------
+    f : ndarray, shape (Σm,)
+        Normal forces sum to 1; scale it to the squeeze you want.
+    margin : float
+        Its smallest cone margin, > 0.
+
+    Raises
+    ------
+    InfeasibleError
+        No strictly internal force exists.
+    """
+    cs = as_contacts(contacts)
+    _, f, t, _ = _max_margin(grasp_map(cs, check=False), _structure_of(cs))
+    if f is None or t <= MARGIN_TOL:
+        detail = "no internal force has a positive total normal force" if f is None else f"best margin {t:.3g}"
+        raise InfeasibleError(f"max_margin_internal_force: no strictly internal force exists ({detail})")
+    return f, t
+
+
+def controllable_internal_forces(G: ArrayLike, J_h: ArrayLike, *, rtol: float = RANK_RTOL) -> FloatArray:
+    r"""An orthonormal basis of the internal forces the fingers can control, :math:`\mathcal N(G)\cap\mathcal R(J_h)`.
+
+    Parameters
+    ----------
+    G : array-like, shape (p, m)
+    J_h : array-like, shape (m, n)
+        Hand Jacobian (:func:`handdyn.hand_jacobian_from_chains`).
+
+    Returns
+    -------
+    ndarray, shape (m, d_c)
+        Equal to :func:`internal_force_basis` (up to a rotation of the basis) when :math:`J_h` is surjective.
+    """
+    Gm = as_array(G, "G", (None, None), batch=False)
+    J = as_array(J_h, "J_h", (Gm.shape[1], None), batch=False)
+    check_finite(Gm, "G")
+    check_finite(J, "J_h")
+    return _intersection(_svd_spaces(Gm, rtol)[4], _svd_spaces(J, rtol)[1])
+
+
+# ============================================================================================ optimal forces
+_OBJECTIVES = ("min_norm", "max_margin")
+
+
+class _ForceStructure(NamedTuple):
+    """The parts of a contact-force program that depend only on its structure (cached)."""
+
+    P: sparse.csc_matrix
+    q: FloatArray
+    A_data: FloatArray
+    indices: np.ndarray
+    indptr: np.ndarray
+    shape: tuple[int, int]
+    g_pos: np.ndarray
+    b: FloatArray
+    cones: list[Any]
+
+
+def _weight_matrix(weights: ArrayLike, m: int) -> FloatArray:
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape == (m,):
+        if np.any(~np.isfinite(w)) or np.any(w <= 0):
+            raise InputError("weights: expected positive weights")
+        return np.diag(w * w)
+    if w.shape == (m, m):
+        check_finite(w, "weights")
+        if np.linalg.matrix_rank(w) < m:
+            raise InputError("weights: expected a nonsingular weight matrix")
+        return w.T @ w
+    raise ShapeError(f"weights: expected shape ({m},) or ({m}, {m}), got {w.shape}")
+
+
+_FS_CACHE: dict[tuple[Any, ...], _ForceStructure] = {}
+
+
+def _force_structure(
+    st: Any, objective: str, key_w: bytes | None, P_dense: FloatArray, max_normal: FloatArray | None
+) -> _ForceStructure:
+    key = (id(st), objective, key_w, None if max_normal is None else max_normal.tobytes())
+    fs = _FS_CACHE.get(key)
+    if fs is not None:
+        return fs
+    layout = st.layout
+    m, p = layout.m, layout.p
+    n = m + (1 if objective == "max_margin" else 0)
+    if objective == "min_norm":
+        P = sparse.triu(sparse.csc_matrix(P_dense)).tocsc()
+    else:
+        P = _clarabel.zero_csc(n)
+    q = np.zeros(n)
+    if objective == "max_margin":
+        q[m] = -1.0
+    # A = [G; cone rows; normal bounds], every entry of the G block structural so that G can be updated
+    Phi = st.Phi  # (R, m), per-contact order
+    R = Phi.shape[0]
+    rows = [np.zeros((p, n)), np.zeros((R, n))]
+    rows[1][:, :m] = -Phi
+    if objective == "max_margin":
+        rows[1][:, m] = st.Phi_e
+    bounded = np.flatnonzero(~st.rigid)  # a rigid contact's normal force is not bounded
+    if max_normal is not None and bounded.size:
+        Bn = np.zeros((bounded.size, n))
+        Bn[np.arange(bounded.size), st.normal[bounded]] = 1.0
+        rows.append(Bn)
+    A = np.vstack(rows)
+    mask = A != 0
+    mask[:p, :m] = True
+    cols, rws = np.nonzero(mask.T)  # column by column: CSC order
+    indptr = np.concatenate([[0], np.cumsum(mask.sum(axis=0))]).astype(np.int32)
+    pos = -np.ones(mask.shape, dtype=np.int64)
+    pos[rws, cols] = np.arange(rws.size)
+    b = np.zeros(A.shape[0])
+    if max_normal is not None and bounded.size:
+        b[p + R :] = max_normal[bounded]
+    cones = [clarabel.ZeroConeT(p)] + _clarabel.cone_list(layout.clarabel_order()[1])
+    if max_normal is not None and bounded.size:
+        cones.append(clarabel.NonnegativeConeT(int(bounded.size)))
+    fs = _ForceStructure(
+        P, q, A[rws, cols].copy(), rws.astype(np.int32), indptr, A.shape, pos[:p, :m].ravel(order="F"), b, cones
+    )
+    if len(_FS_CACHE) < 1024:
+        _FS_CACHE[key] = fs
+    return fs
+
+
+class ContactForceSolver:
+    r"""A reusable second-order cone program for the contact forces of one grasp structure (see module docstring).
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+        Fix the structure: number, order and models of the contacts and their friction coefficients. Their
+        frames give the default grasp map.
+    objective : {"min_norm", "max_margin"}
+        Minimise :math:`\tfrac12\|Wf\|^2`, or maximise the smallest cone margin *t* (needs ``max_normal``).
+    weights : array-like, shape (Σm,) or (Σm, Σm), optional
+        *W* of the norm objective: positive diagonal weights or a nonsingular matrix; default the identity.
+    max_normal : float or array-like (k,), optional
+        Upper bounds on the normal forces (actuator limits), N; not applied to rigid contacts (a weld's force
+        along its z axis is not a unilateral normal force).
+    polish : bool
+        ``min_norm`` only: refine Clarabel's answer to the exact optimum of its active set (Newton's method on the
+        KKT equations of the active friction constraints); the refined point is used only when it passes every
+        optimality check (``info["polished"]``). Without it, an interior-point solution with active friction
+        constraints is accurate only to about the square root of ``tol`` (a few 1e-6 relative here), which is
+        far below any physical precision; polishing costs a few hundred µs of small dense linear algebra, so it
+        is off by default in this reusable (control-loop) solver and on in :func:`optimal_contact_forces`.
+    tol : float
+        Clarabel's feasibility and gap tolerances.
+
+    Examples
+    --------
+    >>> import handdyn as hd
+    >>> grasp = hd.systems.three_soft_finger_grasp()
+    >>> solver = hd.grasp.ContactForceSolver(grasp.contacts)
+    >>> F_o = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
+    >>> f = solver.solve(F_o)
+    >>> bool(np.allclose(hd.grasp_map(grasp.contacts) @ f, F_o, atol=1e-8))
+    True
+    """
+
+    def __init__(
+        self,
+        contacts: Sequence[Contact],
+        *,
+        objective: str = "min_norm",
+        weights: ArrayLike | None = None,
+        max_normal: ArrayLike | None = None,
+        polish: bool = False,
+        tol: float = 1e-9,
+    ) -> None:
+        cs = as_contacts(contacts)
+        if objective not in _OBJECTIVES:
+            raise InputError(f"objective: expected 'min_norm' or 'max_margin', got {objective!r}")
+        self.contacts = cs
+        self.objective = objective
+        st = _structure_of(cs)
+        self._st = st
+        if objective == "max_margin" and st.layout.n_rigid == st.layout.k:
+            raise InputError(
+                "objective: 'max_margin' needs at least one contact with a friction cone (rigid contacts have "
+                "an infinite margin)"
+            )
+        layout = st.layout
+        self.p, self.m, self.k = layout.p, layout.m, layout.k
+        m, k = self.m, self.k
+        if max_normal is None:
+            if objective == "max_margin":
+                raise InputError(
+                    "max_normal: the 'max_margin' objective needs bounds on the normal forces (else the margin "
+                    "grows without bound along an internal force)"
+                )
+            self.max_normal: FloatArray | None = None
+        else:
+            fmax = np.broadcast_to(np.asarray(max_normal, dtype=np.float64), (k,)).copy()
+            if not np.all(np.isfinite(fmax)) or np.any(fmax <= 0):
+                raise InputError(f"max_normal: expected positive bounds on the normal forces, got {fmax}")
+            self.max_normal = fmax
+        if objective == "min_norm":
+            P_dense = np.eye(m) if weights is None else _weight_matrix(weights, m)
+            key_w = None if weights is None else P_dense.tobytes()
+        else:
+            if weights is not None:
+                raise InputError("weights: only used by the 'min_norm' objective")
+            P_dense, key_w = np.zeros((m, m)), None
+        fs = _force_structure(st, objective, key_w, P_dense, self.max_normal)
+        self._fs = fs
+        self._P_dense = P_dense
+        self._P = fs.P
+        self.polish = bool(polish) and objective == "min_norm"
+        self._q = fs.q.copy()
+        self._f_ref = np.zeros(m)
+        self._A_data = fs.A_data.copy()
+        self._A = sparse.csc_matrix((self._A_data.copy(), fs.indices, fs.indptr), shape=fs.shape)
+        self._g_pos = fs.g_pos
+        self._b = fs.b.copy()
+        self._cones = fs.cones
+        self._settings = _clarabel.settings(updatable=True, tol=tol)
+        self.G0 = grasp_map(cs, check=False)
+        self._solver: Any = None
+        self._q_dirty = False
+        self.info: dict[str, Any] = {}
+        self._set_G(self.G0)
+
+    # -------------------------------------------------------------------------------------------- internals
+    def _set_G(self, G: FloatArray) -> None:
+        self._A_data[self._g_pos] = G.ravel(order="F")
+
+    def _ensure_solver(self) -> Any:
+        if self._solver is None:
+            self._A.data[:] = self._A_data
+            self._solver = clarabel.DefaultSolver(self._P, self._q, self._A, self._b, self._cones, self._settings)
+            if not self._solver.is_data_update_allowed():  # pragma: no cover - settings make it allowed
+                raise SolverError("ContactForceSolver: Clarabel refuses data updates with these settings")
+        elif self._q_dirty:
+            self._solver.update(q=self._q, A=self._A_data, b=self._b)
+        else:
+            self._solver.update(A=self._A_data, b=self._b)
+        self._q_dirty = False
+        return self._solver
+
+    # -------------------------------------------------------------------------------------------- public
+    def solve(
+        self, F_o: ArrayLike, G: ArrayLike | None = None, *, f_ref: ArrayLike | None = None, check: bool = True
+    ) -> FloatArray:
+        r"""Contact forces with :math:`Gf = F_o` inside the cones, optimal for the objective.
+
+        Parameters
+        ----------
+        F_o : array-like, shape (p,)
+            Wanted object wrench (object body coordinates, force first; to hold the object against an external
+            wrench :math:`F_e`, pass :math:`-F_e`).
+        G : array-like, shape (p, Σm), optional
+            The current grasp map (same contact structure); default: the one of the contacts given at
+            construction. Consecutive calls keep the last one given.
+        f_ref : array-like, shape (Σm,), optional
+            For ``min_norm``: minimise :math:`\tfrac12\|W(f - f_{\mathrm{ref}})\|^2` instead, e.g. to track a
+            desired internal (squeezing) force; kept for the next calls; default zero.
+        check : bool
+            Validate the inputs and verify the answer (:math:`\|Gf - F_o\| \le 10^{-6}(1 + \|F_o\|)` and every cone
+            margin ≥ −1e-7 (1 + max |f|)); pass False in a control loop once the setup is tested.
+
+        Returns
+        -------
+        ndarray, shape (Σm,)
+
+        Raises
+        ------
+        InfeasibleError
+            No contact forces in the cones (within the normal-force bounds) produce :math:`F_o`, or, for
+            ``max_margin``, only forces outside the cones do. ``err.direction`` is a wrench *w* (p,) with
+            :math:`w^T G f \ge 0` for every admissible *f* and :math:`w^T F_o < 0` (Clarabel's certificate), when
+            available.
+        """
+        p, m = self.p, self.m
+        if check:
+            Fo = as_array(F_o, "F_o", (p,), batch=False)
+            check_finite(Fo, "F_o")
+            if G is not None:
+                Gm = as_array(G, "G", (p, m), batch=False)
+                check_finite(Gm, "G")
+                self._set_G(Gm)
+        else:
+            Fo = np.asarray(F_o, dtype=np.float64)
+            if G is not None:
+                self._set_G(np.asarray(G, dtype=np.float64))
+        self._b[:p] = Fo
+        if f_ref is not None:
+            if self.objective != "min_norm":
+                raise InputError("f_ref: only used by the 'min_norm' objective")
+            fr = as_array(f_ref, "f_ref", (m,), batch=False) if check else np.asarray(f_ref, dtype=np.float64)
+            self._f_ref = fr.copy()
+            self._q[:m] = -(self._P_dense @ fr)
+            self._q_dirty = True
+        solver = self._ensure_solver()
+        sol = solver.solve()
+        status = _clarabel.status_name(sol)
+        self.info = {"status": status, "iterations": sol.iterations}
+        if status in _clarabel.INFEASIBLE_STATUSES:
+            z = np.asarray(sol.z)[:p]
+            nz = float(np.linalg.norm(z))
+            bounds = " and normal-force bounds" if self.max_normal is not None else ""
+            raise InfeasibleError(
+                f"contact forces: no forces inside the friction cones{bounds} produce the wanted wrench F_o "
+                f"(Clarabel status {status})",
+                direction=z / nz if nz > 0 else None,
+            )
+        _clarabel.require_solved(sol, "contact forces")
+        x = np.asarray(sol.x)
+        f = x[:m].copy()
+        self.info["polished"] = False
+        if self.polish:
+            Gm = self._A_data[self._g_pos].reshape((p, m), order="F")
+            fp = _polish(f, Gm, Fo, self._P_dense, self._f_ref, self._st)
+            if fp is not None and (self.max_normal is None or np.all(fp[self._st.normal] <= self.max_normal)):
+                f = fp
+                self.info["polished"] = True
+        if self.objective == "max_margin":
+            t = float(x[m])
+            if t < -1e-7 * (1.0 + float(np.abs(f).max())):
+                raise InfeasibleError(
+                    f"contact forces: the wanted wrench needs forces outside the friction cones (best cone margin "
+                    f"{t:.3g} N < 0)"
+                )
+        if check:
+            Gm = self._A_data[self._g_pos].reshape((p, m), order="F")
+            r = Gm @ f - Fo
+            res = math.sqrt(float(r @ r))  # = np.linalg.norm, without its dispatch
+            if not res <= 1e-6 * (1.0 + math.sqrt(float(Fo @ Fo))):
+                raise SolverError(f"contact forces: G f = F_o holds only to {res:.3g}")
+            worst = float(self._st.margins(f).min())
+            if not worst >= -1e-7 * (1.0 + float(np.abs(f).max())):
+                raise FrictionConeViolation(f"contact forces: a force leaves its friction cone by {-worst:.3g} N")
+        return f
+
+    def margins(self, f: ArrayLike) -> FloatArray:
+        """Cone margins (k,) of a solution (see :func:`handdyn.cone_margins`)."""
+        return self._st.margins(np.asarray(f, dtype=np.float64))
+
+    def __repr__(self) -> str:
+        models = [c.model for c in self.contacts]
+        return f"<ContactForceSolver {self.objective}: {self.k} contacts {models}, m={self.m}>"
+
+
+def optimal_contact_forces(
+    contacts: Sequence[Contact],
+    F_o: ArrayLike,
+    *,
+    objective: str = "min_norm",
+    weights: ArrayLike | None = None,
+    max_normal: ArrayLike | None = None,
+    f_ref: ArrayLike | None = None,
+    polish: bool = True,
+) -> FloatArray:
+    r"""Contact forces with :math:`G f = F_o` inside the friction cones, optimal for ``objective`` (one-shot).
+
+    Builds a :class:`ContactForceSolver` and solves once; in a loop, build the solver once and call
+    :meth:`ContactForceSolver.solve`.
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+    F_o : array-like, shape (6,) (planar (3,))
+        Wanted object wrench, object body coordinates, force first.
+    objective : {"min_norm", "max_margin"}
+    weights : array-like, optional
+        Weights of the norm objective.
+    max_normal : float or array-like (k,), optional
+        Upper bounds on the normal forces (required for "max_margin").
+    f_ref : array-like (Σm,), optional
+        Reference forces of the norm objective, :math:`\tfrac12\|W(f - f_{\mathrm{ref}})\|^2`.
+    polish : bool
+        Refine the ``min_norm`` answer to the exact optimum (see :class:`ContactForceSolver`).
+
+    Returns
+    -------
+    ndarray, shape (Σm,)
+
+    Raises
+    ------
+    InfeasibleError
+        When no admissible contact forces produce :math:`F_o`.
+
+    Examples
+    --------
+    >>> import handdyn as hd
+    >>> R = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])
+    >>> pair = [hd.Contact(hd.make_se3(R, [-0.05, 0, 0]), "soft", mu=0.5, gamma=0.01),
+    ...         hd.Contact(hd.make_se3(R.T, [0.05, 0, 0]), "soft", mu=0.5, gamma=0.01)]
+    >>> f = hd.optimal_contact_forces(pair, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0])   # lift 1 N along z
+    >>> np.round(f, 6)
+    array([-0.5, 0. , 1. , 0. ,  0.5, 0. , 1. , 0. ])
+    """
+    solver = ContactForceSolver(contacts, objective=objective, weights=weights, max_normal=max_normal, polish=polish)
+    return solver.solve(F_o, f_ref=f_ref)
+
+
+# ============================================================================================ polishing
+def _polish(
+    f0: FloatArray, G: FloatArray, F_o: FloatArray, P: FloatArray, f_ref: FloatArray, st: Any
+) -> FloatArray | None:
+    r"""Refine an interior-point solution of :math:`\min \tfrac12 (f - f_r)^T P (f - f_r)` s.t. :math:`Gf = F_o`,
+    :math:`f \in FC` to the exact KKT point of its active set (Newton's method on the KKT equations), or None.
+
+    The interior-point iterate fixes which contacts are unloaded (at the apex), which are on a friction-cone
+    boundary and which are inside; with that active set the optimality conditions are a small nonlinear system
+    solved to machine precision in a few Newton steps. The result is accepted only if it satisfies every
+    optimality condition of the full problem (feasibility, multipliers of the right sign, apex multipliers in
+    the dual cones), so it is then the optimum; otherwise None (the caller keeps the interior-point answer).
+    Without it the forces are accurate only to about the square root of the solver tolerance when constraints
+    are active.
+    """
+    layout = st.layout
+    m, p = layout.m, layout.p
+    scale = 1.0 + float(np.abs(f0).max())
+    tau = 1e-6 * scale
+    fixed = np.zeros(m, dtype=bool)
+    soc: list[tuple[int, float]] = []  # (offset, mu): mu f3 - |(f1, f2)| = 0
+    lin: list[FloatArray] = []  # a: a . f = 0
+    apex: list[int] = []
+    for i, model in enumerate(layout.models):
+        o = layout.offsets[i]
+        mu, gamma = float(st.mu[i]), float(st.gamma[i])
+        mi = layout.sizes[i]
+        fi = f0[o : o + mi]
+        if model == "rigid":  # no constraint: always free
+            continue
+        if model == "frictionless":
+            if fi[0] <= tau:
+                fixed[o] = True
+                apex.append(i)
+            continue
+        if float(np.linalg.norm(fi)) <= tau:
+            fixed[o : o + mi] = True
+            apex.append(i)
+            continue
+        if layout.planar:
+            for sgn in (-1.0, 1.0):
+                if mu * fi[1] + sgn * fi[0] <= tau * (1 + mu):
+                    a = np.zeros(m)
+                    a[o], a[o + 1] = sgn, mu
+                    lin.append(a)
+            continue
+        if mu * fi[2] - float(np.hypot(fi[0], fi[1])) <= tau * (1 + mu):
+            soc.append((o, mu))
+        if model == "soft" and gamma * fi[2] - abs(fi[3]) <= tau * (1 + gamma):
+            a = np.zeros(m)
+            a[o + 2], a[o + 3] = gamma, -np.sign(fi[3])
+            lin.append(a)
+    free = ~fixed
+    ns, nl = len(soc), len(lin)
+    nf, nc = int(free.sum()), ns + nl
+    if nf == 0:
+        return None
+    f = np.where(fixed, 0.0, f0)
+    so = np.array([o for o, _ in soc], dtype=np.int64)
+    smu = np.array([mu for _, mu in soc])
+    rows = np.arange(ns)
+    Alin = np.array(lin).reshape(nl, m)
+    A = np.zeros((nc, m))
+    A[ns:] = Alin
+    A[rows, so + 2] = smu
+    free_idx = np.flatnonzero(free)
+    n_k = nf + p + nc
+    K = np.zeros((n_k, n_k))
+    GF = G[:, free]
+    K[:nf, nf : nf + p] = -GF.T
+    K[nf : nf + p, :nf] = GF
+    PF = P[np.ix_(free, free)]
+    # position of the 2x2 tangential blocks of the active second-order constraints inside the free variables
+    loc = np.searchsorted(free_idx, so)
+    ii = loc[:, None, None] + np.array([0, 1])[None, :, None]
+    jj = loc[:, None, None] + np.array([0, 1])[None, None, :]
+    I2 = np.eye(2)
+
+    def evaluate(f: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        ft = np.stack([f[so], f[so + 1]], axis=1)
+        r = np.hypot(ft[:, 0], ft[:, 1])
+        if ns and float(r.min()) <= 1e-300:
+            raise ArithmeticError
+        u = ft / r[:, None] if ns else ft
+        A[rows, so] = -u[:, 0]
+        A[rows, so + 1] = -u[:, 1]
+        c = np.concatenate([smu * f[so + 2] - r, Alin @ f])
+        return c, u, r
+
+    try:
+        c, u, r = evaluate(f)
+        mult = np.linalg.lstsq(np.concatenate([G, A])[:, free].T, (P @ (f - f_ref))[free], rcond=None)[0]
+        lam, nu = mult[:p], mult[p:]
+        for _ in range(6):
+            Gl, Anu = G.T @ lam, A.T @ nu
+            r1 = (P @ (f - f_ref) - Gl - Anu)[free]
+            r2 = G @ f - F_o
+            res = max(float(np.abs(r1).max()), float(np.abs(r2).max()), float(np.abs(c).max()) if nc else 0.0)
+            size = max(scale, float(np.abs(Gl).max()), float(np.abs(Anu).max()) if nc else 0.0)
+            if res <= 1e-13 * size:  # rounding level of the terms of the KKT equations
+                break
+            Hl = PF.copy()
+            if ns:  # - sum nu_j Hess(c_j), c_j = mu f3 - |f_t|:  + nu_j (I - u u^T) / r on the tangential block
+                np.add.at(Hl, (ii, jj), (nu[:ns] / r)[:, None, None] * (I2 - u[:, :, None] * u[:, None, :]))
+            K[:nf, :nf] = Hl
+            K[:nf, nf + p :] = -A[:, free].T
+            K[nf + p :, :nf] = A[:, free]
+            step = np.linalg.solve(K, -np.concatenate([r1, r2, c]))
+            f[free] += step[:nf]
+            lam = lam + step[nf : nf + p]
+            nu = nu + step[nf + p :]
+            c, u, r = evaluate(f)
+        else:
+            return None
+    except (ArithmeticError, np.linalg.LinAlgError):
+        return None
+    tol = 1e-9 * scale
+    if nc and float(nu.min()) < -tol:
+        return None  # an active constraint pulls: the active set was wrong
+    if float(st.margins(f).min()) < -tol:  # feasible to the tolerance the interior-point answer has
+        return None
+    y = P @ (f - f_ref) - G.T @ lam  # the multipliers of the cone constraints
+    for i in apex:
+        o, mi = layout.offsets[i], layout.sizes[i]
+        if float(st.dual_margin(i, y[o : o + mi])) < -tol:
+            return None
+    return f

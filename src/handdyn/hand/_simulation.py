@@ -1,0 +1,474 @@
+r"""Simulation of a hand holding an object (MLS §6.2): the full constrained system and the reduced object-space
+equations, with the contact forces along the way and events when a contact would slip or open.
+
+**Full system** (``method="full"``): fingers and object as one constrained mechanical system, ν = (θ̇, V),
+:math:`\mathcal M\dot\nu + h + A^T\lambda = (\tau, 0)`, :math:`A = [J_h\ \ -G^T]`; the contact forces are the
+multipliers λ (:func:`handdyn.constrained_accelerations_full`). Constraint stabilisation (Baumgarte): the
+acceleration constraint :math:`A\dot\nu + \dot A\nu = 0` is replaced by
+:math:`A\dot\nu + \dot A\nu + 2\alpha A\nu + \beta^2\phi = 0`, with φ the position-level grasp residual (the
+finger's contact point relative to the object's, in contact-frame components, and for soft fingers the relative
+rotation about the normal).
+
+**Reduced system** (``method="reduced"``): the object-space equations :math:`\tilde M\dot V + \tilde CV + \tilde N =
+G J_h^{-T}\tau` with the fingers following :math:`\dot\theta = J_h^{-1}(G^TV - \beta\phi)` (the β term keeps the
+fingertips on the contacts against integration drift).
+
+Both integrate the object pose on SE(3) through a unit quaternion and position (renormalised at every evaluation;
+the pose is returned as 4×4 matrices), with SciPy's adaptive ``solve_ivp`` (default DOP853) or a fixed-step RK4.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.integrate
+from numpy.typing import ArrayLike
+
+from .._compiled import _kernels as _k
+from .._validation import FloatArray, as_array
+from ..chains import forward_kinematics, spatial_jacobian
+from ..errors import ConstraintViolationError, InputError, SingularConfigurationError
+from ._system import HandObjectSystem, _accelerations, _jh, _lift_pose, grasp_dynamics, hand_state_from_object
+
+__all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
+
+TorqueInput = Callable[[float, FloatArray, FloatArray, FloatArray, FloatArray], ArrayLike] | ArrayLike
+
+
+# ---------------------------------------------------------------------------------------------- pose coding
+def _quat_from_R(R: FloatArray) -> FloatArray:
+    w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+    x = np.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2
+    y = np.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2
+    z = np.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2
+    x = np.copysign(x, R[2, 1] - R[1, 2])
+    y = np.copysign(y, R[0, 2] - R[2, 0])
+    z = np.copysign(z, R[1, 0] - R[0, 1])
+    q = np.array([w, x, y, z])
+    return q / np.linalg.norm(q)
+
+
+def _R_from_quat(q: FloatArray) -> FloatArray:
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+class _Coder:
+    """Packs (θ, θ̇, g, V) into a flat state vector and back (spatial: position + quaternion; planar: x, y, φ)."""
+
+    def __init__(self, hand: HandObjectSystem, full: bool) -> None:
+        self.n, self.d, self.planar, self.full = hand.n, hand.dim, hand.planar, full
+        self.np_ = 3 if self.planar else 7
+
+    def pack(self, theta: FloatArray, dtheta: FloatArray | None, g: FloatArray, V: FloatArray) -> FloatArray:
+        if self.planar:
+            pose = np.array([g[0, 2], g[1, 2], np.arctan2(g[1, 0], g[0, 0])])
+        else:
+            pose = np.concatenate([g[:3, 3], _quat_from_R(g[:3, :3])])
+        parts = [theta] + ([dtheta] if self.full else []) + [pose, V]
+        return np.concatenate([np.asarray(p, dtype=float) for p in parts])
+
+    def unpack(self, y: FloatArray) -> tuple[FloatArray, FloatArray | None, FloatArray, FloatArray]:
+        n = self.n
+        theta = y[:n]
+        off = n
+        dtheta = None
+        if self.full:
+            dtheta = y[n:2 * n]
+            off = 2 * n
+        pose = y[off:off + self.np_]
+        V = y[off + self.np_:]
+        if self.planar:
+            c, s = np.cos(pose[2]), np.sin(pose[2])
+            g = np.array([[c, -s, pose[0]], [s, c, pose[1]], [0.0, 0.0, 1.0]])
+        else:
+            g = np.eye(4)
+            g[:3, :3] = _R_from_quat(pose[3:])
+            g[:3, 3] = pose[:3]
+        return theta, dtheta, g, V
+
+    def pose_rate(self, y: FloatArray, g: FloatArray, V: FloatArray) -> FloatArray:
+        if self.planar:
+            R = g[:2, :2]
+            return np.concatenate([R @ V[:2], [V[2]]])
+        off = self.n * (2 if self.full else 1)
+        q = y[off + 3:off + 7]
+        q = q / np.linalg.norm(q)
+        w, x, yy, z = q
+        ox, oy, oz = V[3:]
+        dq = 0.5 * np.array([-x * ox - yy * oy - z * oz, w * ox + yy * oz - z * oy, w * oy + z * ox - x * oz,
+                             w * oz + x * oy - yy * ox])
+        # keep |q| = 1 to first order: pull the norm back to 1
+        dq -= 10.0 * (q @ q - 1.0) * q
+        return np.concatenate([g[:3, :3] @ V[:3], dq])
+
+
+# ---------------------------------------------------------------------------------------------- residuals
+def grasp_constraint_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike) -> FloatArray:
+    r"""The position-level grasp residual φ (Σm,): per contact, the finger's contact point relative to the
+    object's in contact-frame components (the translational rows the contact constrains); the torsion row of a
+    soft finger is 0.
+
+    Zero at a consistent grasp; the translational rows of :math:`J_h\dot\theta - G^TV` are its time derivative.
+    The soft finger's torsion constraint (no relative rotation about the normal, which is fixed in the object) is
+    not integrable — rotations about the two tangent axes generate every relative rotation — so it has no
+    position-level residual and is stabilised at the velocity level only.
+    """
+    t = as_array(theta, "theta", (hand.n,), batch=False)
+    g = as_array(g_po, "g_po", hand.pose_shape, batch=False)
+    g4 = _lift_pose(g) if hand.planar else g
+    return _phi(hand, t, g4)
+
+
+def _phi(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray) -> FloatArray:
+    gf = forward_kinematics(hand.fingers, theta) @ hand.g_tc
+    go = g4 @ hand.g_oc
+    out = np.zeros(hand.m)
+    for i, rows in enumerate(hand.rows):
+        dp = go[i, :3, :3].T @ (gf[i, :3, 3] - go[i, :3, 3])
+        r0 = hand.row_offsets[i]
+        for j, r in enumerate(rows):
+            if r < 3:
+                out[r0 + j] = dp[r]
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- result
+@dataclass
+class GraspSimulation:
+    """A simulated grasp: trajectories, contact forces, residuals and events.
+
+    Attributes
+    ----------
+    t : (T,)
+    theta, dtheta : (T, N)
+    g_po : (T, 4, 4) (planar (T, 3, 3))
+    Vb_po : (T, d)
+    contact_forces : (T, Σm)
+        The forces the fingers apply to the object (contact-frame components).
+    margins : (T, k)
+        Friction-cone margins of the contact forces (:func:`handdyn.cone_margins`); negative: outside the cone.
+    position_residual, velocity_residual : (T,)
+        ‖φ‖ and ‖J_hθ̇ − GᵀV‖.
+    events : list of (time, contact index, kind)
+        kind "slip" (the force left its friction cone) or "open" (the normal force turned negative).
+    method : str
+    status : str
+    nfev : int
+    """
+
+    t: FloatArray
+    theta: FloatArray
+    dtheta: FloatArray
+    g_po: FloatArray
+    Vb_po: FloatArray
+    contact_forces: FloatArray
+    margins: FloatArray
+    position_residual: FloatArray
+    velocity_residual: FloatArray
+    events: list[tuple[float, int, str]] = field(default_factory=list)
+    method: str = "full"
+    status: str = ""
+    nfev: int = 0
+
+    @property
+    def max_position_residual(self) -> float:
+        return float(self.position_residual.max())
+
+    @property
+    def max_velocity_residual(self) -> float:
+        return float(self.velocity_residual.max())
+
+    @property
+    def min_margin(self) -> float:
+        return float(self.margins.min())
+
+
+# ---------------------------------------------------------------------------------------------- simulator
+def _torque_fn(hand: HandObjectSystem, torques: TorqueInput) -> Callable[..., FloatArray]:
+    if callable(torques):
+        def fn(t: float, th: FloatArray, dth: FloatArray, g: FloatArray, V: FloatArray) -> FloatArray:
+            tau = np.asarray(torques(t, th, dth, g, V), dtype=float)
+            if tau.shape != (hand.n,) or not np.all(np.isfinite(tau)):
+                raise InputError(f"torques(t, ...): expected finite values of shape ({hand.n},), got {tau.shape}")
+            return tau
+        return fn
+    tau0 = as_array(torques, "torques", (hand.n,), batch=False)
+    return lambda t, th, dth, g, V: tau0
+
+
+def _full_rhs(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], alpha: float,
+              beta: float) -> Callable[[float, FloatArray], FloatArray]:
+    def rhs(t: float, y: FloatArray) -> FloatArray:
+        th, dth, g, V = coder.unpack(y)
+        assert dth is not None
+        tau = np.ascontiguousarray(tau_fn(t, th, dth, g, V))
+        ddth, dV, _ = _full_acc(hand, np.ascontiguousarray(th), np.ascontiguousarray(dth), np.ascontiguousarray(g),
+                                np.ascontiguousarray(V), tau, alpha, beta)
+        return np.concatenate([dth, ddth, coder.pose_rate(y, g, V), dV])
+
+    return rhs
+
+
+def _reduced_rhs(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], beta: float
+                 ) -> Callable[[float, FloatArray], FloatArray]:
+    def rhs(t: float, y: FloatArray) -> FloatArray:
+        th, _, g, V = coder.unpack(y)
+        gd, dth = _reduced_state(hand, th, g, V, beta)
+        tau = tau_fn(t, th, dth, g, V)
+        dV = _accelerations(hand, gd, V, tau)[0]
+        return np.concatenate([dth, coder.pose_rate(y, g, V), dV])
+
+    return rhs
+
+
+def _reduced_state(hand: HandObjectSystem, th: FloatArray, g: FloatArray, V: FloatArray, beta: float
+                   ) -> tuple[Any, FloatArray]:
+    """The object-space terms at a state of the reduced system, and the finger velocities
+    θ̇ = J_h⁻¹(GᵀV − βφ) that keep the fingertips on the contacts."""
+    gd = grasp_dynamics(hand, th, g, V, check=False)
+    dth = gd.dtheta
+    if beta:
+        g4 = _lift_pose(g) if hand.planar else g
+        dth = dth - beta * _k.lu_solve_vec(gd.lu[0], gd.lu[1], _phi(hand, th, g4), False)
+    return gd, dth
+
+
+def _rk4(rhs: Callable[[float, FloatArray], FloatArray], y0: FloatArray, t_eval: FloatArray, dt: float
+         ) -> tuple[FloatArray, int]:
+    ys = [y0]
+    y = y0.copy()
+    t = float(t_eval[0])
+    nfev = 0
+    for t_next in t_eval[1:]:
+        while t < t_next - 1e-12:
+            h = min(dt, t_next - t)
+            k1 = rhs(t, y)
+            k2 = rhs(t + h / 2, y + h / 2 * k1)
+            k3 = rhs(t + h / 2, y + h / 2 * k2)
+            k4 = rhs(t + h, y + h * k3)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            t += h
+            nfev += 4
+        ys.append(y.copy())
+    return np.array(ys), nfev
+
+
+def simulate_grasp(
+    hand: HandObjectSystem,
+    theta0: ArrayLike,
+    g_po0: ArrayLike,
+    Vb_po0: ArrayLike,
+    t_final: float,
+    torques: TorqueInput,
+    *,
+    method: str = "full",
+    integrator: str = "DOP853",
+    dt: float | None = None,
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+    samples: int = 201,
+    t_eval: ArrayLike | None = None,
+    baumgarte: tuple[float, float] = (0.0, 0.0),
+    stop_on_slip: bool = False,
+) -> GraspSimulation:
+    r"""Simulate the hand–object system from a consistent grasp state.
+
+    Parameters
+    ----------
+    hand : HandObjectSystem
+    theta0 : array-like, shape (N,)
+    g_po0 : array-like, shape (4, 4) (planar (3, 3))
+    Vb_po0 : array-like, shape (d,)
+        The initial finger velocities follow from the constraint, θ̇ = J_h⁻¹GᵀV.
+    t_final : float
+    torques : array-like (N,) or callable ``torques(t, theta, dtheta, g_po, Vb_po) -> (N,)``
+    method : {"full", "reduced"}
+    integrator : str
+        A ``scipy.integrate.solve_ivp`` method, or "rk4" (fixed step ``dt``).
+    baumgarte : (alpha, beta)
+        Constraint stabilisation gains (1/s); the reduced method uses beta only.
+    stop_on_slip : bool
+        Stop at the first time a contact force leaves its friction cone (the events are recorded either way, at
+        the output samples).
+
+    Returns
+    -------
+    GraspSimulation
+    """
+    if method not in ("full", "reduced"):
+        raise InputError(f"method: expected 'full' or 'reduced', got {method!r}")
+    if not (np.isfinite(t_final) and t_final > 0):
+        raise InputError(f"t_final: expected a positive time, got {t_final!r}")
+    th0 = as_array(theta0, "theta0", (hand.n,), batch=False)
+    g0 = as_array(g_po0, "g_po0", hand.pose_shape, batch=False)
+    V0 = as_array(Vb_po0, "Vb_po0", (hand.dim,), batch=False)
+    resid = float(np.abs(_phi(hand, th0, _lift_pose(g0) if hand.planar else g0)).max())
+    if resid > hand.atol:
+        raise ConstraintViolationError(
+            f"theta0, g_po0: not a consistent grasp (grasp residual {resid:.3g} > {hand.atol:g})"
+        )
+    dth0 = hand_state_from_object(hand, th0, g0, V0)
+    coder = _Coder(hand, method == "full")
+    tau_fn = _torque_fn(hand, torques)
+    alpha, beta = (float(x) for x in baumgarte)
+    rhs = _full_rhs(hand, coder, tau_fn, alpha, beta) if method == "full" else _reduced_rhs(hand, coder, tau_fn,
+                                                                                           beta)
+    y0 = coder.pack(th0, dth0, g0, V0)
+    times = np.linspace(0.0, float(t_final), samples) if t_eval is None else as_array(t_eval, "t_eval", (None,),
+                                                                                       batch=False)
+    events_fn: list[Any] = []
+    if stop_on_slip:
+        def slip(t: float, y: FloatArray) -> float:
+            return float(_forces_at(hand, coder, tau_fn, method, t, y, alpha, beta)[1].min())
+        slip.terminal = True  # type: ignore[attr-defined]
+        slip.direction = -1  # type: ignore[attr-defined]
+        events_fn.append(slip)
+    status = "ok"
+    if integrator == "rk4":
+        if dt is None or not dt > 0:
+            raise InputError("dt: the fixed-step 'rk4' integrator needs a positive step")
+        Y, nfev = _rk4(rhs, y0, times, float(dt))
+        T = times
+    else:
+        if dt is not None:
+            raise InputError("dt: only used by the fixed-step 'rk4' integrator")
+        sol = scipy.integrate.solve_ivp(rhs, (0.0, float(t_final)), y0, method=integrator, t_eval=times,
+                                        rtol=rtol, atol=atol, events=events_fn or None)
+        if sol.status < 0:
+            raise ConstraintViolationError(f"simulate_grasp: the integrator failed: {sol.message}")
+        status = "stopped: a contact left its friction cone" if sol.status == 1 else "ok"
+        T, Y, nfev = sol.t, sol.y.T, sol.nfev
+    thetas, dthetas, poses, twists, forces, margins, pres, vres = [], [], [], [], [], [], [], []
+    events: list[tuple[float, int, str]] = []
+    prev_bad = np.zeros(hand.k, dtype=bool)
+    for t, y in zip(T, Y):
+        th, _, g, V = coder.unpack(y)
+        f, mg, dth_v = _forces_at(hand, coder, tau_fn, method, float(t), y, alpha, beta)
+        g4 = _lift_pose(g) if hand.planar else g
+        J_h = _jh(hand, spatial_jacobian(hand.fingers, th), g4 @ hand.g_oc)
+        thetas.append(th)
+        dthetas.append(dth_v)
+        poses.append(g)
+        twists.append(V)
+        forces.append(f)
+        margins.append(mg)
+        pres.append(float(np.linalg.norm(_phi(hand, th, g4))))
+        vres.append(float(np.linalg.norm(J_h @ dth_v - hand.G.T @ V)))
+        bad = mg < 0
+        for i in np.flatnonzero(bad & ~prev_bad):
+            normal = f[hand.row_offsets[i] + hand.contacts[i].cone.normal_index]
+            events.append((float(t), int(i), "open" if normal < 0 else "slip"))
+        prev_bad = bad
+    return GraspSimulation(np.asarray(T), np.array(thetas), np.array(dthetas), np.array(poses), np.array(twists),
+                           np.array(forces), np.array(margins), np.array(pres), np.array(vres), events, method,
+                           status, int(nfev))
+
+
+def _forces_at(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], method: str, t: float,
+               y: FloatArray, alpha: float, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Contact forces, cone margins and finger velocities at a state of the simulation."""
+    from ..grasp import cone_margins
+
+    th, dth, g, V = coder.unpack(y)
+    if method == "full":
+        assert dth is not None
+        tau = np.ascontiguousarray(tau_fn(t, th, dth, g, V))
+        f = _full_acc(hand, np.ascontiguousarray(th), np.ascontiguousarray(dth), np.ascontiguousarray(g),
+                      np.ascontiguousarray(V), tau, 0.0, 0.0)[2]
+        dth_v = dth
+    else:
+        gd, dth_v = _reduced_state(hand, th, g, V, beta)
+        tau = tau_fn(t, th, dth_v, g, V)
+        f = _accelerations(hand, gd, V, tau)[2]
+    return f, np.asarray(cone_margins(hand.contacts, f, check=False), dtype=float), dth_v
+
+
+def full_accelerations(
+    hand: HandObjectSystem,
+    theta: ArrayLike,
+    dtheta: ArrayLike,
+    g_po: ArrayLike,
+    Vb_po: ArrayLike,
+    tau: ArrayLike,
+    *,
+    baumgarte: tuple[float, float] = (0.0, 0.0),
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    r"""θ̈, V̇ and the contact forces of the full constrained system in one compiled call (the right-hand side of
+    :func:`simulate_grasp` with ``method="full"``, stabilised with ``baumgarte`` = (α, β)).
+
+    Equals :func:`handdyn.constrained_accelerations_full` for (0, 0).
+    """
+    t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
+    dt = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
+    g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+    V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
+    tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
+    return _full_acc(hand, t, dt, g, V, tq, *baumgarte)
+
+
+def _full_acc(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray, tq: FloatArray,
+              alpha: float, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    g4 = np.ascontiguousarray(_lift_pose(g)) if hand.planar else g
+    fs = hand.fingers
+    ddth, dV, f = np.empty(hand.n), np.empty(hand.dim), np.empty(hand.m)
+    status = _k.hand_kkt(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, dt, g4, g,
+                         V, hand.planar, hand.g_oc, hand._comp, hand.G, hand.body.mass, hand.body.inertia, tq,
+                         float(alpha), float(beta), fs._g_st0s, hand.g_tc, ddth, dV, f)
+    if status == 1:
+        raise InputError("theta, dtheta, Vb_po, tau: expected finite values, got NaN or inf")
+    if status == 2:
+        raise SingularConfigurationError("the grasp constraints are dependent at this state (singular KKT matrix)")
+    return ddth, dV, f
+
+
+def step_grasp(
+    hand: HandObjectSystem,
+    theta: ArrayLike,
+    dtheta: ArrayLike,
+    g_po: ArrayLike,
+    Vb_po: ArrayLike,
+    tau: ArrayLike,
+    dt: float,
+    *,
+    baumgarte: tuple[float, float] = (10.0, 10.0),
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    r"""One semi-implicit Euler step of the full constrained system (MuJoCo's scheme): velocities from the
+    accelerations, then positions from the new velocities, the object pose by :math:`g\,e^{\hat V h}`, with
+    Baumgarte stabilisation.
+
+    Returns
+    -------
+    theta, dtheta, g_po, Vb_po, contact_forces
+        The state after the step and the contact forces during it.
+    """
+    t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
+    dth = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
+    g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+    V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
+    tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
+    ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, *baumgarte)
+    dth1 = dth + dt * ddth
+    V1 = V + dt * dV
+    if hand.planar:
+        c, s_ = np.cos(V1[2] * dt), np.sin(V1[2] * dt)
+        step = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        # planar exponential of (v, ω) dt
+        w = V1[2] * dt
+        if abs(w) > 1e-12:
+            Vm = np.array([[np.sin(w), -(1 - np.cos(w))], [1 - np.cos(w), np.sin(w)]]) / w
+        else:
+            Vm = np.eye(2)
+        step[:2, 2] = Vm @ (V1[:2] * dt)
+        g1 = g @ step
+    else:
+        g1 = np.empty((4, 4))
+        _k.pose_step(g, V1, float(dt), g1)
+    return t + dt * dth1, dth1, g1, V1, f

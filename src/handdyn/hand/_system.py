@@ -1,0 +1,690 @@
+r"""Robot hand dynamics: fingers and a grasped object under the grasp constraint (MLS §6.2).
+
+A hand of k fingers (open chains with a common palm frame *p*) holds a rigid object (body frame *o* at its centre of
+mass) at k contacts fixed in the object and in the fingertips. With θ the stacked finger joints, g_po the object
+pose and V = V^b_po its body velocity, the grasp constraint is (MLS (6.13))
+
+.. math:: J_h(\theta, g_{po})\,\dot\theta = G^T V,
+
+with the grasp map :math:`G = [\mathrm{Ad}^T_{g_{oc_1}^{-1}}B_{c_1}\ \cdots]` (constant: the contacts do not move on
+the object) and the hand Jacobian :math:`J_h = \mathrm{diag}(B_{c_i}^T\mathrm{Ad}^{-1}_{g_{pc_i}}J^s_{pf_i}(\theta_i))`,
+:math:`g_{pc_i} = g_{po}g_{oc_i}`. The finger and object equations are
+
+.. math::
+    M_f\ddot\theta + C_f\dot\theta + N_f = \tau - J_h^T f_c, \qquad
+    M_o\dot V + C_oV + N_o = G f_c,
+
+where :math:`f_c` are the contact forces the fingers apply to the object (contact-frame components, normal > 0 when
+pushing). For a square invertible :math:`J_h`, eliminating f_c and θ̇ = J_h⁻¹GᵀV gives the object-space dynamics
+(MLS (6.21)–(6.22)), written here with :math:`X = J_h^{-1}G^T`:
+
+.. math::
+    \tilde M = M_o + X^T M_f X,\quad \tilde C = C_o + X^T(C_f X + M_f\dot X),\quad
+    \tilde N = N_o + X^T N_f,\quad F = X^T\tau = G J_h^{-T}\tau,
+
+and :math:`\dot X = -J_h^{-1}\dot J_h X`, with the exact derivative
+:math:`\dot J_h = \mathrm{diag}(B_{c_i}^T\mathrm{Ad}^{-1}_{g_{pc_i}}
+(\dot J^s_{pf_i} - \mathrm{ad}_{V^s_{po}}J^s_{pf_i}))`,
+since :math:`\tfrac{d}{dt}\mathrm{Ad}^{-1}_{g_{pc}} = -\mathrm{Ad}^{-1}_{g_{pc}}\mathrm{ad}_{V^s_{pc}}` and the
+contact frames move with the object, :math:`V^s_{pc} = V^s_{po} = \mathrm{Ad}_{g_{po}}V`.
+
+Planar grasps (contacts with SE(2) frames) use the same formulas with planar object coordinates:
+g_po (3, 3), V = (v_x, v_y, ω) and G of 3 rows; the fingers are spatial chains moving in the xy plane.
+
+The functions here are the functional core; :class:`HandObjectSystem` bundles the model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike
+
+from .._compiled import _kernels as _k
+from .._validation import FloatArray, as_array, as_state, check_finite, check_se3
+from ..chains import (
+    Chain,
+    ChainSet,
+    RigidBody,
+    dynamics_terms,
+    forward_kinematics,
+    spatial_jacobian,
+    spatial_jacobian_dot,
+)
+from ..errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
+from ..lie import ad, adjoint, adjoint_inv, inv_se3, log_so3
+
+__all__ = [
+    "GraspDynamics",
+    "HandObjectSystem",
+    "constrained_accelerations_full",
+    "contact_forces",
+    "contact_frames_finger",
+    "contact_frames_object",
+    "grasp_dynamics",
+    "grasp_residual",
+    "hand_jacobian",
+    "hand_jacobian_dot",
+    "hand_state_from_object",
+    "object_acceleration",
+    "object_dynamics",
+    "object_wrench",
+    "split_contact_forces",
+]
+
+_PLANAR_ROWS = (0, 1, 5)  # (v_x, v_y, ω_z) of a spatial twist
+_SING_PIVOT = 1e-9  # LU pivot ratio below which J_h is checked by its singular values
+
+
+def _lift_pose(g: FloatArray) -> FloatArray:
+    out = np.zeros(g.shape[:-2] + (4, 4))
+    out[..., :2, :2] = g[..., :2, :2]
+    out[..., :2, 3] = g[..., :2, 2]
+    out[..., 2, 2] = 1.0
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _lift_twist(V: FloatArray) -> FloatArray:
+    out = np.zeros(V.shape[:-1] + (6,))
+    out[..., list(_PLANAR_ROWS)] = V
+    return out
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class HandObjectSystem:
+    r"""A multifingered hand holding a rigid object (MLS §6.2).
+
+    Parameters
+    ----------
+    fingers : sequence of Chain, or ChainSet
+        The fingers, all with the palm *p* as base frame; finger *i* has joints θ_i and touches the object with
+        its last link at contact *i*.
+    contacts : sequence of Contact
+        One per finger, in finger order: frames :math:`g_{oc_i}` on the object (z axis = inward normal; planar
+        contacts: SE(2) frames, y axis = inward normal), model and friction.
+    mass : float
+        Object mass.
+    inertia : array-like, shape (3, 3)
+        Object rotational inertia about its centre of mass in the body frame *o* (planar: only I_zz is used; a
+        scalar is accepted).
+    g_tc : sequence of array-like (4, 4), optional
+        Per finger, the pose of the contact frame c_i in the finger's tool frame t_i (None: identity). At a
+        consistent grasp the origins of :math:`g_{pt_i}(\theta)g_{t_ic_i}` and :math:`g_{po}g_{oc_i}` coincide.
+    gravity : array-like, shape (3,)
+        In the palm frame; it acts on the fingers and the object alike, whatever the chains were built with.
+    atol : float
+        Tolerance (metres) on the distance between the finger-side and object-side contact points of a consistent
+        grasp (default 1e-6).
+    name : str, optional
+    """
+
+    fingers: ChainSet
+    contacts: tuple[Any, ...]
+    body: RigidBody
+    g_tc: FloatArray
+    gravity: FloatArray
+    planar: bool
+    G: FloatArray
+    atol: float
+    name: str
+    rows: tuple[tuple[int, ...], ...] = field(repr=False)
+    row_offsets: tuple[int, ...] = field(repr=False)
+    g_oc: FloatArray = field(repr=False)  # lifted to SE(3), (k, 4, 4)
+    _comp: np.ndarray = field(repr=False)  # (m,) twist component each constraint row keeps
+    _row_offsets: np.ndarray = field(repr=False)  # (k + 1,)
+    _has_rigid: bool = field(repr=False)
+
+    def __init__(
+        self,
+        fingers: Sequence[Chain] | ChainSet,
+        contacts: Sequence[Any],
+        mass: float,
+        inertia: ArrayLike,
+        g_tc: Sequence[ArrayLike] | ArrayLike | None = None,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
+        *,
+        atol: float = 1e-6,
+        name: str = "",
+    ) -> None:
+        from ..grasp import grasp_map
+        from ..grasp._contacts import as_contacts
+
+        chains = fingers.chains if isinstance(fingers, ChainSet) else tuple(fingers)
+        cs = as_contacts(contacts)
+        if len(chains) != len(cs):
+            raise ShapeError(
+                f"fingers, contacts: expected one contact per finger, got {len(chains)} fingers and {len(cs)} contacts"
+            )
+        planar = cs[0].planar
+        if any(c.planar != planar for c in cs):
+            raise InputError("contacts: mixes planar and spatial contacts")
+        grav = as_array(gravity, "gravity", (3,), batch=False)
+        check_finite(grav, "gravity")
+        fset = ChainSet(chains, gravity=grav)
+        I = np.asarray(inertia, dtype=float)
+        if planar and I.ndim == 0:
+            I = np.diag([float(I), float(I), float(I)])
+        body = RigidBody(mass, I, name="object")
+        k = len(cs)
+        if g_tc is None:
+            tc = np.tile(np.eye(4), (k, 1, 1))
+        else:
+            tc = as_array(np.asarray(g_tc, dtype=float), "g_tc", (k, 4, 4), batch=False)
+            check_se3(tc, "g_tc")
+        rows = tuple(_contact_rows(c) for c in cs)
+        offs = tuple(int(x) for x in np.concatenate([[0], np.cumsum([len(r) for r in rows])]))
+        g_oc = np.array([_lift_pose(c.g_oc) if planar else c.g_oc for c in cs])
+        G = grasp_map(cs)
+        for key, val in (("g_tc", tc), ("G", G), ("g_oc", g_oc)):
+            val = np.array(val, dtype=float)
+            val.setflags(write=False)
+            object.__setattr__(self, key, val)
+        object.__setattr__(self, "fingers", fset)
+        object.__setattr__(self, "contacts", cs)
+        object.__setattr__(self, "body", body)
+        object.__setattr__(self, "gravity", fset.gravity)
+        object.__setattr__(self, "planar", planar)
+        object.__setattr__(self, "atol", float(atol))
+        object.__setattr__(self, "name", str(name))
+        object.__setattr__(self, "rows", rows)
+        object.__setattr__(self, "row_offsets", offs)
+        object.__setattr__(self, "_comp", np.array([r for rr in rows for r in rr], dtype=np.int64))
+        object.__setattr__(self, "_row_offsets", np.array(offs, dtype=np.int64))
+        object.__setattr__(self, "_has_rigid", any(c.model == "rigid" for c in cs))
+
+    @classmethod
+    def from_fingertips(
+        cls,
+        fingers: Sequence[Chain] | ChainSet,
+        theta: ArrayLike,
+        mass: float,
+        inertia: ArrayLike,
+        *,
+        model: str = "point",
+        mu: float | None = None,
+        gamma: float | None = None,
+        g_po: ArrayLike | None = None,
+        normals: ArrayLike | None = None,
+        g_tc: Sequence[ArrayLike] | ArrayLike | None = None,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
+        atol: float = 1e-6,
+        name: str = "",
+    ) -> tuple[HandObjectSystem, FloatArray]:
+        r"""A consistent grasp made at a finger posture: the contacts are placed where the fingertips are.
+
+        The contact point of finger *i* is the origin of :math:`g_{pt_i}(\theta)g_{t_ic_i}` (the tool point if
+        ``g_tc`` is None); its inward normal is ``normals[i]`` (palm frame) or, by default, the direction from the
+        contact point to the object origin. The object frame is ``g_po`` (default: at the centroid of the contact
+        points, axes of the palm). Contact frames have z = normal; the finger-side frames are given the same
+        orientation, so that hand_jacobian(hand, θ) with and without g_po agree.
+
+        Returns
+        -------
+        hand : HandObjectSystem
+        g_po : ndarray, shape (4, 4)
+        """
+        from ..grasp import Contact
+
+        chains = fingers.chains if isinstance(fingers, ChainSet) else tuple(fingers)
+        fset = ChainSet(chains, gravity=np.asarray(gravity, dtype=float))
+        t = as_array(theta, "theta", (fset.n,), batch=False)
+        k = fset.k
+        tc0 = np.tile(np.eye(4), (k, 1, 1)) if g_tc is None else as_array(np.asarray(g_tc, float), "g_tc", (k, 4, 4),
+                                                                          batch=False)
+        g_pt = forward_kinematics(fset, t)
+        pts = (g_pt @ tc0)[:, :3, 3]
+        if g_po is None:
+            g_obj = np.eye(4)
+            g_obj[:3, 3] = pts.mean(axis=0)
+        else:
+            g_obj = as_array(g_po, "g_po", (4, 4), batch=False)
+            check_se3(g_obj, "g_po")
+        if normals is None:
+            nrm = g_obj[:3, 3] - pts
+        else:
+            nrm = as_array(normals, "normals", (k, 3), batch=False).copy()
+        lens = np.linalg.norm(nrm, axis=1)
+        if np.any(lens < 1e-12):
+            raise InputError("normals: a contact normal is zero (a contact point at the object origin?)")
+        nrm = nrm / lens[:, None]
+        contacts, tcs = [], []
+        for i in range(k):
+            z = nrm[i]
+            ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+            x = ref - (ref @ z) * z
+            x /= np.linalg.norm(x)
+            R = np.column_stack([x, np.cross(z, x), z])
+            g_pc = np.eye(4)
+            g_pc[:3, :3], g_pc[:3, 3] = R, pts[i]
+            g_oc = inv_se3(g_obj) @ g_pc
+            contacts.append(Contact(g_oc, model, mu, gamma, name=f"{chains[i].name or i}"))
+            tcs.append(inv_se3(g_pt[i]) @ g_pc)
+        hand = cls(fset, contacts, mass, inertia, g_tc=np.array(tcs), gravity=gravity, atol=atol, name=name)
+        return hand, g_obj
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def k(self) -> int:
+        """Number of fingers (= contacts)."""
+        return len(self.contacts)
+
+    @property
+    def n(self) -> int:
+        """Number of finger joints N = Σ n_i."""
+        return self.fingers.n
+
+    @property
+    def m(self) -> int:
+        """Number of contact force components Σ m_i."""
+        return self.row_offsets[-1]
+
+    @property
+    def dim(self) -> int:
+        """Object velocity coordinates: 6 (spatial) or 3 (planar)."""
+        return 3 if self.planar else 6
+
+    @property
+    def pose_shape(self) -> tuple[int, int]:
+        return (3, 3) if self.planar else (4, 4)
+
+    def object_terms(self, g_po: FloatArray, Vb_po: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """M_o, C_o (skew), N_o of the object in its own coordinates (see :mod:`handdyn.rigid`)."""
+        m = self.body.mass
+        if not self.planar:
+            from ..chains import body_dynamics
+
+            M, C, N = body_dynamics(self.body, g_po, Vb_po, self.gravity)
+            return np.array(M), C, N
+        Izz = self.body.inertia[2, 2]
+        M = np.diag([m, m, Izz])
+        w = Vb_po[2]
+        C = np.array([[0.0, -m * w, 0.0], [m * w, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        N = np.zeros(3)
+        N[:2] = -m * g_po[:2, :2].T @ self.gravity[:2]
+        return M, C, N
+
+    def __repr__(self) -> str:
+        kind = "planar " if self.planar else ""
+        return (f"<HandObjectSystem{' ' + repr(self.name) if self.name else ''}: {kind}{self.k} fingers, "
+                f"{self.n} joints, {self.m} contact force components>")
+
+
+def _contact_rows(c: Any) -> tuple[int, ...]:
+    """Rows of Ad⁻¹_{g_pc} J^s that B_cᵀ keeps (planar contacts: of the lifted frame)."""
+    if c.planar:
+        return {"point": (0, 1), "frictionless": (1,), "rigid": (0, 1, 5)}[c.model]
+    return tuple(c.columns)
+
+
+# ---------------------------------------------------------------------------------------------- state checks
+def _pose(hand: HandObjectSystem, g_po: ArrayLike) -> FloatArray:
+    g = as_array(g_po, "g_po", hand.pose_shape, batch=False)
+    check_finite(g, "g_po")
+    if hand.planar:
+        from ..grasp._contacts import _check_se2
+
+        _check_se2(g, "g_po")
+        return _lift_pose(g)
+    check_se3(g, "g_po")
+    return g
+
+
+def _twist(hand: HandObjectSystem, Vb_po: ArrayLike) -> FloatArray:
+    V = as_array(Vb_po, "Vb_po", (hand.dim,), batch=False)
+    check_finite(V, "Vb_po")
+    return V
+
+
+def _joints(hand: HandObjectSystem, x: ArrayLike, name: str) -> FloatArray:
+    t = as_array(x, name, (hand.n,), batch=False)
+    check_finite(t, name)
+    return t
+
+
+def contact_frames_finger(hand: HandObjectSystem, theta: ArrayLike) -> FloatArray:
+    r"""The contact frames on the finger side, :math:`g_{pt_i}(\theta_i)g_{t_ic_i}`, shape (k, 4, 4)."""
+    t = _joints(hand, theta, "theta")
+    return forward_kinematics(hand.fingers, t) @ hand.g_tc
+
+
+def contact_frames_object(hand: HandObjectSystem, g_po: ArrayLike) -> FloatArray:
+    r"""The contact frames on the object side, :math:`g_{po}g_{oc_i}`, shape (k, 4, 4) (lifted for planar)."""
+    return _pose(hand, g_po) @ hand.g_oc
+
+
+def grasp_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike) -> FloatArray:
+    """Distance (metres) between the finger-side and object-side contact points of each contact, shape (k,).
+
+    Orientations are not compared: point and soft contacts leave the relative rotation (or most of it) free.
+    """
+    gf = contact_frames_finger(hand, theta)
+    go = contact_frames_object(hand, g_po)
+    return np.linalg.norm(gf[:, :3, 3] - go[:, :3, 3], axis=-1)
+
+
+def _check_grasp(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray) -> None:
+    gf = forward_kinematics(hand.fingers, theta) @ hand.g_tc
+    go = g4 @ hand.g_oc
+    d = np.linalg.norm(gf[:, :3, 3] - go[:, :3, 3], axis=-1)
+    bad = np.flatnonzero(d > hand.atol)
+    if bad.size:
+        i = int(bad[0])
+        raise ConstraintViolationError(
+            f"theta, g_po: not a consistent grasp: the contact point of finger {i} is {d[i]:.3g} m from its contact "
+            f"on the object (tolerance {hand.atol:g} m)"
+        )
+    for i, c in enumerate(hand.contacts):
+        if c.model == "rigid":  # a weld fixes the relative orientation too
+            ang = float(np.linalg.norm(log_so3(go[i, :3, :3].T @ gf[i, :3, :3], check=False)))
+            if ang > hand.atol:
+                raise ConstraintViolationError(
+                    f"theta, g_po: not a consistent grasp: the welded frames of finger {i} differ by a rotation of "
+                    f"{ang:.3g} rad (tolerance {hand.atol:g})"
+                )
+
+
+# ---------------------------------------------------------------------------------------------- Jacobians
+def _jh(hand: HandObjectSystem, Js: FloatArray, g_pc: FloatArray) -> FloatArray:
+    """J_h from the block-diagonal spatial Jacobian (6k, N) and the contact frames (k, 4, 4)."""
+    Ai = adjoint_inv(g_pc)  # (k, 6, 6)
+    J = np.zeros((hand.m, hand.n))
+    for i, (sl, rows) in enumerate(zip(hand.fingers.slices(), hand.rows)):
+        r0 = hand.row_offsets[i]
+        J[r0 : r0 + len(rows), sl] = Ai[i][list(rows)] @ Js[6 * i : 6 * i + 6, sl]
+    return J
+
+
+def hand_jacobian(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike | None = None) -> FloatArray:
+    r"""The hand Jacobian :math:`J_h(\theta, g_{po})`, shape (Σm, N) (MLS (5.?), §6.2).
+
+    Rows: for each contact, the components :math:`B_{c_i}^T` of the velocity of finger *i*'s body at the contact
+    frame, :math:`\mathrm{Ad}^{-1}_{g_{pc_i}}V^s_{pf_i}`, in contact-frame coordinates.
+
+    Parameters
+    ----------
+    hand : HandObjectSystem
+    theta : array-like, shape (N,)
+    g_po : array-like, shape (4, 4), optional
+        With the object pose, the contact frames are the object's, :math:`g_{po}g_{oc_i}` (the definition used by
+        the dynamics); without it, the finger-side frames :math:`g_{pt_i}(\theta)g_{t_ic_i}`, which equal them at a
+        consistent grasp whose g_tc orientations match the object's contact frames.
+    """
+    t = _joints(hand, theta, "theta")
+    g_pc = contact_frames_finger(hand, t) if g_po is None else _pose(hand, g_po) @ hand.g_oc
+    return _jh(hand, spatial_jacobian(hand.fingers, t), g_pc)
+
+
+def _jh_dot(hand: HandObjectSystem, Js: FloatArray, dJs: FloatArray, g_pc: FloatArray, Vs_po: FloatArray
+            ) -> FloatArray:
+    Ai = adjoint_inv(g_pc)
+    adV = ad(Vs_po)
+    Jd = np.zeros((hand.m, hand.n))
+    for i, (sl, rows) in enumerate(zip(hand.fingers.slices(), hand.rows)):
+        r0 = hand.row_offsets[i]
+        blk = dJs[6 * i : 6 * i + 6, sl] - adV @ Js[6 * i : 6 * i + 6, sl]
+        Jd[r0 : r0 + len(rows), sl] = Ai[i][list(rows)] @ blk
+    return Jd
+
+
+def hand_jacobian_dot(
+    hand: HandObjectSystem, theta: ArrayLike, dtheta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike
+) -> FloatArray:
+    r"""The exact time derivative of :math:`J_h(\theta, g_{po})` along (θ̇, V^b_po), shape (Σm, N).
+
+    :math:`\dot J_h = \mathrm{diag}(B_{c_i}^T\mathrm{Ad}^{-1}_{g_{pc_i}}(\dot J^s_{pf_i}-\mathrm{ad}_{V^s_{po}}
+    J^s_{pf_i}))` with :math:`V^s_{po} = \mathrm{Ad}_{g_{po}}V^b_{po}`.
+    """
+    t = _joints(hand, theta, "theta")
+    dt = _joints(hand, dtheta, "dtheta")
+    g4 = _pose(hand, g_po)
+    V = _twist(hand, Vb_po)
+    V6 = _lift_twist(V) if hand.planar else V
+    return _jh_dot(hand, spatial_jacobian(hand.fingers, t), spatial_jacobian_dot(hand.fingers, t, dt),
+                   g4 @ hand.g_oc, adjoint(g4) @ V6)
+
+
+# ---------------------------------------------------------------------------------------------- dynamics
+class GraspDynamics(NamedTuple):
+    r"""Everything the object-space dynamics computes at one state, for reuse by controllers.
+
+    ``X`` = J_h⁻¹Gᵀ maps the object twist to the finger velocities; the object-space terms satisfy
+    ``M_t @ dV + C_t @ V + N_t = F`` with ``F = X.T @ tau``.
+    """
+
+    J_h: FloatArray  # (m, N)
+    dJ_h: FloatArray  # (m, N)
+    X: FloatArray  # (N, d)
+    dX: FloatArray  # (N, d)
+    dtheta: FloatArray  # (N,)
+    M_f: FloatArray
+    C_f: FloatArray
+    N_f: FloatArray
+    M_o: FloatArray
+    C_o: FloatArray
+    N_o: FloatArray
+    M_t: FloatArray
+    C_t: FloatArray
+    N_t: FloatArray
+    lu: Any  # LU factorisation of J_h (scipy.linalg.lu_factor)
+
+
+def _require_square(hand: HandObjectSystem) -> None:
+    if hand.m != hand.n:
+        kind = "redundant (more joints than contact constraints)" if hand.n > hand.m else (
+            "over-constrained (more contact constraints than joints)")
+        raise SingularConfigurationError(
+            f"J_h is {hand.m}x{hand.n}, not square: the hand is {kind}. Use the extended forms of MLS 6.3 "
+            "(handdyn.redundant_dynamics with K_h spanning N(J_h), and H for the allowable object motions)"
+        )
+
+
+def _lu(J: FloatArray) -> Any:
+    s = np.linalg.svd(J, compute_uv=False)
+    if s[-1] <= 1e-10 * s[0]:
+        raise SingularConfigurationError(
+            f"J_h is singular at this configuration (condition number {s[0] / max(s[-1], 1e-300):.3g}): the grasp is "
+            "nonmanipulable or the fingers are at a singular posture. Use the extended forms of MLS 6.3 "
+            "(handdyn.redundant_dynamics with K_h and H)"
+        )
+    return scipy.linalg.lu_factor(J, check_finite=False)
+
+
+def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, *,
+                   check: bool = True) -> GraspDynamics:
+    """The object-space dynamics and all its intermediate terms at a consistent grasp state (see module doc).
+
+    One compiled call (handdyn._kernels.hand_terms) computes J_h and its LU factors, X, Ẋ, the finger and object
+    terms and M̃, C̃, Ñ. ``check=False`` skips the grasp-consistency check (a controller on a compliant plant).
+    """
+    if hand.m != hand.n:
+        _require_square(hand)
+    N, d = hand.n, hand.dim
+    t = as_state(theta, "theta", (N,))
+    g_obj = as_state(g_po, "g_po", hand.pose_shape)
+    g4 = np.ascontiguousarray(_lift_pose(g_obj)) if hand.planar else g_obj
+    V = as_state(Vb_po, "Vb_po", (d,))
+    out: list[Any] = [np.empty((N, N)), np.empty((N, N)), np.empty((N, N)), np.empty(N, dtype=np.int32),
+                      np.empty((N, d)), np.empty((N, d)), np.empty(N), np.empty((N, N)), np.empty((N, N)), np.empty(N),
+                      np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty((d, d)), np.empty((d, d)), np.empty(d)]
+    fs = hand.fingers
+    status = _k.hand_terms(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, g4, g_obj, V,
+                           hand.planar, hand.g_oc, hand._comp, hand.G, hand.body.mass, hand.body.inertia, _SING_PIVOT,
+                           check, fs._g_st0s, hand.g_tc, hand.atol, *out)
+    if status == 1:
+        for name, a in (("theta", t), ("g_po", g_obj), ("Vb_po", V)):
+            check_finite(a, name)
+    if status in (3, 4) or (check and hand._has_rigid):
+        # the slow checks give the detailed message (and check the orientations of welded contacts)
+        g4c = _pose(hand, g_obj)
+        _check_grasp(hand, t, g4c)
+    J_h, dJ_h, LU, piv, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t = out
+    if status == 2:
+        _lu(J_h)  # raises with the condition number
+    return GraspDynamics(J_h, dJ_h, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t, (LU, piv))
+
+
+def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike
+                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    r"""The object-space dynamics :math:`\tilde M\dot V + \tilde C V + \tilde N = F` (MLS (6.21)–(6.22)).
+
+    Parameters
+    ----------
+    hand : HandObjectSystem
+        With a square J_h (one contact constraint per joint).
+    theta : array-like, shape (N,)
+        Finger joints; the finger velocities follow from the constraint, θ̇ = J_h⁻¹GᵀV.
+    g_po : array-like, shape (4, 4) (planar (3, 3))
+    Vb_po : array-like, shape (6,) (planar (3,))
+
+    Returns
+    -------
+    M_t : ndarray, shape (d, d)
+        Symmetric positive definite.
+    C_t : ndarray, shape (d, d)
+        With :math:`\dot{\tilde M} - 2\tilde C` skew-symmetric (MLS Prop. 6.2).
+    N_t : ndarray, shape (d,)
+
+    Raises
+    ------
+    ConstraintViolationError
+        If the state is not a consistent grasp (contact points apart by more than ``hand.atol``).
+    SingularConfigurationError
+        If J_h is not square (redundant or over-constrained hand) or singular (nonmanipulable grasp, finger
+        singularity); the message names the extended forms of MLS 6.3.
+    """
+    gd = grasp_dynamics(hand, theta, g_po, Vb_po)
+    return gd.M_t, gd.C_t, gd.N_t
+
+
+def object_wrench(hand: HandObjectSystem, theta: ArrayLike, tau: ArrayLike, g_po: ArrayLike | None = None
+                  ) -> FloatArray:
+    r"""The object wrench the joint torques produce, :math:`F = G J_h^{-T}\tau`, shape (d,) (MLS (6.22)).
+
+    Without ``g_po`` the hand Jacobian uses the finger-side contact frames :math:`g_{pt_i}(\theta)g_{t_ic_i}`
+    (see :func:`hand_jacobian`): that is right only when their orientations match the object's contact frames
+    (as for hands built by :meth:`HandObjectSystem.from_fingertips`); otherwise pass the object pose.
+    """
+    _require_square(hand)
+    tq = _joints(hand, tau, "tau")
+    J = hand_jacobian(hand, theta, g_po)
+    LU, piv = _lu_k(J)
+    return hand.G @ _k.lu_solve_vec(LU, piv, tq, True)
+
+
+def _lu_k(J: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """Compiled LU of a square J_h; a (near-)singular one is reported with its condition number."""
+    LU = np.array(J, dtype=float, order="C")
+    piv = np.empty(LU.shape[0], dtype=np.int32)
+    if not _k.lu_factor_checked(LU, piv) > _SING_PIVOT:
+        _lu(J)
+    return LU, piv
+
+
+def _accelerations(hand: HandObjectSystem, gd: GraspDynamics, V: FloatArray, tau: FloatArray
+                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    N, d = hand.n, hand.dim
+    dV, ddtheta, f = np.empty(d), np.empty(N), np.empty(N)
+    LU, piv = gd.lu
+    status = _k.hand_accelerations(gd.X, gd.dX, gd.dtheta, gd.M_f, gd.C_f, gd.N_f, gd.M_t, gd.C_t, gd.N_t, LU, piv,
+                                   np.ascontiguousarray(V, dtype=float), np.ascontiguousarray(tau, dtype=float),
+                                   dV, ddtheta, f)
+    if status:
+        raise SingularConfigurationError("the object-space inertia M~ is not positive definite")
+    return dV, ddtheta, f
+
+
+def object_acceleration(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike,
+                        tau: ArrayLike) -> FloatArray:
+    r"""The object's body acceleration :math:`\dot V = \tilde M^{-1}(F - \tilde C V - \tilde N)` under joint torques."""
+    gd = grasp_dynamics(hand, theta, g_po, Vb_po)
+    return _accelerations(hand, gd, _twist(hand, Vb_po), _joints(hand, tau, "tau"))[0]
+
+
+def contact_forces(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, tau: ArrayLike
+                   ) -> FloatArray:
+    r"""The contact forces during motion, :math:`f_c = J_h^{-T}(\tau - M_f\ddot\theta - C_f\dot\theta - N_f)`
+    (MLS §6.2), with θ̈ = X V̇ + Ẋ V from the object-space dynamics.
+
+    Returns
+    -------
+    ndarray, shape (Σm,)
+        The forces the fingers apply to the object, contact-frame components in contact order (f1, f2 tangential,
+        f3 normal > 0 when pushing, f4 torsion for soft fingers). :func:`split_contact_forces` separates the part
+        that moves the object from the internal part.
+    """
+    gd = grasp_dynamics(hand, theta, g_po, Vb_po)
+    return _accelerations(hand, gd, _twist(hand, Vb_po), _joints(hand, tau, "tau"))[2]
+
+
+def split_contact_forces(hand: HandObjectSystem, f: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    r"""Split contact forces into the part that produces the object wrench, :math:`G^+Gf`, and the internal part
+    :math:`(I - G^+G)f \in \mathcal N(G)` (MLS §5.3)."""
+    fc = as_array(f, "f", (hand.m,), batch=False)
+    Gp = np.linalg.pinv(hand.G)
+    moving = Gp @ (hand.G @ fc)
+    return moving, fc - moving
+
+
+def constrained_accelerations_full(
+    hand: HandObjectSystem,
+    theta: ArrayLike,
+    dtheta: ArrayLike,
+    g_po: ArrayLike,
+    Vb_po: ArrayLike,
+    tau: ArrayLike,
+    *,
+    dependent: str = "raise",
+    rcond: float = 1e-10,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    r"""The full constrained system: finger and object accelerations and the contact forces as Lagrange multipliers.
+
+    With ν = (θ̇, V), :math:`\mathcal M = \mathrm{diag}(M_f, M_o)`, the constraint :math:`A\nu = 0`,
+    :math:`A = [J_h\ \ -G^T]`, the equations :math:`\mathcal M\dot\nu + h + A^T\lambda = (\tau, 0)` give
+    λ = f_c (the fingers feel −J_hᵀf_c, the object +G f_c). Works for any J_h of full row rank (redundant hands
+    included); θ̇ need not equal J_h⁻¹GᵀV but should satisfy the constraint. For rank-deficient constraints (a
+    nonmanipulable grasp such as the SCARA one) pass ``dependent="lstsq"``: the multipliers are then the
+    minimum-norm ones (see :func:`handdyn.solve_constrained`).
+
+    Returns
+    -------
+    ddtheta : ndarray, shape (N,)
+    dV : ndarray, shape (d,)
+    f_c : ndarray, shape (Σm,)
+    """
+    from ..constrained import solve_constrained
+
+    t = _joints(hand, theta, "theta")
+    dt = _joints(hand, dtheta, "dtheta")
+    g4 = _pose(hand, g_po)
+    V = _twist(hand, Vb_po)
+    tq = _joints(hand, tau, "tau")
+    g_pc = g4 @ hand.g_oc
+    Js = spatial_jacobian(hand.fingers, t)
+    J_h = _jh(hand, Js, g_pc)
+    V6 = _lift_twist(V) if hand.planar else V
+    dJ_h = _jh_dot(hand, Js, spatial_jacobian_dot(hand.fingers, t, dt), g_pc, adjoint(g4) @ V6)
+    M_f, C_f, N_f = dynamics_terms(hand.fingers, t, dt)
+    M_o, C_o, N_o = hand.object_terms(np.asarray(g_po, dtype=float), V)
+    n, d = hand.n, hand.dim
+    M = np.zeros((n + d, n + d))
+    M[:n, :n], M[n:, n:] = M_f, M_o
+    A = np.hstack([J_h, -hand.G.T])
+    rhs = np.concatenate([tq - C_f @ dt - N_f, -C_o @ V - N_o])
+    sol = solve_constrained(M, A, rhs, dJ_h @ dt, full_output=True, dependent=dependent, rcond=rcond)
+    assert not isinstance(sol, tuple) or len(sol) == 3
+    acc, lam = sol[0], sol[1]
+    return acc[:n], acc[n:], lam
+
+
+def hand_state_from_object(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike
+                           ) -> FloatArray:
+    r"""The finger velocities that the grasp constraint gives, :math:`\dot\theta = J_h^{-1}G^TV`, shape (N,)."""
+    _require_square(hand)
+    J = hand_jacobian(hand, theta, g_po)
+    LU, piv = _lu_k(J)
+    return _k.lu_solve_vec(LU, piv, np.ascontiguousarray(hand.G.T @ _twist(hand, Vb_po)), False)
