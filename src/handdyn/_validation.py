@@ -16,7 +16,16 @@ from .errors import InputError, ShapeError
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["FloatArray", "as_array", "as_state", "check_finite", "check_rotation", "check_se3", "fmt_shape"]
+__all__ = [
+    "FloatArray",
+    "as_array",
+    "as_state",
+    "check_finite",
+    "check_rotation",
+    "check_se2",
+    "check_se3",
+    "fmt_shape",
+]
 
 
 def fmt_shape(shape: Sequence[int | None]) -> str:
@@ -93,3 +102,16 @@ def check_se3(g: FloatArray, name: str, atol: float = 1e-9) -> None:
     if bottom.size and float(np.abs(bottom - np.array([0.0, 0.0, 0.0, 1.0])).max()) > atol:
         raise InputError(f"{name}: not in SE(3), the last row must be [0, 0, 0, 1]")
     check_rotation(g[..., :3, :3], name, atol)
+
+
+def check_se2(g: FloatArray, name: str, atol: float = 1e-9) -> None:
+    """Check that ``g`` (..., 3, 3) is a planar rigid motion: finite, last row [0, 0, 1], R orthonormal, det R = +1."""
+    check_finite(g, name)
+    if float(np.abs(g[..., 2, :] - np.array([0.0, 0.0, 1.0])).max()) > atol:
+        raise InputError(f"{name}: not in SE(2), the last row must be [0, 0, 1]")
+    R = g[..., :2, :2]
+    err = float(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(2)).max())
+    if err > atol:
+        raise InputError(f"{name}: rotation part is not orthonormal (max |R^T R - I| = {err:.3g} > {atol:g})")
+    if float(np.min(np.linalg.det(R))) <= 0:
+        raise InputError(f"{name}: rotation part has det R <= 0 (a reflection, not a rotation)")

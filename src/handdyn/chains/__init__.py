@@ -18,6 +18,7 @@ from ._chain import (
     rigid_body_parameters,
     spatial_jacobian,
     spatial_jacobian_dot,
+    as_chain,
 )
 from ._dynamics import (
     coriolis_matrix,
@@ -56,6 +57,7 @@ __all__ = [
     "RigidBody",
     "allegro_hand",
     "allegro_hand_urdf",
+    "as_chain",
     "body_dynamics",
     "body_forward_dynamics",
     "body_jacobian",

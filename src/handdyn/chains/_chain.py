@@ -34,6 +34,7 @@ __all__ = [
     "AnyChain",
     "Chain",
     "ChainSet",
+    "as_chain",
     "body_jacobian",
     "body_jacobian_dot",
     "forward_kinematics",
@@ -438,7 +439,7 @@ def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe
     -------
     ndarray, shape (..., 4, 4)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
         return _pin(chain, "forward_kinematics", t)
@@ -451,7 +452,7 @@ def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe
 def link_poses(chain: AnyChain, theta: ArrayLike) -> FloatArray:
     r"""The link poses :math:`g_{sl_i}(\theta) = e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_i\theta_i} g_{sl_i}(0)`
     (MLS (4.14)), shape (..., n, 4, 4)."""
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     out = np.empty(t.shape + (4, 4))
     _status(_k.link_poses_batch(chain._packed, chain._offsets, chain.link_frames, _flat(t),
@@ -491,7 +492,7 @@ def spatial_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe")
     -------
     ndarray, shape (..., 6, n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
         return _pin(chain, "spatial_jacobian", t)
@@ -514,7 +515,7 @@ def body_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") ->
     -------
     ndarray, shape (..., 6, n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
         return _pin(chain, "body_jacobian", t)
@@ -547,7 +548,7 @@ def spatial_jacobian_dot(
     -------
     ndarray, shape (..., 6, n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     if _backend(chain, backend):
@@ -572,7 +573,7 @@ def body_jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, b
     -------
     ndarray, shape (..., 6, n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     if _backend(chain, backend):
@@ -580,7 +581,8 @@ def body_jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, b
     return _jacobian_dot(chain, t, dt, True)
 
 
-def _as_chain(obj: Any, name: str = "chain") -> AnyChain:
+def as_chain(obj: Any, name: str = "chain") -> AnyChain:
+    """Check that ``obj`` is a :class:`Chain` or :class:`ChainSet` (an :class:`InputError` naming ``name`` if not)."""
     if not isinstance(obj, Chain | ChainSet):
         raise InputError(f"{name}: expected a handdyn.Chain or ChainSet, got {type(obj).__name__}")
     return obj

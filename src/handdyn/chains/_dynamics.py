@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 from .._compiled import _kernels as _k
 from .._validation import FloatArray, as_array
 from ..errors import SingularConfigurationError
-from ._chain import AnyChain, ChainSet, _as_chain, _backend, _broadcast, _flat, _pin, _status, _theta, body_jacobian
+from ._chain import AnyChain, ChainSet, _backend, _broadcast, _flat, _pin, _status, _theta, as_chain, body_jacobian
 
 __all__ = [
     "coriolis_matrix",
@@ -108,7 +108,7 @@ def mass_matrix(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> F
     -------
     ndarray, shape (..., n, n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
         return _pin(chain, "mass_matrix", t)
@@ -120,14 +120,14 @@ def mass_matrix_derivatives(chain: AnyChain, theta: ArrayLike) -> FloatArray:
 
     See the module docstring for the closed form.
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     return _terms(chain, t, None, dM=True)[1]
 
 
 def mass_matrix_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
     r""":math:`\dot M = \sum_l \partial M/\partial\theta_l\,\dot\theta_l`, shape (..., n, n)."""
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     dt = _theta(chain, dtheta, "dtheta")
     return np.einsum("...jkl,...l->...jk", _terms(chain, t, None, dM=True)[1], dt)
@@ -151,7 +151,7 @@ def coriolis_matrix(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, bac
     -------
     ndarray, shape (..., n, n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     if _backend(chain, backend):
@@ -173,7 +173,7 @@ def gravity_forces(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -
     -------
     ndarray, shape (..., n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
         return _pin(chain, "gravity_forces", t)
@@ -182,14 +182,14 @@ def gravity_forces(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -
 
 def damping_forces(chain: AnyChain, dtheta: ArrayLike) -> FloatArray:
     """The viscous damping part of N, :math:`b_i\\dot\\theta_i`, shape (..., n)."""
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     dt = _theta(chain, dtheta, "dtheta")
     return chain.damping * dt
 
 
 def nonlinear_forces(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
     r""":math:`N(\theta, \dot\theta)`: gravity plus viscous damping, shape (..., n)."""
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     return gravity_forces(chain, theta) + damping_forces(chain, dtheta)
 
 
@@ -210,7 +210,7 @@ def dynamics_terms(
     N : ndarray, shape (..., n)
         Gravity plus damping.
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     if _backend(chain, backend):
@@ -251,7 +251,7 @@ def inverse_dynamics(
     -------
     ndarray, shape (..., n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     ddt = _theta(chain, ddtheta, "ddtheta", finite=False)
@@ -295,7 +295,7 @@ def forward_dynamics(
     SingularConfigurationError
         If M is singular (a link chain with zero inertia somewhere).
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     tq = _theta(chain, tau, "tau")
     M, C, N = dynamics_terms(chain, theta, dtheta, backend=backend)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
@@ -315,7 +315,7 @@ def forward_dynamics(
 
 def kinetic_energy_chain(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
     r"""Kinetic energy :math:`\tfrac12\dot\theta^TM(\theta)\dot\theta` (MLS (4.19)), shape (...)."""
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     dt = _theta(chain, dtheta, "dtheta")
     M = mass_matrix(chain, theta)
     return 0.5 * np.einsum("...i,...ij,...j->...", dt, M, dt)
@@ -326,7 +326,7 @@ def potential_energy(chain: AnyChain, theta: ArrayLike) -> FloatArray:
     zero for centres of mass at the base origin; :func:`gravity_forces` is its gradient."""
     from ._chain import link_poses
 
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     t = _theta(chain, theta)
     g = link_poses(chain, t)  # (..., n, 4, 4)
     data = chain._packed  # rows: mass (6), centre of mass at θ = 0 in the base frame (7:10)

@@ -48,7 +48,7 @@ from .._compiled import _kernels as _k
 from .._validation import FloatArray, as_array, as_state, check_finite
 from ..errors import InfeasibleError, InputError, SingularConfigurationError
 from ..hand import HandObjectSystem, grasp_dynamics
-from ..hand._system import _lift_pose, _lift_twist
+from ..lie import lift_se2, lift_se2_twist
 from ._joint import gain_matrix
 
 __all__ = ["ControlEvent", "GraspController"]
@@ -199,7 +199,7 @@ class GraspController:
         check : bool
             Validate g_tc (SE(3)); a runner that builds the frames itself may skip it.
         """
-        from ..grasp._contacts import as_contacts
+        from ..grasp import as_contacts
 
         cs = as_contacts(contacts)
         h = self.hand
@@ -313,7 +313,7 @@ class GraspController:
             raise InputError("g_d, Vb_d, dVb_d: expected finite values, got NaN or inf")
         e_g, e_V, a_d = np.empty(6), np.empty(6), np.empty(6)
         if hand.planar:
-            _k.se3_errors(_lift_pose(g), _lift_twist(V), _lift_pose(gdes), _lift_twist(Vd), _lift_twist(dVd),
+            _k.se3_errors(lift_se2(g), lift_se2_twist(V), lift_se2(gdes), lift_se2_twist(Vd), lift_se2_twist(dVd),
                           e_g, e_V, a_d)
             e_g, e_V, a_d = e_g[_PLANAR], e_V[_PLANAR], a_d[_PLANAR]
         else:
@@ -471,7 +471,7 @@ def _hand_with_contacts(h: HandObjectSystem, contacts: tuple[Any, ...], g_tc: An
     h.body.inertia, g_tc=g_tc, gravity=h.gravity, atol=h.atol, name=h.name)`` (tests/test_grasp_control.py
     checks that), without re-packing the fingers (~0.1 ms)."""
     from ..grasp import grasp_map
-    from ..hand._system import _lift_pose
+    from ..lie import lift_se2
 
     if g_tc is None:
         tc = h.g_tc
@@ -485,7 +485,7 @@ def _hand_with_contacts(h: HandObjectSystem, contacts: tuple[Any, ...], g_tc: An
             check_finite(tc, "g_tc")
     new = object.__new__(HandObjectSystem)
     new.__dict__.update(h.__dict__)
-    g_oc = np.array([_lift_pose(c.g_oc) if h.planar else c.g_oc for c in contacts], dtype=float)
+    g_oc = np.array([lift_se2(c.g_oc) if h.planar else c.g_oc for c in contacts], dtype=float)
     G = np.array(grasp_map(contacts, check=False), dtype=float)
     for key, val in (("g_tc", tc), ("G", G), ("g_oc", g_oc)):
         val = np.array(val, dtype=float)

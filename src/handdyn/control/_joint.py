@@ -19,8 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, check_finite
-from ..chains import AnyChain, gravity_forces, inverse_dynamics, mass_matrix
-from ..chains._chain import _as_chain
+from ..chains import AnyChain, as_chain, gravity_forces, inverse_dynamics, mass_matrix
 from ..errors import InputError, ShapeError
 
 __all__ = ["computed_torque", "gain_matrix", "pd_gravity_compensation", "pd_lyapunov"]
@@ -150,7 +149,7 @@ def computed_torque(
     >>> bool(np.allclose(tau, hd.inverse_dynamics(arm, th, dth, ddth)))
     True
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     n = chain.n
     th, dth, thd, dthd, ddthd = _states(chain, theta=theta, dtheta=dtheta, theta_d=theta_d, dtheta_d=dtheta_d,
                                         ddtheta_d=ddtheta_d)
@@ -193,7 +192,7 @@ def pd_gravity_compensation(
     -------
     ndarray, shape (..., n)
     """
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     n = chain.n
     th, dth, thd = _states(chain, theta=theta, dtheta=dtheta, theta_d=theta_d)
     de = dth if dtheta_d is None else dth - _states(chain, dtheta_d=dtheta_d)[0]
@@ -205,7 +204,7 @@ def pd_gravity_compensation(
 def pd_lyapunov(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, theta_d: ArrayLike, Kp: ArrayLike) -> FloatArray:
     r"""The Lyapunov function of PD control with gravity compensation (MLS §4.5):
     :math:`V = \tfrac12\dot\theta^T M(\theta)\dot\theta + \tfrac12 e^T K_p e`, shape (...)."""
-    chain = _as_chain(chain)
+    chain = as_chain(chain)
     th, dth, thd = _states(chain, theta=theta, dtheta=dtheta, theta_d=theta_d)
     P = gain_matrix(Kp, chain.n, "Kp")
     e = th - thd

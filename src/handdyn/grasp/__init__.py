@@ -23,6 +23,7 @@ from ._contacts import (
     friction_cone,
     in_friction_cones,
     wrench_basis,
+    as_contacts,
 )
 from ._forces import (
     ContactForceSolver,
@@ -49,6 +50,7 @@ __all__ = [
     "FrictionCone",
     "GraspProperties",
     "HullResult",
+    "as_contacts",
     "characteristic_length",
     "cone_margins",
     "contact_frames",

@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se3
+from .._validation import FloatArray, as_array, check_finite, check_se2, check_se3
 from ..errors import InputError, ShapeError
 from ..lie import hat_so3
 
@@ -65,6 +65,7 @@ __all__ = [
     "CONTACT_MODELS",
     "Contact",
     "FrictionCone",
+    "as_contacts",
     "cone_margins",
     "friction_cone",
     "in_friction_cones",
@@ -142,29 +143,6 @@ def _check_coefficients(model: str, mu: float | None, gamma: float | None) -> tu
     if gamma is None:
         raise InputError("gamma: a 'soft' contact needs a torsional friction coefficient gamma > 0 (in metres)")
     return m, positive(gamma, "gamma", "a torsional friction coefficient gamma (metres) for a 'soft' contact")
-
-
-def _check_se2(g: FloatArray, name: str, atol: float = 1e-9) -> None:
-    check_finite(g, name)
-    if float(np.abs(g[..., 2, :] - np.array([0.0, 0.0, 1.0])).max()) > atol:
-        raise InputError(f"{name}: not in SE(2), the last row must be [0, 0, 1]")
-    R = g[..., :2, :2]
-    err = float(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(2)).max())
-    if err > atol:
-        raise InputError(f"{name}: rotation part is not orthonormal (max |R^T R - I| = {err:.3g} > {atol:g})")
-    if float(np.min(np.linalg.det(R))) <= 0:
-        raise InputError(f"{name}: rotation part has det R <= 0 (a reflection, not a rotation)")
-
-
-def lift_se2(g: ArrayLike) -> FloatArray:
-    """The SE(3) pose of a planar SE(2) pose ``(..., 3, 3)``: rotation about z, translation in the xy plane."""
-    g2 = np.asarray(g, dtype=np.float64)
-    out = np.zeros(g2.shape[:-2] + (4, 4))
-    out[..., :2, :2] = g2[..., :2, :2]
-    out[..., :2, 3] = g2[..., :2, 2]
-    out[..., 2, 2] = 1.0
-    out[..., 3, 3] = 1.0
-    return out
 
 
 # ============================================================================================ friction cones
@@ -488,7 +466,7 @@ class Contact:
         model = _check_model(model, planar)
         mu_v, gamma_v = _check_coefficients(model, mu, gamma)
         if check:
-            (_check_se2 if planar else check_se3)(g, "g_oc")
+            (check_se2 if planar else check_se3)(g, "g_oc")
         object.__setattr__(self, "g_oc", _readonly(g))
         object.__setattr__(self, "model", model)
         object.__setattr__(self, "mu", mu_v)

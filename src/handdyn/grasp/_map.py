@@ -37,11 +37,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se3
+from .._validation import FloatArray, as_array, check_finite, check_se2, check_se3
 from ..chains import Chain, spatial_jacobian
 from ..errors import InputError, ShapeError
-from ..lie import adjoint_inv
-from ._contacts import Contact, _as_contact, _check_model, _check_se2, _grasp_map_frames, as_contacts, lift_se2
+from ..lie import adjoint_inv, lift_se2
+from ._contacts import Contact, _as_contact, _check_model, _grasp_map_frames, as_contacts
 
 __all__ = [
     "GraspProperties",
@@ -118,7 +118,7 @@ def grasp_map(
         raise InputError("contacts: expected at least one contact frame, got k = 0")
     models = _models(model, k, planar)
     if check:
-        (_check_se2 if planar else check_se3)(g, "contacts")
+        (check_se2 if planar else check_se3)(g, "contacts")
     return _grasp_map_frames(g, models, planar)
 
 
@@ -135,7 +135,7 @@ def contact_frames(g_po: ArrayLike, contacts: Sequence[Contact]) -> FloatArray:
     cs = as_contacts(contacts)
     planar = cs[0].planar
     g = as_array(g_po, "g_po", (3, 3) if planar else (4, 4))
-    (_check_se2 if planar else check_se3)(g, "g_po")
+    (check_se2 if planar else check_se3)(g, "g_po")
     g_oc = np.stack([c.g_oc for c in cs])
     return g[..., None, :, :] @ g_oc
 
@@ -179,7 +179,7 @@ def contact_jacobian(
             raise InputError(f"chain: expected a handdyn.Chain, got {type(chain).__name__}")
         contact = _as_contact(contact)
         g = as_array(g_pc, "g_pc", (3, 3) if contact.planar else (4, 4))
-        (_check_se2 if contact.planar else check_se3)(g, "g_pc")
+        (check_se2 if contact.planar else check_se3)(g, "g_pc")
     else:
         g = np.asarray(g_pc, dtype=np.float64)
     if contact.planar:

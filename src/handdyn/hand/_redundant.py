@@ -104,8 +104,8 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray, as_array, check_finite
 from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
 from ..errors import InputError, SingularConfigurationError
-from ..lie import ad, adjoint, exp_se3
-from ._system import HandObjectSystem, _check_grasp, _jh, _jh_dot, _joints, _lift_twist, _pose, _twist
+from ..lie import ad, adjoint, exp_se3, lift_se2_twist
+from ._system import HandObjectSystem, _check_grasp, _jh, _jh_dot, _joints, _pose, _twist
 
 __all__ = [
     "GraspCoordinates",
@@ -482,7 +482,7 @@ def _derivatives(hand: HandObjectSystem, kin: _Kin, cs: GraspCoordinates, dtheta
                  method: str) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """J̇_h, Ḣ, K̇_h and dX̄ along (θ̇, V)."""
     n, m = hand.n, hand.m
-    V6 = _lift_twist(V) if hand.planar else V
+    V6 = lift_se2_twist(V) if hand.planar else V
     dJs = spatial_jacobian_dot(hand.fingers, kin.t, dtheta)
     dJ = _jh_dot(hand, kin.Js, dJs, kin.g_pc, adjoint(kin.g4) @ V6)
     Jp = kin.pj.pinv
@@ -875,7 +875,7 @@ def simulate_redundant(
         rd = _dynamics(hand, th_, _unlift(g_, planar), nu_[: cs.p], nu_[cs.p:], cs, "general", check=False)
         tq = tau_fn(t, th_, g_, nu_)
         dnu = _accel(rd, nu_, tq)
-        V6 = _lift_twist(rd.Vb_po) if planar else rd.Vb_po
+        V6 = lift_se2_twist(rd.Vb_po) if planar else rd.Vb_po
         return rd.dtheta, V6, dnu, (rd, tq)
 
     steps = int(np.ceil(t_final / dt - 1e-12))

@@ -31,7 +31,8 @@ from .._compiled import _kernels as _k
 from .._validation import FloatArray, as_array
 from ..chains import forward_kinematics, spatial_jacobian
 from ..errors import ConstraintViolationError, InputError, SingularConfigurationError
-from ._system import HandObjectSystem, _accelerations, _jh, _lift_pose, grasp_dynamics, hand_state_from_object
+from ..lie import lift_se2
+from ._system import HandObjectSystem, _accelerations, _jh, grasp_dynamics, hand_state_from_object
 
 __all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
 
@@ -123,7 +124,7 @@ def grasp_constraint_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: Ar
     """
     t = as_array(theta, "theta", (hand.n,), batch=False)
     g = as_array(g_po, "g_po", hand.pose_shape, batch=False)
-    g4 = _lift_pose(g) if hand.planar else g
+    g4 = lift_se2(g) if hand.planar else g
     return _phi(hand, t, g4)
 
 
@@ -236,7 +237,7 @@ def _reduced_state(hand: HandObjectSystem, th: FloatArray, g: FloatArray, V: Flo
     gd = grasp_dynamics(hand, th, g, V, check=False)
     dth = gd.dtheta
     if beta:
-        g4 = _lift_pose(g) if hand.planar else g
+        g4 = lift_se2(g) if hand.planar else g
         dth = dth - beta * _k.lu_solve_vec(gd.lu[0], gd.lu[1], _phi(hand, th, g4), False)
     return gd, dth
 
@@ -310,7 +311,7 @@ def simulate_grasp(
     th0 = as_array(theta0, "theta0", (hand.n,), batch=False)
     g0 = as_array(g_po0, "g_po0", hand.pose_shape, batch=False)
     V0 = as_array(Vb_po0, "Vb_po0", (hand.dim,), batch=False)
-    resid = float(np.abs(_phi(hand, th0, _lift_pose(g0) if hand.planar else g0)).max())
+    resid = float(np.abs(_phi(hand, th0, lift_se2(g0) if hand.planar else g0)).max())
     if resid > hand.atol:
         raise ConstraintViolationError(
             f"theta0, g_po0: not a consistent grasp (grasp residual {resid:.3g} > {hand.atol:g})"
@@ -352,7 +353,7 @@ def simulate_grasp(
     for t, y in zip(T, Y):
         th, _, g, V = coder.unpack(y)
         f, mg, dth_v = _forces_at(hand, coder, tau_fn, method, float(t), y, alpha, beta)
-        g4 = _lift_pose(g) if hand.planar else g
+        g4 = lift_se2(g) if hand.planar else g
         J_h = _jh(hand, spatial_jacobian(hand.fingers, th), g4 @ hand.g_oc)
         thetas.append(th)
         dthetas.append(dth_v)
@@ -416,7 +417,7 @@ def full_accelerations(
 
 def _full_acc(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray, tq: FloatArray,
               alpha: float, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    g4 = np.ascontiguousarray(_lift_pose(g)) if hand.planar else g
+    g4 = np.ascontiguousarray(lift_se2(g)) if hand.planar else g
     fs = hand.fingers
     ddth, dV, f = np.empty(hand.n), np.empty(hand.dim), np.empty(hand.m)
     status = _k.hand_kkt(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, dt, g4, g,

@@ -56,7 +56,7 @@ from ..chains import (
     spatial_jacobian_dot,
 )
 from ..errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
-from ..lie import ad, adjoint, adjoint_inv, inv_se3, log_so3
+from ..lie import ad, adjoint, adjoint_inv, inv_se3, lift_se2, lift_se2_twist, log_so3
 
 __all__ = [
     "GraspDynamics",
@@ -78,21 +78,6 @@ __all__ = [
 
 _PLANAR_ROWS = (0, 1, 5)  # (v_x, v_y, ω_z) of a spatial twist
 _SING_PIVOT = 1e-9  # LU pivot ratio below which J_h is checked by its singular values
-
-
-def _lift_pose(g: FloatArray) -> FloatArray:
-    out = np.zeros(g.shape[:-2] + (4, 4))
-    out[..., :2, :2] = g[..., :2, :2]
-    out[..., :2, 3] = g[..., :2, 2]
-    out[..., 2, 2] = 1.0
-    out[..., 3, 3] = 1.0
-    return out
-
-
-def _lift_twist(V: FloatArray) -> FloatArray:
-    out = np.zeros(V.shape[:-1] + (6,))
-    out[..., list(_PLANAR_ROWS)] = V
-    return out
 
 
 @dataclass(frozen=True, eq=False, init=False)
@@ -151,8 +136,7 @@ class HandObjectSystem:
         atol: float = 1e-6,
         name: str = "",
     ) -> None:
-        from ..grasp import grasp_map
-        from ..grasp._contacts import as_contacts
+        from ..grasp import as_contacts, grasp_map
 
         chains = fingers.chains if isinstance(fingers, ChainSet) else tuple(fingers)
         cs = as_contacts(contacts)
@@ -178,7 +162,7 @@ class HandObjectSystem:
             check_se3(tc, "g_tc")
         rows = tuple(_contact_rows(c) for c in cs)
         offs = tuple(int(x) for x in np.concatenate([[0], np.cumsum([len(r) for r in rows])]))
-        g_oc = np.array([_lift_pose(c.g_oc) if planar else c.g_oc for c in cs])
+        g_oc = np.array([lift_se2(c.g_oc) if planar else c.g_oc for c in cs])
         G = grasp_map(cs)
         for key, val in (("g_tc", tc), ("G", G), ("g_oc", g_oc)):
             val = np.array(val, dtype=float)
@@ -326,10 +310,10 @@ def _pose(hand: HandObjectSystem, g_po: ArrayLike) -> FloatArray:
     g = as_array(g_po, "g_po", hand.pose_shape, batch=False)
     check_finite(g, "g_po")
     if hand.planar:
-        from ..grasp._contacts import _check_se2
+        from .._validation import check_se2
 
-        _check_se2(g, "g_po")
-        return _lift_pose(g)
+        check_se2(g, "g_po")
+        return lift_se2(g)
     check_se3(g, "g_po")
     return g
 
@@ -443,7 +427,7 @@ def hand_jacobian_dot(
     dt = _joints(hand, dtheta, "dtheta")
     g4 = _pose(hand, g_po)
     V = _twist(hand, Vb_po)
-    V6 = _lift_twist(V) if hand.planar else V
+    V6 = lift_se2_twist(V) if hand.planar else V
     return _jh_dot(hand, spatial_jacobian(hand.fingers, t), spatial_jacobian_dot(hand.fingers, t, dt),
                    g4 @ hand.g_oc, adjoint(g4) @ V6)
 
@@ -506,7 +490,7 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     N, d = hand.n, hand.dim
     t = as_state(theta, "theta", (N,))
     g_obj = as_state(g_po, "g_po", hand.pose_shape)
-    g4 = np.ascontiguousarray(_lift_pose(g_obj)) if hand.planar else g_obj
+    g4 = np.ascontiguousarray(lift_se2(g_obj)) if hand.planar else g_obj
     V = as_state(Vb_po, "Vb_po", (d,))
     out: list[Any] = [np.empty((N, N)), np.empty((N, N)), np.empty((N, N)), np.empty(N, dtype=np.int32),
                       np.empty((N, d)), np.empty((N, d)), np.empty(N), np.empty((N, N)), np.empty((N, N)), np.empty(N),
@@ -666,7 +650,7 @@ def constrained_accelerations_full(
     g_pc = g4 @ hand.g_oc
     Js = spatial_jacobian(hand.fingers, t)
     J_h = _jh(hand, Js, g_pc)
-    V6 = _lift_twist(V) if hand.planar else V
+    V6 = lift_se2_twist(V) if hand.planar else V
     dJ_h = _jh_dot(hand, Js, spatial_jacobian_dot(hand.fingers, t, dt), g_pc, adjoint(g4) @ V6)
     M_f, C_f, N_f = dynamics_terms(hand.fingers, t, dt)
     M_o, C_o, N_o = hand.object_terms(np.asarray(g_po, dtype=float), V)

@@ -21,6 +21,8 @@ from ._screw import (
     revolute_twist,
     vee_se3,
     vee_so3,
+    lift_se2,
+    lift_se2_twist,
 )
 from ._trajectory import (
     SE3Errors,
@@ -47,6 +49,8 @@ __all__ = [
     "hat_se3",
     "hat_so3",
     "inv_se3",
+    "lift_se2",
+    "lift_se2_twist",
     "log_se3",
     "log_so3",
     "make_se3",

@@ -31,6 +31,8 @@ __all__ = [
     "hat_se3",
     "hat_so3",
     "inv_se3",
+    "lift_se2",
+    "lift_se2_twist",
     "log_se3",
     "log_so3",
     "make_se3",
@@ -428,3 +430,22 @@ def prismatic_twist(axis: ArrayLike) -> FloatArray:
     r"""Twist of a prismatic joint along the unit direction v: :math:`\xi = (v, 0)` (MLS §2.3 and §3.2)."""
     v = _unit_axis(axis, "axis")
     return np.concatenate([v, np.zeros_like(v)], axis=-1)
+
+
+def lift_se2(g: ArrayLike) -> FloatArray:
+    """The SE(3) pose of a planar SE(2) pose ``(..., 3, 3)``: rotation about z, translation in the xy plane."""
+    g2 = np.asarray(g, dtype=np.float64)
+    out = np.zeros(g2.shape[:-2] + (4, 4))
+    out[..., :2, :2] = g2[..., :2, :2]
+    out[..., :2, 3] = g2[..., :2, 2]
+    out[..., 2, 2] = 1.0
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def lift_se2_twist(V: ArrayLike) -> FloatArray:
+    """The spatial twist ``(..., 6)`` of a planar twist ``(..., 3)`` = (v_x, v_y, ω_z): the other components zero."""
+    V3 = np.asarray(V, dtype=np.float64)
+    out = np.zeros(V3.shape[:-1] + (6,))
+    out[..., [0, 1, 5]] = V3
+    return out

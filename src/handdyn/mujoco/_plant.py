@@ -241,10 +241,10 @@ def _planar_pose(g: ArrayLike, name: str) -> FloatArray:
     """A planar object pose as (4, 4): an SE(2) pose (3, 3), or an SE(3) pose turning about z only."""
     a = np.asarray(g, dtype=float)
     if a.shape == (3, 3):
-        from ..grasp._contacts import _check_se2
+        from .._validation import check_se2
 
         check_finite(a, name)
-        _check_se2(a, name)
+        check_se2(a, name)
         out = np.eye(4)
         out[:2, :2], out[:2, 3] = a[:2, :2], a[:2, 2]
         return out

@@ -24,8 +24,7 @@ from .._validation import FloatArray
 from ..chains import Chain, forward_kinematics, generalized_inertia, place_chain, planar_chain
 from ..errors import ConstraintViolationError, InputError
 from ..grasp import Contact, contact_frames, grasp_map, hand_jacobian_from_chains
-from ..grasp._contacts import lift_se2
-from ..lie import make_se3, revolute_twist
+from ..lie import lift_se2, make_se3, revolute_twist
 
 __all__ = [
     "BoxGrasp",

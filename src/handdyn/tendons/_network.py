@@ -55,8 +55,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, check_finite
-from ..chains import Chain, forward_dynamics, gravity_forces
-from ..chains._chain import _as_chain
+from ..chains import Chain, as_chain, forward_dynamics, gravity_forces
 from ..errors import InfeasibleError, InputError, ShapeError, SolverError
 from ._tension_solvers import (
     _KKT,
@@ -510,7 +509,7 @@ class TendonFinger:
     name: str = ""
 
     def __post_init__(self) -> None:
-        _as_chain(self.chain)
+        as_chain(self.chain)
         _as_net(self.network)
         if self.chain.n != self.network.n_joints:
             raise InputError(

@@ -90,8 +90,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from ..._validation import FloatArray, as_array, check_finite, check_se3
-from ...chains import AnyChain, Chain, ChainSet, RigidBody, body_dynamics, dynamics_terms, gravity_forces
-from ...chains._chain import _as_chain
+from ...chains import AnyChain, Chain, ChainSet, RigidBody, as_chain, body_dynamics, dynamics_terms, gravity_forces
 from ...errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
 from ...lie import hat_se3
 from .._joint import gain_matrix
@@ -686,7 +685,7 @@ class ChainRobot(Robot):
     name: str
 
     def __init__(self, chain: AnyChain, name: str | None = None) -> None:
-        c = _as_chain(chain)
+        c = as_chain(chain)
         object.__setattr__(self, "chain", c)
         object.__setattr__(self, "name", str(name) if name is not None else (c.name or "chain"))
 
@@ -782,7 +781,7 @@ def _planar_hat(V: Any) -> Any:
     return out
 
 
-def _lift_pose(g: FloatArray) -> FloatArray:
+def lift_se2(g: FloatArray) -> FloatArray:
     out = np.eye(4)
     out[:2, :2] = g[:2, :2]
     out[:2, 3] = g[:2, 2]
@@ -837,9 +836,9 @@ class BodyRobot(Robot):
         g = as_array(x, "g", shape, batch=False)
         check_finite(g, "g")
         if self.planar:
-            from ...grasp._contacts import _check_se2
+            from ..._validation import check_se2
 
-            _check_se2(g, "g")
+            check_se2(g, "g")
         else:
             check_se3(g, "g")
         return g
@@ -899,7 +898,7 @@ class BodyRobot(Robot):
         if ad is not None:
             ad6 = lift.copy()
             ad6[_PLANAR] = ad
-        err = se3_tracking_errors(_lift_pose(s.x), V6, _lift_pose(gd), Vd6, ad6)
+        err = se3_tracking_errors(lift_se2(s.x), V6, lift_se2(gd), Vd6, ad6)
         return err.e_g[_PLANAR], err.e_V[_PLANAR], err.a_d[_PLANAR]
 
     def _perturb(self, s: RobotState, h: float) -> RobotState:
@@ -1471,7 +1470,7 @@ def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | N
     cache: dict[str, Any] = {"theta": None, "Js": None}  # J^s(θ), shared by J and dJ of one state (a pure function)
 
     def lifted(g: FloatArray) -> FloatArray:
-        return _lift_pose(g) if hand.planar else g
+        return lift_se2(g) if hand.planar else g
 
     def spatial(t: FloatArray) -> FloatArray:
         if cache["theta"] is None or not np.array_equal(cache["theta"], t):

@@ -4,11 +4,11 @@ objects), contact-as-constraint forces against an independent hard-constraint (K
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
 import handdyn as hd
+import mujoco
 from handdyn import mujoco as mb
 
 G = 9.81

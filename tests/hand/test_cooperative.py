@@ -15,7 +15,7 @@ import pytest
 
 import handdyn as hd
 
-from . import _kkt_reference as ref
+from .. import _kkt_reference as ref
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:

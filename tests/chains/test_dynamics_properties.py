@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 import handdyn as hd
 
-from .conftest import BATCH_SHAPES
+from ..conftest import BATCH_SHAPES
 
 H = 1e-6
 FD_RTOL = 1e-7

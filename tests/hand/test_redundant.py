@@ -18,7 +18,7 @@ import pytest
 import handdyn as hd
 from handdyn import hand as R
 
-from . import _kkt_reference as ref
+from .. import _kkt_reference as ref
 
 ALLEGRO_THETA = np.array([0.1, 0.6, 0.6, 0.6, 0.0, 0.6, 0.6, 0.6, -0.1, 0.6, 0.6, 0.6, 1.2, 0.3, 0.4, 0.6])
 ALLEGRO_INERTIA = np.diag([1e-4, 1.2e-4, 0.8e-4])

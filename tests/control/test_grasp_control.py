@@ -9,7 +9,7 @@ import handdyn as hd
 from handdyn import hand as H
 from handdyn.hand import simulate_grasp
 
-from .test_hand import ALLEGRO_THETA, TRI_THETA, allegro_hand, trifinger_hand
+from ..hand.test_hand import ALLEGRO_THETA, TRI_THETA, allegro_hand, trifinger_hand
 
 
 def _within_cones(hand: H.HandObjectSystem, f: np.ndarray, margin: float, tol: float = 1e-7) -> bool:

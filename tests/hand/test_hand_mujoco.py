@@ -10,10 +10,10 @@ on top for MuJoCo's solver tolerance.
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 import handdyn as hd
+import mujoco
 from handdyn import hand as H
 
 from .test_hand import TRI_THETA, trifinger_hand

@@ -12,7 +12,7 @@ from hypothesis.extra.numpy import arrays
 
 import handdyn as hd
 
-from .conftest import BATCH_SHAPES
+from ..conftest import BATCH_SHAPES
 
 shapes = st.sampled_from(BATCH_SHAPES)
 seeds = st.integers(0, 2**32 - 1)

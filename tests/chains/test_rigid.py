@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
 import handdyn as hd
+import mujoco
 
 
 def _random_body(rng: np.random.Generator) -> hd.RigidBody:
