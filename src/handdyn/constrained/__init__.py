@@ -22,11 +22,14 @@ from ._core import (
     reduced_accelerations,
     solve_constrained,
 )
+from ._integrate import ADAPTIVE_METHODS, Integration, integrate
 from ._simulation import SimulationResult, simulate
 
 __all__ = [
+    "ADAPTIVE_METHODS",
     "ConstrainedSystem",
     "ConstrainedTerms",
+    "Integration",
     "KKTSolution",
     "RankDeficientWarning",
     "ReducedSystem",
@@ -36,6 +39,7 @@ __all__ = [
     "constrained_terms",
     "constraint_forces",
     "constraint_residuals",
+    "integrate",
     "mechanical_energy",
     "multipliers",
     "project",

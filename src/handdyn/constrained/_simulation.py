@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, check_finite
-from ..errors import ConstraintViolationError, InputError, SolverError
+from ..errors import ConstraintViolationError, InputError
 from ._core import (
     ConstrainedSystem,
     ReducedSystem,
@@ -43,6 +43,7 @@ from ._core import (
     mechanical_energy,
     project,
 )
+from ._integrate import integrate
 
 __all__ = ["SimulationResult", "simulate"]
 
@@ -129,66 +130,10 @@ def _force_fn(F: Any, n: int) -> Callable[[float, FloatArray, FloatArray], Float
     return lambda t, q, dq: Fa
 
 
-def _rk4(
-    f: Callable[[float, FloatArray], FloatArray],
-    y0: FloatArray,
-    t_final: float,
-    dt: float,
-    post: Callable[[FloatArray], FloatArray] | None,
-) -> tuple[FloatArray, FloatArray, int]:
+def _step_grid(t_final: float, dt: float) -> FloatArray:
+    """The output times of a fixed-step run: every step, the last one shortened to end at ``t_final``."""
     steps = int(np.ceil(t_final / dt - 1e-12))
-    ts = np.minimum(np.arange(steps + 1) * dt, t_final)
-    ys = np.empty((steps + 1, y0.shape[0]))
-    ys[0] = y0
-    y = y0
-    for i in range(steps):
-        t, h = ts[i], ts[i + 1] - ts[i]
-        k1 = f(t, y)
-        k2 = f(t + h / 2, y + h / 2 * k1)
-        k3 = f(t + h / 2, y + h / 2 * k2)
-        k4 = f(t + h, y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if post is not None:
-            y = post(y)
-        ys[i + 1] = y
-    return ts, ys, 4 * steps
-
-
-def _adaptive(
-    f: Callable[[float, FloatArray], FloatArray],
-    y0: FloatArray,
-    t_eval: FloatArray,
-    method: str,
-    rtol: float,
-    atol: float,
-    max_step: float,
-    post: Callable[[FloatArray], FloatArray] | None,
-) -> tuple[FloatArray, FloatArray, int]:
-    from scipy.integrate import solve_ivp  # imported here: scipy.integrate costs ~0.3 s at import handdyn
-
-    if post is None:
-        sol = solve_ivp(
-            f, (t_eval[0], t_eval[-1]), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step
-        )
-        if not sol.success:
-            raise SolverError(f"simulate: solve_ivp ({method}) failed: {sol.message}")
-        return sol.t, sol.y.T, int(sol.nfev)
-    # Projection: integrate from one output time to the next, project, restart with the last step size.
-    ys = np.empty((t_eval.shape[0], y0.shape[0]))
-    ys[0] = y0
-    y, nfev, h = y0, 0, None
-    for i in range(t_eval.shape[0] - 1):
-        span = (t_eval[i], t_eval[i + 1])
-        kw: dict[str, Any] = {} if h is None else {"first_step": min(h, span[1] - span[0])}
-        sol = solve_ivp(f, span, y, method=method, rtol=rtol, atol=atol, max_step=max_step, **kw)
-        if not sol.success:
-            raise SolverError(f"simulate: solve_ivp ({method}) failed at t = {span[0]:.6g}: {sol.message}")
-        nfev += int(sol.nfev)
-        if sol.t.shape[0] > 1:
-            h = float(sol.t[-1] - sol.t[-2])
-        y = post(sol.y[:, -1])
-        ys[i + 1] = y
-    return t_eval, ys, nfev
+    return np.minimum(np.arange(steps + 1) * dt, t_final)
 
 
 def simulate(
@@ -335,9 +280,12 @@ def simulate(
 
     y0 = np.concatenate([q0a, dq0a])
     if fixed:
-        ts, ys, nfev = _rk4(rhs, y0, t_final, float(dt), post)  # type: ignore[arg-type]
+        grid = _step_grid(t_final, float(dt))  # type: ignore[arg-type]
+        ts, ys, nfev = integrate(rhs, y0, grid, method="rk4", dt=dt, post=post, who="simulate")
     else:
-        ts, ys, nfev = _adaptive(rhs, y0, te, method, rtol, atol, max_step, post)
+        ts, ys, nfev = integrate(
+            rhs, y0, te, method=method, rtol=rtol, atol=atol, max_step=max_step, post=post, who="simulate"
+        )
     q, dq = ys[:, :n], ys[:, n:]
     Fs = (
         np.array([fF(float(t), qi, dqi) for t, qi, dqi in zip(ts, q, dq)])
@@ -407,9 +355,10 @@ def _simulate_reduced(
 
     y0 = np.concatenate([q0a, dq1])
     if fixed:
-        ts, ys, nfev = _rk4(rhs, y0, float(te[-1]), float(dt), None)  # type: ignore[arg-type]
+        grid = _step_grid(float(te[-1]), float(dt))  # type: ignore[arg-type]
+        ts, ys, nfev = integrate(rhs, y0, grid, method="rk4", dt=dt, who="simulate")
     else:
-        ts, ys, nfev = _adaptive(rhs, y0, te, method, rtol, atol, max_step, None)
+        ts, ys, nfev = integrate(rhs, y0, te, method=method, rtol=rtol, atol=atol, max_step=max_step, who="simulate")
     q = ys[:, :n]
     P = np.asarray(system.velocity_map(q), dtype=float)
     if P.shape != (ts.shape[0], n, m):
