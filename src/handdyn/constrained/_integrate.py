@@ -8,7 +8,7 @@ on SE(3)) integrate in local coordinates and re-base in ``post``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -45,6 +45,7 @@ def integrate(
     atol: float = 1e-11,
     max_step: float = np.inf,
     post: Callable[[FloatArray], FloatArray] | None = None,
+    events: Sequence[Callable[[float, FloatArray], float]] = (),
     who: str = "integrate",
 ) -> Integration:
     r"""Integrate :math:`\dot y = f(t, y)` from ``y0`` at ``t_eval[0]``, recording the state at every ``t_eval``.
@@ -65,6 +66,10 @@ def integrate(
     post : callable ``post(y) -> y``, optional
         A projection applied after every fixed step, or at every output time of an adaptive method (integration then
         restarts from the projected state with the last step size).
+    events : sequence of callables ``event(t, y) -> float``
+        Event functions of :func:`scipy.integrate.solve_ivp` (adaptive methods only, without ``post``); a terminal
+        one (attribute ``terminal = True``) ends the integration at its zero, and the returned ``t`` then stops
+        before ``t_eval[-1]``.
     who : str
         The caller's name, used in error messages.
 
@@ -78,10 +83,14 @@ def integrate(
     if method == "rk4":
         if dt is None or not np.isfinite(dt) or dt <= 0:
             raise InputError(f"{who}: method 'rk4' needs a step dt > 0, got {dt!r}")
+        if events:
+            raise InputError(f"{who}: events need an adaptive method, not 'rk4'")
         return _rk4(f, y, te, float(dt), post)
     if method not in ADAPTIVE_METHODS:
         raise InputError(f"{who}: method expected 'rk4' or one of {ADAPTIVE_METHODS}, got {method!r}")
-    return _adaptive(f, y, te, method, rtol, atol, max_step, post, who)
+    if events and post is not None:
+        raise InputError(f"{who}: events and a projection (post) cannot be combined")
+    return _adaptive(f, y, te, method, rtol, atol, max_step, post, list(events), who)
 
 
 def _rk4(
@@ -116,13 +125,17 @@ def _adaptive(
     atol: float,
     max_step: float,
     post: Callable[[FloatArray], FloatArray] | None,
+    events: list[Callable[[float, FloatArray], float]],
     who: str,
 ) -> Integration:
     from scipy.integrate import solve_ivp  # imported here: scipy.integrate costs ~0.3 s at import handdyn
 
     if post is None:
-        sol = solve_ivp(f, (te[0], te[-1]), y0, method=method, t_eval=te, rtol=rtol, atol=atol, max_step=max_step)
-        if not sol.success:
+        sol = solve_ivp(
+            f, (te[0], te[-1]), y0, method=method, t_eval=te, rtol=rtol, atol=atol, max_step=max_step,
+            events=events or None,
+        )
+        if sol.status < 0:
             raise SolverError(f"{who}: solve_ivp ({method}) failed: {sol.message}")
         return Integration(sol.t, sol.y.T, int(sol.nfev))
     # Projection: integrate from one output time to the next, project, restart with the last step size.

@@ -103,6 +103,7 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, check_finite
 from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
+from ..constrained import integrate
 from ..errors import InputError, SingularConfigurationError
 from ..lie import ad, adjoint, exp_se3, lift_se2_twist
 from ._system import HandObjectSystem, _check_grasp, _jh, _jh_dot, _joints, _pose, _twist
@@ -878,8 +879,7 @@ def simulate_redundant(
         V6 = lift_se2_twist(rd.Vb_po) if planar else rd.Vb_po
         return rd.dtheta, V6, dnu, (rd, tq)
 
-    steps = int(np.ceil(t_final / dt - 1e-12))
-    ts = np.minimum(np.arange(steps + 1) * dt, t_final)
+    ts = np.minimum(np.arange(int(np.ceil(t_final / dt - 1e-12)) + 1) * dt, t_final)
     out_th, out_g, out_nu, out_dth, out_V, out_f, out_res = [], [], [], [], [], [], []
 
     def record(t: float, th_: FloatArray, g_: FloatArray, nu_: FloatArray) -> None:
@@ -894,35 +894,28 @@ def simulate_redundant(
         gf = forward_kinematics(hand.fingers, th_) @ hand.g_tc
         out_res.append(float(np.max(np.linalg.norm(gf[:, :3, 3] - (g_ @ hand.g_oc)[:, :3, 3], axis=-1))))
 
-    record(0.0, th, g, nu)
-    for i in range(steps):
-        t0, h = float(ts[i]), float(ts[i + 1] - ts[i])
-        xi0 = np.zeros(6)
-        k_th: list[FloatArray] = []
-        k_xi: list[FloatArray] = []
-        k_nu: list[FloatArray] = []
-        stages = ((0.0, 0.0), (0.5, 0.5), (0.5, 0.5), (1.0, 1.0))
-        for j, (c, a) in enumerate(stages):
-            if j == 0:
-                th_s, xi_s, nu_s = th, xi0, nu
-            else:
-                th_s = th + a * h * k_th[-1]
-                xi_s = xi0 + a * h * k_xi[-1]
-                nu_s = nu + a * h * k_nu[-1]
-            g_s = g @ exp_se3(xi_s)
-            dth, V6, dnu, _ = field(t0 + c * h, th_s, g_s, nu_s)
-            k_th.append(dth)
-            k_xi.append(_dexpinv(xi_s, V6))
-            k_nu.append(dnu)
-        th = th + h / 6 * (k_th[0] + 2 * k_th[1] + 2 * k_th[2] + k_th[3])
-        xi = h / 6 * (k_xi[0] + 2 * k_xi[1] + 2 * k_xi[2] + k_xi[3])
-        nu = nu + h / 6 * (k_nu[0] + 2 * k_nu[1] + 2 * k_nu[2] + k_nu[3])
-        g = g @ exp_se3(xi)
+    # Runge–Kutta on the group (Munthe-Kaas): the state is (θ, ξ, ν) with g = g_base exp(ξ̂); every step re-bases
+    # g_base and restarts from ξ = 0.
+    n, base = th.shape[0], [g]
+
+    def rhs(t: float, y: FloatArray) -> FloatArray:
+        xi_s = y[n : n + 6]
+        dth, V6, dnu, _ = field(t, y[:n], base[-1] @ exp_se3(xi_s), y[n + 6 :])
+        return np.concatenate([dth, _dexpinv(xi_s, V6), dnu])
+
+    def rebase(y: FloatArray) -> FloatArray:
+        g_new = base[-1] @ exp_se3(y[n : n + 6])
         if planar:  # keep the lifted pose exactly planar
-            g[2, :3] = [0.0, 0.0, 1.0]
-            g[:2, 2] = 0.0
-            g[2, 3] = 0.0
-        record(float(ts[i + 1]), th, g, nu)
+            g_new[2, :3] = [0.0, 0.0, 1.0]
+            g_new[:2, 2] = 0.0
+            g_new[2, 3] = 0.0
+        base.append(g_new)
+        return np.concatenate([y[:n], np.zeros(6), y[n + 6 :]])
+
+    ys = integrate(rhs, np.concatenate([th, np.zeros(6), nu]), ts, method="rk4", dt=dt, post=rebase,
+                   who="simulate_redundant").y
+    for t, y, g_k in zip(ts, ys, base):
+        record(float(t), y[:n], g_k, y[n + 6 :])
     nus = np.array(out_nu)
     return RedundantTrajectory(
         t=ts,

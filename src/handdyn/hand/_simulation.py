@@ -24,13 +24,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.integrate
 from numpy.typing import ArrayLike
 
 from .._compiled import _kernels as _k
 from .._validation import FloatArray, as_array
 from ..chains import forward_kinematics, spatial_jacobian
-from ..errors import ConstraintViolationError, InputError, SingularConfigurationError
+from ..constrained import integrate
+from ..errors import ConstraintViolationError, InputError, SingularConfigurationError, SolverError
 from ..lie import lift_se2
 from ._system import HandObjectSystem, _accelerations, _jh, grasp_dynamics, hand_state_from_object
 
@@ -242,26 +242,6 @@ def _reduced_state(hand: HandObjectSystem, th: FloatArray, g: FloatArray, V: Flo
     return gd, dth
 
 
-def _rk4(rhs: Callable[[float, FloatArray], FloatArray], y0: FloatArray, t_eval: FloatArray, dt: float
-         ) -> tuple[FloatArray, int]:
-    ys = [y0]
-    y = y0.copy()
-    t = float(t_eval[0])
-    nfev = 0
-    for t_next in t_eval[1:]:
-        while t < t_next - 1e-12:
-            h = min(dt, t_next - t)
-            k1 = rhs(t, y)
-            k2 = rhs(t + h / 2, y + h / 2 * k1)
-            k3 = rhs(t + h / 2, y + h / 2 * k2)
-            k4 = rhs(t + h, y + h * k3)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            t += h
-            nfev += 4
-        ys.append(y.copy())
-    return np.array(ys), nfev
-
-
 def simulate_grasp(
     hand: HandObjectSystem,
     theta0: ArrayLike,
@@ -332,21 +312,16 @@ def simulate_grasp(
         slip.terminal = True  # type: ignore[attr-defined]
         slip.direction = -1  # type: ignore[attr-defined]
         events_fn.append(slip)
-    status = "ok"
-    if integrator == "rk4":
-        if dt is None or not dt > 0:
-            raise InputError("dt: the fixed-step 'rk4' integrator needs a positive step")
-        Y, nfev = _rk4(rhs, y0, times, float(dt))
-        T = times
-    else:
-        if dt is not None:
-            raise InputError("dt: only used by the fixed-step 'rk4' integrator")
-        sol = scipy.integrate.solve_ivp(rhs, (0.0, float(t_final)), y0, method=integrator, t_eval=times,
-                                        rtol=rtol, atol=atol, events=events_fn or None)
-        if sol.status < 0:
-            raise ConstraintViolationError(f"simulate_grasp: the integrator failed: {sol.message}")
-        status = "stopped: a contact left its friction cone" if sol.status == 1 else "ok"
-        T, Y, nfev = sol.t, sol.y.T, sol.nfev
+    if integrator != "rk4" and dt is not None:
+        raise InputError("dt: only used by the fixed-step 'rk4' integrator")
+    if integrator == "rk4" and (dt is None or not dt > 0):
+        raise InputError("dt: the fixed-step 'rk4' integrator needs a positive step")
+    try:
+        T, Y, nfev = integrate(rhs, y0, times, method=integrator, dt=dt, rtol=rtol, atol=atol, events=events_fn,
+                               who="simulate_grasp")
+    except SolverError as e:
+        raise ConstraintViolationError(f"simulate_grasp: the integrator failed: {e}") from e
+    status = "stopped: a contact left its friction cone" if T.shape[0] < times.shape[0] else "ok"
     thetas, dthetas, poses, twists, forces, margins, pres, vres = [], [], [], [], [], [], [], []
     events: list[tuple[float, int, str]] = []
     prev_bad = np.zeros(hand.k, dtype=bool)
