@@ -336,7 +336,7 @@ def test_two_level_tree_of_mls_figure(which: str, deriv: str) -> None:
 def test_two_level_tree_against_independent_kkt() -> None:
     """Object accelerations of the two-level tree under random torques against test_hand's independent KKT
     solve (Pinocchio fingers, Newton–Euler object), 1e-8 as there."""
-    from tests.test_hand import _independent_kkt
+    from tests.hand.test_hand import _independent_kkt
 
     rng = np.random.default_rng(15)
     for _ in range(5):
@@ -637,7 +637,7 @@ def simulate_planar(
     def f(t: float, g: np.ndarray, V: np.ndarray) -> np.ndarray:
         th = planar_ik(g)
         dth = hd.hand_state_from_object(hand, th, g, V)
-        return hd.hand.constrained_accelerations_full(hand, th, dth, g, V, ctrl_torques(t, th, dth, g))[1]
+        return hd.hand.full_accelerations(hand, th, dth, g, V, ctrl_torques(t, th, dth, g), dependent="lstsq")[1]
 
     g, V = g0.copy(), np.zeros(3)
     ts, gs, Vs = [0.0], [g.copy()], [V.copy()]

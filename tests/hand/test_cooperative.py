@@ -77,7 +77,7 @@ def test_two_arm_lift_against_the_independent_kkt(lift: hd.systems.CooperativeSy
         dV = hd.object_acceleration(hand, th, g, V, tau)
         f = hd.contact_forces(hand, th, g, V, tau)
         assert _rel(dV, dV_ref) < 1e-8 and _rel(f, f_ref) < 1e-8
-        ddth, _, _ = hd.hand.constrained_accelerations_full(hand, th, dth, g, V, tau)
+        ddth, _, _ = hd.hand.full_accelerations(hand, th, dth, g, V, tau, dependent="lstsq")
         assert _rel(ddth, dd_ref) < 1e-8
         f_N = hd.squeeze_forces(hand, squeeze=20.0, twist=-1.0)
         tau2 = tau + hd.hand_jacobian(hand, th, g).T @ f_N

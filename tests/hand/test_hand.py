@@ -208,7 +208,7 @@ def test_against_independent_kkt(which: str) -> None:
         np.testing.assert_allclose(dV, dV_ref, rtol=0, atol=1e-8 * np.abs(dV_ref).max())
         np.testing.assert_allclose(f, f_ref, rtol=0, atol=1e-8 * np.abs(f_ref).max())
         # the multiplier form through handdyn's own constrained solver agrees as well
-        ddth, dV2, f2 = H.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)
+        ddth, dV2, f2 = H.full_accelerations(hand, theta, dtheta, g, V, tau, dependent="lstsq")
         np.testing.assert_allclose(dV2, dV_ref, rtol=0, atol=1e-8 * np.abs(dV_ref).max())
         np.testing.assert_allclose(ddth, ddth_ref, rtol=0, atol=1e-8 * np.abs(ddth_ref).max())
         np.testing.assert_allclose(f2, f_ref, rtol=0, atol=1e-8 * np.abs(f_ref).max())
@@ -254,7 +254,7 @@ def test_planar_two_finger_grasp() -> None:
     assert M.shape == (3, 3) and np.all(np.linalg.eigvalsh(M) > 0)
     tau = rng.normal(size=4) * 0.05
     dtheta = H.hand_state_from_object(hand, theta, g, V)
-    _ddth, dV, f = H.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)
+    _ddth, dV, f = H.full_accelerations(hand, theta, dtheta, g, V, tau, dependent="lstsq")
     np.testing.assert_allclose(H.object_acceleration(hand, theta, g, V, tau), dV, atol=1e-9)
     np.testing.assert_allclose(H.contact_forces(hand, theta, g, V, tau), f, atol=1e-9)
 

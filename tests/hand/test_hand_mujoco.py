@@ -44,7 +44,7 @@ def test_trifinger_connects_against_mujoco() -> None:
         mujoco.mj_solveM(m, d, dq[None], (J.T @ (err.force - err.ideal))[None])
         qacc = np.zeros(m.nv)
         dV = H.object_acceleration(hand, theta, g, V, tau)
-        ddtheta = H.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)[0]
+        ddtheta = H.full_accelerations(hand, theta, dtheta, g, V, tau, dependent="lstsq")[0]
         qacc[plant.object_dof] = hd.mujoco.qacc_from_body_acceleration(d.qpos[plant.object_qpos], V, dV)
         qacc[plant.finger_dof] = ddtheta
         np.testing.assert_allclose(d.qacc, qacc + dq, rtol=0, atol=1e-6 * np.abs(qacc).max())

@@ -47,9 +47,9 @@ def test_full_and_reduced_agree() -> None:
     assert full.min_margin > 0 and not full.events
     # the contact forces are the multipliers of the full system at every sample
     k = 40
-    f_mult = hd.hand.constrained_accelerations_full(hand, full.theta[k], full.dtheta[k], full.g_po[k], full.Vb_po[k],
-                                               tau(full.t[k], full.theta[k], full.dtheta[k], full.g_po[k],
-                                                   full.Vb_po[k]))[2]
+    f_mult = hd.hand.full_accelerations(hand, full.theta[k], full.dtheta[k], full.g_po[k], full.Vb_po[k],
+                                        tau(full.t[k], full.theta[k], full.dtheta[k], full.g_po[k], full.Vb_po[k]),
+                                        dependent="lstsq")[2]
     f_fing = hd.contact_forces(hand, full.theta[k], full.g_po[k], full.Vb_po[k],
                                tau(full.t[k], full.theta[k], full.dtheta[k], full.g_po[k], full.Vb_po[k]))
     np.testing.assert_allclose(f_mult, f_fing, rtol=0, atol=1e-8 * np.abs(f_fing).max())
@@ -131,7 +131,7 @@ def test_step_grasp_converges_to_the_adaptive_solution() -> None:
     ref = simulate_grasp(hand, TRI_THETA, g0, V0, 0.2, tau, rtol=1e-10, atol=1e-12, samples=2)
     th, dth, V = TRI_THETA, hd.hand_state_from_object(hand, TRI_THETA, g0, V0), V0
     a = hd.hand.full_accelerations(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V))
-    b = hd.hand.constrained_accelerations_full(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V))
+    b = hd.hand.full_accelerations(hand, th, dth, g0, V, tau(0.0, th, dth, g0, V), dependent="lstsq")
     for x, y in zip(a, b):
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-9 * (1 + np.abs(y).max()))
     errors = []

@@ -353,7 +353,7 @@ def test_simulation_matches_the_full_system_scara() -> None:
 
 def test_planar_redundant_grasp() -> None:
     """Two planar 3R fingers with planar point contacts on a box (J_h 4x6, two internal motions): the reduced
-    accelerations and forces equal handdyn's full KKT (hd.hand.constrained_accelerations_full; 1e-9)."""
+    accelerations and forces equal handdyn's full KKT (hd.hand.full_accelerations, NumPy path; 1e-9)."""
     fingers = [hd.chains.place_chain(hd.planar_chain([0.05, 0.04, 0.03], [0.05, 0.04, 0.02]),
                               hd.make_se3(np.eye(3), [s * 0.08, -0.02, 0.0])) for s in (-1.0, 1.0)]
     theta = np.array([1.2, 0.6, 0.5, np.pi - 1.2, -0.6, -0.5])
@@ -375,7 +375,7 @@ def test_planar_redundant_grasp() -> None:
         tau = rng.normal(size=6) * 0.01
         out = R.redundant_contact_forces(hand, theta, g, w, v_N, tau, coords=cs)
         dtheta, V = R.redundant_velocities(hand, theta, g, w, v_N, coords=cs)
-        dd, dV, f = hd.hand.constrained_accelerations_full(hand, theta, dtheta, g, V, tau)
+        dd, dV, f = hd.hand.full_accelerations(hand, theta, dtheta, g, V, tau, dependent="lstsq")
         assert _rel(out.ddtheta, dd) < 1e-9 and _rel(out.dVb_po, dV) < 1e-9 and _rel(out.f, f) < 1e-9
     tr = R.simulate_redundant(hand, theta, g, np.array([0.0, 0.01, 0.1]), np.zeros(2), 0.05, 1e-3, coords=cs)
     assert tr.g_po.shape == (51, 3, 3) and tr.grasp_residual.max() < 1e-10

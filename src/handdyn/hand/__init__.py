@@ -36,7 +36,6 @@ from ._simulation import GraspSimulation, full_accelerations, grasp_constraint_r
 from ._system import (
     GraspDynamics,
     HandObjectSystem,
-    constrained_accelerations_full,
     contact_forces,
     contact_frames_finger,
     contact_frames_object,
@@ -62,7 +61,6 @@ __all__ = [
     "RedundantDynamics",
     "RedundantTrajectory",
     "allowable_motions",
-    "constrained_accelerations_full",
     "contact_forces",
     "contact_frames_finger",
     "contact_frames_object",

@@ -3,7 +3,7 @@ equations, with the contact forces along the way and events when a contact would
 
 **Full system** (``method="full"``): fingers and object as one constrained mechanical system, ν = (θ̇, V),
 :math:`\mathcal M\dot\nu + h + A^T\lambda = (\tau, 0)`, :math:`A = [J_h\ \ -G^T]`; the contact forces are the
-multipliers λ (:func:`handdyn.constrained_accelerations_full`). Constraint stabilisation (Baumgarte): the
+multipliers λ (:func:`full_accelerations`). Constraint stabilisation (Baumgarte): the
 acceleration constraint :math:`A\dot\nu + \dot A\nu = 0` is replaced by
 :math:`A\dot\nu + \dot A\nu + 2\alpha A\nu + \beta^2\phi = 0`, with φ the position-level grasp residual (the
 finger's contact point relative to the object's, in contact-frame components, and for soft fingers the relative
@@ -28,11 +28,11 @@ from numpy.typing import ArrayLike
 
 from .._compiled import _kernels as _k
 from .._validation import FloatArray, as_array
-from ..chains import forward_kinematics, spatial_jacobian
+from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
 from ..constrained import integrate
 from ..errors import ConstraintViolationError, InputError, SingularConfigurationError, SolverError
-from ..lie import lift_se2
-from ._system import HandObjectSystem, _accelerations, _jh, grasp_dynamics, hand_state_from_object
+from ..lie import adjoint, lift_se2, lift_se2_twist
+from ._system import HandObjectSystem, _accelerations, _jh, _jh_dot, _pose, grasp_dynamics, hand_state_from_object
 
 __all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
 
@@ -376,18 +376,63 @@ def full_accelerations(
     tau: ArrayLike,
     *,
     baumgarte: tuple[float, float] = (0.0, 0.0),
+    dependent: str = "raise",
+    rcond: float = 1e-10,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    r"""θ̈, V̇ and the contact forces of the full constrained system in one compiled call (the right-hand side of
-    :func:`simulate_grasp` with ``method="full"``, stabilised with ``baumgarte`` = (α, β)).
+    r"""The full constrained system: finger and object accelerations and the contact forces as Lagrange
+    multipliers, in one compiled call (the right-hand side of :func:`simulate_grasp` with ``method="full"``).
 
-    Equals :func:`handdyn.constrained_accelerations_full` for (0, 0).
+    With ν = (θ̇, V), :math:`\mathcal M = \mathrm{diag}(M_f, M_o)`, the constraint :math:`A\nu = 0`,
+    :math:`A = [J_h\ \ -G^T]`, the equations :math:`\mathcal M\dot\nu + h + A^T\lambda = (\tau, 0)` give
+    λ = f_c (the fingers feel −J_hᵀf_c, the object +G f_c). Works for any J_h of full row rank (redundant hands
+    included); θ̇ need not equal J_h⁻¹GᵀV but should satisfy the constraint. ``baumgarte`` = (α, β) stabilises the
+    constraint: :math:`A\dot\nu + \dot A\nu + 2\alpha A\nu + \beta^2\phi = 0` with φ the grasp residual.
+
+    For rank-deficient constraints (a nonmanipulable grasp such as the SCARA one) pass ``dependent="lstsq"``: the
+    system is then assembled in NumPy and solved by :func:`handdyn.solve_constrained` with minimum-norm multipliers
+    (without stabilisation); the compiled path reports such a state as singular.
+
+    Returns
+    -------
+    ddtheta : ndarray, shape (N,)
+    dV : ndarray, shape (d,)
+    f_c : ndarray, shape (Σm,)
     """
+    if dependent not in ("raise", "lstsq"):
+        raise InputError(f"dependent: expected 'raise' or 'lstsq', got {dependent!r}")
     t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
     dt = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
     g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
     V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
     tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
+    if dependent == "lstsq":
+        if tuple(baumgarte) != (0.0, 0.0):
+            raise InputError("baumgarte: the minimum-norm (dependent='lstsq') solve has no stabilisation; use (0, 0)")
+        return _full_acc_lstsq(hand, t, dt, g, V, tq, rcond)
     return _full_acc(hand, t, dt, g, V, tq, *baumgarte)
+
+
+def _full_acc_lstsq(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray,
+                    tq: FloatArray, rcond: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The full KKT system assembled from the public terms and solved with minimum-norm multipliers."""
+    from ..constrained import solve_constrained
+
+    g4 = _pose(hand, g)
+    g_pc = g4 @ hand.g_oc
+    Js = spatial_jacobian(hand.fingers, t)
+    J_h = _jh(hand, Js, g_pc)
+    V6 = lift_se2_twist(V) if hand.planar else V
+    dJ_h = _jh_dot(hand, Js, spatial_jacobian_dot(hand.fingers, t, dt), g_pc, adjoint(g4) @ V6)
+    M_f, C_f, N_f = dynamics_terms(hand.fingers, t, dt)
+    M_o, C_o, N_o = hand.object_terms(g, V)
+    n, d = hand.n, hand.dim
+    M = np.zeros((n + d, n + d))
+    M[:n, :n], M[n:, n:] = M_f, M_o
+    A = np.hstack([J_h, -hand.G.T])
+    rhs = np.concatenate([tq - C_f @ dt - N_f, -C_o @ V - N_o])
+    sol = solve_constrained(M, A, rhs, dJ_h @ dt, dependent="lstsq", rcond=rcond, full_output=True)
+    acc, lam = sol[0], sol[1]
+    return acc[:n], acc[n:], lam
 
 
 def _full_acc(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray, tq: FloatArray,

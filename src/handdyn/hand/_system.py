@@ -50,7 +50,6 @@ from ..chains import (
     Chain,
     ChainSet,
     RigidBody,
-    dynamics_terms,
     forward_kinematics,
     spatial_jacobian,
     spatial_jacobian_dot,
@@ -61,7 +60,6 @@ from ..lie import ad, adjoint, adjoint_inv, inv_se3, lift_se2, lift_se2_twist, l
 __all__ = [
     "GraspDynamics",
     "HandObjectSystem",
-    "constrained_accelerations_full",
     "contact_forces",
     "contact_frames_finger",
     "contact_frames_object",
@@ -613,56 +611,6 @@ def split_contact_forces(hand: HandObjectSystem, f: ArrayLike) -> tuple[FloatArr
     moving = Gp @ (hand.G @ fc)
     return moving, fc - moving
 
-
-def constrained_accelerations_full(
-    hand: HandObjectSystem,
-    theta: ArrayLike,
-    dtheta: ArrayLike,
-    g_po: ArrayLike,
-    Vb_po: ArrayLike,
-    tau: ArrayLike,
-    *,
-    dependent: str = "raise",
-    rcond: float = 1e-10,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    r"""The full constrained system: finger and object accelerations and the contact forces as Lagrange multipliers.
-
-    With ν = (θ̇, V), :math:`\mathcal M = \mathrm{diag}(M_f, M_o)`, the constraint :math:`A\nu = 0`,
-    :math:`A = [J_h\ \ -G^T]`, the equations :math:`\mathcal M\dot\nu + h + A^T\lambda = (\tau, 0)` give
-    λ = f_c (the fingers feel −J_hᵀf_c, the object +G f_c). Works for any J_h of full row rank (redundant hands
-    included); θ̇ need not equal J_h⁻¹GᵀV but should satisfy the constraint. For rank-deficient constraints (a
-    nonmanipulable grasp such as the SCARA one) pass ``dependent="lstsq"``: the multipliers are then the
-    minimum-norm ones (see :func:`handdyn.solve_constrained`).
-
-    Returns
-    -------
-    ddtheta : ndarray, shape (N,)
-    dV : ndarray, shape (d,)
-    f_c : ndarray, shape (Σm,)
-    """
-    from ..constrained import solve_constrained
-
-    t = _joints(hand, theta, "theta")
-    dt = _joints(hand, dtheta, "dtheta")
-    g4 = _pose(hand, g_po)
-    V = _twist(hand, Vb_po)
-    tq = _joints(hand, tau, "tau")
-    g_pc = g4 @ hand.g_oc
-    Js = spatial_jacobian(hand.fingers, t)
-    J_h = _jh(hand, Js, g_pc)
-    V6 = lift_se2_twist(V) if hand.planar else V
-    dJ_h = _jh_dot(hand, Js, spatial_jacobian_dot(hand.fingers, t, dt), g_pc, adjoint(g4) @ V6)
-    M_f, C_f, N_f = dynamics_terms(hand.fingers, t, dt)
-    M_o, C_o, N_o = hand.object_terms(np.asarray(g_po, dtype=float), V)
-    n, d = hand.n, hand.dim
-    M = np.zeros((n + d, n + d))
-    M[:n, :n], M[n:, n:] = M_f, M_o
-    A = np.hstack([J_h, -hand.G.T])
-    rhs = np.concatenate([tq - C_f @ dt - N_f, -C_o @ V - N_o])
-    sol = solve_constrained(M, A, rhs, dJ_h @ dt, full_output=True, dependent=dependent, rcond=rcond)
-    assert not isinstance(sol, tuple) or len(sol) == 3
-    acc, lam = sol[0], sol[1]
-    return acc[:n], acc[n:], lam
 
 
 def hand_state_from_object(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike
