@@ -17,19 +17,23 @@ from ._cooperative import (
 )
 from ._redundant import (
     GraspCoordinates,
-    RedundantContactForces,
-    RedundantDynamics,
-    RedundantTrajectory,
     allowable_motions,
-    extended_hand_jacobian,
     grasp_coordinates,
     hand_null_space,
     pinv_dot,
+)
+from ._redundant_dynamics import (
+    RedundantContactForces,
+    RedundantDynamics,
+    extended_hand_jacobian,
     redundant_acceleration,
     redundant_contact_forces,
     redundant_coordinates,
     redundant_dynamics,
     redundant_velocities,
+)
+from ._redundant_sim import (
+    RedundantTrajectory,
     simulate_redundant,
 )
 from ._simulation import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
