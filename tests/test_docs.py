@@ -54,7 +54,7 @@ def test_every_name_the_docs_mention_exists(page: Path) -> None:
             try:  # a module not imported yet (handdyn.constrained.symbolic, a private module named on purpose)
                 obj = importlib.import_module(path)
             except ImportError:
-                if isinstance(obj, type) or not hasattr(obj, "__path__") and not hasattr(obj, "__file__"):
+                if isinstance(obj, type) or (not hasattr(obj, "__path__") and not hasattr(obj, "__file__")):
                     break  # an attribute of an object (``hd.Contact.g_oc``): the object exists, enough here
                 missing.append(f"hd{ref}")
                 break
