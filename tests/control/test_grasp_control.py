@@ -114,7 +114,12 @@ def test_update_contacts_and_bad_input() -> None:
     ctrl = hd.GraspController(hand, Kp=100.0, Kv=20.0)
     moved = [c.with_frame(c.g_oc @ hd.make_se3(np.eye(3), [1e-4, 0, 0])) for c in hand.contacts]
     ctrl.update_contacts(moved)
-    assert ctrl.hand.contacts[0].g_oc[0, 3] != hand.contacts[0].g_oc[0, 3]
+    assert ctrl.grasp.g_oc[0, 0, 3] != hand.contacts[0].g_oc[0, 3]
+    assert ctrl.hand is hand  # the model is kept: only the grasp state changed
+    with pytest.raises(hd.ShapeError, match=r"g_oc: expected shape \(\.\.\., 3, 4, 4\)"):
+        ctrl.update_contacts(np.stack([c.g_oc for c in moved])[:2])
+    with pytest.raises(hd.InputError, match=r"g_oc: not in SE\(3\)"):
+        ctrl.update_contacts(2.0 * np.stack([c.g_oc for c in moved]))
     with pytest.raises(hd.InputError, match="contacts: expected the same number and models"):
         ctrl.update_contacts(moved[:2])
     with pytest.raises(hd.InputError, match="Kp: expected a positive definite gain, got the scalar -1"):
@@ -141,12 +146,11 @@ def test_singular_posture_is_an_error_not_nan() -> None:
 
 
 def test_update_contacts_equals_a_fresh_controller() -> None:
-    """update_contacts keeps the controller's set-up and shares the fingers: the new hand equals a freshly built
-    HandObjectSystem field by field (exactly), and the torques at the new grasp equal a fresh controller's (1e-9:
-    the cone program is re-solved, interior-point tolerance 1e-9 relative) without a squeeze reference; with
+    """update_contacts keeps the controller's model and set-up and replaces only the grasp state: the new state
+    equals a freshly built hand's nominal one (g_oc, g_tc, G exactly, whether given as contacts or as frames), the
+    model is the same object, and the torques at the new grasp equal a fresh controller's (1e-9: the cone program
+    is re-solved, interior-point tolerance 1e-9 relative) without a squeeze reference; with
     refresh_reference=True also with one."""
-    from dataclasses import fields
-
     hand1, g1 = trifinger_hand()
     theta2 = TRI_THETA + np.array([0.05, -0.04, 0.03, -0.02, 0.06, -0.05, 0.01, 0.02, -0.03])
     hand2, g2 = trifinger_hand(theta2)
@@ -156,23 +160,13 @@ def test_update_contacts_equals_a_fresh_controller() -> None:
     for squeeze, refresh in ((0.0, False), (1.0, True)):
         ctrl = hd.GraspController(hand1, Kp=100.0, Kv=20.0, margin=0.1, squeeze=squeeze)
         ctrl.torques(TRI_THETA, np.zeros(9), g1, np.zeros(6), g1, np.zeros(6), np.zeros(6))
-        ctrl.update_contacts(hand2.contacts, hand2.g_tc, refresh_reference=refresh)
-        for f in fields(H.HandObjectSystem):
-            a, b = getattr(ctrl.hand, f.name), getattr(hand2, f.name)
-            if isinstance(b, np.ndarray):
-                np.testing.assert_array_equal(a, b, err_msg=f.name)
-            elif f.name == "fingers":
-                assert a is hand1.fingers  # shared, not re-packed
-                assert all(np.array_equal(x.twists, y.twists) and np.array_equal(x.link_inertias, y.link_inertias)
-                           for x, y in zip(a.chains, b.chains))
-                np.testing.assert_array_equal(a.gravity, b.gravity)
-            elif f.name == "contacts":
-                assert all(np.array_equal(x.g_oc, y.g_oc) and x.model == y.model and x.mu == y.mu
-                           for x, y in zip(a, b))
-            elif f.name == "body":
-                assert a.mass == b.mass and np.array_equal(a.inertia, b.inertia)
-            else:
-                assert a == b, f.name
+        if refresh:
+            ctrl.update_contacts(hand2.contacts, hand2.g_tc, refresh_reference=refresh)
+        else:
+            ctrl.update_contacts(hand2.g_oc, hand2.g_tc)  # frames as an array: the per-tick fast path
+        assert ctrl.hand is hand1  # no model was built
+        for key in ("g_oc", "g_tc", "G"):
+            np.testing.assert_array_equal(getattr(ctrl.grasp, key), getattr(hand2.nominal, key), err_msg=key)
         fresh = hd.GraspController(hand2, Kp=100.0, Kv=20.0, margin=0.1, squeeze=squeeze)
         tau = ctrl.torques(theta2, dtheta, g2, V, g2, V, dV)
         tau_fresh = fresh.torques(theta2, dtheta, g2, V, g2, V, dV)
@@ -191,6 +185,7 @@ def test_update_contacts_carries_the_internal_forces() -> None:
     ctrl = hd.GraspController(hand1, Kp=100.0, Kv=20.0, margin=0.1, squeeze=1.5)
     ctrl.update_contacts(hand2.contacts, hand2.g_tc)
     np.testing.assert_allclose(hand2.G @ ctrl._f_ref, 0.0, atol=1e-12)
+    np.testing.assert_array_equal(ctrl.grasp.G, hand2.G)
     np.testing.assert_allclose(ctrl._f_ref[normals].mean(), 1.5, rtol=1e-12)
     f_d = 2.0 * hd.grasp.max_margin_internal_force(hand1.contacts)[0]
     fb = hd.GraspController(hand1, Kp=100.0, Kv=20.0, method="feedback", f_d=f_d)
@@ -203,7 +198,7 @@ def test_update_contacts_carries_the_internal_forces() -> None:
     dV = np.array([0.0, 0.1, 0.2, 0.0, -1.0, 0.5])
     tau = fb.torques(theta2, np.zeros(9), g2, V, g2, V, dV)
     np.testing.assert_allclose(H.object_acceleration(hand2, theta2, g2, V, tau), dV, atol=1e-9)
-    with pytest.raises(hd.ShapeError, match=r"g_tc: expected shape \(3, 4, 4\)"):
+    with pytest.raises(hd.ShapeError, match=r"g_tc: expected shape \(\.\.\., 3, 4, 4\), got \(4, 4\)"):
         fb.update_contacts(hand2.contacts, np.eye(4))
     # new friction coefficients: the cone program is rebuilt for the new cones
     slippery = [hd.Contact(c.g_oc, "point", 0.5) for c in hand2.contacts]
@@ -231,9 +226,9 @@ def test_update_contacts_of_a_planar_hand() -> None:
                                     gravity=(0, -9.81, 0))
     ctrl = hd.GraspController(hand, Kp=100.0, Kv=20.0, margin=0.2)
     ctrl.update_contacts(moved, g_tc)
-    for key in ("G", "g_oc", "g_tc", "gravity"):
-        np.testing.assert_array_equal(getattr(ctrl.hand, key), getattr(fresh_hand, key), err_msg=key)
-    assert ctrl.hand.rows == fresh_hand.rows and ctrl.hand.row_offsets == fresh_hand.row_offsets
+    for key in ("G", "g_oc", "g_tc"):
+        np.testing.assert_array_equal(getattr(ctrl.grasp, key), getattr(fresh_hand.nominal, key), err_msg=key)
+    assert ctrl.hand is hand and ctrl.hand.rows == fresh_hand.rows
     fresh = hd.GraspController(fresh_hand, Kp=100.0, Kv=20.0, margin=0.2)
     V = np.array([0.01, -0.02, 0.3])
     args = (theta, np.zeros(4), bg.g_po, V, bg.g_po, V, np.array([0.1, 0.2, -1.0]))

@@ -47,7 +47,7 @@ from numpy.typing import ArrayLike
 from .._compiled import _kernels as _k
 from .._validation import FloatArray, as_array, as_state, check_finite
 from ..errors import InfeasibleError, InputError, SingularConfigurationError
-from ..hand import HandObjectSystem, grasp_dynamics
+from ..hand import GraspState, HandObjectSystem, grasp_dynamics
 from ..lie import lift_se2, lift_se2_twist
 from ._joint import gain_matrix
 
@@ -98,6 +98,9 @@ class GraspController:
 
     Attributes
     ----------
+    grasp : GraspState
+        Where the contacts are now (the hand's nominal frames at first; :meth:`update_contacts` replaces it, the
+        model ``hand`` stays as it is unless the contact models or friction change).
     contact_forces : ndarray (Σm,)
         The contact forces the model predicts under the torques of the last call (fingers' dynamics included).
     events : list of ControlEvent
@@ -115,6 +118,7 @@ class GraspController:
     max_normal: Any = None
     contact_forces: FloatArray = field(init=False)
     events: list[ControlEvent] = field(init=False, default_factory=list)
+    grasp: GraspState = field(init=False)
 
     def __post_init__(self) -> None:
         from ..grasp import ContactForceSolver
@@ -134,6 +138,7 @@ class GraspController:
             raise InputError(f"method: expected 'optimize' or 'feedback', got {self.method!r}")
         if not (np.isfinite(self.alpha) and self.alpha > 0):
             raise InputError(f"alpha: expected a positive integral gain, got {self.alpha!r}")
+        self.grasp = self.hand.nominal
         self._set_contacts(self.hand.contacts)
         self._solver = ContactForceSolver(self._shrunk, max_normal=self.max_normal)
         self._qp = _WarmConeQP(self._shrunk, self.hand.row_offsets, self.max_normal, self._solver)
@@ -147,12 +152,14 @@ class GraspController:
         from ..grasp import Contact, max_margin_internal_force
 
         s = 1.0 - float(self.margin)
+        g = self.grasp.g_oc  # the current frames (lifted to SE(3) for a planar hand)
+        frames = [_unlift(x) for x in g] if self.hand.planar else list(g)
         self._shrunk = tuple(
-            Contact(c.g_oc, c.model, c.mu * s if c.model != "frictionless" else None,
+            Contact(f, c.model, c.mu * s if c.model != "frictionless" else None,
                     c.gamma * s if c.model == "soft" else None, check=False)
-            for c in contacts
+            for f, c in zip(frames, contacts)
         )
-        G = self.hand.G
+        G = self.grasp.G
         self._Gpinv = np.linalg.pinv(G)
         self._PN = np.eye(self.hand.m) - self._Gpinv @ G
         self._normal_rows = np.array([self.hand.row_offsets[i] + _normal_index(c) for i, c in enumerate(contacts)])
@@ -181,46 +188,58 @@ class GraspController:
         """New contact frames (object side, and finger side g_tc) for the same contact structure, e.g. re-estimated
         from the measured fingertip and object geometry on a plant whose fingertips roll (called every tick).
 
-        The cone program keeps its set-up (it is re-solved with the new G); the fingers' compiled data are shared
-        with the new hand (only the contact frames, G and g_tc change). The internal forces are carried over to
-        the new N(G): the integral of method 2, the last feasible internal force, the desired f_d of method 2 and
-        the reference f_ref of a scalar ``squeeze`` are projected onto it (f_ref then rescaled to its mean normal
-        force), so that consecutive ticks command the same internal force in contact coordinates; an array
-        ``squeeze`` is used as it is. ``refresh_reference=True`` recomputes the max-margin internal force for the
-        new contacts instead (one more cone program, ~0.2 ms).
+        Only the grasp state changes (:attr:`grasp`: the frames and G; no new model is built), and the cone program
+        keeps its set-up (it is re-solved with the new G). The internal forces are carried over to the new N(G):
+        the integral of method 2, the last feasible internal force, the desired f_d of method 2 and the reference
+        f_ref of a scalar ``squeeze`` are projected onto it (f_ref then rescaled to its mean normal force), so that
+        consecutive ticks command the same internal force in contact coordinates; an array ``squeeze`` is used as
+        it is. ``refresh_reference=True`` recomputes the max-margin internal force for the new contacts instead
+        (one more cone program, ~0.2 ms). Contacts with other friction coefficients change the model: the
+        controller then builds a new hand (:meth:`HandObjectSystem.with_contacts`) and a new cone program.
 
         Parameters
         ----------
-        contacts : sequence of Contact
-            Same number, order and models as the controller's hand (friction coefficients may change).
+        contacts : array-like (k, 4, 4) (planar (k, 3, 3)), or sequence of Contact
+            The new contact frames g_oc on the object, or contacts with the same number, order and models as the
+            controller's hand (friction coefficients may change).
         g_tc : array-like, shape (k, 4, 4), optional
             Finger-side contact frames in the tool frames (default: keep the current ones).
         refresh_reference : bool
         check : bool
-            Validate g_tc (SE(3)); a runner that builds the frames itself may skip it.
+            Validate the frames (rigid motions); a runner that builds them itself may skip it (NaN is still
+            rejected).
         """
-        from ..grasp import as_contacts
-
-        cs = as_contacts(contacts)
         h = self.hand
-        if len(cs) != h.k or any(a.model != b.model for a, b in zip(cs, h.contacts)):
-            raise InputError("contacts: expected the same number and models of contacts as the controller's hand")
-        if any(a.mu != b.mu or a.gamma != b.gamma for a, b in zip(cs, h.contacts)):
-            # the cones themselves change: rebuild the shrunk contacts and the cone program's structure
-            from ..grasp import ContactForceSolver
+        tc = self.grasp.g_tc if g_tc is None else g_tc
+        if isinstance(contacts, np.ndarray):
+            self.grasp = h.grasp_state(contacts, tc, check=check)
+        else:
+            from ..grasp import as_contacts
 
-            self.hand = _hand_with_contacts(h, cs, g_tc, check)
-            self._set_contacts(self.hand.contacts)
-            self._solver = ContactForceSolver(self._shrunk, max_normal=self.max_normal)
-            self._qp = _WarmConeQP(self._shrunk, self.hand.row_offsets, self.max_normal, self._solver)
-            self._integral = self._PN @ self._integral
-            return
-        self.hand = _hand_with_contacts(h, cs, g_tc, check)
+            cs = as_contacts(contacts)
+            if len(cs) != h.k or any(a.model != b.model for a, b in zip(cs, h.contacts)):
+                raise InputError("contacts: expected the same number and models of contacts as the controller's hand")
+            if any(a.mu != b.mu or a.gamma != b.gamma for a, b in zip(cs, h.contacts)):
+                # the cones themselves change: a new model, new shrunk contacts and a new cone program
+                from ..grasp import ContactForceSolver
+
+                self.hand = h.with_contacts(cs, tc)
+                self.grasp = self.hand.nominal
+                self._set_contacts(self.hand.contacts)
+                self._solver = ContactForceSolver(self._shrunk, max_normal=self.max_normal)
+                self._qp = _WarmConeQP(self._shrunk, self.hand.row_offsets, self.max_normal, self._solver)
+                self._integral = self._PN @ self._integral
+                return
+            frames = np.array([c.g_oc for c in cs])
+            self.grasp = h.grasp_state(frames, tc, check=check)
         if refresh_reference:
             self._set_contacts(self.hand.contacts)
             self._integral = self._PN @ self._integral
             return
-        G = self.hand.G
+        self._carry_internal_forces()
+
+    def _carry_internal_forces(self) -> None:
+        G = self.grasp.G
         self._Gpinv = np.linalg.pinv(G)
         PN = np.eye(self.hand.m) - self._Gpinv @ G
         self._PN = PN
@@ -276,7 +295,7 @@ class GraspController:
         V = as_state(Vb_po, "Vb_po", (hand.dim,))
         if not (_k.all_finite(th) and _k.all_finite(dth)):
             raise InputError("theta, dtheta: expected finite values, got NaN or inf")
-        gd = grasp_dynamics(hand, th, g_po, V, check=check)
+        gd = grasp_dynamics(hand, th, g_po, V, check=check, contacts=self.grasp)
         a = self._commanded_acceleration(g_po, V, g_d, Vb_d, dVb_d)
         W_obj = gd.M_o @ a + gd.C_o @ V + gd.N_o
         if self.method == "optimize":
@@ -323,7 +342,7 @@ class GraspController:
 
     def _optimize(self, W_obj: FloatArray, gd: Any) -> FloatArray:
         try:
-            f = self._qp.solve(W_obj, self.hand.G, self._f_ref)
+            f = self._qp.solve(W_obj, self.grasp.G, self._f_ref)
             if not self._qp.last_exact:  # Clarabel's answer: check it (the Newton path proved its KKT conditions)
                 worst = float(self._solver.margins(f).min())
                 if not np.all(np.isfinite(f)) or worst < -1e-6 * (1.0 + float(np.abs(f).max())):
@@ -358,6 +377,13 @@ class GraspController:
         self._last_internal = self._f_ref.copy()
         self.events.clear()
         self._tick = 0
+
+
+def _unlift(g4: FloatArray) -> FloatArray:
+    """The SE(2) frame (3, 3) of a lifted planar frame (4, 4)."""
+    g = np.eye(3)
+    g[:2, :2], g[:2, 2] = g4[:2, :2], g4[:2, 3]
+    return g
 
 
 def _normal_index(c: Any) -> int:
@@ -464,32 +490,3 @@ class _WarmConeQP:
         self.warm = False
         return f0
 
-
-def _hand_with_contacts(h: HandObjectSystem, contacts: tuple[Any, ...], g_tc: Any, check: bool) -> HandObjectSystem:
-    """``h`` with new contact frames of the same structure, sharing everything else (fingers and their compiled
-    data, body, gravity, rows): equal, field by field, to ``HandObjectSystem(h.fingers, contacts, h.body.mass,
-    h.body.inertia, g_tc=g_tc, gravity=h.gravity, atol=h.atol, name=h.name)`` (tests/test_grasp_control.py
-    checks that), without re-packing the fingers (~0.1 ms)."""
-    from ..grasp import grasp_map
-    from ..lie import lift_se2
-
-    if g_tc is None:
-        tc = h.g_tc
-    else:
-        tc = np.array(as_array(g_tc, "g_tc", (h.k, 4, 4), batch=False), dtype=float)
-        if check:
-            from .._validation import check_se3
-
-            check_se3(tc, "g_tc")
-        else:
-            check_finite(tc, "g_tc")
-    new = object.__new__(HandObjectSystem)
-    new.__dict__.update(h.__dict__)
-    g_oc = np.array([lift_se2(c.g_oc) if h.planar else c.g_oc for c in contacts], dtype=float)
-    G = np.array(grasp_map(contacts, check=False), dtype=float)
-    for key, val in (("g_tc", tc), ("G", G), ("g_oc", g_oc)):
-        val = np.array(val, dtype=float)
-        val.setflags(write=False)
-        object.__setattr__(new, key, val)
-    object.__setattr__(new, "contacts", tuple(contacts))
-    return new

@@ -36,6 +36,7 @@ from ._redundant_sim import (
     RedundantTrajectory,
     simulate_redundant,
 )
+from ._state import GraspState, grasp_state
 from ._simulation import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
 from ._system import (
     GraspDynamics,
@@ -58,6 +59,7 @@ __all__ = [
     "GraspCoordinates",
     "GraspDynamics",
     "GraspSimulation",
+    "GraspState",
     "HandObjectSystem",
     "HybridDynamics",
     "PlaneConstraint",
@@ -74,6 +76,7 @@ __all__ = [
     "grasp_coordinates",
     "grasp_dynamics",
     "grasp_residual",
+    "grasp_state",
     "hand_jacobian",
     "hand_jacobian_dot",
     "hand_null_space",

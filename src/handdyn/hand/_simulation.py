@@ -32,7 +32,17 @@ from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spati
 from ..constrained import integrate
 from ..errors import ConstraintViolationError, InputError, SingularConfigurationError, SolverError
 from ..lie import adjoint, lift_se2, lift_se2_twist
-from ._system import HandObjectSystem, _accelerations, _jh, _jh_dot, _pose, grasp_dynamics, hand_state_from_object
+from ._state import GraspState
+from ._system import (
+    HandObjectSystem,
+    _accelerations,
+    _jh,
+    _jh_dot,
+    _pose,
+    _single,
+    grasp_dynamics,
+    hand_state_from_object,
+)
 
 __all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
 
@@ -112,7 +122,8 @@ class _Coder:
 
 
 # ---------------------------------------------------------------------------------------------- residuals
-def grasp_constraint_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike) -> FloatArray:
+def grasp_constraint_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, *,
+                              contacts: GraspState | None = None) -> FloatArray:
     r"""The position-level grasp residual φ (Σm,): per contact, the finger's contact point relative to the
     object's in contact-frame components (the translational rows the contact constrains); the torsion row of a
     soft finger is 0.
@@ -125,12 +136,12 @@ def grasp_constraint_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: Ar
     t = as_array(theta, "theta", (hand.n,), batch=False)
     g = as_array(g_po, "g_po", hand.pose_shape, batch=False)
     g4 = lift_se2(g) if hand.planar else g
-    return _phi(hand, t, g4)
+    return _phi(hand, t, g4, _single(hand, contacts))
 
 
-def _phi(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray) -> FloatArray:
-    gf = forward_kinematics(hand.fingers, theta) @ hand.g_tc
-    go = g4 @ hand.g_oc
+def _phi(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray, cs: GraspState) -> FloatArray:
+    gf = forward_kinematics(hand.fingers, theta) @ cs.g_tc
+    go = g4 @ cs.g_oc
     out = np.zeros(hand.m)
     for i, rows in enumerate(hand.rows):
         dp = go[i, :3, :3].T @ (gf[i, :3, 3] - go[i, :3, 3])
@@ -206,23 +217,23 @@ def _torque_fn(hand: HandObjectSystem, torques: TorqueInput) -> Callable[..., Fl
 
 
 def _full_rhs(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], alpha: float,
-              beta: float) -> Callable[[float, FloatArray], FloatArray]:
+              beta: float, cs: GraspState) -> Callable[[float, FloatArray], FloatArray]:
     def rhs(t: float, y: FloatArray) -> FloatArray:
         th, dth, g, V = coder.unpack(y)
         assert dth is not None
         tau = np.ascontiguousarray(tau_fn(t, th, dth, g, V))
         ddth, dV, _ = _full_acc(hand, np.ascontiguousarray(th), np.ascontiguousarray(dth), np.ascontiguousarray(g),
-                                np.ascontiguousarray(V), tau, alpha, beta)
+                                np.ascontiguousarray(V), tau, alpha, beta, cs)
         return np.concatenate([dth, ddth, coder.pose_rate(y, g, V), dV])
 
     return rhs
 
 
-def _reduced_rhs(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], beta: float
-                 ) -> Callable[[float, FloatArray], FloatArray]:
+def _reduced_rhs(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], beta: float,
+                 cs: GraspState) -> Callable[[float, FloatArray], FloatArray]:
     def rhs(t: float, y: FloatArray) -> FloatArray:
         th, _, g, V = coder.unpack(y)
-        gd, dth = _reduced_state(hand, th, g, V, beta)
+        gd, dth = _reduced_state(hand, th, g, V, beta, cs)
         tau = tau_fn(t, th, dth, g, V)
         dV = _accelerations(hand, gd, V, tau)[0]
         return np.concatenate([dth, coder.pose_rate(y, g, V), dV])
@@ -230,15 +241,15 @@ def _reduced_rhs(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., Fl
     return rhs
 
 
-def _reduced_state(hand: HandObjectSystem, th: FloatArray, g: FloatArray, V: FloatArray, beta: float
-                   ) -> tuple[Any, FloatArray]:
+def _reduced_state(hand: HandObjectSystem, th: FloatArray, g: FloatArray, V: FloatArray, beta: float,
+                   cs: GraspState) -> tuple[Any, FloatArray]:
     """The object-space terms at a state of the reduced system, and the finger velocities
     θ̇ = J_h⁻¹(GᵀV − βφ) that keep the fingertips on the contacts."""
-    gd = grasp_dynamics(hand, th, g, V, check=False)
+    gd = grasp_dynamics(hand, th, g, V, check=False, contacts=cs)
     dth = gd.dtheta
     if beta:
         g4 = lift_se2(g) if hand.planar else g
-        dth = dth - beta * _k.lu_solve_vec(gd.lu[0], gd.lu[1], _phi(hand, th, g4), False)
+        dth = dth - beta * _k.lu_solve_vec(gd.lu[0], gd.lu[1], _phi(hand, th, g4, cs), False)
     return gd, dth
 
 
@@ -259,6 +270,7 @@ def simulate_grasp(
     t_eval: ArrayLike | None = None,
     baumgarte: tuple[float, float] = (0.0, 0.0),
     stop_on_slip: bool = False,
+    contacts: GraspState | None = None,
 ) -> GraspSimulation:
     r"""Simulate the hand–object system from a consistent grasp state.
 
@@ -279,6 +291,8 @@ def simulate_grasp(
     stop_on_slip : bool
         Stop at the first time a contact force leaves its friction cone (the events are recorded either way, at
         the output samples).
+    contacts : GraspState, optional
+        The contact frames, fixed during the simulation (default: the model's nominal ones).
 
     Returns
     -------
@@ -291,24 +305,25 @@ def simulate_grasp(
     th0 = as_array(theta0, "theta0", (hand.n,), batch=False)
     g0 = as_array(g_po0, "g_po0", hand.pose_shape, batch=False)
     V0 = as_array(Vb_po0, "Vb_po0", (hand.dim,), batch=False)
-    resid = float(np.abs(_phi(hand, th0, lift_se2(g0) if hand.planar else g0)).max())
+    cs = _single(hand, contacts)
+    resid = float(np.abs(_phi(hand, th0, lift_se2(g0) if hand.planar else g0, cs)).max())
     if resid > hand.atol:
         raise ConstraintViolationError(
             f"theta0, g_po0: not a consistent grasp (grasp residual {resid:.3g} > {hand.atol:g})"
         )
-    dth0 = hand_state_from_object(hand, th0, g0, V0)
+    dth0 = hand_state_from_object(hand, th0, g0, V0, contacts=cs)
     coder = _Coder(hand, method == "full")
     tau_fn = _torque_fn(hand, torques)
     alpha, beta = (float(x) for x in baumgarte)
-    rhs = _full_rhs(hand, coder, tau_fn, alpha, beta) if method == "full" else _reduced_rhs(hand, coder, tau_fn,
-                                                                                           beta)
+    rhs = (_full_rhs(hand, coder, tau_fn, alpha, beta, cs) if method == "full"
+           else _reduced_rhs(hand, coder, tau_fn, beta, cs))
     y0 = coder.pack(th0, dth0, g0, V0)
     times = np.linspace(0.0, float(t_final), samples) if t_eval is None else as_array(t_eval, "t_eval", (None,),
                                                                                        batch=False)
     events_fn: list[Any] = []
     if stop_on_slip:
         def slip(t: float, y: FloatArray) -> float:
-            return float(_forces_at(hand, coder, tau_fn, method, t, y, alpha, beta)[1].min())
+            return float(_forces_at(hand, coder, tau_fn, method, t, y, alpha, beta, cs)[1].min())
         slip.terminal = True  # type: ignore[attr-defined]
         slip.direction = -1  # type: ignore[attr-defined]
         events_fn.append(slip)
@@ -327,17 +342,17 @@ def simulate_grasp(
     prev_bad = np.zeros(hand.k, dtype=bool)
     for t, y in zip(T, Y):
         th, _, g, V = coder.unpack(y)
-        f, mg, dth_v = _forces_at(hand, coder, tau_fn, method, float(t), y, alpha, beta)
+        f, mg, dth_v = _forces_at(hand, coder, tau_fn, method, float(t), y, alpha, beta, cs)
         g4 = lift_se2(g) if hand.planar else g
-        J_h = _jh(hand, spatial_jacobian(hand.fingers, th), g4 @ hand.g_oc)
+        J_h = _jh(hand, spatial_jacobian(hand.fingers, th), g4 @ cs.g_oc)
         thetas.append(th)
         dthetas.append(dth_v)
         poses.append(g)
         twists.append(V)
         forces.append(f)
         margins.append(mg)
-        pres.append(float(np.linalg.norm(_phi(hand, th, g4))))
-        vres.append(float(np.linalg.norm(J_h @ dth_v - hand.G.T @ V)))
+        pres.append(float(np.linalg.norm(_phi(hand, th, g4, cs))))
+        vres.append(float(np.linalg.norm(J_h @ dth_v - cs.G.T @ V)))
         bad = mg < 0
         for i in np.flatnonzero(bad & ~prev_bad):
             normal = f[hand.row_offsets[i] + hand.contacts[i].cone.normal_index]
@@ -349,7 +364,8 @@ def simulate_grasp(
 
 
 def _forces_at(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], method: str, t: float,
-               y: FloatArray, alpha: float, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+               y: FloatArray, alpha: float, beta: float, cs: GraspState
+               ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Contact forces, cone margins and finger velocities at a state of the simulation."""
     from ..grasp import cone_margins
 
@@ -358,10 +374,10 @@ def _forces_at(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., Floa
         assert dth is not None
         tau = np.ascontiguousarray(tau_fn(t, th, dth, g, V))
         f = _full_acc(hand, np.ascontiguousarray(th), np.ascontiguousarray(dth), np.ascontiguousarray(g),
-                      np.ascontiguousarray(V), tau, 0.0, 0.0)[2]
+                      np.ascontiguousarray(V), tau, 0.0, 0.0, cs)[2]
         dth_v = dth
     else:
-        gd, dth_v = _reduced_state(hand, th, g, V, beta)
+        gd, dth_v = _reduced_state(hand, th, g, V, beta, cs)
         tau = tau_fn(t, th, dth_v, g, V)
         f = _accelerations(hand, gd, V, tau)[2]
     return f, np.asarray(cone_margins(hand.contacts, f, check=False), dtype=float), dth_v
@@ -378,6 +394,7 @@ def full_accelerations(
     baumgarte: tuple[float, float] = (0.0, 0.0),
     dependent: str = "raise",
     rcond: float = 1e-10,
+    contacts: GraspState | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     r"""The full constrained system: finger and object accelerations and the contact forces as Lagrange
     multipliers, in one compiled call (the right-hand side of :func:`simulate_grasp` with ``method="full"``).
@@ -408,17 +425,17 @@ def full_accelerations(
     if dependent == "lstsq":
         if tuple(baumgarte) != (0.0, 0.0):
             raise InputError("baumgarte: the minimum-norm (dependent='lstsq') solve has no stabilisation; use (0, 0)")
-        return _full_acc_lstsq(hand, t, dt, g, V, tq, rcond)
-    return _full_acc(hand, t, dt, g, V, tq, *baumgarte)
+        return _full_acc_lstsq(hand, t, dt, g, V, tq, rcond, _single(hand, contacts))
+    return _full_acc(hand, t, dt, g, V, tq, *baumgarte, _single(hand, contacts))
 
 
 def _full_acc_lstsq(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray,
-                    tq: FloatArray, rcond: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+                    tq: FloatArray, rcond: float, cs: GraspState) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The full KKT system assembled from the public terms and solved with minimum-norm multipliers."""
     from ..constrained import solve_constrained
 
     g4 = _pose(hand, g)
-    g_pc = g4 @ hand.g_oc
+    g_pc = g4 @ cs.g_oc
     Js = spatial_jacobian(hand.fingers, t)
     J_h = _jh(hand, Js, g_pc)
     V6 = lift_se2_twist(V) if hand.planar else V
@@ -428,7 +445,7 @@ def _full_acc_lstsq(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: Fl
     n, d = hand.n, hand.dim
     M = np.zeros((n + d, n + d))
     M[:n, :n], M[n:, n:] = M_f, M_o
-    A = np.hstack([J_h, -hand.G.T])
+    A = np.hstack([J_h, -cs.G.T])
     rhs = np.concatenate([tq - C_f @ dt - N_f, -C_o @ V - N_o])
     sol = solve_constrained(M, A, rhs, dJ_h @ dt, dependent="lstsq", rcond=rcond, full_output=True)
     acc, lam = sol[0], sol[1]
@@ -436,13 +453,13 @@ def _full_acc_lstsq(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: Fl
 
 
 def _full_acc(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray, tq: FloatArray,
-              alpha: float, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+              alpha: float, beta: float, cs: GraspState) -> tuple[FloatArray, FloatArray, FloatArray]:
     g4 = np.ascontiguousarray(lift_se2(g)) if hand.planar else g
     fs = hand.fingers
     ddth, dV, f = np.empty(hand.n), np.empty(hand.dim), np.empty(hand.m)
     status = _k.hand_kkt(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, dt, g4, g,
-                         V, hand.planar, hand.g_oc, hand._comp, hand.G, hand.body.mass, hand.body.inertia, tq,
-                         float(alpha), float(beta), fs._g_st0s, hand.g_tc, ddth, dV, f)
+                         V, hand.planar, cs.g_oc, hand._comp, cs.G, hand.body.mass, hand.body.inertia, tq,
+                         float(alpha), float(beta), fs._g_st0s, cs.g_tc, ddth, dV, f)
     if status == 1:
         raise InputError("theta, dtheta, Vb_po, tau: expected finite values, got NaN or inf")
     if status == 2:
@@ -460,6 +477,7 @@ def step_grasp(
     dt: float,
     *,
     baumgarte: tuple[float, float] = (10.0, 10.0),
+    contacts: GraspState | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     r"""One semi-implicit Euler step of the full constrained system (MuJoCo's scheme): velocities from the
     accelerations, then positions from the new velocities, the object pose by :math:`g\,e^{\hat V h}`, with
@@ -475,7 +493,7 @@ def step_grasp(
     g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
     V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
     tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
-    ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, *baumgarte)
+    ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, *baumgarte, _single(hand, contacts))
     dth1 = dth + dt * ddth
     V1 = V + dt * dV
     if hand.planar:

@@ -45,7 +45,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from .._compiled import _kernels as _k
-from .._validation import FloatArray, as_array, as_state, check_finite, check_se3
+from .._validation import FloatArray, as_array, as_state, check_finite, check_se2, check_se3
 from ..chains import (
     Chain,
     ChainSet,
@@ -56,6 +56,7 @@ from ..chains import (
 )
 from ..errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
 from ..lie import ad, adjoint, adjoint_inv, inv_se3, lift_se2, lift_se2_twist, log_so3
+from ._state import GraspState, grasp_state
 
 __all__ = [
     "GraspDynamics",
@@ -109,15 +110,13 @@ class HandObjectSystem:
     fingers: ChainSet
     contacts: tuple[Any, ...]
     body: RigidBody
-    g_tc: FloatArray
     gravity: FloatArray
     planar: bool
-    G: FloatArray
     atol: float
     name: str
+    nominal: GraspState = field(repr=False)  # the contact frames the model was built with (hand._state)
     rows: tuple[tuple[int, ...], ...] = field(repr=False)
     row_offsets: tuple[int, ...] = field(repr=False)
-    g_oc: FloatArray = field(repr=False)  # lifted to SE(3), (k, 4, 4)
     _comp: np.ndarray = field(repr=False)  # (m,) twist component each constraint row keeps
     _row_offsets: np.ndarray = field(repr=False)  # (k + 1,)
     _has_rigid: bool = field(repr=False)
@@ -147,7 +146,11 @@ class HandObjectSystem:
             raise InputError("contacts: mixes planar and spatial contacts")
         grav = as_array(gravity, "gravity", (3,), batch=False)
         check_finite(grav, "gravity")
-        fset = ChainSet(chains, gravity=grav)
+        # a ChainSet with this gravity is shared as it is (its compiled data are not re-packed)
+        if isinstance(fingers, ChainSet) and np.array_equal(fingers.gravity, grav):
+            fset = fingers
+        else:
+            fset = ChainSet(chains, gravity=grav)
         I = np.asarray(inertia, dtype=float)
         if planar and I.ndim == 0:
             I = np.diag([float(I), float(I), float(I)])
@@ -162,10 +165,7 @@ class HandObjectSystem:
         offs = tuple(int(x) for x in np.concatenate([[0], np.cumsum([len(r) for r in rows])]))
         g_oc = np.array([lift_se2(c.g_oc) if planar else c.g_oc for c in cs])
         G = grasp_map(cs)
-        for key, val in (("g_tc", tc), ("G", G), ("g_oc", g_oc)):
-            val = np.array(val, dtype=float)
-            val.setflags(write=False)
-            object.__setattr__(self, key, val)
+        object.__setattr__(self, "nominal", _make_state(g_oc, tc, G))
         object.__setattr__(self, "fingers", fset)
         object.__setattr__(self, "contacts", cs)
         object.__setattr__(self, "body", body)
@@ -274,6 +274,35 @@ class HandObjectSystem:
     def pose_shape(self) -> tuple[int, int]:
         return (3, 3) if self.planar else (4, 4)
 
+    # ------------------------------------------------------------------ the nominal grasp state
+    @property
+    def g_oc(self) -> FloatArray:
+        """The nominal contact frames on the object, (k, 4, 4) (lifted for planar): ``self.nominal.g_oc``."""
+        return self.nominal.g_oc
+
+    @property
+    def g_tc(self) -> FloatArray:
+        """The nominal contact frames in the fingertip frames, (k, 4, 4): ``self.nominal.g_tc``."""
+        return self.nominal.g_tc
+
+    @property
+    def G(self) -> FloatArray:
+        """The grasp map of the nominal contact frames, (d, Σm): ``self.nominal.G``."""
+        return self.nominal.G
+
+    def grasp_state(self, g_oc: ArrayLike | None = None, g_tc: ArrayLike | None = None, *, check: bool = True
+                    ) -> GraspState:
+        """A :class:`GraspState` of this model with new contact frames (see :func:`handdyn.hand.grasp_state`): what
+        a controller builds every tick when it re-estimates the contacts, instead of a new model."""
+        return grasp_state(self, g_oc, g_tc, check=check)
+
+    def with_contacts(self, contacts: Sequence[Any], g_tc: ArrayLike | None = None) -> HandObjectSystem:
+        """A new model with other contacts (other models, friction coefficients or nominal frames), sharing the
+        fingers (their compiled data are not re-packed), the object and the gravity."""
+        return HandObjectSystem(self.fingers, contacts, self.body.mass, self.body.inertia,
+                                g_tc=self.g_tc if g_tc is None else g_tc, gravity=self.gravity, atol=self.atol,
+                                name=self.name)
+
     def object_terms(self, g_po: FloatArray, Vb_po: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """M_o, C_o (skew), N_o of the object in its own coordinates (see :mod:`handdyn.rigid`)."""
         m = self.body.mass
@@ -304,6 +333,35 @@ def _contact_rows(c: Any) -> tuple[int, ...]:
 
 
 # ---------------------------------------------------------------------------------------------- state checks
+def _make_state(g_oc: FloatArray, g_tc: FloatArray, G: FloatArray) -> GraspState:
+    vals = []
+    for val in (g_oc, g_tc, G):
+        v = np.array(val, dtype=float)
+        v.setflags(write=False)
+        vals.append(v)
+    return GraspState(*vals)
+
+
+def _state(hand: HandObjectSystem, contacts: GraspState | None) -> GraspState:
+    """The grasp state to use: the given one (checked to be of this hand) or the model's nominal one."""
+    if contacts is None:
+        return hand.nominal
+    if not isinstance(contacts, GraspState):
+        raise InputError(f"contacts: expected a handdyn.hand.GraspState (hand.grasp_state(...)), got "
+                         f"{type(contacts).__name__}")
+    if contacts.g_oc.shape[-3] != hand.k or contacts.G.shape[-1] != hand.m:
+        raise ShapeError(f"contacts: a grasp state of {contacts.g_oc.shape[-3]} contacts and {contacts.G.shape[-1]} "
+                         f"force components, for a hand of {hand.k} contacts and {hand.m}")
+    return contacts
+
+
+def _single(hand: HandObjectSystem, contacts: GraspState | None) -> GraspState:
+    cs = _state(hand, contacts)
+    if cs.batch_shape:
+        raise ShapeError(f"contacts: expected one grasp state here, got a batch of shape {cs.batch_shape}")
+    return cs
+
+
 def _pose(hand: HandObjectSystem, g_po: ArrayLike) -> FloatArray:
     g = as_array(g_po, "g_po", hand.pose_shape, batch=False)
     check_finite(g, "g_po")
@@ -328,30 +386,51 @@ def _joints(hand: HandObjectSystem, x: ArrayLike, name: str) -> FloatArray:
     return t
 
 
-def contact_frames_finger(hand: HandObjectSystem, theta: ArrayLike) -> FloatArray:
-    r"""The contact frames on the finger side, :math:`g_{pt_i}(\theta_i)g_{t_ic_i}`, shape (k, 4, 4)."""
-    t = _joints(hand, theta, "theta")
-    return forward_kinematics(hand.fingers, t) @ hand.g_tc
+def contact_frames_finger(hand: HandObjectSystem, theta: ArrayLike, *, contacts: GraspState | None = None
+                          ) -> FloatArray:
+    r"""The contact frames on the finger side, :math:`g_{pt_i}(\theta_i)g_{t_ic_i}`, shape (..., k, 4, 4).
+
+    Broadcasts over leading batch axes of ``theta`` (..., N) and of the grasp state ``contacts``.
+    """
+    t = as_array(theta, "theta", (hand.n,))
+    check_finite(t, "theta")
+    g_pt = forward_kinematics(hand.fingers, t)
+    return g_pt @ _state(hand, contacts).g_tc
 
 
-def contact_frames_object(hand: HandObjectSystem, g_po: ArrayLike) -> FloatArray:
-    r"""The contact frames on the object side, :math:`g_{po}g_{oc_i}`, shape (k, 4, 4) (lifted for planar)."""
-    return _pose(hand, g_po) @ hand.g_oc
+def contact_frames_object(hand: HandObjectSystem, g_po: ArrayLike, *, contacts: GraspState | None = None
+                          ) -> FloatArray:
+    r"""The contact frames on the object side, :math:`g_{po}g_{oc_i}`, shape (..., k, 4, 4) (lifted for planar).
+
+    Broadcasts over leading batch axes of ``g_po`` (..., 4, 4) and of the grasp state ``contacts``.
+    """
+    g = as_array(g_po, "g_po", hand.pose_shape)
+    check_finite(g, "g_po")
+    if hand.planar:
+        check_se2(g, "g_po")
+        g = lift_se2(g)
+    else:
+        check_se3(g, "g_po")
+    return g[..., None, :, :] @ _state(hand, contacts).g_oc
 
 
-def grasp_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike) -> FloatArray:
-    """Distance (metres) between the finger-side and object-side contact points of each contact, shape (k,).
+def grasp_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, *,
+                   contacts: GraspState | None = None) -> FloatArray:
+    """Distance (metres) between the finger-side and object-side contact points of each contact, shape (..., k).
 
     Orientations are not compared: point and soft contacts leave the relative rotation (or most of it) free.
+    Broadcasts over leading batch axes of ``theta``, ``g_po`` and ``contacts`` (e.g. many candidate contact
+    placements for one hand).
     """
-    gf = contact_frames_finger(hand, theta)
-    go = contact_frames_object(hand, g_po)
-    return np.linalg.norm(gf[:, :3, 3] - go[:, :3, 3], axis=-1)
+    gf = contact_frames_finger(hand, theta, contacts=contacts)
+    go = contact_frames_object(hand, g_po, contacts=contacts)
+    return np.linalg.norm(gf[..., :3, 3] - go[..., :3, 3], axis=-1)
 
 
-def _check_grasp(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray) -> None:
-    gf = forward_kinematics(hand.fingers, theta) @ hand.g_tc
-    go = g4 @ hand.g_oc
+def _check_grasp(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray, cs: GraspState | None = None) -> None:
+    cs = hand.nominal if cs is None else cs
+    gf = forward_kinematics(hand.fingers, theta) @ cs.g_tc
+    go = g4 @ cs.g_oc
     d = np.linalg.norm(gf[:, :3, 3] - go[:, :3, 3], axis=-1)
     bad = np.flatnonzero(d > hand.atol)
     if bad.size:
@@ -373,16 +452,17 @@ def _check_grasp(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray) -> N
 # ---------------------------------------------------------------------------------------------- Jacobians
 def _jh(hand: HandObjectSystem, Js: FloatArray, g_pc: FloatArray) -> FloatArray:
     """J_h from the block-diagonal spatial Jacobian (6k, N) and the contact frames (k, 4, 4)."""
-    Ai = adjoint_inv(g_pc)  # (k, 6, 6)
-    J = np.zeros((hand.m, hand.n))
+    Ai = adjoint_inv(g_pc)  # (..., k, 6, 6)
+    J = np.zeros(np.broadcast_shapes(Ai.shape[:-3], Js.shape[:-2]) + (hand.m, hand.n))
     for i, (sl, rows) in enumerate(zip(hand.fingers.slices(), hand.rows)):
         r0 = hand.row_offsets[i]
-        J[r0 : r0 + len(rows), sl] = Ai[i][list(rows)] @ Js[6 * i : 6 * i + 6, sl]
+        J[..., r0 : r0 + len(rows), sl] = Ai[..., i, list(rows), :] @ Js[..., 6 * i : 6 * i + 6, sl]
     return J
 
 
-def hand_jacobian(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike | None = None) -> FloatArray:
-    r"""The hand Jacobian :math:`J_h(\theta, g_{po})`, shape (Σm, N) (MLS (5.?), §6.2).
+def hand_jacobian(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike | None = None, *,
+                  contacts: GraspState | None = None) -> FloatArray:
+    r"""The hand Jacobian :math:`J_h(\theta, g_{po})`, shape (..., Σm, N) (MLS (5.?), §6.2).
 
     Rows: for each contact, the components :math:`B_{c_i}^T` of the velocity of finger *i*'s body at the contact
     frame, :math:`\mathrm{Ad}^{-1}_{g_{pc_i}}V^s_{pf_i}`, in contact-frame coordinates.
@@ -395,9 +475,15 @@ def hand_jacobian(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike | No
         With the object pose, the contact frames are the object's, :math:`g_{po}g_{oc_i}` (the definition used by
         the dynamics); without it, the finger-side frames :math:`g_{pt_i}(\theta)g_{t_ic_i}`, which equal them at a
         consistent grasp whose g_tc orientations match the object's contact frames.
+    contacts : GraspState, optional
+        The contact frames (default: the model's nominal ones).
+
+    Broadcasts over leading batch axes of ``theta`` (..., N), ``g_po`` and ``contacts``.
     """
-    t = _joints(hand, theta, "theta")
-    g_pc = contact_frames_finger(hand, t) if g_po is None else _pose(hand, g_po) @ hand.g_oc
+    t = as_array(theta, "theta", (hand.n,))
+    check_finite(t, "theta")
+    g_pc = (contact_frames_finger(hand, t, contacts=contacts) if g_po is None
+            else contact_frames_object(hand, g_po, contacts=contacts))
     return _jh(hand, spatial_jacobian(hand.fingers, t), g_pc)
 
 
@@ -414,7 +500,8 @@ def _jh_dot(hand: HandObjectSystem, Js: FloatArray, dJs: FloatArray, g_pc: Float
 
 
 def hand_jacobian_dot(
-    hand: HandObjectSystem, theta: ArrayLike, dtheta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike
+    hand: HandObjectSystem, theta: ArrayLike, dtheta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, *,
+    contacts: GraspState | None = None,
 ) -> FloatArray:
     r"""The exact time derivative of :math:`J_h(\theta, g_{po})` along (θ̇, V^b_po), shape (Σm, N).
 
@@ -427,7 +514,7 @@ def hand_jacobian_dot(
     V = _twist(hand, Vb_po)
     V6 = lift_se2_twist(V) if hand.planar else V
     return _jh_dot(hand, spatial_jacobian(hand.fingers, t), spatial_jacobian_dot(hand.fingers, t, dt),
-                   g4 @ hand.g_oc, adjoint(g4) @ V6)
+                   g4 @ _single(hand, contacts).g_oc, adjoint(g4) @ V6)
 
 
 # ---------------------------------------------------------------------------------------------- dynamics
@@ -477,12 +564,14 @@ def _lu(J: FloatArray) -> Any:
 
 
 def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, *,
-                   check: bool = True) -> GraspDynamics:
+                   check: bool = True, contacts: GraspState | None = None) -> GraspDynamics:
     """The object-space dynamics and all its intermediate terms at a consistent grasp state (see module doc).
 
     One compiled call (handdyn._kernels.hand_terms) computes J_h and its LU factors, X, Ẋ, the finger and object
     terms and M̃, C̃, Ñ. ``check=False`` skips the grasp-consistency check (a controller on a compliant plant).
+    ``contacts`` is the grasp state (default: the model's nominal contact frames).
     """
+    cs = _single(hand, contacts)
     if hand.m != hand.n:
         _require_square(hand)
     N, d = hand.n, hand.dim
@@ -495,23 +584,23 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
                       np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty((d, d)), np.empty((d, d)), np.empty(d)]
     fs = hand.fingers
     status = _k.hand_terms(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, g4, g_obj, V,
-                           hand.planar, hand.g_oc, hand._comp, hand.G, hand.body.mass, hand.body.inertia, _SING_PIVOT,
-                           check, fs._g_st0s, hand.g_tc, hand.atol, *out)
+                           hand.planar, cs.g_oc, hand._comp, cs.G, hand.body.mass, hand.body.inertia, _SING_PIVOT,
+                           check, fs._g_st0s, cs.g_tc, hand.atol, *out)
     if status == 1:
         for name, a in (("theta", t), ("g_po", g_obj), ("Vb_po", V)):
             check_finite(a, name)
     if status in (3, 4) or (check and hand._has_rigid):
         # the slow checks give the detailed message (and check the orientations of welded contacts)
         g4c = _pose(hand, g_obj)
-        _check_grasp(hand, t, g4c)
+        _check_grasp(hand, t, g4c, cs)
     J_h, dJ_h, LU, piv, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t = out
     if status == 2:
         _lu(J_h)  # raises with the condition number
     return GraspDynamics(J_h, dJ_h, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t, (LU, piv))
 
 
-def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike
-                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, *,
+                    contacts: GraspState | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     r"""The object-space dynamics :math:`\tilde M\dot V + \tilde C V + \tilde N = F` (MLS (6.21)–(6.22)).
 
     Parameters
@@ -522,6 +611,8 @@ def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, V
         Finger joints; the finger velocities follow from the constraint, θ̇ = J_h⁻¹GᵀV.
     g_po : array-like, shape (4, 4) (planar (3, 3))
     Vb_po : array-like, shape (6,) (planar (3,))
+    contacts : GraspState, optional
+        The contact frames (default: the model's nominal ones).
 
     Returns
     -------
@@ -539,12 +630,12 @@ def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, V
         If J_h is not square (redundant or over-constrained hand) or singular (nonmanipulable grasp, finger
         singularity); the message names the extended forms of MLS 6.3.
     """
-    gd = grasp_dynamics(hand, theta, g_po, Vb_po)
+    gd = grasp_dynamics(hand, theta, g_po, Vb_po, contacts=contacts)
     return gd.M_t, gd.C_t, gd.N_t
 
 
-def object_wrench(hand: HandObjectSystem, theta: ArrayLike, tau: ArrayLike, g_po: ArrayLike | None = None
-                  ) -> FloatArray:
+def object_wrench(hand: HandObjectSystem, theta: ArrayLike, tau: ArrayLike, g_po: ArrayLike | None = None, *,
+                  contacts: GraspState | None = None) -> FloatArray:
     r"""The object wrench the joint torques produce, :math:`F = G J_h^{-T}\tau`, shape (d,) (MLS (6.22)).
 
     Without ``g_po`` the hand Jacobian uses the finger-side contact frames :math:`g_{pt_i}(\theta)g_{t_ic_i}`
@@ -553,9 +644,10 @@ def object_wrench(hand: HandObjectSystem, theta: ArrayLike, tau: ArrayLike, g_po
     """
     _require_square(hand)
     tq = _joints(hand, tau, "tau")
-    J = hand_jacobian(hand, theta, g_po)
+    cs = _single(hand, contacts)
+    J = hand_jacobian(hand, _joints(hand, theta, "theta"), g_po, contacts=cs)
     LU, piv = _lu_k(J)
-    return hand.G @ _k.lu_solve_vec(LU, piv, tq, True)
+    return cs.G @ _k.lu_solve_vec(LU, piv, tq, True)
 
 
 def _lu_k(J: FloatArray) -> tuple[FloatArray, np.ndarray]:
@@ -581,14 +673,14 @@ def _accelerations(hand: HandObjectSystem, gd: GraspDynamics, V: FloatArray, tau
 
 
 def object_acceleration(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike,
-                        tau: ArrayLike) -> FloatArray:
+                        tau: ArrayLike, *, contacts: GraspState | None = None) -> FloatArray:
     r"""The object's body acceleration :math:`\dot V = \tilde M^{-1}(F - \tilde C V - \tilde N)` under joint torques."""
-    gd = grasp_dynamics(hand, theta, g_po, Vb_po)
+    gd = grasp_dynamics(hand, theta, g_po, Vb_po, contacts=contacts)
     return _accelerations(hand, gd, _twist(hand, Vb_po), _joints(hand, tau, "tau"))[0]
 
 
-def contact_forces(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, tau: ArrayLike
-                   ) -> FloatArray:
+def contact_forces(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, tau: ArrayLike,
+                   *, contacts: GraspState | None = None) -> FloatArray:
     r"""The contact forces during motion, :math:`f_c = J_h^{-T}(\tau - M_f\ddot\theta - C_f\dot\theta - N_f)`
     (MLS §6.2), with θ̈ = X V̇ + Ẋ V from the object-space dynamics.
 
@@ -599,24 +691,26 @@ def contact_forces(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
         f3 normal > 0 when pushing, f4 torsion for soft fingers). :func:`split_contact_forces` separates the part
         that moves the object from the internal part.
     """
-    gd = grasp_dynamics(hand, theta, g_po, Vb_po)
+    gd = grasp_dynamics(hand, theta, g_po, Vb_po, contacts=contacts)
     return _accelerations(hand, gd, _twist(hand, Vb_po), _joints(hand, tau, "tau"))[2]
 
 
-def split_contact_forces(hand: HandObjectSystem, f: ArrayLike) -> tuple[FloatArray, FloatArray]:
+def split_contact_forces(hand: HandObjectSystem, f: ArrayLike, *, contacts: GraspState | None = None
+                         ) -> tuple[FloatArray, FloatArray]:
     r"""Split contact forces into the part that produces the object wrench, :math:`G^+Gf`, and the internal part
     :math:`(I - G^+G)f \in \mathcal N(G)` (MLS §5.3)."""
     fc = as_array(f, "f", (hand.m,), batch=False)
-    Gp = np.linalg.pinv(hand.G)
-    moving = Gp @ (hand.G @ fc)
+    G = _single(hand, contacts).G
+    moving = np.linalg.pinv(G) @ (G @ fc)
     return moving, fc - moving
 
 
 
-def hand_state_from_object(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike
-                           ) -> FloatArray:
+def hand_state_from_object(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, *,
+                           contacts: GraspState | None = None) -> FloatArray:
     r"""The finger velocities that the grasp constraint gives, :math:`\dot\theta = J_h^{-1}G^TV`, shape (N,)."""
     _require_square(hand)
-    J = hand_jacobian(hand, theta, g_po)
+    cs = _single(hand, contacts)
+    J = hand_jacobian(hand, _joints(hand, theta, "theta"), g_po, contacts=cs)
     LU, piv = _lu_k(J)
-    return _k.lu_solve_vec(LU, piv, np.ascontiguousarray(hand.G.T @ _twist(hand, Vb_po)), False)
+    return _k.lu_solve_vec(LU, piv, np.ascontiguousarray(cs.G.T @ _twist(hand, Vb_po)), False)

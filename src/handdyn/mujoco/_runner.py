@@ -995,7 +995,6 @@ def run_grasp(
     meter = SlipMeter(plant)
     model, data = plant.model, plant.data
     fingers = hand.fingers
-    base_contacts = hand.contacts
     f_prev: FloatArray | None = None
     dropped, drop_time = False, None
     lost = np.zeros(k, dtype=bool)
@@ -1010,9 +1009,8 @@ def run_grasp(
         g_oc, g_tc, gap = tips.frames(fingers, theta, g_po)
         try:
             if update_contacts:
-                contacts = [c.with_frame(g, check=False) for c, g in zip(base_contacts, g_oc)]
-                controller.update_contacts(contacts, g_tc, check=False)
-                G = controller.hand.G
+                controller.update_contacts(np.asarray(g_oc), g_tc, check=False)  # a new grasp state, no model
+                G = controller.grasp.G
                 PN = np.eye(m) - np.linalg.pinv(G) @ G
             tau = controller.torques(theta, dtheta, g_po, V, g_d[j], V_d[j], dV_d[j],
                                      f_measured=f_prev if feedback else None, dt=dt if feedback else None,
