@@ -336,7 +336,7 @@ def test_two_level_tree_of_mls_figure(which: str, deriv: str) -> None:
 def test_two_level_tree_against_independent_kkt() -> None:
     """Object accelerations of the two-level tree under random torques against test_hand's independent KKT
     solve (Pinocchio fingers, Newton–Euler object), 1e-8 as there."""
-    from tests.test_hand import _independent_kkt
+    from tests.hand.test_hand import _independent_kkt
 
     rng = np.random.default_rng(15)
     for _ in range(5):

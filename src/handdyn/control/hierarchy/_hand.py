@@ -1,0 +1,150 @@
+r"""The hand–object system of MLS §6.2 as a robot tree: :func:`hand_robot` (fingers and the object under
+:math:`J_h\dot\theta = G^TV^b_{po}`, built with :func:`attach`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..._validation import FloatArray
+from ...chains import Chain, spatial_jacobian, spatial_jacobian_dot
+from ...errors import InputError, ShapeError, SingularConfigurationError
+from ...hand import HandObjectSystem, contact_frames_finger, grasp_dynamics
+from ...hand._system import _check_grasp, _jh, _jh_dot  # private: see the note in hand_robot
+from ...lie import adjoint, lift_se2, lift_se2_twist
+from ._attach import Attached, attach
+from ._base import NodeTerms, Robot, RobotState
+from ._robots import BodyRobot, ChainRobot, as_robot
+
+
+def _contact_points_pose(P: FloatArray, Q: FloatArray, planar: bool) -> FloatArray:
+    """The rigid motion g with g·q_i = p_i (least squares; exact at a consistent grasp)."""
+    pc, qc = P.mean(axis=0), Q.mean(axis=0)
+    A, B = Q - qc, P - pc
+    if planar:
+        A2, B2 = A[:, :2], B[:, :2]
+        if float(np.abs(A2).max()) < 1e-12:
+            raise SingularConfigurationError("pose: the contact points coincide; they do not determine the object's "
+                                             "pose (give it)")
+        c = float(np.sum(A2 * B2))
+        s = float(np.sum(A2[:, 0] * B2[:, 1] - A2[:, 1] * B2[:, 0]))
+        th = np.arctan2(s, c)
+        g = np.eye(3)
+        g[:2, :2] = [[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]
+        g[:2, 2] = pc[:2] - g[:2, :2] @ qc[:2]
+        return g
+    sv = np.linalg.svd(A, compute_uv=False)
+    if len(sv) < 2 or sv[1] <= 1e-9 * max(sv[0], 1e-300):
+        raise SingularConfigurationError(
+            "pose: the contact points are collinear; they do not determine the object's pose (give it)"
+        )
+    U, _, Vt = np.linalg.svd(A.T @ B)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ D @ U.T
+    return np.asarray(np.vstack([np.column_stack([R, pc - R @ qc]), [0.0, 0.0, 0.0, 1.0]]))
+
+
+@dataclass(frozen=True, eq=False, init=False, repr=False)
+class _HandAttached(Attached):
+    """hand_robot's attached robot with the hand's own chains as its fingers: its terms come from one call of
+    :func:`handdyn.grasp_dynamics` (the same formula; compiled on current main), which also fills in X, Ẋ and the
+    children's terms."""
+
+    hand: Any = field(repr=False)
+
+    def _terms(self, s: RobotState) -> NodeTerms:
+        fs, ps = s.children
+        gd = grasp_dynamics(self.hand, fs.x, ps.x, s.v, check=False)  # consistency checked by J
+        for st, key, val in ((s, "X", gd.X), (s, "dX", gd.dX), (fs, "terms", NodeTerms(gd.M_f, gd.C_f, gd.N_f)),
+                             (ps, "terms", NodeTerms(gd.M_o, gd.C_o, gd.N_o))):
+            st.__dict__.setdefault(key, val)  # the states' cached properties
+        return NodeTerms(gd.M_t, gd.C_t, gd.N_t)
+
+
+def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | None = None,
+               fast_terms: bool = True) -> Attached:
+    r"""The hand–object system of MLS §6.2 built with :func:`attach`: fingers and the object under
+    :math:`J_h(\theta, g_{po})\dot\theta = G^TV^b_{po}` (MLS (6.13)).
+
+    J = :func:`handdyn.hand_jacobian` (its exact derivative :func:`handdyn.hand_jacobian_dot`), G the grasp map,
+    the payload a :class:`BodyRobot` of the hand's object (planar for planar grasps) under the hand's gravity, and
+    the pose map :math:`g_{po} = g(\theta)` that fits the object to the finger-side contact points (exact at a
+    consistent grasp; it needs three non-collinear contacts, two in the plane). J checks that the state is a
+    consistent grasp (``hand.atol``).
+
+    Parameters
+    ----------
+    hand : HandObjectSystem
+    fingers : sequence of Robot, optional
+        One robot per finger (e.g. a :class:`TendonRobot` for a tendon-driven finger), whose chains must be the
+        hand's, under the hand's gravity. Default: one :class:`ChainRobot` of all fingers (one kernel call).
+    name : str, optional
+    fast_terms : bool
+        With the default fingers, compute the node's M̃, C̃, Ñ (and X, Ẋ, the fingers' and the object's terms)
+        by one call of :func:`handdyn.grasp_dynamics` instead of the tree's generic attach formula: the same
+        numbers to rounding, at the cost of hand.py's kernel. The fingers' terms are then those at the constrained
+        velocity :math:`\dot\theta = XV` (equal to the measured one for a consistent measurement).
+
+    Returns
+    -------
+    Attached
+        Its state's leaves: the fingers, then the object.
+    """
+    if not isinstance(hand, HandObjectSystem):
+        raise InputError(f"hand: expected a handdyn.HandObjectSystem, got {type(hand).__name__}")
+    if fingers is None:
+        frobots: list[Robot] = [ChainRobot(hand.fingers, name="fingers")]
+    else:
+        frobots = [as_robot(f) for f in fingers]
+        if len(frobots) != hand.k:
+            raise ShapeError(f"fingers: expected one robot per finger ({hand.k}), got {len(frobots)}")
+        for i, (r, c) in enumerate(zip(frobots, hand.fingers.chains)):
+            if not isinstance(r, ChainRobot) or not isinstance(r.chain, Chain):
+                raise InputError(f"fingers[{i}]: expected a ChainRobot or TendonRobot of one chain, got {r!r}")
+            rc = r.chain
+            same = rc.n == c.n and np.allclose(rc.twists, c.twists, atol=1e-12) and np.allclose(
+                rc.g_st0, c.g_st0, atol=1e-12)
+            if not same:
+                raise InputError(f"fingers[{i}]: its chain {rc.name!r} is not the hand's finger {i} ({c.name!r})")
+            if not np.allclose(rc.gravity, hand.gravity, atol=1e-12):
+                raise InputError(f"fingers[{i}]: its chain has gravity {rc.gravity}, the hand {hand.gravity}; build it "
+                                 "with chain.with_gravity(hand.gravity)")
+    body = BodyRobot(hand.body, hand.gravity, planar=hand.planar, name="object")
+    g_oc = hand.g_oc  # lifted (k, 4, 4)
+    cache: dict[str, Any] = {"theta": None, "Js": None}  # J^s(θ), shared by J and dJ of one state (a pure function)
+
+    def lifted(g: FloatArray) -> FloatArray:
+        return lift_se2(g) if hand.planar else g
+
+    def spatial(t: FloatArray) -> FloatArray:
+        if cache["theta"] is None or not np.array_equal(cache["theta"], t):
+            cache["theta"], cache["Js"] = t.copy(), spatial_jacobian(hand.fingers, t)
+        return cache["Js"]
+
+    # The states' configurations are validated by the robots; hand.py's kernels take them as they are.
+    def J(fs: RobotState, ps: RobotState) -> FloatArray:
+        t, g4 = fs.flat_x, lifted(ps.x)
+        _check_grasp(hand, t, g4)
+        return _jh(hand, spatial(t), g4 @ g_oc)
+
+    def dJ(fs: RobotState, ps: RobotState) -> FloatArray:
+        t, g4 = fs.flat_x, lifted(ps.x)
+        V6 = lift_se2_twist(ps.v) if hand.planar else ps.v
+        return _jh_dot(hand, spatial(t), spatial_jacobian_dot(hand.fingers, t, fs.v), g4 @ g_oc, adjoint(g4) @ V6)
+
+    def pose(fs: RobotState) -> FloatArray:
+        P = contact_frames_finger(hand, fs.flat_x)[:, :3, 3]
+        return _contact_points_pose(P, g_oc[:, :3, 3], hand.planar)
+
+    label = name if name is not None else (hand.name or "hand")
+    fast = fast_terms and fingers is None
+    robot = attach([*frobots, body], hand.G, J, dJ=dJ, pose=pose, name=label, _cls=_HandAttached if fast else None)
+    if fast:
+        object.__setattr__(robot, "hand", hand)
+    return robot
+
+
