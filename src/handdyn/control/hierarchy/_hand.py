@@ -11,11 +11,9 @@ from typing import Any
 import numpy as np
 
 from ..._validation import FloatArray
-from ...chains import Chain, spatial_jacobian, spatial_jacobian_dot
+from ...chains import Chain
 from ...errors import InputError, ShapeError, SingularConfigurationError
-from ...hand import HandObjectSystem, contact_frames_finger, grasp_dynamics
-from ...hand._system import _check_grasp, _jh, _jh_dot  # private: see the note in hand_robot
-from ...lie import adjoint, lift_se2, lift_se2_twist
+from ...hand import HandObjectSystem, contact_frames_finger, grasp_dynamics, hand_jacobian, hand_jacobian_dot
 from ._attach import Attached, attach
 from ._base import NodeTerms, Robot, RobotState
 from ._robots import BodyRobot, ChainRobot, as_robot
@@ -65,7 +63,7 @@ class _HandAttached(Attached):
         return NodeTerms(gd.M_t, gd.C_t, gd.N_t)
 
 
-def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | None = None,
+def hand_robot(hand: HandObjectSystem, fingers: Sequence[Any] | None = None, *, name: str | None = None,
                fast_terms: bool = True) -> Attached:
     r"""The hand–object system of MLS §6.2 built with :func:`attach`: fingers and the object under
     :math:`J_h(\theta, g_{po})\dot\theta = G^TV^b_{po}` (MLS (6.13)).
@@ -74,7 +72,8 @@ def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | N
     the payload a :class:`BodyRobot` of the hand's object (planar for planar grasps) under the hand's gravity, and
     the pose map :math:`g_{po} = g(\theta)` that fits the object to the finger-side contact points (exact at a
     consistent grasp; it needs three non-collinear contacts, two in the plane). J checks that the state is a
-    consistent grasp (``hand.atol``).
+    consistent grasp (``hand.atol``; J_h comes from :func:`handdyn.grasp_dynamics`, whose compiled kernel checks
+    the grasp while it assembles J_h).
 
     Parameters
     ----------
@@ -96,49 +95,25 @@ def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | N
     """
     if not isinstance(hand, HandObjectSystem):
         raise InputError(f"hand: expected a handdyn.HandObjectSystem, got {type(hand).__name__}")
-    if fingers is None:
-        frobots: list[Robot] = [ChainRobot(hand.fingers, name="fingers")]
-    else:
-        frobots = [as_robot(f) for f in fingers]
-        if len(frobots) != hand.k:
-            raise ShapeError(f"fingers: expected one robot per finger ({hand.k}), got {len(frobots)}")
-        for i, (r, c) in enumerate(zip(frobots, hand.fingers.chains)):
-            if not isinstance(r, ChainRobot) or not isinstance(r.chain, Chain):
-                raise InputError(f"fingers[{i}]: expected a ChainRobot or TendonRobot of one chain, got {r!r}")
-            rc = r.chain
-            same = rc.n == c.n and np.allclose(rc.twists, c.twists, atol=1e-12) and np.allclose(
-                rc.g_st0, c.g_st0, atol=1e-12)
-            if not same:
-                raise InputError(f"fingers[{i}]: its chain {rc.name!r} is not the hand's finger {i} ({c.name!r})")
-            if not np.allclose(rc.gravity, hand.gravity, atol=1e-12):
-                raise InputError(f"fingers[{i}]: its chain has gravity {rc.gravity}, the hand {hand.gravity}; build it "
-                                 "with chain.with_gravity(hand.gravity)")
+    frobots = [ChainRobot(hand.fingers, name="fingers")] if fingers is None else _finger_robots(hand, fingers)
     body = BodyRobot(hand.body, hand.gravity, planar=hand.planar, name="object")
-    g_oc = hand.g_oc  # lifted (k, 4, 4)
-    cache: dict[str, Any] = {"theta": None, "Js": None}  # J^s(θ), shared by J and dJ of one state (a pure function)
+    at_rest = np.zeros(hand.dim)
 
-    def lifted(g: FloatArray) -> FloatArray:
-        return lift_se2(g) if hand.planar else g
-
-    def spatial(t: FloatArray) -> FloatArray:
-        if cache["theta"] is None or not np.array_equal(cache["theta"], t):
-            cache["theta"], cache["Js"] = t.copy(), spatial_jacobian(hand.fingers, t)
-        return cache["Js"]
-
-    # The states' configurations are validated by the robots; hand.py's kernels take them as they are.
     def J(fs: RobotState, ps: RobotState) -> FloatArray:
-        t, g4 = fs.flat_x, lifted(ps.x)
-        _check_grasp(hand, t, g4)
-        return _jh(hand, spatial(t), g4 @ g_oc)
+        # The compiled grasp_dynamics checks the grasp (contact points within hand.atol, welded frames aligned)
+        # while it assembles J_h, faster than the check and J_h in NumPy; J_h does not depend on the twist.
+        t = fs.flat_x
+        try:
+            return grasp_dynamics(hand, t, ps.x, at_rest).J_h
+        except SingularConfigurationError:  # attach reports a singular J (as "J of 'hand' is singular")
+            return hand_jacobian(hand, t, ps.x)
 
     def dJ(fs: RobotState, ps: RobotState) -> FloatArray:
-        t, g4 = fs.flat_x, lifted(ps.x)
-        V6 = lift_se2_twist(ps.v) if hand.planar else ps.v
-        return _jh_dot(hand, spatial(t), spatial_jacobian_dot(hand.fingers, t, fs.v), g4 @ g_oc, adjoint(g4) @ V6)
+        return hand_jacobian_dot(hand, fs.flat_x, fs.v, ps.x, ps.v)
 
     def pose(fs: RobotState) -> FloatArray:
         P = contact_frames_finger(hand, fs.flat_x)[:, :3, 3]
-        return _contact_points_pose(P, g_oc[:, :3, 3], hand.planar)
+        return _contact_points_pose(P, hand.g_oc[:, :3, 3], hand.planar)
 
     label = name if name is not None else (hand.name or "hand")
     fast = fast_terms and fingers is None
@@ -148,3 +123,20 @@ def hand_robot(hand: Any, fingers: Sequence[Any] | None = None, *, name: str | N
     return robot
 
 
+def _finger_robots(hand: HandObjectSystem, fingers: Sequence[Any]) -> list[Robot]:
+    """One robot per finger, each a ChainRobot (or TendonRobot) of the hand's finger chain under its gravity."""
+    frobots = [as_robot(f) for f in fingers]
+    if len(frobots) != hand.k:
+        raise ShapeError(f"fingers: expected one robot per finger ({hand.k}), got {len(frobots)}")
+    for i, (r, c) in enumerate(zip(frobots, hand.fingers.chains)):
+        if not isinstance(r, ChainRobot) or not isinstance(r.chain, Chain):
+            raise InputError(f"fingers[{i}]: expected a ChainRobot or TendonRobot of one chain, got {r!r}")
+        rc = r.chain
+        same = rc.n == c.n and np.allclose(rc.twists, c.twists, atol=1e-12) and np.allclose(
+            rc.g_st0, c.g_st0, atol=1e-12)
+        if not same:
+            raise InputError(f"fingers[{i}]: its chain {rc.name!r} is not the hand's finger {i} ({c.name!r})")
+        if not np.allclose(rc.gravity, hand.gravity, atol=1e-12):
+            raise InputError(f"fingers[{i}]: its chain has gravity {rc.gravity}, the hand {hand.gravity}; build it "
+                             "with chain.with_gravity(hand.gravity)")
+    return frobots
