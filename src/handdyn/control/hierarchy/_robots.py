@@ -16,6 +16,8 @@ from ..._validation import FloatArray, as_array, check_finite, check_se2, check_
 from ...chains import AnyChain, Chain, ChainSet, RigidBody, as_chain, body_dynamics, dynamics_terms, gravity_forces
 from ...errors import InputError
 from ...lie import hat_se3, lift_se2, se3_tracking_errors
+from ...tendons import TendonFinger
+from .._tendon import TendonDrive
 from ._base import Entry, NodeForces, NodeTerms, Robot, RobotState, _Context, _pair, _vector, _with_law
 
 
@@ -105,9 +107,6 @@ class TendonRobot(ChainRobot):
 
     def __init__(self, finger: Any, drive: Any = None, *, f_min: ArrayLike = 0.0, f_max: ArrayLike | None = None,
                  method: str = "min_norm", name: str | None = None) -> None:
-        from ...tendons import TendonFinger
-        from .._tendon import TendonDrive
-
         if not isinstance(finger, TendonFinger):
             raise InputError(f"finger: expected a handdyn.TendonFinger, got {type(finger).__name__}")
         d = TendonDrive(finger.network, f_min, f_max=f_max, method=method) if drive is None else drive
@@ -391,8 +390,6 @@ def _check_unique(robots: Sequence[Robot]) -> None:
 def as_robot(obj: Any, gravity: ArrayLike | None = None) -> Robot:
     """A robot from a robot, a Chain or ChainSet (:class:`ChainRobot`), a TendonFinger (:class:`TendonRobot`) or
     a RigidBody (:class:`BodyRobot`, spatial, under ``gravity``: default (0, 0, −9.81))."""
-    from ...tendons import TendonFinger
-
     if isinstance(obj, Robot):
         return obj
     if isinstance(obj, Chain | ChainSet):
