@@ -4,24 +4,17 @@ core and simulation. The SymPy layer, :mod:`handdyn.constrained.symbolic`, is im
 
 from __future__ import annotations
 
-from ._core import (
-    ConstrainedSystem,
-    ConstrainedTerms,
+from ._kkt import (
     KKTSolution,
     RankDeficientWarning,
-    ReducedSystem,
     constrained_accelerations,
     constrained_dynamics,
-    constrained_terms,
     constraint_forces,
-    constraint_residuals,
-    mechanical_energy,
     multipliers,
-    project,
-    reduce_system,
-    reduced_accelerations,
     solve_constrained,
 )
+from ._reduce import ReducedSystem, project, reduce_system, reduced_accelerations
+from ._system import ConstrainedSystem, ConstrainedTerms, constrained_terms, constraint_residuals, mechanical_energy
 from ._integrate import ADAPTIVE_METHODS, Integration, integrate
 from ._simulation import SimulationResult, simulate
 
@@ -57,3 +50,8 @@ def __getattr__(name: str) -> object:
 
         return importlib.import_module(".symbolic", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    # the public names and the lazily imported ``symbolic``, not the private modules' helpers
+    return [*__all__, "symbolic"]

@@ -28,22 +28,19 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, check_finite
 from ..errors import ConstraintViolationError, InputError
-from ._core import (
+from ._integrate import integrate
+from ._kkt import _solve_core, constrained_dynamics
+from ._reduce import ReducedSystem, _reduced_core, project
+from ._system import (
     ConstrainedSystem,
-    ReducedSystem,
     _forces_arg,
     _h_rows,
     _holonomic,
-    _reduced_core,
-    _solve_core,
     _states,
     _terms,
-    constrained_dynamics,
     constraint_residuals,
     mechanical_energy,
-    project,
 )
-from ._integrate import integrate
 
 __all__ = ["SimulationResult", "simulate"]
 
@@ -204,88 +201,19 @@ def simulate(
         raise InputError(f"system: expected a ConstrainedSystem or ReducedSystem, got {type(system).__name__}")
     if stabilization not in _STABILIZATION:
         raise InputError(f"stabilization: expected one of {_STABILIZATION}, got {stabilization!r}")
-    t_final = float(t_final)
-    if not (np.isfinite(t_final) and t_final > 0):
-        raise InputError(f"t_final: expected a positive time, got {t_final}")
-    fixed = method in _FIXED
-    if fixed:
-        if dt is None or not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"dt: method {method!r} is fixed-step and needs a positive step dt, got {dt!r}")
-    elif dt is not None:
-        raise InputError(f"dt: only used by the fixed-step methods {_FIXED}, not by {method!r}")
-    if t_eval is None:
-        if int(samples) < 2:
-            raise InputError(f"samples: expected at least 2 output times, got {samples}")
-        te = np.linspace(0.0, t_final, int(samples))
-    else:
-        te = as_array(t_eval, "t_eval", (None,), batch=False)
-        if (
-            te.shape[0] < 2
-            or te[0] != 0.0
-            or abs(te[-1] - t_final) > 1e-12 * max(1.0, t_final)
-            or np.any(np.diff(te) <= 0)
-        ):
-            raise InputError("t_eval: expected increasing times from 0 to t_final, at least two of them")
+    t_final, fixed, te = _output_times(t_final, method, dt, t_eval, samples)
     if isinstance(system, ReducedSystem):
         if stabilization is not None:
             raise InputError("stabilization: a reduced system satisfies its constraints by construction; use None")
         return _simulate_reduced(system, q0, dq0, te, F, fixed, dt, method, rtol, atol, max_step, initial_tol)
 
-    q0a, dq0a = _states(system, q0, dq0, "dq0")
-    if q0a.ndim != 1:
-        raise InputError(f"q0, dq0: expected one initial state of shape (n,), got batch shape {q0a.shape[:-1]}")
-    check_finite(q0a, "q0")
-    check_finite(dq0a, "dq0")
+    q0a, dq0a, k = _initial_state(system, q0, dq0, initial_tol)
     n = q0a.shape[0]
-    t0 = _terms(system, q0a, dq0a)  # checks every callable's output shape once
-    k = t0.A.shape[-2]
-    pos, vel = constraint_residuals(system, q0a, dq0a)
-    if pos is not None and float(pos) > initial_tol:
-        raise ConstraintViolationError(
-            f"q0: violates the holonomic constraint, |h(q0)| = {float(pos):.3g} > initial_tol = {initial_tol:g} "
-            "(hd.project(system, q0, dq0) gives a consistent state)"
-        )
-    if float(vel) > initial_tol * max(1.0, float(np.linalg.norm(dq0a))):
-        raise ConstraintViolationError(
-            f"dq0: violates the velocity constraint, |A(q0) dq0| = {float(vel):.3g} > initial_tol = {initial_tol:g} "
-            "(hd.project(system, q0, dq0) gives a consistent state)"
-        )
     fF = _force_fn(F, n)
-    baum = stabilization in ("baumgarte", "baumgarte+projection")
-    proj = stabilization in ("projection", "baumgarte+projection")
-    alpha, beta = (float(x) for x in baumgarte)
-    rows: list[int] | None = None
-    if system.holonomic is not None:
-        rows = list(_h_rows(system, k, _holonomic(system, q0a).shape[-1]))
-    dep, rc = system.dependent, system.rcond
-
-    def rhs(t: float, y: FloatArray) -> FloatArray:
-        q, dq = y[:n], y[n:]
-        tm = _terms(system, q, dq)
-        r = fF(t, q, dq) - tm.C @ dq - tm.N
-        c = tm.Adot @ dq
-        if baum:
-            c = c + 2.0 * alpha * (tm.A @ dq)
-            if rows is not None:
-                c[rows] += beta**2 * _holonomic(system, q)
-        ddq = _solve_core(tm.M, tm.A, r, c, dep, rc).ddq
-        return np.concatenate([dq, ddq])
-
-    post = None
-    if proj:
-
-        def post(y: FloatArray) -> FloatArray:
-            q, dq = project(system, y[:n], y[n:], tol=project_tol)
-            return np.concatenate([q, dq])
-
+    rhs = _vector_field(system, q0a, k, fF, stabilization, baumgarte)
+    post = _projector(system, n, project_tol) if stabilization in ("projection", "baumgarte+projection") else None
     y0 = np.concatenate([q0a, dq0a])
-    if fixed:
-        grid = _step_grid(t_final, float(dt))  # type: ignore[arg-type]
-        ts, ys, nfev = integrate(rhs, y0, grid, method="rk4", dt=dt, post=post, who="simulate")
-    else:
-        ts, ys, nfev = integrate(
-            rhs, y0, te, method=method, rtol=rtol, atol=atol, max_step=max_step, post=post, who="simulate"
-        )
+    ts, ys, nfev = _run(rhs, y0, te, t_final, fixed, dt, method, rtol, atol, max_step, post)
     q, dq = ys[:, :n], ys[:, n:]
     Fs = (
         np.array([fF(float(t), qi, dqi) for t, qi, dqi in zip(ts, q, dq)])
@@ -307,6 +235,115 @@ def simulate(
         stabilization=stabilization,
         nfev=nfev,
     )
+
+
+def _output_times(
+    t_final: float, method: str, dt: float | None, t_eval: ArrayLike | None, samples: int
+) -> tuple[float, bool, FloatArray]:
+    """Check the time arguments of :func:`simulate`: ``(t_final, fixed-step?, output times of the adaptive run)``."""
+    t_final = float(t_final)
+    if not (np.isfinite(t_final) and t_final > 0):
+        raise InputError(f"t_final: expected a positive time, got {t_final}")
+    fixed = method in _FIXED
+    if fixed:
+        if dt is None or not (np.isfinite(dt) and dt > 0):
+            raise InputError(f"dt: method {method!r} is fixed-step and needs a positive step dt, got {dt!r}")
+    elif dt is not None:
+        raise InputError(f"dt: only used by the fixed-step methods {_FIXED}, not by {method!r}")
+    if t_eval is None:
+        if int(samples) < 2:
+            raise InputError(f"samples: expected at least 2 output times, got {samples}")
+        return t_final, fixed, np.linspace(0.0, t_final, int(samples))
+    te = as_array(t_eval, "t_eval", (None,), batch=False)
+    if te.shape[0] < 2 or te[0] != 0.0 or abs(te[-1] - t_final) > 1e-12 * max(1.0, t_final) or np.any(np.diff(te) <= 0):
+        raise InputError("t_eval: expected increasing times from 0 to t_final, at least two of them")
+    return t_final, fixed, te
+
+
+def _initial_state(
+    system: ConstrainedSystem, q0: ArrayLike, dq0: ArrayLike, initial_tol: float
+) -> tuple[FloatArray, FloatArray, int]:
+    """The checked initial state (one state, on the constraints to ``initial_tol``) and the number k of rows of A."""
+    q0a, dq0a = _states(system, q0, dq0, "dq0")
+    if q0a.ndim != 1:
+        raise InputError(f"q0, dq0: expected one initial state of shape (n,), got batch shape {q0a.shape[:-1]}")
+    check_finite(q0a, "q0")
+    check_finite(dq0a, "dq0")
+    t0 = _terms(system, q0a, dq0a)  # checks every callable's output shape once
+    pos, vel = constraint_residuals(system, q0a, dq0a)
+    if pos is not None and float(pos) > initial_tol:
+        raise ConstraintViolationError(
+            f"q0: violates the holonomic constraint, |h(q0)| = {float(pos):.3g} > initial_tol = {initial_tol:g} "
+            "(hd.project(system, q0, dq0) gives a consistent state)"
+        )
+    if float(vel) > initial_tol * max(1.0, float(np.linalg.norm(dq0a))):
+        raise ConstraintViolationError(
+            f"dq0: violates the velocity constraint, |A(q0) dq0| = {float(vel):.3g} > initial_tol = {initial_tol:g} "
+            "(hd.project(system, q0, dq0) gives a consistent state)"
+        )
+    return q0a, dq0a, t0.A.shape[-2]
+
+
+def _vector_field(
+    system: ConstrainedSystem,
+    q0: FloatArray,
+    k: int,
+    fF: Callable[[float, FloatArray, FloatArray], FloatArray],
+    stabilization: str | None,
+    baumgarte: tuple[float, float],
+) -> Callable[[float, FloatArray], FloatArray]:
+    """MLS (6.5)–(6.6) as :math:`\\dot y = f(t, y)` on :math:`y = (q, \\dot q)`, with the Baumgarte terms if asked."""
+    n = q0.shape[0]
+    baum = stabilization in ("baumgarte", "baumgarte+projection")
+    alpha, beta = (float(x) for x in baumgarte)
+    rows: list[int] | None = None
+    if system.holonomic is not None:
+        rows = list(_h_rows(system, k, _holonomic(system, q0).shape[-1]))
+    dep, rc = system.dependent, system.rcond
+
+    def rhs(t: float, y: FloatArray) -> FloatArray:
+        q, dq = y[:n], y[n:]
+        tm = _terms(system, q, dq)
+        r = fF(t, q, dq) - tm.C @ dq - tm.N
+        c = tm.Adot @ dq
+        if baum:
+            c = c + 2.0 * alpha * (tm.A @ dq)
+            if rows is not None:
+                c[rows] += beta**2 * _holonomic(system, q)
+        ddq = _solve_core(tm.M, tm.A, r, c, dep, rc).ddq
+        return np.concatenate([dq, ddq])
+
+    return rhs
+
+
+def _projector(system: ConstrainedSystem, n: int, project_tol: float) -> Callable[[FloatArray], FloatArray]:
+    """The projection of a state :math:`y = (q, \\dot q)` onto the constraints (:func:`project`)."""
+
+    def post(y: FloatArray) -> FloatArray:
+        q, dq = project(system, y[:n], y[n:], tol=project_tol)
+        return np.concatenate([q, dq])
+
+    return post
+
+
+def _run(
+    rhs: Callable[[float, FloatArray], FloatArray],
+    y0: FloatArray,
+    te: FloatArray,
+    t_final: float,
+    fixed: bool,
+    dt: float | None,
+    method: str,
+    rtol: float,
+    atol: float,
+    max_step: float,
+    post: Callable[[FloatArray], FloatArray] | None = None,
+) -> tuple[FloatArray, FloatArray, int]:
+    """Integrate: fixed steps recorded at every step up to ``t_final``, or the adaptive method at the times ``te``."""
+    if fixed:
+        grid = _step_grid(t_final, float(dt))  # type: ignore[arg-type]
+        return integrate(rhs, y0, grid, method="rk4", dt=dt, post=post, who="simulate")
+    return integrate(rhs, y0, te, method=method, rtol=rtol, atol=atol, max_step=max_step, post=post, who="simulate")
 
 
 def _simulate_reduced(
@@ -353,12 +390,7 @@ def _simulate_reduced(
         dd1 = _reduced_core(system, q, d1, np.asarray(fF(t, q, dq), dtype=float))
         return np.concatenate([dq, dd1])
 
-    y0 = np.concatenate([q0a, dq1])
-    if fixed:
-        grid = _step_grid(float(te[-1]), float(dt))  # type: ignore[arg-type]
-        ts, ys, nfev = integrate(rhs, y0, grid, method="rk4", dt=dt, who="simulate")
-    else:
-        ts, ys, nfev = integrate(rhs, y0, te, method=method, rtol=rtol, atol=atol, max_step=max_step, who="simulate")
+    ts, ys, nfev = _run(rhs, np.concatenate([q0a, dq1]), te, float(te[-1]), fixed, dt, method, rtol, atol, max_step)
     q = ys[:, :n]
     P = np.asarray(system.velocity_map(q), dtype=float)
     if P.shape != (ts.shape[0], n, m):
