@@ -399,3 +399,14 @@ def test_system_parameter_errors():
     with pytest.raises(InputError, match="form: expected 'regular' or 'tan'"):
         S.knife_edge_symbolic(form="cot")
     assert "RollingDisk('rolling disk', n=4, k=2)" == repr(S.rolling_disk())
+
+
+def test_systems_constrained_public_module_exports_every_system() -> None:
+    from handdyn.systems import constrained as C
+
+    names = {"FourBar", "KnifeEdge", "PlanarPendulum", "RollingDisk"}
+    for base in ("four_bar", "knife_edge", "planar_pendulum", "rolling_disk", "rs_example"):
+        names |= {base, f"{base}_symbolic"}
+    assert set(C.__all__) == names
+    for name in names:
+        assert getattr(S, name) is getattr(C, name)

@@ -8,6 +8,8 @@ from typing import TextIO
 
 import numpy as np
 
+__all__ = ["TITLE", "run"]
+
 TITLE = "Constrained systems (MLS 6.1): pendulum tension, holonomy of the book's systems, rolling disk"
 
 
@@ -118,3 +120,7 @@ def run(out: TextIO) -> bool:
     ok = _holonomy(out) and ok
     ok = _disk(out) and ok
     return ok
+
+
+def __dir__() -> list[str]:
+    return list(__all__)
