@@ -15,7 +15,7 @@ import pytest
 import scipy.optimize
 
 import handdyn as hd
-from tests.test_hierarchy import BG, _se2_exp, inv_se2, planar_hand, se2_log, simulate_planar
+from tests.control.test_hierarchy import BG, _se2_exp, inv_se2, planar_hand, se2_log, simulate_planar
 
 W = 12.0  # rad/s: computed-torque gains Kp = W^2, Kv = 2W (critically damped)
 KP, KV = W * W, 2 * W
