@@ -16,6 +16,7 @@ not force-closure at the posture), the drive either raises :class:`~handdyn.erro
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -23,8 +24,15 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, check_finite
 from ..errors import InfeasibleError, InputError, NotForceClosureError
-from ..tendons import TendonNetwork, coupling_matrix, elastic_extensions, elastic_tensions, tendon_tensions
-from ..tendons._network import _METHODS, _bounds
+from ..tendons import (
+    TENSION_METHODS,
+    TendonNetwork,
+    elastic_extensions,
+    elastic_tensions,
+    tendon_tensions,
+    tendon_torques,
+    tension_bounds,
+)
 
 __all__ = ["TendonDrive", "TendonEvent"]
 
@@ -116,11 +124,11 @@ class TendonDrive:
     ) -> None:
         if not isinstance(network, TendonNetwork):
             raise InputError(f"network: expected a handdyn.TendonNetwork, got {type(network).__name__}")
-        if method not in _METHODS:
-            raise InputError(f"method: expected one of {_METHODS}, got {method!r}")
+        if method not in TENSION_METHODS:
+            raise InputError(f"method: expected one of {TENSION_METHODS}, got {method!r}")
         if on_infeasible not in _POLICIES:
             raise InputError(f"on_infeasible: expected one of {_POLICIES}, got {on_infeasible!r}")
-        _bounds(f_min, f_max, network.n_tendons)  # validates (raises InputError naming f_min / f_max)
+        tension_bounds(f_min, f_max, network.n_tendons)  # validates (raises InputError naming f_min / f_max)
         self.network = network
         self.f_min = f_min
         self.f_max = f_max
@@ -163,9 +171,28 @@ class TendonDrive:
         if last is None:
             raise InfeasibleError(f"{where}: {exc}; no feasible {kind} yet to hold", direction=exc.direction) from exc
         d = None if exc.direction is None else np.array(exc.direction, dtype=float)
-        self.events.append(TendonEvent(tick, kind, None if t is None else t.copy(), tq.copy(), last.copy(), str(exc),
-                                       d))
+        self.events.append(
+            TendonEvent(tick, kind, None if t is None else t.copy(), tq.copy(), last.copy(), str(exc), d)
+        )
         return last.copy()
+
+    def _realise(self, kind: str, t: FloatArray | None, tq: FloatArray, solve: Callable[[], FloatArray]) -> FloatArray:
+        """Run the solver of ``kind`` ("tensions" or "extensions") for one call: on success count the tick and keep
+        a single output as the last feasible one; when no admissible output exists, :meth:`_handle` it."""
+        try:
+            out = solve()
+        except NotForceClosureError:
+            raise
+        except InfeasibleError as exc:
+            return self._handle(kind, t, tq, exc)
+        self.ticks += 1
+        self.feasible = True
+        if out.ndim == 1:
+            if kind == "tensions":
+                self.last_tensions = out.copy()
+            else:
+                self.last_extensions = out.copy()
+        return out
 
     def tensions(self, theta: ArrayLike | None, tau: ArrayLike) -> FloatArray:
         r"""Tensions f with :math:`P(\theta)f = \tau` and :math:`f_{min} \le f\ (\le f_{max})`, shape (..., p).
@@ -183,17 +210,12 @@ class TendonDrive:
             ``on_infeasible="raise"`` and no admissible tensions; or ``"hold"`` with no feasible tensions yet.
         """
         t, tq = self._inputs(theta, tau)
-        try:
-            f = tendon_tensions(self.network, t, tq, self.f_min, f_max=self.f_max, method=self.method)
-        except NotForceClosureError:
-            raise
-        except InfeasibleError as exc:
-            return self._handle("tensions", t, tq, exc)
-        self.ticks += 1
-        self.feasible = True
-        if f.ndim == 1:
-            self.last_tensions = f.copy()
-        return f
+        return self._realise(
+            "tensions",
+            t,
+            tq,
+            lambda: tendon_tensions(self.network, t, tq, self.f_min, f_max=self.f_max, method=self.method),
+        )
 
     def extensions(self, theta: ArrayLike, tau: ArrayLike) -> FloatArray:
         r"""Commanded extensions e of elastic tendons with :math:`PK(e + h(0) - h(\theta)) = \tau` and tensions
@@ -202,29 +224,25 @@ class TendonDrive:
         t, tq = self._inputs(theta, tau)
         if t is None:
             raise InputError("theta: required, the extensions of elastic tendons depend on the posture")
-        try:
-            e = elastic_extensions(self.network, t, tq, self.stiffness, self.f_min, f_max=self.f_max,
-                                   method=self.method)
-        except NotForceClosureError:
-            raise
-        except InfeasibleError as exc:
-            return self._handle("extensions", t, tq, exc)
-        self.ticks += 1
-        self.feasible = True
-        if e.ndim == 1:
-            self.last_extensions = e.copy()
-        return e
+        return self._realise(
+            "extensions",
+            t,
+            tq,
+            lambda: elastic_extensions(
+                self.network, t, tq, self.stiffness, self.f_min, f_max=self.f_max, method=self.method
+            ),
+        )
 
     def torques(self, theta: ArrayLike, f: ArrayLike) -> FloatArray:
         r"""The joint torques tensions produce, :math:`\tau = P(\theta)f`, shape (..., n)."""
-        P = coupling_matrix(self.network, theta)
-        ff = as_array(f, "f", (self.network.n_tendons,))
-        return np.einsum("...ji,...i->...j", P, ff)
+        return tendon_torques(self.network, theta, f)
 
     def elastic_tensions(self, theta: ArrayLike, e: ArrayLike) -> FloatArray:
         r"""The tensions of elastic tendons at commanded extensions e, :math:`f = K(e + h(0) - h(\theta))`."""
         return elastic_tensions(self.network, theta, e, self.stiffness)
 
     def __repr__(self) -> str:
-        return (f"<TendonDrive {self.name!r}: {self.network.n_tendons} tendons, f_min={self.f_min!r}, "
-                f"method={self.method!r}, on_infeasible={self.on_infeasible!r}, {len(self.events)} events>")
+        return (
+            f"<TendonDrive {self.name!r}: {self.network.n_tendons} tendons, f_min={self.f_min!r}, "
+            f"method={self.method!r}, on_infeasible={self.on_infeasible!r}, {len(self.events)} events>"
+        )
