@@ -3,29 +3,51 @@ commanded extensions of elastic tendons."""
 
 from __future__ import annotations
 
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
+if TYPE_CHECKING:  # pragma: no cover
+    from ..tendons import TendonFinger
+
 TITLE = "Tendons (MLS 6.4): coupling matrix, force closure, tensions with every tendon pulling, elastic tendons"
+
+
+class _Checks:
+    """Prints each check as it is made and remembers whether all passed."""
+
+    def __init__(self, out: TextIO) -> None:
+        self.out = out
+        self.ok = True
+
+    def __call__(self, cond: bool, what: str) -> None:
+        self.ok = self.ok and bool(cond)
+        print(f"  [{'ok' if cond else 'FAILED'}] {what}", file=self.out)
 
 
 def run(out: TextIO) -> bool:
     import handdyn as hd
 
     np.set_printoptions(precision=5, suppress=True, linewidth=110)
-    ok = True
-
-    def check(cond: bool, what: str) -> None:
-        nonlocal ok
-        ok = ok and bool(cond)
-        print(f"  [{'ok' if cond else 'FAILED'}] {what}", file=out)
-
-    # -- the planar two-joint finger with four tendons, tendon 1 crossing joint 1 off its axis ------------------
+    check = _Checks(out)
     fing = hd.systems.planar_tendon_finger()
+    th = np.array([0.6, 0.4])
+    tau = np.array([-0.05, 0.03])  # a torque where the three distributions differ
+    f_min = 2.0
+    _planar_finger(out, check, fing, th, tau, f_min)
+    _other_routings(out, check)
+    _elastic_finger(out, check, th, tau, f_min)
+    return check.ok
+
+
+def _planar_finger(
+    out: TextIO, check: _Checks, fing: TendonFinger, th: np.ndarray, tau: np.ndarray, f_min: float
+) -> None:
+    """The planar two-joint finger with four tendons, tendon 1 crossing joint 1 off its axis."""
+    import handdyn as hd
+
     net, chain = fing.network, fing.chain
     a, b, R1, R2 = 0.006, 0.010, 0.008, 0.006
-    th = np.array([0.6, 0.4])
     print("Planar finger with four tendons (MLS 6.4.1), default dimensions:", file=out)
     print("  h1 = l1 + 2 sqrt(a^2+b^2) cos(atan(a/b) + th1/2) - 2b - R2 th2,  h2 = l2 - R1 th1,", file=out)
     print("  h3 = l3 + R1 th1,  h4 = l4 + R1 th1 + R2 th2;  a = 6 mm, b = 10 mm, R1 = 8 mm, R2 = 6 mm", file=out)
@@ -42,8 +64,6 @@ def run(out: TextIO) -> bool:
     print(f"  P f_N = {P @ fN}  (LP margin {fc.margin:.4f})", file=out)
     check(fc.is_force_closure and np.abs(P @ fN).max() < 1e-15, "force-closure, P f_N = 0, f_N > 0")
 
-    tau = np.array([-0.05, 0.03])  # a torque where the three distributions differ
-    f_min = 2.0
     print(f"\nwanted joint torque tau = {tau} N m, every tension at least f_min = {f_min} N:", file=out)
     for method in ("min_norm", "min_max", "internal"):
         f = hd.tendon_tensions(net, th, tau, f_min=f_min, method=method)
@@ -59,7 +79,11 @@ def run(out: TextIO) -> bool:
     dd = hd.tendons.tendon_forward_dynamics(chain, net, th, np.array([0.5, -0.3]), f)
     check(np.abs(dd - [2.0, -1.0]).max() < 1e-9, "M ddtheta + C dtheta + N = P f gives the wanted acceleration")
 
-    # -- verdicts on other routings ----------------------------------------------------------------------------
+
+def _other_routings(out: TextIO, check: _Checks) -> None:
+    """Verdicts on other routings of two joints."""
+    import handdyn as hd
+
     print("\nother routings on two joints:", file=out)
     nets = {
         "N+1 (two flexors, one common extensor)": hd.tendons.n_plus_one_network([0.01, 0.008]),
@@ -82,7 +106,12 @@ def run(out: TextIO) -> bool:
         print(f"  N tendons asked for tau = [-0.05, 0.02]: InfeasibleError: {exc}", file=out)
         check(exc.direction is not None, "no tensions: InfeasibleError with the violating direction")
 
-    # -- the finger with four position-controlled elastic tendons ----------------------------------------------
+
+def _elastic_finger(out: TextIO, check: _Checks, th: np.ndarray, tau: np.ndarray, f_min: float) -> None:
+    """The finger with four position-controlled elastic tendons: Q, S, the joint stiffness, the commanded extensions
+    of a wanted torque and the rest posture they hold under gravity."""
+    import handdyn as hd
+
     el = hd.systems.elastic_tendon_finger()
     en = el.network
     print("\nPlanar finger with four elastic tendons (MLS 6.4.2), k_i = 5 kN/m:", file=out)
@@ -108,4 +137,3 @@ def run(out: TextIO) -> bool:
         file=out,
     )
     check(eq.residual < 1e-12, "elastic equilibrium found")
-    return ok
