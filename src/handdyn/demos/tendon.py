@@ -10,6 +10,8 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from ..tendons import TendonFinger
 
+__all__ = ["TITLE", "run"]
+
 TITLE = "Tendons (MLS 6.4): coupling matrix, force closure, tensions with every tendon pulling, elastic tendons"
 
 

@@ -47,8 +47,6 @@ Modules (private; everything public is re-exported here): ``_network`` (the mode
 distribution) with its solvers ``_blocks``, ``_min_norm`` and ``_min_max``.
 """
 
-from __future__ import annotations
-
 from ._closure import (
     TendonForceClosure,
     classify_tendon_network,
