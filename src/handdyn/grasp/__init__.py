@@ -15,10 +15,9 @@ from ._closure import (
     force_closure_quality,
     primitive_wrenches,
 )
+from ._cones import CONTACT_MODELS, FrictionCone
 from ._contacts import (
-    CONTACT_MODELS,
     Contact,
-    FrictionCone,
     cone_margins,
     friction_cone,
     in_friction_cones,

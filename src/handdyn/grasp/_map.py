@@ -1,6 +1,6 @@
 r"""The grasp map, the hand Jacobian and the kinematic properties of a grasp (MLS §5.2 and §5.5).
 
-**Grasp map.** A contact force :math:`f_{c_i}` (components in the contact frame, see :mod:`handdyn.contacts`)
+**Grasp map.** A contact force :math:`f_{c_i}` (components in the contact frame, see :class:`handdyn.Contact`)
 applies the object wrench :math:`F_o = \mathrm{Ad}^T_{g_{oc_i}^{-1}} B_{c_i} f_{c_i}` (force first, object body
 coordinates, at the origin of *o*), so that for *k* contacts
 
@@ -41,7 +41,8 @@ from .._validation import FloatArray, as_array, check_finite, check_se2, check_s
 from ..chains import Chain, spatial_jacobian
 from ..errors import InputError, ShapeError
 from ..lie import adjoint_inv, lift_se2
-from ._contacts import Contact, _as_contact, _check_model, _grasp_map_frames, as_contacts
+from ._cones import _check_model
+from ._contacts import Contact, _as_contact, _grasp_map_frames, as_contacts
 
 __all__ = [
     "GraspProperties",

@@ -1,6 +1,6 @@
 r"""Friction cones as standard cones, for the conic programs of the grasp layer (private).
 
-Every friction cone of :mod:`handdyn.contacts` is the preimage of a product of standard cones (3-dimensional
+Every friction cone of :class:`handdyn.grasp.FrictionCone` is the preimage of a product of standard cones (3-dimensional
 second-order cones :math:`Q^3 = \{(u_0, \bar u): \|\bar u\| \le u_0\}` and nonnegative orthants) under a linear map
 Φ of the contact force:
 
@@ -20,7 +20,7 @@ The dual description Ψ has no rows for a rigid contact either; its dual cone {0
 batched dual path (:func:`handdyn.force_closure_quality`) sends grasps with rigid contacts to the primal program.
 
 Rows are ordered second-order blocks first (all contacts), then the linear rows, which is the layout of the batched
-solver :mod:`handdyn._socp_batch`; :func:`clarabel_order` gives the per-contact order Clarabel is given.
+solver ``_socp_batch``; :func:`clarabel_order` gives the per-contact order Clarabel is given.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..._validation import FloatArray
-from .._contacts import _NORMAL_INDEX, _PLANAR_COLUMNS, _SPATIAL_COLUMNS, Contact
+from .._cones import _NORMAL_INDEX, _PLANAR_COLUMNS, _SPATIAL_COLUMNS
+from .._contacts import Contact
 
 
 @dataclass(frozen=True)
