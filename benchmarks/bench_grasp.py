@@ -353,8 +353,8 @@ def run() -> str:
     out.append(
         "\nThe batched quality is the same number as `force_closure(...).quality` (the largest smallest cone "
         "margin of an internal force, normal forces summing to 1), computed from the dual program by a compiled "
-        "primal-dual interior-point method (`handdyn._socp_batch`); rank-deficient grasp maps and the items without "
-        "an internal force (quality −inf, where the dual program is unbounded) take the Clarabel path of "
+        "primal-dual interior-point method (`handdyn.grasp._conic._socp_batch`); rank-deficient grasp maps and the "
+        "items without an internal force (quality −inf, where the dual program is unbounded) take the Clarabel path of "
         "`force_closure`. The loop of `force_closure` on prebuilt `Contact` objects leaves out building the contacts "
         "(≈ 40 µs each) and is the stricter comparison. Times: the best of 3 batched calls; the loops, the best of "
         "their runs over 3 thirds of the grasps, scaled to 10,000."

@@ -336,7 +336,7 @@ def test_full_row_rank_equals_the_singular_value_test(rng: np.random.Generator) 
     """The compiled rank test (QR and two bounds, singular values when undecided) against numpy's SVD on matrices
     with singular values spread log-uniformly over 1e-12..1 (times a random scale), so that all three branches
     (certainly full, certainly deficient, undecided) are taken."""
-    from handdyn.grasp._conic._socp_batch import _rank_kernel, full_row_rank
+    from handdyn.grasp._conic._rank import _rank_kernel, full_row_rank
 
     for p, m in ((6, 12), (6, 7), (3, 5)):
         B = 4000

@@ -46,12 +46,10 @@ method (Numba, many grasps side by side in vector lanes); items with a rank-defi
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import clarabel
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import ConvexHull, QhullError
@@ -60,7 +58,9 @@ from .._validation import FloatArray
 from ..errors import InputError, ShapeError, SolverError
 from ._conic import _clarabel
 from ._conic._layout import ConeLayout, layout_of
-from ._conic._socp_batch import full_row_rank, solve_batch
+from ._conic._rank import full_row_rank
+from ._conic._socp_batch import solve_batch
+from ._conic._structure import ConeStructure, structure, structure_of
 from ._contacts import Contact, as_contacts
 from ._map import RANK_RTOL, _models, grasp_map
 
@@ -127,58 +127,6 @@ def _null_space(G: FloatArray, rtol: float = RANK_RTOL) -> tuple[int, FloatArray
     return r, Vt[r:].T
 
 
-class _Structure:
-    """What the margin program needs that depends only on the contact models and coefficients (cached)."""
-
-    def __init__(self, models: tuple[str, ...], planar: bool, mu: tuple[float, ...], gamma: tuple[float, ...]):
-        self.layout = layout = layout_of(models, planar)
-        self.mu = np.array(mu, dtype=np.float64)
-        self.gamma = np.array(gamma, dtype=np.float64)
-        perm, cones = layout.clarabel_order()
-        self.Phi = layout.primal_map(self.mu[None], self.gamma[None])[0][perm]
-        self.e = layout.e
-        self.Phi_e = self.Phi @ self.e
-        self.cones = _clarabel.cone_list(cones)
-        self.R = self.Phi.shape[0]
-        # index arrays for the cone margins
-        off = np.array(layout.offsets)
-        self.normal = np.array(layout.normal)
-        self.rolled = np.array([(not planar) and m in ("point", "soft") for m in models])
-        self.has_t = np.array([m not in ("frictionless", "rigid") for m in models])
-        self.soft = np.array([m == "soft" for m in models])
-        self.rigid = np.array([m == "rigid" for m in models])
-        self.t1 = off  # first tangential component (planar: the only one)
-        self.t2 = np.where(self.rolled, off + 1, off)
-        self.f4 = np.where(self.soft, off + 3, off)
-        self.inv_mu = np.where(self.has_t, 1.0 / np.where(self.has_t, self.mu, 1.0), 0.0)
-        self.inv_gamma = np.where(self.soft, 1.0 / np.where(self.soft, self.gamma, 1.0), 0.0)
-
-    def dual_margin(self, i: int, y: FloatArray) -> float:
-        """Dual-cone margin of a multiplier y of contact i: y₃ − μ‖(y₁, y₂)‖ − γ|y₄| (planar y₂ − μ|y₁|)."""
-        model, mu, gamma = self.layout.models[i], float(self.mu[i]), float(self.gamma[i])
-        if model == "rigid":  # FC* = {0}
-            return 0.0 if not np.any(y) else -math.inf
-        if model == "frictionless":
-            return float(y[0])
-        if self.layout.planar:
-            return float(y[1] - mu * abs(y[0]))
-        out = float(y[2] - mu * np.hypot(y[0], y[1]))
-        return out - gamma * abs(float(y[3])) if model == "soft" else out
-
-    def margins(self, f: FloatArray) -> FloatArray:
-        """Cone margins (k,) of the stacked contact forces f (m,), from the cone definitions."""
-        t1 = f[self.t1]
-        tang = np.where(self.rolled, np.hypot(t1, f[self.t2]), np.abs(t1)) * self.inv_mu
-        tang = np.maximum(tang, np.abs(f[self.f4]) * self.inv_gamma)
-        out = f[self.normal] - tang
-        return np.where(self.rigid, np.inf, out) if self.layout.n_rigid else out
-
-
-@functools.lru_cache(maxsize=512)
-def _structure(models: tuple[str, ...], planar: bool, mu: tuple[float, ...], gamma: tuple[float, ...]) -> _Structure:
-    return _Structure(models, planar, mu, gamma)
-
-
 def _complement(a: FloatArray) -> FloatArray:
     """Orthonormal basis (d, d-1) of the orthogonal complement of the unit vector ``a`` (a Householder reflection
     that maps ``a`` to ∓e₁)."""
@@ -187,16 +135,7 @@ def _complement(a: FloatArray) -> FloatArray:
     return (np.eye(a.shape[0]) - (2.0 / (u @ u)) * np.outer(u, u))[:, 1:]
 
 
-def _structure_of(contacts: Sequence[Contact]) -> _Structure:
-    return _structure(
-        tuple(c.model for c in contacts),
-        contacts[0].planar,
-        tuple(c.mu for c in contacts),
-        tuple(c.gamma for c in contacts),
-    )
-
-
-def _max_margin(G: FloatArray, st: _Structure) -> tuple[int, FloatArray | None, float, FloatArray | None]:
+def _max_margin(G: FloatArray, st: ConeStructure) -> tuple[int, FloatArray | None, float, FloatArray | None]:
     """rank, argmax f (or None), t*, per-contact margins of f: the primal margin program, solved with Clarabel
     over an orthonormal basis N of N(G) (f = N z, so that G f = 0 to rounding)."""
     r, N = _null_space(G)
@@ -227,12 +166,9 @@ def _max_margin(G: FloatArray, st: _Structure) -> tuple[int, FloatArray | None, 
     A[:, d - 1] = st.Phi_e
     q = np.zeros(d)
     q[d - 1] = -1.0
-    solver = clarabel.DefaultSolver(
-        _clarabel.zero_csc(d), q, _clarabel.dense_csc(A), st.Phi @ f0, st.cones, _clarabel.default_settings()
-    )
-    sol = solver.solve()
-    _clarabel.require_solved(sol, "force_closure (margin program)")
-    f = f0 + NP @ np.asarray(sol.x)[: d - 1]
+    x = _clarabel.solve_once(_clarabel.zero_csc(d), q, _clarabel.dense_csc(A), st.Phi @ f0, st.cones,
+                             "force_closure (margin program)")
+    f = f0 + NP @ x[: d - 1]
     margins = st.margins(f)
     return r, f, float(margins.min()), margins
 
@@ -284,7 +220,7 @@ def force_closure(contacts: Sequence[Contact], *, check: bool = True) -> ForceCl
     """
     cs = as_contacts(contacts) if check else tuple(contacts)
     G = grasp_map(cs, check=False)
-    st = _structure_of(cs)
+    st = structure_of(cs)
     rank, f, t, margins = _max_margin(G, st)
     quality, fc, reason = _verdict(rank, st.layout.p, t)
     internal = f if (f is not None and t > MARGIN_TOL) else None
@@ -530,7 +466,7 @@ def force_closure_quality(
     Notes
     -----
     Full-rank items are solved by a compiled primal-dual interior-point method on the dual program (module
-    docstring; ``handdyn._socp_batch``) to a relative duality gap of 1e-9 and residuals of 1e-9; they agree with
+    docstring; ``grasp._conic._socp_batch``) to a relative duality gap of 1e-9 and residuals of 1e-9; they agree with
     :func:`force_closure` to a few 1e-9 (a verdict can differ only for grasps within that distance of the
     force-closure boundary; for soft fingers with a small γ up to about 1e-10/γ, because :func:`force_closure`
     reports the smallest cone margin of Clarabel's force, whose torsion term is divided by γ). A single grasp,
@@ -556,7 +492,7 @@ def force_closure_quality(
     Gf = G.reshape(B, p, m)
     muf, gaf = mus.reshape(B, k), gammas.reshape(B, k)
     if batch == ():
-        rank, _, t, _ = _max_margin(Gf[0], _structure(models, planar, tuple(muf[0]), tuple(gaf[0])))
+        rank, _, t, _ = _max_margin(Gf[0], structure(models, planar, tuple(muf[0]), tuple(gaf[0])))
         return _verdict(rank, p, t)[0]
     out = np.empty(B)
     todo = np.ones(B, dtype=bool)
@@ -567,7 +503,7 @@ def force_closure_quality(
             out[idx[ok]] = tb[ok]
             todo[idx[ok]] = False
     for b in np.flatnonzero(todo):
-        rank, _, t1, _ = _max_margin(Gf[b], _structure(models, planar, tuple(muf[b]), tuple(gaf[b])))
+        rank, _, t1, _ = _max_margin(Gf[b], structure(models, planar, tuple(muf[b]), tuple(gaf[b])))
         out[b] = _verdict(rank, p, t1)[0]
     return out.reshape(batch)
 

@@ -14,14 +14,15 @@ grasping", IJRR 1995).
 .. math:: \min_f\ \tfrac12\|W f\|^2 \quad\text{or}\quad \max_{f,t}\ t
    \qquad\text{s.t.}\quad G f = F_o,\quad f_{c_i} - t\,e_{c_i} \in FC_{c_i},\quad f_{i,\mathrm{normal}} \le f_{\max}
 
-(for the norm objective *t* = 0, i.e. plain cone membership). Both are second-order cone programs, solved by calling
-Clarabel directly. :class:`ContactForceSolver` is built once for a grasp structure (number and models of the
-contacts, friction, objective) and re-solved with a new *G* and :math:`F_o` every control tick through Clarabel's
-data-update API (``DefaultSolver.update(A=..., b=...)``, which needs presolve off and structural zeros kept): the
-symbolic factorisation and all allocations are reused. Clarabel (0.11) has no warm start of the interior-point
-iterates, so a re-solve runs as many iterations as a cold solve; what it saves is the setup. An infeasible wrench
-raises :class:`handdyn.InfeasibleError` with Clarabel's status and a separating wrench direction, never a wrong
-force.
+(for the norm objective *t* = 0, i.e. plain cone membership). Both are second-order cone programs, solved with
+Clarabel (through ``grasp._conic``, the package's one way into it). :class:`ContactForceSolver` is built once for a
+grasp structure (number and models of the contacts, friction, objective) and re-solved with a new *G* and
+:math:`F_o` every control tick through Clarabel's data-update API (``DefaultSolver.update(A=..., b=...)``, which
+needs presolve off and structural zeros kept): the symbolic factorisation and all allocations are reused. Clarabel
+(0.11) has no warm start of the interior-point iterates, so a re-solve runs as many iterations as a cold solve; what
+it saves is the setup (:class:`handdyn.grasp.WarmConeQP` warm-starts the program of a control loop instead, by
+Newton's method on the last active set). An infeasible wrench raises :class:`handdyn.InfeasibleError` with
+Clarabel's status and a separating wrench direction, never a wrong force.
 """
 
 from __future__ import annotations
@@ -30,15 +31,16 @@ import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
-import clarabel
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy import sparse
 
 from .._validation import FloatArray, as_array, check_finite
 from ..errors import FrictionConeViolation, InfeasibleError, InputError, ShapeError, SolverError
-from ._closure import MARGIN_TOL, _max_margin, _structure_of
+from ._closure import MARGIN_TOL, _max_margin
 from ._conic import _clarabel
+from ._conic._polish import polish as _polish
+from ._conic._structure import structure_of as _structure_of
 from ._contacts import Contact, as_contacts
 from ._map import RANK_RTOL, _intersection, _svd_spaces, grasp_map
 
@@ -188,9 +190,10 @@ def _force_structure(
     b = np.zeros(A.shape[0])
     if max_normal is not None and bounded.size:
         b[p + R :] = max_normal[bounded]
-    cones = [clarabel.ZeroConeT(p)] + _clarabel.cone_list(layout.clarabel_order()[1])
+    cone_rows = layout.clarabel_order()[1]
     if max_normal is not None and bounded.size:
-        cones.append(clarabel.NonnegativeConeT(int(bounded.size)))
+        cone_rows = cone_rows + [("lin", int(bounded.size))]
+    cones = _clarabel.cone_list(cone_rows, n_eq=p)
     fs = _ForceStructure(
         P, q, A[rws, cols].copy(), rws.astype(np.int32), indptr, A.shape, pos[:p, :m].ravel(order="F"), b, cones
     )
@@ -282,19 +285,14 @@ class ContactForceSolver:
         fs = _force_structure(st, objective, key_w, P_dense, self.max_normal)
         self._fs = fs
         self._P_dense = P_dense
-        self._P = fs.P
         self.polish = bool(polish) and objective == "min_norm"
-        self._q = fs.q.copy()
         self._f_ref = np.zeros(m)
-        self._A_data = fs.A_data.copy()
-        self._A = sparse.csc_matrix((self._A_data.copy(), fs.indices, fs.indptr), shape=fs.shape)
+        self._prog = _clarabel.UpdatableProgram(fs.P, fs.q.copy(), fs.A_data.copy(), fs.indices, fs.indptr, fs.shape,
+                                                fs.b.copy(), fs.cones, _clarabel.settings(updatable=True, tol=tol))
+        self._A_data, self._b, self._q = self._prog.A_data, self._prog.b, self._prog.q  # edited in place
+        self._q_changed = False
         self._g_pos = fs.g_pos
-        self._b = fs.b.copy()
-        self._cones = fs.cones
-        self._settings = _clarabel.settings(updatable=True, tol=tol)
         self.G0 = grasp_map(cs, check=False)
-        self._solver: Any = None
-        self._q_dirty = False
         self.info: dict[str, Any] = {}
         self._set_G(self.G0)
 
@@ -302,18 +300,44 @@ class ContactForceSolver:
     def _set_G(self, G: FloatArray) -> None:
         self._A_data[self._g_pos] = G.ravel(order="F")
 
-    def _ensure_solver(self) -> Any:
-        if self._solver is None:
-            self._A.data[:] = self._A_data
-            self._solver = clarabel.DefaultSolver(self._P, self._q, self._A, self._b, self._cones, self._settings)
-            if not self._solver.is_data_update_allowed():  # pragma: no cover - settings make it allowed
-                raise SolverError("ContactForceSolver: Clarabel refuses data updates with these settings")
-        elif self._q_dirty:
-            self._solver.update(q=self._q, A=self._A_data, b=self._b)
+    def _G(self) -> FloatArray:
+        return self._A_data[self._g_pos].reshape((self.p, self.m), order="F")
+
+    def _set_data(self, F_o: ArrayLike, G: ArrayLike | None, f_ref: ArrayLike | None, check: bool) -> FloatArray:
+        """Write F_o, G and f_ref into the program's data (validated if ``check``; sets ``_q_changed``); returns
+        F_o as an array."""
+        p, m = self.p, self.m
+        if check:
+            Fo = as_array(F_o, "F_o", (p,), batch=False)
+            check_finite(Fo, "F_o")
+            if G is not None:
+                Gm = as_array(G, "G", (p, m), batch=False)
+                check_finite(Gm, "G")
+                self._set_G(Gm)
         else:
-            self._solver.update(A=self._A_data, b=self._b)
-        self._q_dirty = False
-        return self._solver
+            Fo = np.asarray(F_o, dtype=np.float64)
+            if G is not None:
+                self._set_G(np.asarray(G, dtype=np.float64))
+        self._b[:p] = Fo
+        self._q_changed = False
+        if f_ref is not None:
+            if self.objective != "min_norm":
+                raise InputError("f_ref: only used by the 'min_norm' objective")
+            fr = as_array(f_ref, "f_ref", (m,), batch=False) if check else np.asarray(f_ref, dtype=np.float64)
+            self._f_ref = fr.copy()
+            self._q[:m] = -(self._P_dense @ fr)
+            self._q_changed = True
+        return Fo
+
+    def _verify(self, f: FloatArray, Fo: FloatArray) -> None:
+        """The checks of ``solve(check=True)``: G f = F_o and every force in its cone."""
+        r = self._G() @ f - Fo
+        res = math.sqrt(float(r @ r))  # = np.linalg.norm, without its dispatch
+        if not res <= 1e-6 * (1.0 + math.sqrt(float(Fo @ Fo))):
+            raise SolverError(f"contact forces: G f = F_o holds only to {res:.3g}")
+        worst = float(self._st.margins(f).min())
+        if not worst >= -1e-7 * (1.0 + float(np.abs(f).max())):
+            raise FrictionConeViolation(f"contact forces: a force leaves its friction cone by {-worst:.3g} N")
 
     # -------------------------------------------------------------------------------------------- public
     def solve(
@@ -348,46 +372,18 @@ class ContactForceSolver:
             :math:`w^T G f \ge 0` for every admissible *f* and :math:`w^T F_o < 0` (Clarabel's certificate), when
             available.
         """
-        p, m = self.p, self.m
-        if check:
-            Fo = as_array(F_o, "F_o", (p,), batch=False)
-            check_finite(Fo, "F_o")
-            if G is not None:
-                Gm = as_array(G, "G", (p, m), batch=False)
-                check_finite(Gm, "G")
-                self._set_G(Gm)
-        else:
-            Fo = np.asarray(F_o, dtype=np.float64)
-            if G is not None:
-                self._set_G(np.asarray(G, dtype=np.float64))
-        self._b[:p] = Fo
-        if f_ref is not None:
-            if self.objective != "min_norm":
-                raise InputError("f_ref: only used by the 'min_norm' objective")
-            fr = as_array(f_ref, "f_ref", (m,), batch=False) if check else np.asarray(f_ref, dtype=np.float64)
-            self._f_ref = fr.copy()
-            self._q[:m] = -(self._P_dense @ fr)
-            self._q_dirty = True
-        solver = self._ensure_solver()
-        sol = solver.solve()
-        status = _clarabel.status_name(sol)
-        self.info = {"status": status, "iterations": sol.iterations}
-        if status in _clarabel.INFEASIBLE_STATUSES:
-            z = np.asarray(sol.z)[:p]
-            nz = float(np.linalg.norm(z))
-            bounds = " and normal-force bounds" if self.max_normal is not None else ""
-            raise InfeasibleError(
-                f"contact forces: no forces inside the friction cones{bounds} produce the wanted wrench F_o "
-                f"(Clarabel status {status})",
-                direction=z / nz if nz > 0 else None,
-            )
-        _clarabel.require_solved(sol, "contact forces")
-        x = np.asarray(sol.x)
+        m = self.m
+        Fo = self._set_data(F_o, G, f_ref, check)
+        sol = self._prog.solve(q_changed=self._q_changed)
+        self.info = {"status": sol.status, "iterations": sol.iterations}
+        bounds = " and normal-force bounds" if self.max_normal is not None else ""
+        sol.raise_for_status("contact forces", direction_rows=self.p, infeasible=(
+            f"contact forces: no forces inside the friction cones{bounds} produce the wanted wrench F_o"))
+        x = sol.x
         f = x[:m].copy()
         self.info["polished"] = False
         if self.polish:
-            Gm = self._A_data[self._g_pos].reshape((p, m), order="F")
-            fp = _polish(f, Gm, Fo, self._P_dense, self._f_ref, self._st)
+            fp = _polish(f, self._G(), Fo, self._P_dense, self._f_ref, self._st)
             if fp is not None and (self.max_normal is None or np.all(fp[self._st.normal] <= self.max_normal)):
                 f = fp
                 self.info["polished"] = True
@@ -399,14 +395,7 @@ class ContactForceSolver:
                     f"{t:.3g} N < 0)"
                 )
         if check:
-            Gm = self._A_data[self._g_pos].reshape((p, m), order="F")
-            r = Gm @ f - Fo
-            res = math.sqrt(float(r @ r))  # = np.linalg.norm, without its dispatch
-            if not res <= 1e-6 * (1.0 + math.sqrt(float(Fo @ Fo))):
-                raise SolverError(f"contact forces: G f = F_o holds only to {res:.3g}")
-            worst = float(self._st.margins(f).min())
-            if not worst >= -1e-7 * (1.0 + float(np.abs(f).max())):
-                raise FrictionConeViolation(f"contact forces: a force leaves its friction cone by {-worst:.3g} N")
+            self._verify(f, Fo)
         return f
 
     def margins(self, f: ArrayLike) -> FloatArray:
@@ -469,132 +458,3 @@ def optimal_contact_forces(
     """
     solver = ContactForceSolver(contacts, objective=objective, weights=weights, max_normal=max_normal, polish=polish)
     return solver.solve(F_o, f_ref=f_ref)
-
-
-# ============================================================================================ polishing
-def _polish(
-    f0: FloatArray, G: FloatArray, F_o: FloatArray, P: FloatArray, f_ref: FloatArray, st: Any
-) -> FloatArray | None:
-    r"""Refine an interior-point solution of :math:`\min \tfrac12 (f - f_r)^T P (f - f_r)` s.t. :math:`Gf = F_o`,
-    :math:`f \in FC` to the exact KKT point of its active set (Newton's method on the KKT equations), or None.
-
-    The interior-point iterate fixes which contacts are unloaded (at the apex), which are on a friction-cone
-    boundary and which are inside; with that active set the optimality conditions are a small nonlinear system
-    solved to machine precision in a few Newton steps. The result is accepted only if it satisfies every
-    optimality condition of the full problem (feasibility, multipliers of the right sign, apex multipliers in
-    the dual cones), so it is then the optimum; otherwise None (the caller keeps the interior-point answer).
-    Without it the forces are accurate only to about the square root of the solver tolerance when constraints
-    are active.
-    """
-    layout = st.layout
-    m, p = layout.m, layout.p
-    scale = 1.0 + float(np.abs(f0).max())
-    tau = 1e-6 * scale
-    fixed = np.zeros(m, dtype=bool)
-    soc: list[tuple[int, float]] = []  # (offset, mu): mu f3 - |(f1, f2)| = 0
-    lin: list[FloatArray] = []  # a: a . f = 0
-    apex: list[int] = []
-    for i, model in enumerate(layout.models):
-        o = layout.offsets[i]
-        mu, gamma = float(st.mu[i]), float(st.gamma[i])
-        mi = layout.sizes[i]
-        fi = f0[o : o + mi]
-        if model == "rigid":  # no constraint: always free
-            continue
-        if model == "frictionless":
-            if fi[0] <= tau:
-                fixed[o] = True
-                apex.append(i)
-            continue
-        if float(np.linalg.norm(fi)) <= tau:
-            fixed[o : o + mi] = True
-            apex.append(i)
-            continue
-        if layout.planar:
-            for sgn in (-1.0, 1.0):
-                if mu * fi[1] + sgn * fi[0] <= tau * (1 + mu):
-                    a = np.zeros(m)
-                    a[o], a[o + 1] = sgn, mu
-                    lin.append(a)
-            continue
-        if mu * fi[2] - float(np.hypot(fi[0], fi[1])) <= tau * (1 + mu):
-            soc.append((o, mu))
-        if model == "soft" and gamma * fi[2] - abs(fi[3]) <= tau * (1 + gamma):
-            a = np.zeros(m)
-            a[o + 2], a[o + 3] = gamma, -np.sign(fi[3])
-            lin.append(a)
-    free = ~fixed
-    ns, nl = len(soc), len(lin)
-    nf, nc = int(free.sum()), ns + nl
-    if nf == 0:
-        return None
-    f = np.where(fixed, 0.0, f0)
-    so = np.array([o for o, _ in soc], dtype=np.int64)
-    smu = np.array([mu for _, mu in soc])
-    rows = np.arange(ns)
-    Alin = np.array(lin).reshape(nl, m)
-    A = np.zeros((nc, m))
-    A[ns:] = Alin
-    A[rows, so + 2] = smu
-    free_idx = np.flatnonzero(free)
-    n_k = nf + p + nc
-    K = np.zeros((n_k, n_k))
-    GF = G[:, free]
-    K[:nf, nf : nf + p] = -GF.T
-    K[nf : nf + p, :nf] = GF
-    PF = P[np.ix_(free, free)]
-    # position of the 2x2 tangential blocks of the active second-order constraints inside the free variables
-    loc = np.searchsorted(free_idx, so)
-    ii = loc[:, None, None] + np.array([0, 1])[None, :, None]
-    jj = loc[:, None, None] + np.array([0, 1])[None, None, :]
-    I2 = np.eye(2)
-
-    def evaluate(f: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        ft = np.stack([f[so], f[so + 1]], axis=1)
-        r = np.hypot(ft[:, 0], ft[:, 1])
-        if ns and float(r.min()) <= 1e-300:
-            raise ArithmeticError
-        u = ft / r[:, None] if ns else ft
-        A[rows, so] = -u[:, 0]
-        A[rows, so + 1] = -u[:, 1]
-        c = np.concatenate([smu * f[so + 2] - r, Alin @ f])
-        return c, u, r
-
-    try:
-        c, u, r = evaluate(f)
-        mult = np.linalg.lstsq(np.concatenate([G, A])[:, free].T, (P @ (f - f_ref))[free], rcond=None)[0]
-        lam, nu = mult[:p], mult[p:]
-        for _ in range(6):
-            Gl, Anu = G.T @ lam, A.T @ nu
-            r1 = (P @ (f - f_ref) - Gl - Anu)[free]
-            r2 = G @ f - F_o
-            res = max(float(np.abs(r1).max()), float(np.abs(r2).max()), float(np.abs(c).max()) if nc else 0.0)
-            size = max(scale, float(np.abs(Gl).max()), float(np.abs(Anu).max()) if nc else 0.0)
-            if res <= 1e-13 * size:  # rounding level of the terms of the KKT equations
-                break
-            Hl = PF.copy()
-            if ns:  # - sum nu_j Hess(c_j), c_j = mu f3 - |f_t|:  + nu_j (I - u u^T) / r on the tangential block
-                np.add.at(Hl, (ii, jj), (nu[:ns] / r)[:, None, None] * (I2 - u[:, :, None] * u[:, None, :]))
-            K[:nf, :nf] = Hl
-            K[:nf, nf + p :] = -A[:, free].T
-            K[nf + p :, :nf] = A[:, free]
-            step = np.linalg.solve(K, -np.concatenate([r1, r2, c]))
-            f[free] += step[:nf]
-            lam = lam + step[nf : nf + p]
-            nu = nu + step[nf + p :]
-            c, u, r = evaluate(f)
-        else:
-            return None
-    except (ArithmeticError, np.linalg.LinAlgError):
-        return None
-    tol = 1e-9 * scale
-    if nc and float(nu.min()) < -tol:
-        return None  # an active constraint pulls: the active set was wrong
-    if float(st.margins(f).min()) < -tol:  # feasible to the tolerance the interior-point answer has
-        return None
-    y = P @ (f - f_ref) - G.T @ lam  # the multipliers of the cone constraints
-    for i in apex:
-        o, mi = layout.offsets[i], layout.sizes[i]
-        if float(st.dual_margin(i, y[o : o + mi])) < -tol:
-            return None
-    return f
