@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike
 from .._compiled import _kernels as _k
 from .._validation import FloatArray, as_array, as_state, check_finite
 from ..errors import InfeasibleError, InputError, SingularConfigurationError
+from ..grasp import WarmConeQP as _WarmConeQP
 from ..hand import HandObjectSystem, grasp_dynamics
 from ..lie import lift_se2, lift_se2_twist
 from ._joint import gain_matrix
@@ -362,107 +363,6 @@ class GraspController:
 
 def _normal_index(c: Any) -> int:
     return c.cone.normal_index
-
-
-class _WarmConeQP:
-    r"""The contact-force program of method 1, re-solved every tick from the last solution.
-
-    min ½‖f − f_ref‖² s.t. Gf = W, f in the (shrunk) cones (and normal forces below their bounds). Newton's
-    method on the KKT equations of the previous tick's active set (which friction, torsion and normal-force
-    constraints hold with equality) converges in one or two iterations when the set is unchanged; a changed set
-    is corrected by adding the most violated or dropping the most negative multiplier (a few times), and if
-    that fails Clarabel solves the program cold (:class:`handdyn.ContactForceSolver`) and its answer, polished
-    the same way, seeds the next tick. The result is the exact optimum (KKT residual below ``tol``), not an
-    interior-point approximation.
-    """
-
-    def __init__(self, contacts: tuple[Any, ...], row_offsets: tuple[int, ...], max_normal: Any, fallback: Any
-                 ) -> None:
-        nidx, nlen, ncoef, nnorm, ln, lsign, lb = [], [], [], [], [], [], []
-        k = len(contacts)
-        fmax = None if max_normal is None else np.broadcast_to(np.asarray(max_normal, dtype=float), (k,))
-        for i, c in enumerate(contacts):
-            o = row_offsets[i]
-            ni = o + c.cone.normal_index
-            if c.model in ("point", "soft"):
-                tang = [o] if c.planar else [o, o + 1]
-                nidx.append(tang + [-1] * (2 - len(tang)))
-                nlen.append(len(tang))
-                ncoef.append(c.mu)
-                nnorm.append(ni)
-            if c.model == "soft":
-                nidx.append([o + 3, -1])
-                nlen.append(1)
-                ncoef.append(c.gamma)
-                nnorm.append(ni)
-            if c.model == "frictionless":
-                ln.append(ni)
-                lsign.append(-1.0)
-                lb.append(0.0)
-            if fmax is not None:
-                ln.append(ni)
-                lsign.append(1.0)
-                lb.append(float(fmax[i]))
-        self.nidx = np.array(nidx, dtype=np.int64).reshape(-1, 2)
-        self.nlen = np.array(nlen, dtype=np.int64)
-        self.ncoef = np.array(ncoef, dtype=float)
-        self.nnorm = np.array(nnorm, dtype=np.int64)
-        self.ln = np.array(ln, dtype=np.int64)
-        self.lsign = np.array(lsign, dtype=float)
-        self.lb = np.array(lb, dtype=float)
-        self.fallback = fallback
-        self.m = row_offsets[-1]
-        self.f: FloatArray = np.zeros(self.m)
-        self.lam: FloatArray = np.zeros(0)
-        self.nu_n: FloatArray = np.zeros(len(self.nlen))
-        self.nu_l: FloatArray = np.zeros(len(self.ln))
-        self.act_n: np.ndarray = np.zeros(len(self.nlen), dtype=bool)
-        self.act_l: np.ndarray = np.zeros(len(self.ln), dtype=bool)
-        self.warm = False
-        self.last_exact = False
-        self.cold_solves = 0
-        self.solves = 0
-
-    def _c(self, f: FloatArray) -> tuple[FloatArray, FloatArray]:
-        cn = np.array([np.linalg.norm(f[self.nidx[j, : self.nlen[j]]]) - self.ncoef[j] * f[self.nnorm[j]]
-                       for j in range(len(self.nlen))])
-        cl = self.lsign * f[self.ln] - self.lb if len(self.ln) else np.zeros(0)
-        return cn, cl
-
-    def _newton(self, G: FloatArray, W: FloatArray, r: FloatArray, f: FloatArray, lam: FloatArray,
-                nu_n: FloatArray, nu_l: FloatArray, act_n: np.ndarray, act_l: np.ndarray) -> int:
-        scale = 1.0 + float(np.abs(W).max()) + float(np.abs(r).max())
-        return int(_k.cone_qp_active_set(G, W, r, self.nidx, self.nlen, self.ncoef, self.nnorm, self.ln,
-                                         self.lsign, self.lb, act_n, act_l, f, lam, nu_n, nu_l, 1e-11 * scale,
-                                         8, 4))
-
-    def solve(self, W: FloatArray, G: FloatArray, r: FloatArray) -> FloatArray:
-        self.solves += 1
-        W = np.ascontiguousarray(W, dtype=float)
-        G = np.ascontiguousarray(G, dtype=float)
-        r = np.ascontiguousarray(r, dtype=float)
-        if self.warm:
-            f, lam = self.f.copy(), self.lam.copy()
-            nu_n, nu_l, act_n, act_l = self.nu_n.copy(), self.nu_l.copy(), self.act_n.copy(), self.act_l.copy()
-            if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
-                self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
-                self.last_exact = True
-                return f.copy()
-        self.cold_solves += 1
-        self.last_exact = False
-        f0 = np.asarray(self.fallback.solve(W, G, f_ref=r, check=False), dtype=float)
-        cn, cl = self._c(f0)
-        tol = 1e-6 * (1.0 + float(np.abs(f0).max()))
-        act_n, act_l = cn > -tol, cl > -tol
-        f, lam = f0.copy(), np.zeros(W.shape[0])
-        nu_n, nu_l = np.zeros(len(cn)), np.zeros(len(cl))
-        if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
-            self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
-            self.warm = True
-            self.last_exact = True
-            return f.copy()
-        self.warm = False
-        return f0
 
 
 def _hand_with_contacts(h: HandObjectSystem, contacts: tuple[Any, ...], g_tc: Any, check: bool) -> HandObjectSystem:

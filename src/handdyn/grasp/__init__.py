@@ -1,9 +1,14 @@
 """Chapter 5 of MLS: contact models and friction cones, the grasp map and the hand Jacobian, force closure
-(exact cone program, hull cross-check, Ferrari–Canny ε), internal and optimal contact forces.
+(exact cone program, hull cross-check, Ferrari–Canny ε), internal and optimal contact forces, and the warm-started
+cone QP of a control loop.
+
+Every conic program of the package (Clarabel, the compiled batched SOCP, the warm-started active-set cone QP) is
+solved through the private ``grasp._conic``.
 """
 
 from __future__ import annotations
 
+from ._conic._warm_qp import WarmConeQP
 from ._closure import (
     MARGIN_TOL,
     ForceClosureResult,
@@ -49,6 +54,7 @@ __all__ = [
     "FrictionCone",
     "GraspProperties",
     "HullResult",
+    "WarmConeQP",
     "as_contacts",
     "characteristic_length",
     "cone_margins",

@@ -1,0 +1,170 @@
+r"""A warm-started cone QP for the contact forces of a control loop (private; public as
+:class:`handdyn.grasp.WarmConeQP`).
+
+.. math:: \min_f\ \tfrac12\|f - f_{\mathrm{ref}}\|^2 \quad\text{s.t.}\quad G f = W,\quad f \in FC
+   \ (\text{the friction cones}),\quad f_{i,\mathrm{normal}} \le f_{\max}
+
+is the program of the grasp controller's method 1 (MLS §6.5: the contact forces that produce the wanted object
+wrench *W* closest to a reference internal force), re-solved every tick with a new *G* and *W*. From one tick to
+the next its active set (which friction, torsion and normal-force constraints hold with equality) rarely changes,
+so Newton's method on the KKT equations of the previous active set converges in one or two iterations; the compiled
+kernel (``cone_qp_active_set`` in :mod:`handdyn._compiled`) corrects a changed set by adding the most violated or
+dropping the most negative multiplier, a few times, and proves the KKT conditions of its answer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..._compiled import _kernels as _k
+from ..._validation import FloatArray
+from .._contacts import Contact
+
+
+class WarmConeQP:
+    r"""The contact-force program :math:`\min \tfrac12\|f - f_{\mathrm{ref}}\|^2` s.t. :math:`Gf = W`, *f* in the
+    cones (and normal forces below their bounds), re-solved every tick from the last solution.
+
+    Newton's method on the KKT equations of the previous tick's active set (which friction, torsion and
+    normal-force constraints hold with equality) converges in one or two iterations when the set is unchanged; a
+    changed set is corrected by adding the most violated or dropping the most negative multiplier (a few times),
+    and if that fails Clarabel solves the program cold (``fallback``, a :class:`handdyn.ContactForceSolver`) and
+    its answer, polished the same way, seeds the next tick. The result is the exact optimum (KKT residual below
+    1e-11 relative), not an interior-point approximation.
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+        The contacts (their models and friction coefficients; the frames are not used: *G* is given to
+        :meth:`solve`).
+    row_offsets : sequence of int, length k + 1
+        Where every contact's force block starts in *f* (0 first, Σm last).
+    max_normal : float or array-like (k,), optional
+        Upper bounds on the normal forces (applied to every contact, as given).
+    fallback : ContactForceSolver
+        The cold solver for the same contacts and bounds (``min_norm`` objective); called as
+        ``fallback.solve(W, G, f_ref=f_ref, check=False)``.
+
+    Attributes
+    ----------
+    last_exact : bool
+        The last answer came from the Newton path (its KKT conditions are proven); False when it is the
+        fallback's (interior-point) answer, which the caller may want to check.
+    solves, cold_solves : int
+        Calls of :meth:`solve`, and those that needed the fallback.
+
+    Examples
+    --------
+    >>> import handdyn as hd
+    >>> cs = hd.systems.three_soft_finger_grasp().contacts
+    >>> offsets = [0]
+    >>> for c in cs:
+    ...     offsets.append(offsets[-1] + c.m)
+    >>> qp = hd.grasp.WarmConeQP(cs, offsets, None, hd.grasp.ContactForceSolver(cs))
+    >>> G = hd.grasp_map(cs)
+    >>> f_ref = 5.0 * hd.grasp.max_margin_internal_force(cs)[0]      # a squeeze
+    >>> for lift in (2.0, 2.1):                                  # two ticks: a cold solve, then a warm one
+    ...     W = np.array([0.0, 0.0, lift, 0.0, 0.0, 0.0])
+    ...     f = qp.solve(W, G, f_ref)
+    >>> bool(np.allclose(G @ f, W, atol=1e-9)), qp.last_exact, qp.solves, qp.cold_solves
+    (True, True, 2, 1)
+    """
+
+    def __init__(self, contacts: Sequence[Contact], row_offsets: Sequence[int], max_normal: Any, fallback: Any
+                 ) -> None:
+        nidx, nlen, ncoef, nnorm, ln, lsign, lb = [], [], [], [], [], [], []
+        k = len(contacts)
+        fmax = None if max_normal is None else np.broadcast_to(np.asarray(max_normal, dtype=float), (k,))
+        for i, c in enumerate(contacts):
+            o = row_offsets[i]
+            ni = o + c.cone.normal_index
+            if c.model in ("point", "soft"):
+                tang = [o] if c.planar else [o, o + 1]
+                nidx.append(tang + [-1] * (2 - len(tang)))
+                nlen.append(len(tang))
+                ncoef.append(c.mu)
+                nnorm.append(ni)
+            if c.model == "soft":
+                nidx.append([o + 3, -1])
+                nlen.append(1)
+                ncoef.append(c.gamma)
+                nnorm.append(ni)
+            if c.model == "frictionless":
+                ln.append(ni)
+                lsign.append(-1.0)
+                lb.append(0.0)
+            if fmax is not None:
+                ln.append(ni)
+                lsign.append(1.0)
+                lb.append(float(fmax[i]))
+        self.nidx = np.array(nidx, dtype=np.int64).reshape(-1, 2)
+        self.nlen = np.array(nlen, dtype=np.int64)
+        self.ncoef = np.array(ncoef, dtype=float)
+        self.nnorm = np.array(nnorm, dtype=np.int64)
+        self.ln = np.array(ln, dtype=np.int64)
+        self.lsign = np.array(lsign, dtype=float)
+        self.lb = np.array(lb, dtype=float)
+        self.fallback = fallback
+        self.m = row_offsets[-1]
+        self.f: FloatArray = np.zeros(self.m)
+        self.lam: FloatArray = np.zeros(0)
+        self.nu_n: FloatArray = np.zeros(len(self.nlen))
+        self.nu_l: FloatArray = np.zeros(len(self.ln))
+        self.act_n: np.ndarray = np.zeros(len(self.nlen), dtype=bool)
+        self.act_l: np.ndarray = np.zeros(len(self.ln), dtype=bool)
+        self.warm = False
+        self.last_exact = False
+        self.cold_solves = 0
+        self.solves = 0
+
+    def _c(self, f: FloatArray) -> tuple[FloatArray, FloatArray]:
+        cn = np.array([np.linalg.norm(f[self.nidx[j, : self.nlen[j]]]) - self.ncoef[j] * f[self.nnorm[j]]
+                       for j in range(len(self.nlen))])
+        cl = self.lsign * f[self.ln] - self.lb if len(self.ln) else np.zeros(0)
+        return cn, cl
+
+    def _newton(self, G: FloatArray, W: FloatArray, r: FloatArray, f: FloatArray, lam: FloatArray,
+                nu_n: FloatArray, nu_l: FloatArray, act_n: np.ndarray, act_l: np.ndarray) -> int:
+        scale = 1.0 + float(np.abs(W).max()) + float(np.abs(r).max())
+        return int(_k.cone_qp_active_set(G, W, r, self.nidx, self.nlen, self.ncoef, self.nnorm, self.ln,
+                                         self.lsign, self.lb, act_n, act_l, f, lam, nu_n, nu_l, 1e-11 * scale,
+                                         8, 4))
+
+    def solve(self, W: FloatArray, G: FloatArray, r: FloatArray) -> FloatArray:
+        """The optimal contact forces (Σm,) for the object wrench ``W`` (p,), grasp map ``G`` (p, Σm) and
+        reference ``r`` (Σm,); no input checks (a control loop's inner call).
+
+        Raises
+        ------
+        InfeasibleError
+            From the fallback, when no admissible forces produce ``W``.
+        """
+        self.solves += 1
+        W = np.ascontiguousarray(W, dtype=float)
+        G = np.ascontiguousarray(G, dtype=float)
+        r = np.ascontiguousarray(r, dtype=float)
+        if self.warm:
+            f, lam = self.f.copy(), self.lam.copy()
+            nu_n, nu_l, act_n, act_l = self.nu_n.copy(), self.nu_l.copy(), self.act_n.copy(), self.act_l.copy()
+            if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
+                self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
+                self.last_exact = True
+                return f.copy()
+        self.cold_solves += 1
+        self.last_exact = False
+        f0 = np.asarray(self.fallback.solve(W, G, f_ref=r, check=False), dtype=float)
+        cn, cl = self._c(f0)
+        tol = 1e-6 * (1.0 + float(np.abs(f0).max()))
+        act_n, act_l = cn > -tol, cl > -tol
+        f, lam = f0.copy(), np.zeros(W.shape[0])
+        nu_n, nu_l = np.zeros(len(cn)), np.zeros(len(cl))
+        if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
+            self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
+            self.warm = True
+            self.last_exact = True
+            return f.copy()
+        self.warm = False
+        return f0
