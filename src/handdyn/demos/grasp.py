@@ -1,17 +1,18 @@
 """Three soft fingers on a box: grasp map, force closure with its certificate, Ferrari–Canny ε, the contact forces
 that hold the box against gravity; the SCARA grasp's redundancy and manipulability in words."""
 
-from __future__ import annotations
-
-import time
 from typing import TextIO
 
-import numpy as np
+__all__ = ["TITLE", "run"]
 
 TITLE = "Contacts and grasps: three soft fingers on a box, force closure, ε, optimal contact forces"
 
 
 def run(out: TextIO) -> bool:
+    import time
+
+    import numpy as np
+
     import handdyn as hd
 
     np.set_printoptions(precision=4, suppress=True, linewidth=110)

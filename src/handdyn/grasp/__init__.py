@@ -6,8 +6,6 @@ Every conic program of the package (Clarabel, the compiled batched SOCP, the war
 solved through the private ``grasp._conic``.
 """
 
-from __future__ import annotations
-
 from ._conic._warm_qp import WarmConeQP
 from ._closure import (
     MARGIN_TOL,
