@@ -26,11 +26,12 @@ SETTLE, T, HOLD = 0.3, 2.0, 0.5
 GAINS = dict(Kp=400.0, Kv=40.0)
 
 
-def scene(name: str, **options: object) -> hd.mujoco.GraspScene:
-    return hd.mujoco.planar_box_scene(**options) if name == "planar" else hd.mujoco.trifinger_box_scene(**options)  # type: ignore
+def scene(name: str, **options: object) -> hd.systems.GraspScene:
+    make = hd.systems.planar_box_scene if name == "planar" else hd.systems.trifinger_box_scene
+    return make(**options)  # type: ignore
 
 
-def trajectory(name: str, sc: hd.mujoco.GraspScene) -> object:
+def trajectory(name: str, sc: hd.systems.GraspScene) -> object:
     if name == "planar":
         return hd.object_trajectory(sc.g_po0, T, [0.02, 0.02], np.radians(15))
     return hd.object_trajectory(sc.g_po0, T, [0.0, 0.02, 0.02], np.radians(15), np.ones(3) / np.sqrt(3))
@@ -193,9 +194,9 @@ def main() -> None:
 
 def ball_run(name: str, margin: float, update: bool, lift_only: bool = False, box: bool = False) -> hd.mujoco.GraspRun:
     if box:
-        sc = hd.mujoco.planar_box_scene()
+        sc = hd.systems.planar_box_scene()
     else:
-        sc = hd.mujoco.planar_ball_scene() if name == "planar" else hd.mujoco.trifinger_ball_scene()
+        sc = hd.systems.planar_ball_scene() if name == "planar" else hd.systems.trifinger_ball_scene()
     traj = hd.object_trajectory(sc.g_po0, T, [0.0, 0.02], 0.0) if lift_only else trajectory(name, sc)
     ctrl = sc.controller(margin=margin, squeeze=0.0, **GAINS)
     return hd.run_grasp(sc.plant, ctrl, traj, T + HOLD, tips=sc.tips, settle=SETTLE,  # type: ignore[arg-type]
@@ -207,7 +208,7 @@ def normal_turn(r: hd.mujoco.GraspRun) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(np.einsum("tki,ki->tk", u, u[0]), -1.0, 1.0)))
 
 
-def lean(r: hd.mujoco.GraspRun, sc: hd.mujoco.GraspScene) -> tuple[np.ndarray, np.ndarray]:
+def lean(r: hd.mujoco.GraspRun, sc: hd.systems.GraspScene) -> tuple[np.ndarray, np.ndarray]:
     """(T, k) angles (deg) of MuJoCo's and of the frozen controller's predicted forces from the true normals
     (planar runs)."""
     P = r.contact_points[..., :2]
@@ -256,7 +257,7 @@ def ball() -> None:
         print(f"| {n} | {v} | {s['rms_position'] * 1e3:.3f} | {s['rms_orientation_deg']:.3f} | "
               f"{max(s['max_slip']) * 1e3:.3f} | {s['min_margin']:.3f}{extra} | {turn} | {drop} |")
 
-    sc = hd.mujoco.planar_ball_scene()
+    sc = hd.systems.planar_ball_scene()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     # (a) the law
     ax = axes[0]

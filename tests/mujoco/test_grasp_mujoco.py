@@ -33,11 +33,12 @@ ALPHA = 20.0
 AXES = {"planar": None, "trifinger": np.ones(3) / np.sqrt(3.0)}
 
 
-def _scene(name: str, **options: object) -> hd.mujoco.GraspScene:
-    return hd.mujoco.planar_box_scene(**options) if name == "planar" else hd.mujoco.trifinger_box_scene(**options)  # type: ignore
+def _scene(name: str, **options: object) -> hd.systems.GraspScene:
+    make = hd.systems.planar_box_scene if name == "planar" else hd.systems.trifinger_box_scene
+    return make(**options)  # type: ignore
 
 
-def _trajectory(name: str, scene: hd.mujoco.GraspScene) -> hd.mujoco._runner.Trajectory:
+def _trajectory(name: str, scene: hd.systems.GraspScene) -> hd.mujoco._runner.Trajectory:
     if name == "planar":  # up is +y in the planar scene's palm frame
         return hd.object_trajectory(scene.g_po0, T, [0.02, 0.02], np.radians(15))
     return hd.object_trajectory(scene.g_po0, T, [0.0, 0.02, 0.02], np.radians(15), AXES[name])
@@ -249,8 +250,8 @@ def test_bad_input() -> None:
 
 
 # ------------------------------------------------------------------------------------------ a curved object
-# The same hands holding a solid 100 g ball instead of a box (hd.mujoco.planar_ball_scene: the planar scene's two 2R
-# fingers, ball radius 3 cm, tips 8 mm; hd.mujoco.trifinger_ball_scene: three TriFinger fingers 120° apart on a 3.5 cm
+# The same hands holding a solid 100 g ball instead of a box (hd.systems.planar_ball_scene: the planar scene's two 2R
+# fingers, ball radius 3 cm, tips 8 mm; hd.systems.trifinger_ball_scene: three TriFinger fingers 120° apart on a 3.5 cm
 # ball, tips 1 cm), same contact options (μ = 1), same gains and the same trajectory as above. On a ball the
 # contact normal at the point a fingertip touches turns in the object frame as the tip rolls (by r/(R + r) times
 # the tip's rotation relative to the ball), so frames frozen at their first position point the forces the wrong
@@ -258,8 +259,8 @@ def test_bad_input() -> None:
 BALLS = ["planar ball", "trifinger ball"]
 
 
-def _ball_scene(name: str) -> hd.mujoco.GraspScene:
-    return hd.mujoco.planar_ball_scene() if name == "planar ball" else hd.mujoco.trifinger_ball_scene()
+def _ball_scene(name: str) -> hd.systems.GraspScene:
+    return hd.systems.planar_ball_scene() if name == "planar ball" else hd.systems.trifinger_ball_scene()
 
 
 @functools.cache
@@ -275,7 +276,7 @@ def _ball_run(name: str, margin: float, update: bool, lift_only: bool = False) -
 
 @functools.cache
 def _box_lift_frozen() -> hd.mujoco.GraspRun:
-    scene = hd.mujoco.planar_box_scene()
+    scene = hd.systems.planar_box_scene()
     ctrl = scene.controller(margin=MARGIN, squeeze=0.0, **GAINS)
     return hd.run_grasp(
         scene.plant,
@@ -300,7 +301,7 @@ def test_sphere_fingertips_geometry(rng: np.random.Generator) -> None:
     frame's z (planar: y) axis is the inward normal, the frames are rigid motions, the finger-side frame is the
     object-side frame seen from the tool (1e-12: rounding of 4x4 products), and the gap is the distance between
     the spheres' surfaces."""
-    for scene in (hd.mujoco.planar_ball_scene(), hd.mujoco.trifinger_ball_scene()):
+    for scene in (hd.systems.planar_ball_scene(), hd.systems.trifinger_ball_scene()):
         tips = scene.tips
         fingers = scene.hand.fingers
         for _ in range(5):
@@ -432,7 +433,7 @@ def test_frozen_contacts_why_the_ball_drops() -> None:
     at the right finger: there MuJoCo's force leans 4° further out than predicted, more than the 3° the margin
     0.1 holds in reserve (atan 1 − atan 0.9), and leaves the cone."""
     run = _ball_run("planar ball", 0.1, False)
-    scene = hd.mujoco.planar_ball_scene()
+    scene = hd.systems.planar_ball_scene()
     fingers, base = scene.hand.fingers, scene.hand
     onset = run.t[np.nanmin(np.where(np.isnan(run.margin_mujoco), -np.inf, run.margin_mujoco), axis=1) < 0][0]
     ticks = np.flatnonzero((run.t >= 0) & (run.t < onset - 0.02))[::100]
@@ -481,8 +482,8 @@ def test_ball_bad_input() -> None:
     with pytest.raises(hd.InputError, match="tangents: expected nonzero reference directions"):
         hd.mujoco.SphereFingertips(0.03, 0.01, k=1, tangents=[0.0, 0.0, 0.0])
     with pytest.raises(hd.InputError, match="radius: expected a positive ball radius"):
-        hd.mujoco.planar_ball_scene(radius=0.0)
-    scene = hd.mujoco.trifinger_ball_scene()
+        hd.systems.planar_ball_scene(radius=0.0)
+    scene = hd.systems.trifinger_ball_scene()
     fingers, theta = scene.hand.fingers, scene.theta0
     up = hd.mujoco.SphereFingertips(scene.tips.radius, 0.01, k=3, tangents=[1.0, 0.0, 0.0])  # finger 0 sits on +x
     with pytest.raises(hd.SingularConfigurationError, match="normal of contact 0 is parallel to its tangent"):
@@ -490,6 +491,6 @@ def test_ball_bad_input() -> None:
     _, c = scene.tips.centres(fingers, theta)
     with pytest.raises(hd.SingularConfigurationError, match="a fingertip centre is at the ball's centre"):
         scene.tips.frames(fingers, theta, hd.make_se3(np.eye(3), c[1]))
-    planar = hd.mujoco.planar_box_scene()
+    planar = hd.systems.planar_box_scene()
     with pytest.raises(hd.InputError, match="tips: expected 2 planar fingertips for the controller's hand, got 3"):
         hd.run_grasp(planar.plant, planar.controller(**GAINS), _trajectory("planar", planar), 0.1, tips=scene.tips)

@@ -16,7 +16,7 @@ def run(out: TextIO) -> bool:
     import handdyn as hd
 
     def once(margin: float):  # type: ignore[no-untyped-def]
-        scene = hd.mujoco.trifinger_box_scene()
+        scene = hd.systems.trifinger_box_scene()
         ctrl = scene.controller(Kp=400.0, Kv=40.0, margin=margin)
         traj = hd.object_trajectory(scene.g_po0, 2.0, [0.0, 0.02, 0.02], np.radians(15), np.ones(3) / np.sqrt(3))
         return scene, hd.run_grasp(scene.plant, ctrl, traj, 2.5, tips=scene.tips, settle=0.3)

@@ -1,0 +1,317 @@
+r"""MuJoCo scenes for closed-loop grasp control (MLS §6.5.1, issue 7): a :class:`~handdyn.MujocoPlant` holding an
+object, the matching :class:`~handdyn.HandObjectSystem` and the contact geometry that re-estimates its contacts, as
+a :class:`GraspScene` to run with :func:`handdyn.run_grasp`.
+
+Four scenes are built with the bridge (:func:`handdyn.mujoco_plant`): :func:`planar_box_scene`, two planar 2R
+fingers squeezing a box in the plane (the box on slide–slide–hinge joints, since two point contacts leave the
+rotation about the line through them free in 3D), and :func:`trifinger_box_scene`, three TriFinger fingers
+(``finger_edu``, 3 joints each) holding a box, one finger opposing two; :func:`planar_ball_scene` and
+:func:`trifinger_ball_scene` hold a ball instead (the TriFinger's fingers 120° apart). All have fingertip
+spheres with point contacts with friction (condim 3), elliptic cones, impratio 10, a contact time constant of
+5 ms (solref (0.005, 1)), impedance solimp (0.99, 0.999, 0.001) and 1 ms steps, and gravity. MuJoCo's friction is
+a soft constraint: a contact inside its cone still creeps at a speed proportional to the friction force and to
+(1 − d)/d (d the impedance) over impratio and the contact's time constant, so MuJoCo's defaults (solref 20 ms,
+impratio 1, solimp (0.9, 0.95)) let a perfectly held box creep by millimetres; the scenes' options bring the
+creep to hundredths of a millimetre over the runs of the tests.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validation import FloatArray, as_array
+from ..chains import (
+    Chain,
+    ChainSet,
+    RigidBody,
+    chain_from_urdf,
+    finger_edu_urdf,
+    forward_kinematics,
+    place_chain,
+    planar_chain,
+    spatial_jacobian,
+)
+from ..control import GraspController
+from ..errors import InputError, SingularConfigurationError
+from ..grasp import Contact
+from ..hand import HandObjectSystem
+from ..lie import exp_so3, hat_so3, make_se3
+from ..mujoco import BoxFingertips, MujocoPlant, SphereFingertips, mujoco_plant
+from .grasps import _ik_2r
+
+__all__ = [
+    "GraspScene",
+    "planar_ball_scene",
+    "planar_box_scene",
+    "trifinger_ball_scene",
+    "trifinger_box_scene",
+]
+
+
+@dataclass(eq=False)
+class GraspScene:
+    """A MuJoCo plant holding an object (box or ball), the matching handdyn model and the contact geometry.
+
+    Attributes
+    ----------
+    name : str
+    plant : MujocoPlant
+    hand : HandObjectSystem
+        The model at the initial grasp, with the contact frames ``tips`` estimates there.
+    tips : BoxFingertips or SphereFingertips
+    theta0 : ndarray (N,)
+        The grasp posture.
+    g_po0 : ndarray (4, 4) (planar (3, 3))
+        The initial object pose.
+    """
+
+    name: str
+    plant: MujocoPlant
+    hand: HandObjectSystem
+    tips: BoxFingertips | SphereFingertips
+    theta0: FloatArray
+    g_po0: FloatArray
+
+    def reset(self) -> None:
+        """Back to the grasp posture at rest (``qfrc_applied`` zeroed, time 0)."""
+        import mujoco
+
+        mujoco.mj_resetData(self.plant.model, self.plant.data)
+        self.plant.set_state(self.theta0, None, self.g_po0, None)
+
+    def controller(self, Kp: Any, Kv: Any, **options: Any) -> GraspController:
+        """A :class:`GraspController` for this scene's hand (keyword arguments as the controller's)."""
+        return GraspController(self.hand, Kp, Kv, **options)
+
+
+def _contact_options(mu: float, solref: ArrayLike, solimp: ArrayLike, impratio: float, timestep: float,
+                     noslip_iterations: int) -> dict[str, Any]:
+    return dict(friction=(mu, 0.0, 0.0), condim=3, cone="elliptic", impratio=impratio, solref=solref,
+                solimp=solimp, timestep=timestep, noslip_iterations=noslip_iterations)
+
+
+def _hand_from_tips(fingers: ChainSet, tips: BoxFingertips | SphereFingertips, theta: FloatArray,
+                    g_po: FloatArray, body: RigidBody, mu: float, gravity: FloatArray, name: str) -> HandObjectSystem:
+    g_oc, g_tc, _ = tips.frames(fingers, theta, g_po)
+    contacts = [Contact(g, "point", mu, name=f"{tips.labels[i]} {i}") for i, g in enumerate(g_oc)]
+    return HandObjectSystem(fingers, contacts, body.mass, body.inertia, g_tc=g_tc, gravity=gravity, name=name)
+
+
+def _tip_ik(chain: Chain, target: FloatArray, theta0: FloatArray, iterations: int = 50) -> FloatArray:
+    """Joint angles putting the tool point of a 3-joint chain at ``target`` (Newton's method)."""
+    th = np.array(theta0, dtype=float)
+    for _ in range(iterations):
+        g = forward_kinematics(chain, th)
+        err = target - g[:3, 3]
+        if np.linalg.norm(err) < 1e-13:
+            return th
+        Js = spatial_jacobian(chain, th)
+        Jp = Js[:3] - hat_so3(g[:3, 3]) @ Js[3:]  # velocity of the tool point: v + ω × p
+        th = th + np.linalg.solve(Jp, err)
+    raise SingularConfigurationError(f"_tip_ik: the fingertip cannot reach {target} from {theta0}")
+
+
+def planar_box_scene(
+    *,
+    mass: float = 0.1,
+    size: ArrayLike = (0.06, 0.04, 0.04),
+    mu: float = 1.0,
+    tip_radius: float = 0.008,
+    lengths: tuple[float, float] = (0.06, 0.05),
+    link_masses: tuple[float, float] = (0.05, 0.03),
+    depth: float = 1e-5,
+    solref: ArrayLike = (0.005, 1.0),
+    solimp: ArrayLike = (0.99, 0.999, 0.001, 0.5, 2.0),
+    impratio: float = 10.0,
+    timestep: float = 1e-3,
+    noslip_iterations: int = 0,
+) -> GraspScene:
+    r"""Two planar 2R fingers squeezing a box in the vertical plane (MLS's planar two-finger grasp).
+
+    The palm frame has gravity along −y. A box of ``size`` (x, y, and a thickness z for its inertia and geometry;
+    100 g by default) sits with its centre at (0, 0.05) on planar joints (slide x, slide y, hinge z); the fingers
+    (:func:`handdyn.planar_chain` links of 6 and 5 cm, 50 and 30 g, rods) are based at (∓0.06, −0.02) and touch
+    the middle of the left and right faces with fingertip spheres of radius ``tip_radius`` at the tool points,
+    sunk ``depth`` metres into the faces. Point contacts with friction μ (condim 3, elliptic cone).
+
+    Parameters
+    ----------
+    solref, solimp, impratio, timestep, noslip_iterations
+        MuJoCo's contact options (defaults: a 5 ms critically damped contact, impedance 0.99–0.999, impratio 10,
+        1 ms steps, no noslip).
+    """
+    sz = as_array(size, "size", (3,), batch=False)
+    a, b = sz[0] / 2, sz[1] / 2
+    body = RigidBody.box(mass, sz)
+    g_po = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.05], [0.0, 0.0, 1.0]])
+    fingers, thetas = [], []
+    for side, base_x, elbow, label in ((-1.0, -0.06, 1.0, "left"), (1.0, 0.06, -1.0, "right")):
+        ch = planar_chain(lengths, link_masses, name=f"{label} finger")
+        ch = place_chain(ch, make_se3(np.eye(3), [base_x, -0.02, 0.0]))
+        target = np.array([side * (a + tip_radius - depth), 0.05]) - np.array([base_x, -0.02])
+        thetas.append(np.array(_ik_2r(float(target[0]), float(target[1]), lengths[0], lengths[1], elbow)))
+        fingers.append(ch)
+    fset = ChainSet(fingers, gravity=np.array([0.0, -9.81, 0.0]))
+    theta = np.concatenate(thetas)
+    tips = BoxFingertips([a, b], ["-x", "+x"], tip_radius)
+    hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "planar two-finger box grasp")
+    plant = mujoco_plant(fset, theta=theta, body=body, object_size=sz, g_po=g_po, object_joint="planar",
+                         tip_radius=tip_radius, link_radius=0.006,
+                         **_contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations))
+    return GraspScene("planar two-finger box grasp", plant, hand, tips, theta, g_po)
+
+
+def planar_ball_scene(
+    *,
+    mass: float = 0.1,
+    radius: float = 0.03,
+    mu: float = 1.0,
+    tip_radius: float = 0.008,
+    lengths: tuple[float, float] = (0.06, 0.05),
+    link_masses: tuple[float, float] = (0.05, 0.03),
+    depth: float = 1e-5,
+    solref: ArrayLike = (0.005, 1.0),
+    solimp: ArrayLike = (0.99, 0.999, 0.001, 0.5, 2.0),
+    impratio: float = 10.0,
+    timestep: float = 1e-3,
+    noslip_iterations: int = 0,
+) -> GraspScene:
+    r"""Two planar 2R fingers squeezing a ball in the vertical plane: :func:`planar_box_scene` with the box replaced
+    by a solid ball of ``radius`` (3 cm, 100 g by default) on the same planar joints, touched at the ends of its
+    horizontal diameter. The contacts are estimated by :class:`~handdyn.mujoco.SphereFingertips` (planar: the
+    ball's section is a disc), whose normals turn in the object frame as the tips roll.
+    """
+    R = float(radius)
+    if not (np.isfinite(R) and R > 0):
+        raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
+    body = RigidBody.sphere(mass, R)
+    g_po = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.05], [0.0, 0.0, 1.0]])
+    fingers, thetas = [], []
+    for side, base_x, elbow, label in ((-1.0, -0.06, 1.0, "left"), (1.0, 0.06, -1.0, "right")):
+        ch = planar_chain(lengths, link_masses, name=f"{label} finger")
+        ch = place_chain(ch, make_se3(np.eye(3), [base_x, -0.02, 0.0]))
+        target = np.array([side * (R + tip_radius - depth), 0.05]) - np.array([base_x, -0.02])
+        thetas.append(np.array(_ik_2r(float(target[0]), float(target[1]), lengths[0], lengths[1], elbow)))
+        fingers.append(ch)
+    fset = ChainSet(fingers, gravity=np.array([0.0, -9.81, 0.0]))
+    theta = np.concatenate(thetas)
+    tips = SphereFingertips(R, tip_radius, k=2, planar=True)
+    hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "planar two-finger ball grasp")
+    plant = mujoco_plant(fset, theta=theta, body=body, object_shape="sphere", object_size=R, g_po=g_po,
+                         object_joint="planar", tip_radius=tip_radius, link_radius=0.006,
+                         **_contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations))
+    return GraspScene("planar two-finger ball grasp", plant, hand, tips, theta, g_po)
+
+
+def trifinger_box_scene(
+    *,
+    mass: float = 0.1,
+    size: ArrayLike = (0.06, 0.08, 0.06),
+    mu: float = 1.0,
+    tip_radius: float = 0.01,
+    spread: float = 0.02,
+    height: float = 0.04,
+    depth: float = 1e-5,
+    solref: ArrayLike = (0.005, 1.0),
+    solimp: ArrayLike = (0.99, 0.999, 0.001, 0.5, 2.0),
+    impratio: float = 10.0,
+    timestep: float = 1e-3,
+    noslip_iterations: int = 0,
+) -> GraspScene:
+    r"""Three TriFinger fingers (``finger_edu``, 3 joints, its URDF's link inertias) holding a box, one opposing two.
+
+    The box (``size``, 100 g) has its centre at (0, 0, ``height``) in the palm frame (gravity −z) on a free joint.
+    Finger 0 touches the middle of the +x face; fingers 1 and 2 the −x face at y = ±``spread``; all at the box's
+    mid-height. Each finger hangs from above in the vertical plane just outside its face (bases turned by ±90°
+    about z, the knees of fingers 1 and 2 pointing apart) and pushes along the face normal with its first joint.
+    Fingertip spheres of radius ``tip_radius`` at the tool points, sunk ``depth`` into the faces; point contacts
+    with friction μ. J_h is 9 × 9. MuJoCo options as :func:`planar_box_scene`.
+    """
+    sz = as_array(size, "size", (3,), batch=False)
+    half = sz / 2
+    body = RigidBody.box(mass, sz)
+    g_po = make_se3(np.eye(3), [0.0, 0.0, height])
+    f = _finger_edu()
+    nominal = np.array([0.0, 0.7, -1.4])
+    specs = [  # (base yaw, tip target, knee)
+        (np.pi / 2, np.array([half[0] + tip_radius - depth, 0.0, height]), 1.0),
+        (-np.pi / 2, np.array([-half[0] - tip_radius + depth, spread, height]), 1.0),
+        (-np.pi / 2, np.array([-half[0] - tip_radius + depth, -spread, height]), -1.0),
+    ]
+    fingers, thetas = [], []
+    for yaw, target, knee in specs:
+        R = exp_so3([0.0, 0.0, yaw])
+        q0 = knee * nominal
+        tip0 = forward_kinematics(f, q0)[:3, 3]
+        base = target - R @ tip0  # the nominal posture reaches the target; IK polishes nothing but rounding
+        ch = place_chain(f, make_se3(R, base))
+        thetas.append(_tip_ik(ch, target, q0))
+        fingers.append(ch)
+    fset = ChainSet(fingers, gravity=np.array([0.0, 0.0, -9.81]))
+    theta = np.concatenate(thetas)
+    tips = BoxFingertips(half, ["+x", "-x", "-x"], tip_radius)
+    hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "TriFinger box grasp")
+    plant = mujoco_plant(fset, theta=theta, body=body, object_size=sz, g_po=g_po, tip_radius=tip_radius,
+                         link_radius=0.008, **_contact_options(mu, solref, solimp, impratio, timestep,
+                                                                noslip_iterations))
+    return GraspScene("TriFinger box grasp", plant, hand, tips, theta, g_po)
+
+
+def trifinger_ball_scene(
+    *,
+    mass: float = 0.1,
+    radius: float = 0.035,
+    mu: float = 1.0,
+    tip_radius: float = 0.01,
+    azimuths: ArrayLike = (0.0, 120.0, 240.0),
+    height: float = 0.05,
+    depth: float = 1e-5,
+    solref: ArrayLike = (0.005, 1.0),
+    solimp: ArrayLike = (0.99, 0.999, 0.001, 0.5, 2.0),
+    impratio: float = 10.0,
+    timestep: float = 1e-3,
+    noslip_iterations: int = 0,
+) -> GraspScene:
+    r"""Three TriFinger fingers (``finger_edu``) holding a solid ball (``radius``, ``mass``) on a free joint.
+
+    The ball's centre is at (0, 0, ``height``) in the palm frame (gravity −z); finger *i* touches its equator at
+    the azimuth ``azimuths[i]`` (degrees from the palm's x axis; default 120° apart, the TriFinger's own layout).
+    Each finger hangs from above in the vertical plane tangent to the ball at its contact (base turned by
+    azimuth + 90° about z, so that its first joint pushes along the contact normal, as in
+    :func:`trifinger_box_scene`), its knee pointing along the tangent. Fingertip spheres of radius
+    ``tip_radius`` at the tool points, sunk ``depth`` into the ball; point contacts with friction μ, re-estimated by
+    :class:`~handdyn.mujoco.SphereFingertips`. MuJoCo options as :func:`planar_box_scene`.
+    """
+    R = float(radius)
+    if not (np.isfinite(R) and R > 0):
+        raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
+    az = np.radians(as_array(azimuths, "azimuths", (3,), batch=False))
+    body = RigidBody.sphere(mass, R)
+    g_po = make_se3(np.eye(3), [0.0, 0.0, height])
+    f = _finger_edu()
+    nominal = np.array([0.0, 0.7, -1.4])
+    fingers, thetas = [], []
+    for a in az:
+        u = np.array([np.cos(a), np.sin(a), 0.0])
+        target = np.array([0.0, 0.0, height]) + (R + tip_radius - depth) * u
+        Rb = exp_so3([0.0, 0.0, a + np.pi / 2])
+        tip0 = forward_kinematics(f, nominal)[:3, 3]
+        ch = place_chain(f, make_se3(Rb, target - Rb @ tip0))
+        thetas.append(_tip_ik(ch, target, nominal))
+        fingers.append(ch)
+    fset = ChainSet(fingers, gravity=np.array([0.0, 0.0, -9.81]))
+    theta = np.concatenate(thetas)
+    tips = SphereFingertips(R, tip_radius, k=3)
+    hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "TriFinger ball grasp")
+    plant = mujoco_plant(fset, theta=theta, body=body, object_shape="sphere", object_size=R, g_po=g_po,
+                         tip_radius=tip_radius, link_radius=0.008,
+                         **_contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations))
+    return GraspScene("TriFinger ball grasp", plant, hand, tips, theta, g_po)
+
+
+def _finger_edu() -> Chain:
+    return chain_from_urdf(finger_edu_urdf(), tip="finger_tip_link")
