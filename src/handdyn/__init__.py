@@ -283,3 +283,7 @@ __all__ = [
     "tendons",
     "wrench_basis",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

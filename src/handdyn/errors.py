@@ -76,3 +76,7 @@ class FrictionConeViolation(HanddynError, ArithmeticError):
 
 class SolverError(HanddynError, RuntimeError):
     """A numerical solver failed for a reason other than infeasibility."""
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -92,3 +92,7 @@ __all__ = [
     "spatial_jacobian_dot",
     "ur5_urdf",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

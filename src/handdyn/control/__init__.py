@@ -20,3 +20,7 @@ __all__ = [
     "pd_gravity_compensation",
     "pd_lyapunov",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -35,3 +35,10 @@ def run(out: TextIO) -> bool:
     return bool(r.rms_position < 5e-4 and np.degrees(r.rms_orientation) < 0.5 and r.max_slip.max() < 1e-3
                 and not r.dropped and r.min_margin > 0.29 and r.max_force_error < 0.05
                 and (r0.dropped or r0.max_slip.max() > 1e-3))
+
+
+__all__ = ["TITLE", "run"]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -64,3 +64,10 @@ def run(out: TextIO) -> bool:
         f"\nlargest relative difference to Pinocchio: {worst:.2e} ({'agree' if ok else 'DISAGREE'} to 1e-9)", file=out
     )
     return ok
+
+
+__all__ = ["TITLE", "run"]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

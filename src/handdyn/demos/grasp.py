@@ -80,3 +80,7 @@ def run(out: TextIO) -> bool:
     ok &= abs(float(q[0]) - q0) < 1e-7
     print("\nall grasp checks passed" if ok else "\nGRASP CHECKS FAILED", file=out)
     return bool(ok)
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

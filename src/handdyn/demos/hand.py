@@ -53,3 +53,10 @@ def run(out: TextIO) -> bool:
           f"{sim.max_position_residual:.1e} m; slip/open events: {sim.events or 'none'}", file=out)
     ok &= bool(err < 1e-3 and sim.min_margin > 0 and not sim.events and sim.max_position_residual < 1e-8)
     return ok
+
+
+__all__ = ["TITLE", "run"]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -139,3 +139,7 @@ def _elastic_finger(out: TextIO, check: _Checks, th: np.ndarray, tau: np.ndarray
         file=out,
     )
     check(eq.residual < 1e-12, "elastic equilibrium found")
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

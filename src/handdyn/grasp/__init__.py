@@ -74,3 +74,7 @@ __all__ = [
     "primitive_wrenches",
     "wrench_basis",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

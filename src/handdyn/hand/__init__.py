@@ -102,3 +102,7 @@ __all__ = [
     "squeeze_forces",
     "step_grasp",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

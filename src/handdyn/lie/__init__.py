@@ -66,3 +66,7 @@ __all__ = [
     "vee_so3",
     "via_points",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -44,3 +44,7 @@ __all__ = [
     "rotation_to_quat",
     "run_grasp",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -43,3 +43,7 @@ __all__ = [
     *hands.__all__,
     *mujoco_scenes.__all__,
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

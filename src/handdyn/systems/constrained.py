@@ -52,3 +52,7 @@ __all__ = [
     "rs_example",
     "rs_example_symbolic",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -127,3 +127,7 @@ def planar_writer(
         th = th - Jy * err / (Jy @ Jy)
     return WritingArm("planar arm writing on a table", arm, surface, th,
                       "a planar 3R arm whose pen tip stays on the line y = table (hybrid position/force, MLS 6.2)")
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

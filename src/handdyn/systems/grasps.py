@@ -369,3 +369,7 @@ def random_grasp_frames(
     g[..., :3, 3] = radius * P
     g[..., 3, 3] = 1.0
     return g
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

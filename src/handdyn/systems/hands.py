@@ -46,3 +46,7 @@ def allegro_grasp(
     return HandObjectSystem.from_fingertips(allegro_hand(), np.asarray(theta, dtype=float), mass,
                                             np.diag([1e-4, 1.2e-4, 0.8e-4]), model="soft", mu=mu, gamma=gamma,
                                             name="Allegro holding an object")
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -169,3 +169,7 @@ def elastic_tendon_finger(
     )
     chain = planar_chain(link_lengths, masses, damping=damping, name="elastic tendon finger")
     return TendonFinger(chain, net, name=net.name)
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -103,3 +103,7 @@ __all__ = [
     "tension_bounds",
     "two_n_network",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -107,3 +107,7 @@ __all__ = [
     "node_computed_torque",
     "node_pd_gravity",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)
