@@ -52,7 +52,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial import ConvexHull, QhullError
 
 from .._validation import FloatArray
 from ..errors import InputError, ShapeError, SolverError
@@ -315,6 +314,8 @@ class HullResult:
 
 
 def _hull_depth(W: FloatArray) -> tuple[float, int]:
+    from scipy.spatial import ConvexHull, QhullError  # deferred: ~0.2 s at import handdyn
+
     p = W.shape[1]
     if W.shape[0] <= p or np.linalg.matrix_rank(W, tol=1e-10 * max(1.0, float(np.abs(W).max()))) < p:
         return -math.inf, 0
@@ -360,6 +361,8 @@ def force_closure_hull(
 
 def _minkowski_vertices(sets: list[FloatArray]) -> FloatArray:
     """Vertices (a superset, when degenerate) of the Minkowski sum of the convex hulls of ``sets``."""
+    from scipy.spatial import ConvexHull, QhullError  # deferred: ~0.2 s at import handdyn
+
     S = sets[0]
     for T in sets[1:]:
         P = (S[:, None, :] + T[None, :, :]).reshape(-1, S.shape[1])

@@ -29,11 +29,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import sparse
 
 from .._validation import FloatArray, as_array, check_finite
 from ..errors import FrictionConeViolation, InfeasibleError, InputError, ShapeError, SolverError
@@ -43,6 +42,9 @@ from ._conic._polish import polish as _polish
 from ._conic._structure import structure_of as _structure_of
 from ._contacts import Contact, as_contacts
 from ._map import RANK_RTOL, _intersection, _svd_spaces, grasp_map
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 __all__ = [
     "ContactForceSolver",
@@ -162,6 +164,8 @@ def _force_structure(
     m, p = layout.m, layout.p
     n = m + (1 if objective == "max_margin" else 0)
     if objective == "min_norm":
+        from scipy import sparse  # deferred: scipy.sparse costs a visible share of import handdyn
+
         P = sparse.triu(sparse.csc_matrix(P_dense)).tocsc()
     else:
         P = _clarabel.zero_csc(n)

@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from .._compiled import _kernels as _k
@@ -560,6 +559,8 @@ def _lu(J: FloatArray) -> Any:
             "nonmanipulable or the fingers are at a singular posture. Use the extended forms of MLS 6.3 "
             "(handdyn.redundant_dynamics with K_h and H)"
         )
+    import scipy.linalg  # deferred: scipy.linalg costs a visible share of import handdyn
+
     return scipy.linalg.lu_factor(J, check_finite=False)
 
 

@@ -27,7 +27,6 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, check_finite, check_se3
@@ -424,5 +423,7 @@ def dlog_se3(xi: ArrayLike) -> FloatArray:
     A = np.zeros(x.shape[:-1] + (12, 12))
     A[..., :6, :6] = -ad(x)
     A[..., :6, 6:] = np.eye(6)
+    import scipy.linalg  # deferred: scipy.linalg costs a visible share of import handdyn
+
     Jr = scipy.linalg.expm(A)[..., :6, 6:]
     return np.linalg.solve(Jr, np.broadcast_to(np.eye(6), Jr.shape))

@@ -9,7 +9,6 @@ from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from ..._validation import FloatArray, as_array, check_finite, check_se2, check_se3
@@ -348,6 +347,8 @@ class Stack(Robot):
 
     def _terms(self, s: RobotState) -> NodeTerms:
         ts = [c.terms for c in s.children]
+        import scipy.linalg  # deferred: scipy.linalg costs a visible share of import handdyn
+
         return NodeTerms(scipy.linalg.block_diag(*[t.M for t in ts]), scipy.linalg.block_diag(*[t.C for t in ts]),
                          np.concatenate([t.N for t in ts]))
 

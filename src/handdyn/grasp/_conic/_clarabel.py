@@ -18,14 +18,16 @@ Clarabel's status to :class:`handdyn.InfeasibleError` (with the certificate's se
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import clarabel
 import numpy as np
-from scipy import sparse
 
 from ..._validation import FloatArray
 from ...errors import InfeasibleError, SolverError
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 OK_STATUSES = ("Solved", "AlmostSolved")
 INFEASIBLE_STATUSES = ("PrimalInfeasible", "AlmostPrimalInfeasible")
@@ -64,6 +66,8 @@ def dense_csc(A: FloatArray) -> sparse.csc_matrix:
     r, c = A.shape
     indices = np.tile(np.arange(r, dtype=np.int32), c)
     indptr = np.arange(0, r * c + 1, r, dtype=np.int32)
+    from scipy import sparse  # deferred: scipy.sparse costs a visible share of import handdyn
+
     return sparse.csc_matrix((np.asarray(A, dtype=np.float64).ravel(order="F"), indices, indptr), shape=(r, c))
 
 
@@ -74,6 +78,8 @@ def zero_csc(n: int) -> sparse.csc_matrix:
     """The n×n zero matrix in CSC form (cached: Clarabel copies its inputs, so sharing it is safe)."""
     Z = _ZERO.get(n)
     if Z is None:
+        from scipy import sparse
+
         Z = _ZERO[n] = sparse.csc_matrix(
             (np.zeros(0), np.zeros(0, dtype=np.int32), np.zeros(n + 1, dtype=np.int32)), shape=(n, n)
         )
@@ -185,6 +191,8 @@ class UpdatableProgram:
         self.q = q
         self.A_data = A_data
         self.b = b
+        from scipy import sparse
+
         self._A = sparse.csc_matrix((A_data.copy(), indices, indptr), shape=shape)
         self._cones = cones
         self._settings = st
