@@ -17,6 +17,7 @@ subpackage                         MLS
 :mod:`handdyn.control`             §4.5, §6.5: computed torque, grasp control, tendon drives, hierarchy
 :mod:`handdyn.mujoco`              MuJoCo as an independent plant: MJCF, plant, slip, the grasp runner
 :mod:`handdyn.systems`             the book's systems, grasps, fingers, hands and MuJoCo scenes
+:mod:`handdyn.report`              run folders and the HTML report (plots and a 3D animation)
 :mod:`handdyn.errors`              the exception hierarchy
 =================================  ========================================================================
 
@@ -154,6 +155,7 @@ from .errors import (
 )
 from . import lie, chains, constrained, grasp, hand, tendons, control, mujoco
 from . import systems
+from . import report
 
 
 def __getattr__(name: str) -> Any:
@@ -263,6 +265,7 @@ __all__ = [
     "redundant_contact_forces",
     "redundant_dynamics",
     "revolute_twist",
+    "report",
     "rigid_grasp",
     "run_grasp",
     "se3_decoupled_trajectory",
