@@ -10,9 +10,20 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.handdyn-installed
 
-.PHONY: demo test lint typecheck pytest bench clean venv
+.PHONY: demo demo-all test lint typecheck pytest bench clean venv browser
 
 venv: $(STAMP)
+
+# The report's browser tests drive Debian's chromium (/usr/bin/chromium) with playwright (never
+# `playwright install`: it downloads a browser). Installed here when missing and we are root (a fresh CI machine);
+# otherwise the tests say how to install it, and fail under CI (CI=true).
+CHROMIUM ?= /usr/bin/chromium
+browser:
+	@if [ -x "$(CHROMIUM)" ]; then :; \
+	elif [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
+		echo "installing chromium for the report's browser tests"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
+	else echo "note: $(CHROMIUM) is missing (as root: apt-get install -y chromium); the browser tests need it"; fi
 
 $(STAMP): requirements.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,7 +32,11 @@ $(STAMP): requirements.txt pyproject.toml
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
+# The main job: the TriFinger hand moves a cube on MuJoCo; the run folder and its HTML report (path printed).
 demo: $(STAMP)
+	MPLBACKEND=Agg $(VENV)/bin/handdyn demo --section report
+
+demo-all: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/handdyn demo
 
 lint: $(STAMP)
@@ -30,7 +45,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy
 
-pytest: $(STAMP)
+pytest: $(STAMP) browser
 	MPLBACKEND=Agg $(PY) -m pytest -q
 
 test: lint typecheck pytest

@@ -10,7 +10,7 @@ import importlib
 import importlib.util
 from types import ModuleType
 
-ORDER: tuple[str, ...] = ("foundation", "constrained", "grasp", "tendon", "hand", "control")
+ORDER: tuple[str, ...] = ("foundation", "constrained", "grasp", "tendon", "hand", "control", "report")
 SECTIONS: tuple[str, ...] = tuple(n for n in ORDER if importlib.util.find_spec(f"{__name__}.{n}") is not None)
 
 
