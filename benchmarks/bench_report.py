@@ -17,7 +17,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from _timing import fmt_time, table
-
 from handdyn import report
 
 TITLE = "Reports: the run folder and the HTML report of a 2 s run at 500 Hz (issue 12)"

@@ -10,6 +10,8 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+__all__ = ["TITLE", "run"]
+
 TITLE = "Report: the TriFinger hand moves a cube on MuJoCo; the run folder and its HTML report"
 
 

@@ -55,3 +55,7 @@ __all__ = [
     "write_report",
     "write_run",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports (as on main since 2e0f760)
+    return sorted(__all__)

@@ -29,7 +29,7 @@ import math
 import os
 import platform
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -214,7 +214,7 @@ def _check_events(events: Any) -> list[dict[str, Any]]:
 
 # ------------------------------------------------------------------------------------------ the two functions
 def write_run(out_dir: str | os.PathLike[str], *, scene: Mapping[str, Any], meta: Mapping[str, Any],
-              series: Mapping[str, Any], events: list[Mapping[str, Any]], summary: Mapping[str, Any],
+              series: Mapping[str, Any], events: Sequence[Mapping[str, Any]], summary: Mapping[str, Any],
               geometry: Mapping[str, Any]) -> Path:
     """Write a run folder (module docstring) and return its path.
 

@@ -1,0 +1,150 @@
+"""The report in a real browser: Debian's chromium, headless, driven by playwright, the file opened from a file://
+URL with the network off. No console errors, the 3D canvas is drawn, the plots are there, and play advances the
+animation (the slider, the time and the plots' cursor move). Screenshots go to ``$HANDDYN_SCREENSHOTS`` (default
+``reports/screenshots`` in the checkout).
+
+Under CI (``CI=true``) a missing browser or playwright is a failure, not a skip: ``make test`` installs chromium
+(the Makefile's ``browser`` target) and playwright (requirements.txt)."""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import handdyn as hd
+from handdyn import report
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
+CHROMIUM = os.environ.get("HANDDYN_CHROMIUM", "/usr/bin/chromium")
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+SHOTS = Path(os.environ.get("HANDDYN_SCREENSHOTS", Path(__file__).resolve().parents[2] / "reports" / "screenshots"))
+# Loading plotly.js (4.8 MB) takes ~0.5 s on an idle core; on a shared, loaded 2-core machine we measured 40-80 s.
+LOAD_MS = 300_000
+
+
+def _missing(what: str) -> None:
+    msg = f"{what} (as root: apt-get install -y chromium; pip install -r requirements.txt)"
+    if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+        pytest.fail(f"CI: {msg}")
+    pytest.skip(msg)
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _missing("playwright is not installed")
+    if not (os.path.isfile(CHROMIUM) and os.access(CHROMIUM, os.X_OK)):
+        _missing(f"no browser at {CHROMIUM}")
+    profile = tempfile.mkdtemp(prefix="handdyn-chromium-")
+    with sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(profile, executable_path=CHROMIUM, args=ARGS, headless=True,
+                                                   viewport={"width": 1600, "height": 1000}, offline=True)
+        yield ctx
+        ctx.close()
+    shutil.rmtree(profile, ignore_errors=True)
+
+
+def _open(browser: Any, path: Path) -> tuple[Any, list[str]]:
+    page = browser.new_page()
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(f"console {m.type}: {m.text}") if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(f"page error: {e}"))
+    page.on("requestfailed", lambda r: errors.append(f"request failed: {r.url}"))
+    page.goto(path.resolve().as_uri(), wait_until="commit", timeout=LOAD_MS)
+    page.wait_for_function("window.handdyn !== undefined", timeout=LOAD_MS, polling=500)
+    page.evaluate("window.handdyn.ready")
+    page.wait_for_timeout(500)
+    return page, errors
+
+
+def _drawn_fraction(png: bytes) -> tuple[float, int]:
+    """Share of pixels that differ from the background colour, and the number of distinct colours."""
+    from PIL import Image
+
+    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).reshape(-1, 3).astype(int)
+    colours, counts = np.unique(a, axis=0, return_counts=True)
+    background = colours[np.argmax(counts)]
+    return float(np.mean(np.abs(a - background).sum(1) > 30)), len(colours)
+
+
+@pytest.fixture(scope="module")
+def report_page(browser: Any, long_run_dir: Path) -> Iterator[tuple[Any, list[str]]]:
+    out = report.write_report(long_run_dir)
+    page, errors = _open(browser, out)
+    yield page, errors
+    page.close()
+
+
+def test_opens_without_errors_and_draws(report_page: tuple[Any, list[str]]) -> None:
+    page, errors = report_page
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.evaluate("window.handdyn.setFrame(Math.floor(window.handdyn.frames * 0.6))")
+    page.wait_for_timeout(1500)
+    page.screenshot(path=str(SHOTS / "report_full.png"), full_page=True)
+    png = page.locator("#hd-scene").screenshot(path=str(SHOTS / "report_3d.png"))
+    drawn, colours = _drawn_fraction(png)
+    assert drawn > 0.05 and colours > 50, (drawn, colours)  # a blank canvas: ~0 and a handful of colours
+    assert page.locator("#hd-scene canvas").count() >= 1
+    traces = page.locator("#hd-plots .scatterlayer .trace").count()
+    assert traces >= 20, traces  # errors, forces and limits, margins, slip, drift, energy, 9 torques
+    titles = page.evaluate("[...document.querySelectorAll('#hd-plots .annotation-text')].map(e => e.textContent)")
+    for t in ("position error (mm)", "contact force (N)", "slip (mm)", "energy (J)", "joint torque (N·m)"):
+        assert t in titles, titles
+    assert not errors, errors
+
+
+def test_play_advances_the_animation(report_page: tuple[Any, list[str]]) -> None:
+    page, errors = report_page
+    page.evaluate("window.handdyn.setFrame(0)")
+    page.wait_for_timeout(300)
+    before = (page.locator("#hd-slider").input_value(), page.locator("#hd-time").inner_text(),
+              page.evaluate("document.getElementById('hd-cursor').style.left"),
+              page.evaluate("document.getElementById('hd-scene').data[0].x[0]"))
+    page.locator("#hd-play").click()
+    page.wait_for_function("window.handdyn.frame() >= 5", timeout=LOAD_MS, polling=200)
+    page.locator("#hd-play").click()  # pause
+    page.wait_for_timeout(500)
+    after = (page.locator("#hd-slider").input_value(), page.locator("#hd-time").inner_text(),
+             page.evaluate("document.getElementById('hd-cursor').style.left"),
+             page.evaluate("document.getElementById('hd-scene').data[0].x[0]"))
+    assert int(after[0]) > int(before[0]) and after[1] != before[1], (before, after)
+    assert float(after[2].rstrip("px")) > float(before[2].rstrip("px"))  # the plots' cursor moved right
+    assert after[3] != before[3]  # the box moved
+    assert not page.evaluate("window.handdyn.playing()")
+    # the slider drives the same cursor
+    page.locator("#hd-slider").fill(str(page.evaluate("window.handdyn.frames") - 1))
+    page.wait_for_timeout(500)
+    assert page.evaluate("window.handdyn.time()") == pytest.approx(report.read_run(
+        Path(page.url.removeprefix("file://")).parent).series["t"][-1])
+    page.screenshot(path=str(SHOTS / "report_end.png"))
+    assert not errors, errors
+
+
+def test_static_grasp_page(browser: Any, tmp_path: Path) -> None:
+    scene = hd.mujoco.trifinger_box_scene()
+    hand = scene.hand
+    frame = report.grasp_frame(hand, scene.theta0, scene.g_po0)
+    geom = report.geometry_from_hand(hand, {"shape": "box", "size": [0.06, 0.08, 0.06]}, 0.01)
+    f = hd.optimal_contact_forces(hand.contacts, -np.concatenate([hand.body.mass * hand.gravity, np.zeros(3)]))
+    path = report.write_grasp_html(tmp_path / "grasp.html", geom, frame, f=f, title="TriFinger cube: static grasp",
+                                   tables=[{"title": "Grasp", "rows": [["force closure", "yes"]]}])
+    page, errors = _open(browser, path)
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / "grasp_static.png"))
+    drawn, _ = _drawn_fraction(page.locator("#hd-scene").screenshot())
+    assert drawn > 0.05
+    assert not page.locator("#hd-controls").is_visible() and not page.locator("#hd-right").is_visible()
+    assert not errors, errors
+    page.close()
