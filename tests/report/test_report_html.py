@@ -23,6 +23,12 @@ def _data(html: str) -> dict:  # type: ignore[type-arg]
     return json.loads(m.group(1))
 
 
+def _plotly_mentions() -> int:
+    from plotly.offline import get_plotlyjs
+
+    return len(re.findall(r"<script[ >]", get_plotlyjs()))
+
+
 def test_self_contained_small_and_fast(long_run_dir: Path, tmp_path: Path) -> None:
     report.write_report(long_run_dir, tmp_path / "warm.html")  # imports plotly, reads its bundle once
     t0 = time.perf_counter()
@@ -34,7 +40,8 @@ def test_self_contained_small_and_fast(long_run_dir: Path, tmp_path: Path) -> No
     html = out.read_text()
     # nothing is loaded from elsewhere: no external scripts, styles or images (plotly.js is inlined)
     assert not re.search(r"<(script|link|img|iframe)[^>]+(src|href)=[\"']?(https?:)?//", html, re.I)
-    assert html.count("<script") == 3  # plotly.js, the data, the page's script
+    # three script blocks: plotly.js, the data, the page's script (plotly.js itself mentions "<script" once)
+    assert len(re.findall(r"<script[ >]", html)) - _plotly_mentions() == 3, re.findall(r".{40}<script[ >]", html)
     d = _data(html)
     run = report.read_run(long_run_dir)
     F = len(d["anim"]["t"])

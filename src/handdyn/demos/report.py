@@ -33,3 +33,7 @@ def run(out: TextIO) -> bool:
     print(f"  report {html.resolve()} ({html.stat().st_size / 1e6:.1f} MB, written in {t2 - t1:.1f} s): "
           f"open it in a browser (no network needed)", file=out)
     return bool(html.is_file() and not s["dropped"] and s["rms_position"] < 5e-4 and s["min_margin"] > 0.29)
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -1,5 +1,5 @@
 // handdyn report: the 3D view of the hand and the object, the time cursor shared with the plots.
-// Data (the <script id="hd-data"> JSON, written by handdyn.report): geom (static geometry), anim (frames), plots
+// Data (the JSON block with id hd-data, written by handdyn.report): geom (static geometry), anim (frames), plots
 // (a Plotly figure with the time series), tables, meta. Poses are 3x4 row-major [R | p] in the palm frame (m).
 (function () {
   "use strict";
