@@ -133,7 +133,7 @@ def test_play_advances_the_animation(report_page: tuple[Any, list[str]]) -> None
 
 
 def test_static_grasp_page(browser: Any, tmp_path: Path) -> None:
-    scene = hd.mujoco.trifinger_box_scene()
+    scene = hd.systems.trifinger_box_scene()
     hand = scene.hand
     frame = report.grasp_frame(hand, scene.theta0, scene.g_po0)
     geom = report.geometry_from_hand(hand, {"shape": "box", "size": [0.06, 0.08, 0.06]}, 0.01)

@@ -34,7 +34,7 @@ def test_folder_reads_back_with_numpy_alone(run_dir: Path) -> None:
 def test_series_are_consistent_with_the_model(run_dir: Path) -> None:
     run = report.read_run(run_dir)
     s = run.series
-    scene = hd.mujoco.trifinger_box_scene()
+    scene = hd.systems.trifinger_box_scene()
     fingers = scene.hand.fingers
     # fingertip centres: the tool points (the tips' offsets are zero) by forward kinematics
     tool = hd.forward_kinematics(fingers, s["theta"]).reshape(-1, 3, 4, 4)[..., :3, 3]
@@ -59,7 +59,7 @@ def test_series_are_consistent_with_the_model(run_dir: Path) -> None:
 def test_energy_is_the_mechanical_energy(run_dir: Path) -> None:
     """Against a hand-written sum: ½ m |v|² + ½ ωᵀIω + m g z for the box, and the fingers' M, gravity terms."""
     s = report.read_run(run_dir).series
-    scene = hd.mujoco.trifinger_box_scene()
+    scene = hd.systems.trifinger_box_scene()
     hand = scene.hand
     j = 150
     V, g = s["Vb_po"][j], s["g_po"][j]

@@ -29,9 +29,10 @@ def trifinger_cube_run(out_dir: str | os.PathLike[str], *, duration: float = 2.5
         The run folder.
     """
     from .. import mujoco as hm
+    from ..systems import trifinger_box_scene
 
     start = time.perf_counter()
-    scene = hm.trifinger_box_scene()  # the scenes move to handdyn.systems: change this one line then
+    scene = trifinger_box_scene()
     ctrl = scene.controller(Kp=400.0, Kv=40.0, margin=margin)
     traj = hm.object_trajectory(scene.g_po0, move_time, [0.0, 0.02, 0.02], np.radians(15), np.ones(3) / np.sqrt(3))
     run = hm.run_grasp(scene.plant, ctrl, traj, duration, tips=scene.tips, settle=settle)
