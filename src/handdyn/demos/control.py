@@ -9,6 +9,8 @@ from typing import TextIO
 
 import numpy as np
 
+__all__ = ["TITLE", "run"]
+
 TITLE = "Control: a box moved by three fingers on MuJoCo, object tracking with internal-force regulation"
 
 
@@ -35,3 +37,7 @@ def run(out: TextIO) -> bool:
     return bool(r.rms_position < 5e-4 and np.degrees(r.rms_orientation) < 0.5 and r.max_slip.max() < 1e-3
                 and not r.dropped and r.min_margin > 0.29 and r.max_force_error < 0.05
                 and (r0.dropped or r0.max_slip.max() > 1e-3))
+
+
+def __dir__() -> list[str]:
+    return list(__all__)

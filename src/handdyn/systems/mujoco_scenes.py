@@ -315,3 +315,7 @@ def trifinger_ball_scene(
 
 def _finger_edu() -> Chain:
     return chain_from_urdf(finger_edu_urdf(), tip="finger_tip_link")
+
+
+def __dir__() -> list[str]:
+    return list(__all__)
