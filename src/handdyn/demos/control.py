@@ -9,6 +9,8 @@ from typing import TextIO
 
 import numpy as np
 
+__all__ = ["TITLE", "run"]
+
 TITLE = "Control: a box moved by three fingers on MuJoCo, object tracking with internal-force regulation"
 
 
@@ -37,8 +39,5 @@ def run(out: TextIO) -> bool:
                 and (r0.dropped or r0.max_slip.max() > 1e-3))
 
 
-__all__ = ["TITLE", "run"]
-
-
-def __dir__() -> list[str]:  # dir() lists the API, not the imports
-    return sorted(__all__)
+def __dir__() -> list[str]:
+    return list(__all__)
