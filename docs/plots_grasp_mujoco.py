@@ -3,7 +3,7 @@
     PYTHONPATH=src python docs/plots_grasp_mujoco.py [box] [ball]
 
 writes docs/img/grasp_mujoco_*.png and prints the tables of the tutorial (both parts by default; ``ball``: only
-the section on a curved object). The runs are those of tests/test_grasp_mujoco.py (same scenes, gains,
+the section on a curved object). The runs are those of tests/mujoco/test_grasp_mujoco.py (same scenes, gains,
 trajectory and variants).
 """
 
