@@ -112,7 +112,7 @@ def run() -> str:
         f"Targets: single state within 10x — {'met' if ok_single else 'NOT met'}; batched at least as fast as the "
         f"loop — {'met' if ok_batch else 'NOT met'}.",
         "",
-        "How: the POE kernels are compiled with Numba (handdyn._kernels), take all the chains of a ChainSet in one "
+        "How: the POE kernels are compiled with Numba (handdyn._compiled), take all the chains of a ChainSet in one "
         "call, and use the closed-form composite-inertia expressions for M and ∂M/∂θ (see handdyn.dynamics).",
     ]
     return "\n".join(out)

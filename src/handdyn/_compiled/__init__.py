@@ -1,1 +1,47 @@
-"""Private: Numba kernels, grouped by concept."""
+r"""Private: the Numba kernels, grouped by concept. Callers do ``from .. import _compiled as _k`` and ``_k.name(...)``.
+
+The public functions of :mod:`handdyn.chains`, :mod:`handdyn.hand` and :mod:`handdyn.control` validate their
+arguments, flatten the batch axes and call the entry points re-exported here; each writes into preallocated arrays
+and returns a status code (0 ok). Modules:
+
+- :mod:`.packs` — :class:`ChainPack` (a chain set) and :class:`GraspPack` (a hand's object and contacts), the
+  named tuples the kernels take (as plain tuples, see there), and their builders.
+- :mod:`.se3` — SE(3) exponential, adjoints, brackets, logarithm, tracking errors, pose step.
+- :mod:`.linalg` — small dense LU / Cholesky, finiteness checks.
+- :mod:`.kinematics` — forward kinematics, link poses, Jacobians and their derivatives (MLS ch. 3).
+- :mod:`.dynamics` — M, ∂M/∂θ, C, gravity, recursive Newton–Euler (MLS ch. 4).
+- :mod:`.hand` — the hand–object system: object-space dynamics, accelerations, full KKT (MLS §6.2–6.3).
+- :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
+- :mod:`.options` — the compile options every kernel shares.
+"""
+
+from .cone import cone_qp_active_set
+from .dynamics import rnea_batch, terms_batch
+from .hand import hand_accelerations, hand_kkt, hand_terms
+from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
+from .linalg import all_finite, lu_factor_checked, lu_solve_vec
+from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
+from .se3 import pose_step, se3_errors
+
+__all__ = [
+    "ChainPack",
+    "GraspPack",
+    "all_finite",
+    "chain_pack",
+    "cone_qp_active_set",
+    "fk_batch",
+    "hand_accelerations",
+    "hand_kkt",
+    "hand_terms",
+    "jacobian_batch",
+    "jacobian_dot_batch",
+    "link_poses_batch",
+    "lu_factor_checked",
+    "lu_solve_vec",
+    "pack_rows",
+    "pose_step",
+    "rnea_batch",
+    "se3_errors",
+    "stack_packs",
+    "terms_batch",
+]

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._compiled import _kernels as _k
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array, check_finite, check_se3
 from ..errors import InputError, ShapeError
 from ..lie import adjoint, hat_so3
@@ -152,6 +152,12 @@ class Chain:
         Set by :func:`handdyn.chain_from_urdf`; enables ``backend="pinocchio"`` in the kinematics and dynamics
         functions.
 
+    Attributes
+    ----------
+    packed : handdyn._compiled.ChainPack
+        The chain packed for the compiled kernels (one row per joint with its twist and link inertia, offsets,
+        g_st(0), link frames, gravity, damping; read-only arrays), built once here; see its docstring for the fields.
+
     Examples
     --------
     A one-link pendulum about the z axis of *s* (gravity along −y), point mass 1 kg at distance 1:
@@ -173,10 +179,7 @@ class Chain:
     joint_names: tuple[str, ...]
     name: str
     pinocchio: PinocchioBinding | None = field(repr=False)
-    # Derived in __init__ for the compiled kernels (see handdyn._kernels): packed rows, chain offsets, g_st(0).
-    _packed: FloatArray = field(init=False, repr=False)
-    _offsets: np.ndarray = field(init=False, repr=False)
-    _g_st0s: FloatArray = field(init=False, repr=False)
+    packed: _k.ChainPack = field(init=False, repr=False)  # derived in __init__ for the compiled kernels
 
     def __init__(
         self,
@@ -231,12 +234,9 @@ class Chain:
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "pinocchio", pinocchio)
         params = [rigid_body_parameters(li[i], f"link_inertias[{i}]") for i in range(n)]
-        packed = _k.pack(tw, lf, np.array([p[0] for p in params]), np.array([p[1] for p in params]),
-                         np.array([p[2] for p in params]))
-        packed.setflags(write=False)
-        object.__setattr__(self, "_packed", packed)
-        object.__setattr__(self, "_offsets", np.array([0, n], dtype=np.int64))
-        object.__setattr__(self, "_g_st0s", _readonly(g0[None]))
+        rows = _k.pack_rows(tw, lf, np.array([p[0] for p in params]), np.array([p[1] for p in params]),
+                            np.array([p[2] for p in params]))
+        object.__setattr__(self, "packed", _k.chain_pack(rows, g0, lf, grav, damp))
 
     @property
     def n(self) -> int:
@@ -301,6 +301,13 @@ class ChainSet:
         Gravity in the common base frame; default: the chains' gravity, which must then agree.
     name : str, optional
 
+    Attributes
+    ----------
+    packed : handdyn._compiled.ChainPack
+        All the chains packed for the compiled kernels (the chains' packs stacked, chain c owning the joints
+        ``offsets[c]:offsets[c + 1]``, under the set's gravity), built once here. The kernels of :mod:`handdyn.hand`
+        and :mod:`handdyn.control` take it for the fingers.
+
     Examples
     --------
     >>> import handdyn as hd
@@ -314,9 +321,7 @@ class ChainSet:
     damping: FloatArray
     name: str
     offsets: tuple[int, ...]
-    _packed: FloatArray = field(init=False, repr=False)
-    _offsets: np.ndarray = field(init=False, repr=False)
-    _g_st0s: FloatArray = field(init=False, repr=False)
+    packed: _k.ChainPack = field(init=False, repr=False)  # derived in __init__ for the compiled kernels
     link_frames: FloatArray = field(init=False, repr=False)
 
     def __init__(self, chains: Sequence[Chain], gravity: ArrayLike | None = None, name: str = "") -> None:
@@ -343,12 +348,7 @@ class ChainSet:
         object.__setattr__(self, "damping", _readonly(np.concatenate([c.damping for c in chains])))
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "offsets", tuple(int(o) for o in offs))
-        packed = np.concatenate([c._packed for c in chains])
-        packed.setflags(write=False)
-        object.__setattr__(self, "_packed", packed)
-        offs.setflags(write=False)
-        object.__setattr__(self, "_offsets", offs)
-        object.__setattr__(self, "_g_st0s", _readonly(np.array([c.g_st0 for c in chains])))
+        object.__setattr__(self, "packed", _k.stack_packs([c.packed for c in chains], grav))
         object.__setattr__(self, "link_frames", _readonly(np.concatenate([c.link_frames for c in chains])))
 
     @property
@@ -443,9 +443,9 @@ def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe
     t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
         return _pin(chain, "forward_kinematics", t)
-    k = len(chain._g_st0s)
+    k = len(chain.packed.g_st0)
     out = np.empty(t.shape[:-1] + ((k,) if isinstance(chain, ChainSet) else ()) + (4, 4))
-    _status(_k.fk_batch(chain._packed, chain._offsets, chain._g_st0s, _flat(t), out.reshape(-1, k, 4, 4)))
+    _status(_k.fk_batch(tuple(chain.packed), _flat(t), out.reshape(-1, k, 4, 4)))
     return out
 
 
@@ -455,14 +455,13 @@ def link_poses(chain: AnyChain, theta: ArrayLike) -> FloatArray:
     chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     out = np.empty(t.shape + (4, 4))
-    _status(_k.link_poses_batch(chain._packed, chain._offsets, chain.link_frames, _flat(t),
-                                out.reshape(-1, chain.n, 4, 4)))
+    _status(_k.link_poses_batch(tuple(chain.packed), _flat(t), out.reshape(-1, chain.n, 4, 4)))
     return out
 
 
 def _jac_out(chain: AnyChain, batch: tuple[int, ...]) -> tuple[FloatArray, FloatArray]:
     """Output array of a Jacobian (block diagonal for a ChainSet) and its (B, k, 6, N) kernel view."""
-    k = len(chain._g_st0s)
+    k = len(chain.packed.g_st0)
     if isinstance(chain, ChainSet):
         out = np.zeros(batch + (6 * k, chain.n))
     else:
@@ -472,7 +471,7 @@ def _jac_out(chain: AnyChain, batch: tuple[int, ...]) -> tuple[FloatArray, Float
 
 def _jacobian(chain: AnyChain, t: FloatArray, body: bool) -> FloatArray:
     out, view = _jac_out(chain, t.shape[:-1])
-    _status(_k.jacobian_batch(chain._packed, chain._offsets, chain._g_st0s, _flat(t), body, view))
+    _status(_k.jacobian_batch(tuple(chain.packed), _flat(t), body, view))
     return out
 
 
@@ -525,8 +524,7 @@ def body_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") ->
 def _jacobian_dot(chain: AnyChain, t: FloatArray, dt: FloatArray, body: bool) -> FloatArray:
     t, dt = _broadcast(t, dt)
     out, view = _jac_out(chain, t.shape[:-1])
-    _status(_k.jacobian_dot_batch(chain._packed, chain._offsets, chain._g_st0s, _flat(t), _flat(dt), body, view),
-            "theta, dtheta")
+    _status(_k.jacobian_dot_batch(tuple(chain.packed), _flat(t), _flat(dt), body, view), "theta, dtheta")
     return out
 
 

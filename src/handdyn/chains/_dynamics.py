@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._compiled import _kernels as _k
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array
 from ..errors import SingularConfigurationError
 from ._chain import AnyChain, ChainSet, _backend, _broadcast, _flat, _pin, _status, _theta, as_chain, body_jacobian
@@ -83,8 +83,8 @@ def _terms(
     out_G = np.empty((B, n)) if G else _E2
     flat_t = t.reshape(B, n)
     flat_dt = dt.reshape(B, n) if dt is not None else flat_t
-    _status(_k.terms_batch(chain._packed, chain._offsets, chain.gravity, flat_t, flat_dt, M, dM, C, G,
-                           out_M, out_dM, out_C, out_G), "theta, dtheta")
+    _status(_k.terms_batch(tuple(chain.packed), flat_t, flat_dt, M, dM, C, G, out_M, out_dM, out_C, out_G),
+            "theta, dtheta")
     return (
         out_M.reshape(batch + (n, n)) if M else out_M,
         out_dM.reshape(batch + (n, n, n)) if dM else out_dM,
@@ -257,14 +257,14 @@ def inverse_dynamics(
     ddt = _theta(chain, ddtheta, "ddtheta", finite=False)
     extra = 0.0
     if wrench_tip is not None:
-        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain._g_st0s),))
+        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),))
         extra = np.einsum("...ai,...a->...i", body_jacobian(chain, t), Ft)
     if _backend(chain, backend):
         return _pin(chain, "inverse_dynamics", t, dt, ddt) + chain.damping * dt + extra
     t, dt, ddt = _broadcast(t, dt, ddt)
     out = np.empty(t.shape)
-    _status(_k.rnea_batch(chain._packed, chain._offsets, chain.gravity, _flat(t), _flat(dt), _flat(ddt),
-                          out.reshape(-1, chain.n)), "theta, dtheta, ddtheta")
+    _status(_k.rnea_batch(tuple(chain.packed), _flat(t), _flat(dt), _flat(ddt), out.reshape(-1, chain.n)),
+            "theta, dtheta, ddtheta")
     return out + chain.damping * dt + extra
 
 
@@ -301,7 +301,7 @@ def forward_dynamics(
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     rhs = tq - np.einsum("...ij,...j->...i", C, dt) - N
     if wrench_tip is not None:
-        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain._g_st0s),))
+        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),))
         rhs = rhs - np.einsum("...ai,...a->...i", body_jacobian(chain, theta), Ft)
     try:
         L = np.linalg.cholesky(M)
@@ -329,7 +329,7 @@ def potential_energy(chain: AnyChain, theta: ArrayLike) -> FloatArray:
     chain = as_chain(chain)
     t = _theta(chain, theta)
     g = link_poses(chain, t)  # (..., n, 4, 4)
-    data = chain._packed  # rows: mass (6), centre of mass at θ = 0 in the base frame (7:10)
+    data = chain.packed.rows  # rows: mass (6), centre of mass at θ = 0 in the base frame (7:10)
     # the centre of mass moves with e^{ξ1θ1}···e^{ξiθi}; link_poses = prefix @ g_sl(0), so recover it from g_sl(0)
     frames = chain.link_frames
     com_link = np.einsum("nji,nj->ni", frames[:, :3, :3], data[:, 7:10] - frames[:, :3, 3])

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._compiled import _kernels as _k
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array, as_state, check_finite
 from ..errors import InfeasibleError, InputError, SingularConfigurationError
 from ..hand import HandObjectSystem, grasp_dynamics
@@ -288,7 +288,7 @@ class GraspController:
             # M_f θ̈ + C_f(θ, θ̇)θ̇ + N_f(θ, θ̇) by Newton–Euler with the measured θ̇ (hd.inverse_dynamics)
             fs = hand.fingers
             finger = np.empty((1, hand.n))
-            _k.rnea_batch(fs._packed, fs._offsets, fs.gravity, th[None], dth[None], ddtheta[None], finger)
+            _k.rnea_batch(tuple(fs.packed), th[None], dth[None], ddtheta[None], finger)
             finger = finger[0] + fs.damping * dth
         else:
             finger = gd.M_f @ ddtheta + gd.C_f @ gd.dtheta + gd.N_f

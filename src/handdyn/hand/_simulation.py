@@ -27,12 +27,12 @@ import numpy as np
 import scipy.integrate
 from numpy.typing import ArrayLike
 
-from .._compiled import _kernels as _k
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array
 from ..chains import forward_kinematics, spatial_jacobian
 from ..errors import ConstraintViolationError, InputError, SingularConfigurationError
 from ..lie import lift_se2
-from ._system import HandObjectSystem, _accelerations, _jh, grasp_dynamics, hand_state_from_object
+from ._system import HandObjectSystem, _accelerations, _grasp_pack, _jh, grasp_dynamics, hand_state_from_object
 
 __all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
 
@@ -418,11 +418,9 @@ def full_accelerations(
 def _full_acc(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray, tq: FloatArray,
               alpha: float, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     g4 = np.ascontiguousarray(lift_se2(g)) if hand.planar else g
-    fs = hand.fingers
     ddth, dV, f = np.empty(hand.n), np.empty(hand.dim), np.empty(hand.m)
-    status = _k.hand_kkt(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, dt, g4, g,
-                         V, hand.planar, hand.g_oc, hand._comp, hand.G, hand.body.mass, hand.body.inertia, tq,
-                         float(alpha), float(beta), fs._g_st0s, hand.g_tc, ddth, dV, f)
+    status = _k.hand_kkt(tuple(hand.fingers.packed), _grasp_pack(hand), t, dt, g4, g, V, tq, float(alpha),
+                         float(beta), ddth, dV, f)
     if status == 1:
         raise InputError("theta, dtheta, Vb_po, tau: expected finite values, got NaN or inf")
     if status == 2:

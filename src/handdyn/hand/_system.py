@@ -44,7 +44,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from .._compiled import _kernels as _k
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array, as_state, check_finite, check_se3
 from ..chains import (
     Chain,
@@ -482,7 +482,7 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
                    check: bool = True) -> GraspDynamics:
     """The object-space dynamics and all its intermediate terms at a consistent grasp state (see module doc).
 
-    One compiled call (handdyn._kernels.hand_terms) computes J_h and its LU factors, X, Ẋ, the finger and object
+    One compiled call (handdyn._compiled.hand_terms) computes J_h and its LU factors, X, Ẋ, the finger and object
     terms and M̃, C̃, Ñ. ``check=False`` skips the grasp-consistency check (a controller on a compliant plant).
     """
     if hand.m != hand.n:
@@ -492,13 +492,10 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     g_obj = as_state(g_po, "g_po", hand.pose_shape)
     g4 = np.ascontiguousarray(lift_se2(g_obj)) if hand.planar else g_obj
     V = as_state(Vb_po, "Vb_po", (d,))
-    out: list[Any] = [np.empty((N, N)), np.empty((N, N)), np.empty((N, N)), np.empty(N, dtype=np.int32),
-                      np.empty((N, d)), np.empty((N, d)), np.empty(N), np.empty((N, N)), np.empty((N, N)), np.empty(N),
-                      np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty((d, d)), np.empty((d, d)), np.empty(d)]
-    fs = hand.fingers
-    status = _k.hand_terms(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, g4, g_obj, V,
-                           hand.planar, hand.g_oc, hand._comp, hand.G, hand.body.mass, hand.body.inertia, _SING_PIVOT,
-                           check, fs._g_st0s, hand.g_tc, hand.atol, *out)
+    out: Any = (np.empty((N, N)), np.empty((N, N)), np.empty((N, N)), np.empty(N, dtype=np.int32),
+                np.empty((N, d)), np.empty((N, d)), np.empty(N), np.empty((N, N)), np.empty((N, N)), np.empty(N),
+                np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty((d, d)), np.empty((d, d)), np.empty(d))
+    status = _k.hand_terms(tuple(hand.fingers.packed), _grasp_pack(hand), t, g4, g_obj, V, _SING_PIVOT, check, out)
     if status == 1:
         for name, a in (("theta", t), ("g_po", g_obj), ("Vb_po", V)):
             check_finite(a, name)
@@ -510,6 +507,14 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     if status == 2:
         _lu(J_h)  # raises with the condition number
     return GraspDynamics(J_h, dJ_h, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t, (LU, piv))
+
+
+def _grasp_pack(hand: HandObjectSystem) -> tuple[Any, ...]:
+    """The hand's object and contacts for the compiled kernels: the fields of :class:`handdyn._compiled.GraspPack`
+    as the plain tuple the kernels take, built per call from the hand's fields (so never stale, also for a hand
+    whose contact frames were swapped without re-packing: :meth:`handdyn.control.GraspController.update_contacts`)."""
+    return (hand._row_offsets, hand._comp, hand.g_oc, hand.g_tc, hand.G, hand.body.mass, hand.body.inertia,
+            hand.planar, hand.atol)
 
 
 def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike

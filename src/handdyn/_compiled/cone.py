@@ -1,0 +1,173 @@
+"""The second-order-cone QP of grasp force optimisation, by a warm-started active set (handdyn.control).
+
+One kernel, :func:`cone_qp_active_set`; its length is its algorithm (assembly of the KKT system of the active set,
+Newton steps, then one active-set change), kept in one piece so that it reads as one method.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .linalg import lu_factor, lu_solve_mat
+from .options import OPTS
+
+
+@nb.njit(**OPTS)
+def cone_qp_active_set(G, W, r, nidx, nlen, ncoef, nnorm, ln, lsign, lb, act_n, act_l, f, lam, nu_n, nu_l,
+                       tol, maxit, maxchanges):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """min ½‖f − r‖² s.t. G f = W, ‖f[nidx_j]‖ ≤ ncoef_j f[nnorm_j] (norm constraints: friction, torsion) and
+    lsign_j f[ln_j] ≤ lb_j (normal-force bounds), by Newton's method on the KKT equations of an active set, warm
+    started from (f, lam, nu, act) and corrected by adding the most violated / dropping the most negative
+    multiplier up to ``maxchanges`` times. Status: 0 optimal (KKT to tol), 1 no convergence or degenerate
+    (a norm constraint active at a zero tangential force), 2 active-set changes exhausted.
+
+    Long by design, its length is its algorithm (per active set: assemble the KKT residual and Jacobian, with the
+    gradient and Hessian of each active norm constraint; Newton steps; then test optimality and change the set by
+    one constraint), one loop nest whose pieces share every index and array."""
+    m = f.shape[0]
+    d = W.shape[0]
+    K = nlen.shape[0]
+    L = ln.shape[0]
+    for _change in range(maxchanges + 1):
+        na = 0
+        for j in range(K):
+            if act_n[j]:
+                na += 1
+        for j in range(L):
+            if act_l[j]:
+                na += 1
+        n = m + d + na
+        A = np.empty((n, n))
+        rhs = np.empty((n, 1))
+        piv = np.empty(n, dtype=np.int32)
+        converged = False
+        for _it in range(maxit):
+            for i in range(n):
+                for k in range(n):
+                    A[i, k] = 0.0
+            # residual r1 = f − r + Gᵀλ + Σ ν ∇c
+            for i in range(m):
+                A[i, i] = 1.0
+                s = f[i] - r[i]
+                for a in range(d):
+                    s += G[a, i] * lam[a]
+                rhs[i, 0] = s
+            for a in range(d):
+                s = -W[a]
+                for i in range(m):
+                    s += G[a, i] * f[i]
+                    A[m + a, i] = G[a, i]
+                    A[i, m + a] = G[a, i]
+                rhs[m + a, 0] = s
+            row = m + d
+            bad = False
+            for j in range(K):
+                if not act_n[j]:
+                    continue
+                nt = 0.0
+                for q in range(nlen[j]):
+                    nt += f[nidx[j, q]] ** 2
+                nt = math.sqrt(nt)
+                if nt < 1e-14:
+                    bad = True
+                    break
+                c = nt - ncoef[j] * f[nnorm[j]]
+                for q in range(nlen[j]):
+                    iq = nidx[j, q]
+                    gq = f[iq] / nt
+                    A[row, iq] = gq
+                    A[iq, row] = gq
+                    rhs[iq, 0] += nu_n[j] * gq
+                    # Hessian of ‖f_t‖: (I − t tᵀ)/‖f_t‖
+                    for q2 in range(nlen[j]):
+                        iq2 = nidx[j, q2]
+                        h = -f[iq] * f[iq2] / (nt * nt * nt)
+                        if q == q2:
+                            h += 1.0 / nt
+                        A[iq, iq2] += nu_n[j] * h
+                A[row, nnorm[j]] = -ncoef[j]
+                A[nnorm[j], row] = -ncoef[j]
+                rhs[nnorm[j], 0] += -ncoef[j] * nu_n[j]
+                rhs[row, 0] = c
+                row += 1
+            if bad:
+                return 1
+            for j in range(L):
+                if not act_l[j]:
+                    continue
+                A[row, ln[j]] = lsign[j]
+                A[ln[j], row] = lsign[j]
+                rhs[ln[j], 0] += lsign[j] * nu_l[j]
+                rhs[row, 0] = lsign[j] * f[ln[j]] - lb[j]
+                row += 1
+            res = 0.0
+            for i in range(n):
+                res = max(res, abs(rhs[i, 0]))
+            if res < tol:
+                converged = True
+                break
+            for i in range(n):
+                rhs[i, 0] = -rhs[i, 0]
+            ratio = lu_factor(A, piv)
+            if not ratio > 1e-14:
+                return 1
+            lu_solve_mat(A, piv, rhs, False)
+            for i in range(m):
+                f[i] += rhs[i, 0]
+            for a in range(d):
+                lam[a] += rhs[m + a, 0]
+            row = m + d
+            for j in range(K):
+                if act_n[j]:
+                    nu_n[j] += rhs[row, 0]
+                    row += 1
+            for j in range(L):
+                if act_l[j]:
+                    nu_l[j] += rhs[row, 0]
+                    row += 1
+        if not converged:
+            return 1
+        # optimality: inactive constraints feasible, active multipliers non-negative
+        worst_c, jc, kind_c = tol, -1, 0
+        for j in range(K):
+            if act_n[j]:
+                continue
+            nt = 0.0
+            for q in range(nlen[j]):
+                nt += f[nidx[j, q]] ** 2
+            c = math.sqrt(nt) - ncoef[j] * f[nnorm[j]]
+            if c > worst_c:
+                worst_c, jc, kind_c = c, j, 0
+        for j in range(L):
+            if act_l[j]:
+                continue
+            c = lsign[j] * f[ln[j]] - lb[j]
+            if c > worst_c:
+                worst_c, jc, kind_c = c, j, 1
+        worst_m, jm, kind_m = -tol, -1, 0
+        for j in range(K):
+            if act_n[j] and nu_n[j] < worst_m:
+                worst_m, jm, kind_m = nu_n[j], j, 0
+        for j in range(L):
+            if act_l[j] and nu_l[j] < worst_m:
+                worst_m, jm, kind_m = nu_l[j], j, 1
+        if jc < 0 and jm < 0:
+            return 0
+        if jc >= 0:  # add the most violated constraint
+            if kind_c == 0:
+                act_n[jc] = True
+                nu_n[jc] = 0.0
+            else:
+                act_l[jc] = True
+                nu_l[jc] = 0.0
+        else:  # drop the most negative multiplier
+            if kind_m == 0:
+                act_n[jm] = False
+                nu_n[jm] = 0.0
+            else:
+                act_l[jm] = False
+                nu_l[jm] = 0.0
+    return 2
