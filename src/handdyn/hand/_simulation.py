@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._compiled import _kernels as _k
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array
 from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
 from ..constrained import integrate
@@ -36,6 +36,7 @@ from ._state import GraspState
 from ._system import (
     HandObjectSystem,
     _accelerations,
+    _grasp_pack,
     _jh,
     _jh_dot,
     _pose,
@@ -455,11 +456,9 @@ def _full_acc_lstsq(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: Fl
 def _full_acc(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArray, V: FloatArray, tq: FloatArray,
               alpha: float, beta: float, cs: GraspState) -> tuple[FloatArray, FloatArray, FloatArray]:
     g4 = np.ascontiguousarray(lift_se2(g)) if hand.planar else g
-    fs = hand.fingers
     ddth, dV, f = np.empty(hand.n), np.empty(hand.dim), np.empty(hand.m)
-    status = _k.hand_kkt(fs._packed, fs._offsets, hand._row_offsets, hand.gravity, fs.damping, t, dt, g4, g,
-                         V, hand.planar, cs.g_oc, hand._comp, cs.G, hand.body.mass, hand.body.inertia, tq,
-                         float(alpha), float(beta), fs._g_st0s, cs.g_tc, ddth, dV, f)
+    status = _k.hand_kkt(tuple(hand.fingers.packed), _grasp_pack(hand, cs), t, dt, g4, g, V, tq, float(alpha),
+                         float(beta), ddth, dV, f)
     if status == 1:
         raise InputError("theta, dtheta, Vb_po, tau: expected finite values, got NaN or inf")
     if status == 2:

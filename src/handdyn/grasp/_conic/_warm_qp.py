@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..._compiled import _kernels as _k
+from ... import _compiled as _k
 from ..._validation import FloatArray
 from .._contacts import Contact
 
