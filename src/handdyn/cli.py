@@ -1,15 +1,24 @@
-"""The ``handdyn`` command line: a thin layer over the public API.
+"""The ``handdyn`` command line: a thin layer over the public API (every command is a function of a scene).
 
-``handdyn demo`` runs the built-in examples (``make demo``); ``handdyn demo --section NAME`` runs one of them.
+``handdyn demo`` runs the built-in examples; ``handdyn scenes``, ``new``, ``schema``, ``analyze``, ``simulate`` and
+``derive`` work on scene files (:mod:`handdyn.scene`). Exit codes: 0 success, 1 a failed demo check, 2 bad
+command-line arguments, 3 a bad scene file (one line on stderr naming the file and the field), 4 findings (an
+infeasible or degenerate analysis, or a run that failed, dropped the object or left a friction cone).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import shutil
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
 
 from . import demos
+
+EXIT_SCENE = 3
+EXIT_FINDINGS = 4
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -23,22 +32,174 @@ def _demo(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _schema(args: argparse.Namespace) -> int:
+    from .scene import schema
+
+    text = json.dumps(schema(), indent=2, ensure_ascii=False)
+    if args.output:
+        Path(args.output).write_text(text + "\n", encoding="utf-8")
+        print(f"wrote {args.output}")
+    else:
+        print(text)
+    return 0
+
+
+def _scenes(args: argparse.Namespace) -> int:
+    import tomllib
+
+    from .scene import builtin_scenes
+
+    items = builtin_scenes()
+    w = max(len(n) for n in items)
+    for name, path in items.items():
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        kind = "system" if "system" in data else ("grasp" if "hand" in data and "object" in data else
+                                                  "finger" if "hand" in data else "contacts")
+        print(f"{name:<{w}}  {kind:<8}  {data.get('description', '')}")
+    return 0
+
+
+def _new(args: argparse.Namespace) -> int:
+    from .scene import builtin_scenes
+
+    src = builtin_scenes().get(args.name)
+    if src is None:
+        print(f"handdyn new: no built-in scene {args.name!r}; `handdyn scenes` lists them", file=sys.stderr)
+        return 2
+    dst = Path(args.output or f"{args.name}.toml")
+    if dst.exists() and not args.force:
+        print(f"handdyn new: {dst} exists (use --force to overwrite)", file=sys.stderr)
+        return 2
+    shutil.copyfile(src, dst)
+    print(f"wrote {dst} (edit it, then: handdyn analyze {dst})")
+    return 0
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from .scene import analyze, format_analysis, has_problems, load_scene
+
+    result = analyze(load_scene(args.scene))
+    print(json.dumps(result, indent=1) if args.json else format_analysis(result))
+    return EXIT_FINDINGS if has_problems(result) else 0
+
+
+def _progress(duration: float, enabled: bool) -> tuple[Callable[[float], None], Callable[[], None]]:
+    """A tqdm bar over simulated seconds on stderr, updated at most 200 times."""
+    if not enabled:
+        return (lambda t: None), (lambda: None)
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(duration, 6), unit="s", desc="simulating", file=sys.stderr,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]")
+    state = {"shown": 0.0}
+    quantum = duration / 200
+
+    def tick(t: float) -> None:
+        if t - state["shown"] >= quantum:
+            bar.update(min(t, duration) - state["shown"])
+            state["shown"] = min(t, duration)
+
+    return tick, bar.close
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .scene import load_scene, simulate_scene
+
+    scene = load_scene(args.scene)
+    duration = args.duration if args.duration is not None else scene.spec.simulation.duration
+    out = Path(args.out or Path("runs") / scene.name)
+    tick, close = _progress(duration, (not args.quiet and sys.stderr.isatty()) or args.progress)
+    try:
+        run = simulate_scene(scene, plant=args.plant, duration=args.duration, step=args.step, out=out,
+                             progress=tick)
+    finally:
+        close()
+    s = run.summary
+    parts = [f"{k} {v:.4g}" for k, v in s.items() if isinstance(v, float) and k.startswith(("rms", "min", "max"))]
+    print(f"{scene.name} on {run.meta['plant']}: {s['ticks']} ticks, {', '.join(parts)}")
+    for e in run.events[:10]:
+        print(f"  event at t = {e['t']:.3f} s: {e['kind']}: {e['message']}")
+    if len(run.events) > 10:
+        print(f"  ... and {len(run.events) - 10} more events (events.json)")
+    print(f"run folder: {run.path}" + ("" if run.complete else " (incomplete: interrupted)"))
+    return EXIT_FINDINGS if run.failed else 0
+
+
+def _derive(args: argparse.Namespace) -> int:
+    from .scene import derive
+
+    print(derive(args.system, "python" if args.python else "latex"))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="handdyn",
-        description="Hand dynamics and control (Murray, Li and Sastry, ch. 6): models, analyses, simulations.",
+        description="Hand dynamics and control (Murray, Li and Sastry, ch. 6): models, analyses, simulations. "
+        "SCENE is a scene file (TOML) or the name of a built-in scene (handdyn scenes). Exit codes: 0 ok, "
+        "2 bad arguments, 3 bad scene file, 4 findings (infeasible or degenerate analysis, failed run).",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("demo", help="run the built-in examples")
+    p = sub.add_parser("demo", help="run the built-in examples", description="Run the built-in examples.")
     p.add_argument("--section", default="all", choices=("all", *demos.SECTIONS), help="run one section only")
     p.set_defaults(func=_demo)
+    p = sub.add_parser("scenes", help="list the built-in scenes", description="List the built-in scenes, one a "
+                       "line: name, kind (grasp, contacts, finger, system), description.")
+    p.set_defaults(func=_scenes)
+    p = sub.add_parser("new", help="copy a built-in scene out for editing",
+                       description="Copy a built-in scene file to FILE (default NAME.toml) for editing.")
+    p.add_argument("name", metavar="NAME", help="a built-in scene (handdyn scenes)")
+    p.add_argument("-o", "--output", metavar="FILE", help="where to write it (default: NAME.toml)")
+    p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    p.set_defaults(func=_new)
+    p = sub.add_parser("schema", help="print the JSON Schema of scene files",
+                       description="Print the JSON Schema of scene files (for editors); units are SI and stated.")
+    p.add_argument("-o", "--output", metavar="FILE", help="write it to FILE instead of printing it")
+    p.set_defaults(func=_schema)
+    p = sub.add_parser("analyze", help="what the chapter computes about a scene's grasp",
+                       description="Grasp map rank, force closure with quality and certificate, Ferrari-Canny "
+                       "epsilon, internal forces, J_h and its null spaces, manipulability, the minimum contact forces "
+                       "against gravity, M~ eigenvalues, tendon verdicts and tensions, a constrained system's "
+                       "multipliers. Exits with 4 when something is infeasible or degenerate (see findings).")
+    p.add_argument("scene", metavar="SCENE", help="scene file or built-in scene name")
+    p.add_argument("--json", action="store_true", help="print the analysis as JSON (SI units) instead of text")
+    p.set_defaults(func=_analyze)
+    p = sub.add_parser("simulate", help="run a scene's controller and write a run folder",
+                       description="Run the scene's controller on its plant with a progress bar and write a run "
+                       "folder (scene.toml, meta.json, series.npz, events.json, summary.json, geometry.json). Ctrl-C "
+                       "ends the run early and still writes the folder (meta.json: complete = false). Exits with 4 "
+                       "if the run failed, dropped the object or violated a friction cone.")
+    p.add_argument("scene", metavar="SCENE", help="scene file or built-in scene name")
+    p.add_argument("--plant", choices=("handdyn", "mujoco"), help="handdyn: the exact constrained system; "
+                   "mujoco: MuJoCo with real frictional contacts (default: the scene's simulation.plant)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated seconds (default: the scene's)")
+    p.add_argument("--step", type=float, metavar="S", help="time step in seconds (default: the scene's)")
+    p.add_argument("--out", metavar="DIR", help="the run folder (default: runs/NAME)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--progress", action="store_true", help="show the progress bar even when stderr is no terminal")
+    p.set_defaults(func=_simulate)
+    p = sub.add_parser("derive", help="symbolic equations of a built-in constrained system",
+                       description="The symbolic equations (SymPy) of a built-in constrained system: M, C, N, the "
+                       "constraints A (and h), A-dot, the multipliers and reduced equations, as LaTeX or Python.")
+    p.add_argument("system", metavar="SYSTEM", help="pendulum, four-bar or rolling-disk (as handdyn scenes names "
+                   "them), or a scene file with a [system]")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--latex", action="store_true", help="LaTeX (the default)")
+    g.add_argument("--python", action="store_true", help="generated Python source (NumPy functions)")
+    p.set_defaults(func=_derive)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    return int(args.func(args))
+    from .scene import SceneError
+
+    try:
+        return int(args.func(args))
+    except SceneError as exc:
+        print(f"handdyn {args.command}: {exc}", file=sys.stderr)
+        return EXIT_SCENE
 
 
 if __name__ == "__main__":  # pragma: no cover

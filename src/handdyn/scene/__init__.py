@@ -1,0 +1,36 @@
+"""Scenes: a hand, an object, contacts, tendons, a controller, a trajectory and a simulation in one TOML file.
+
+``hd.load_scene(path)`` validates a file against the schema (:func:`schema`, pydantic v2), checks it for physical
+nonsense (negative masses, non-positive-definite inertias, contacts off the object, unreachable grasps) and returns a
+:class:`Scene` holding the library objects it describes. Every ``handdyn`` command is a function of a scene:
+:func:`analyze` (the dict ``handdyn analyze --json`` prints), :func:`simulate_scene` (a run folder, written by
+:func:`handdyn.report.write_run`) and :func:`derive` (the symbolic equations of a constrained system). Errors in a
+file are one-line :class:`SceneError`s naming the file, the field, what was expected and what was given.
+"""
+
+from __future__ import annotations
+
+from ._errors import SceneError
+from ._scene import BUILTIN_DIR, Scene, builtin_scenes, load_scene, scene_from_dict, scene_path
+from ._reference import reference_markdown, schema
+from ._analyze import analyze, format_analysis, has_problems
+from ._simulate import RunResult, simulate_scene
+from ._derive import derive
+
+__all__ = [
+    "BUILTIN_DIR",
+    "RunResult",
+    "Scene",
+    "SceneError",
+    "analyze",
+    "builtin_scenes",
+    "derive",
+    "format_analysis",
+    "has_problems",
+    "load_scene",
+    "reference_markdown",
+    "scene_from_dict",
+    "scene_path",
+    "schema",
+    "simulate_scene",
+]
