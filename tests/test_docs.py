@@ -10,7 +10,7 @@ import matplotlib
 import pytest
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
-PAGES = [DOCS.parent / "README.md", *sorted(DOCS.glob("tutorial_*.md"))]
+PAGES = [DOCS.parent / "README.md", DOCS / "getting_started.md", *sorted(DOCS.glob("tutorial_*.md"))]
 
 
 def code_blocks(text: str) -> list[str]:

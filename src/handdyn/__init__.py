@@ -17,6 +17,8 @@ subpackage                         MLS
 :mod:`handdyn.control`             §4.5, §6.5: computed torque, grasp control, tendon drives, hierarchy
 :mod:`handdyn.mujoco`              MuJoCo as an independent plant: MJCF, plant, slip, the grasp runner
 :mod:`handdyn.systems`             the book's systems, grasps, fingers, hands and MuJoCo scenes
+:mod:`handdyn.scene`               scene files, the loader, analyze, simulate, derive (imported on first use)
+:mod:`handdyn.report`              run folders (imported on first use)
 :mod:`handdyn.errors`              the exception hierarchy
 =================================  ========================================================================
 
@@ -159,10 +161,16 @@ from . import systems
 def __getattr__(name: str) -> Any:
     # ``hd.symbolic`` is ``handdyn.constrained.symbolic``, imported on first use (SymPy is not imported by
     # ``import handdyn``).
-    if name == "symbolic":
-        import importlib
+    import importlib
 
+    if name == "symbolic":
         return importlib.import_module(".constrained.symbolic", __name__)
+    # The scene and report layers (issue 12) import pydantic and tomli_w: loaded on first use, not by ``import
+    # handdyn``.
+    if name in ("scene", "report"):
+        return importlib.import_module(f".{name}", __name__)
+    if name in ("load_scene", "Scene"):
+        return getattr(importlib.import_module(".scene", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -189,6 +197,7 @@ __all__ = [
     "PDGravityLaw",
     "RankDeficientError",
     "RigidBody",
+    "Scene",
     "ShapeError",
     "SingularConfigurationError",
     "Stack",
@@ -244,6 +253,7 @@ __all__ = [
     "inv_se3",
     "inverse_dynamics",
     "lie",
+    "load_scene",
     "log_se3",
     "make_se3",
     "mass_matrix",
@@ -262,9 +272,11 @@ __all__ = [
     "reduce_system",
     "redundant_contact_forces",
     "redundant_dynamics",
+    "report",
     "revolute_twist",
     "rigid_grasp",
     "run_grasp",
+    "scene",
     "se3_decoupled_trajectory",
     "se3_tracking_errors",
     "se3_trajectory",

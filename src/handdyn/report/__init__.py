@@ -68,3 +68,7 @@ def read_run(run_dir: str | Path) -> Run:
     parts = {n: json.loads((d / f"{n}.json").read_text(encoding="utf-8"))
              for n in ("meta", "events", "summary", "geometry")}
     return Run(scene=tomllib.loads((d / "scene.toml").read_text(encoding="utf-8")), series=series, **parts)
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -34,3 +34,7 @@ __all__ = [
     "schema",
     "simulate_scene",
 ]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -18,12 +18,13 @@ _REDUCE = {"rolling-disk": (2, 3)}  # the partition q1 of the Lagrange–d'Alemb
 _HEAVY = ("four-bar",)  # λ in closed form is too large to print usefully: M, C, N, A and Ȧ only
 
 
-def _equations(name: str) -> dict[str, Any]:
+def _equations(name: str, params: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The equations in the system's symbols, or with the scene's numbers for ``params``."""
     import sympy as sp
 
     from ..constrained import symbolic as hs
 
-    model = getattr(systems, _SYMBOLIC[name])()
+    model = getattr(systems, _SYMBOLIC[name])(**(params or {}))
     M, C, N = hs.lagrange_equations(model.L, model.q, model.dq)
     A = sp.Matrix(model.A)
     Adot = hs.constraint_dot(A, model.q, model.dq)
@@ -54,8 +55,9 @@ def _latex(name: str, eq: dict[str, Any]) -> str:
             lines.append(f"{label} &= {sp.latex(eq[key])} \\\\")
     if "reduced" in eq:
         r = eq["reduced"]
-        lines.append(f"M_r &= {sp.latex(r.M_r)} \\\\")
-        lines.append(f"b &= {sp.latex(r.b)} \\\\")
+        lines.append(f"M_r &= {sp.latex(r.M_red)} \\\\")
+        lines.append(f"b &= {sp.latex(r.bias)} \\\\")
+        lines.append(f"F_r &= {sp.latex(r.F_red)} \\\\")
         lines.append(f"B &= {sp.latex(r.B)} \\\\")
     lines[-1] = lines[-1].rstrip(" \\")
     lines.append("\\end{align}")
@@ -109,5 +111,11 @@ def derive(scene: Scene | str, fmt: str = "latex") -> str:
     if fmt not in ("latex", "python"):
         raise SceneError(sc.file, "", "format 'latex' or 'python'", repr(fmt))
     name = sc.spec.system.name
-    eq = _equations(name)
-    return _latex(name, eq) if fmt == "latex" else _python(name, eq, dict(sc.spec.system.params))
+    if fmt == "latex":
+        return _latex(name, _equations(name))
+    params = dict(sc.spec.system.params)
+    try:
+        eq = _equations(name, params)
+    except TypeError as exc:
+        raise SceneError(sc.file, "system.params", f"parameters of {_SYMBOLIC[name]}", str(exc)) from None
+    return _python(name, eq, {})

@@ -147,7 +147,16 @@ def _face_point(c: Any, shape: Shape, file: str, field: str) -> tuple[FloatArray
     return p, n, x
 
 
-def _contact(c: Any, g_oc4: FloatArray, planar: bool, i: int) -> Contact:
+def _contact(c: Any, g_oc4: FloatArray, planar: bool, i: int, file: str) -> Contact:
+    try:
+        return _make_contact(c, g_oc4, planar, i)
+    except HanddynError as exc:
+        field = "mu" if "mu" in str(exc).split(":")[0] else "gamma" if "gamma" in str(exc).split(":")[0] else ""
+        raise SceneError(file, f"contacts[{i}]" + (f".{field}" if field else ""), "a valid contact",
+                         str(exc)) from None
+
+
+def _make_contact(c: Any, g_oc4: FloatArray, planar: bool, i: int) -> Contact:
     if planar:
         R = g_oc4[:3, :3]
         y = R[:, 2]  # the inward normal becomes the planar frame's y axis
@@ -192,7 +201,7 @@ def build_contacts(specs: Any, obj: ObjectModel, fingers: list[Any] | None, thet
                                      f"its fingertip gets no closer than {d * 1e3:.4g} mm")
                 theta[offs[i]:offs[i + 1]] = th_i
         frames.append(contact_frame(p, n, c.x_axis, x, file, field))
-    contacts = tuple(_contact(c, g, planar, i) for i, (c, g) in enumerate(zip(specs, frames)))
+    contacts = tuple(_contact(c, g, planar, i, file) for i, (c, g) in enumerate(zip(specs, frames)))
     g_tc = np.tile(np.eye(4), (k, 1, 1))
     if fingers is not None:
         for i, ch in enumerate(fingers):

@@ -14,7 +14,6 @@ import numpy as np
 
 from .. import mujoco as hm
 from .._validation import FloatArray
-
 from ..chains import ChainSet, RigidBody
 from ..constrained import integrate, simulate
 from ..control import GraspController, TendonDrive, computed_torque
@@ -28,6 +27,9 @@ from ._scene import Scene
 
 __all__ = ["Progress", "Stop", "grasp_controller", "run_finger", "run_handdyn", "run_mujoco", "run_system"]
 
+# N: a model force this far outside its cone counts as a violation; an unloaded contact of the cone program's
+# solution sits on the cone's apex, within its solver tolerance (~1e-8 N), which is no violation.
+CONE_TOL = 1e-6
 Progress = Callable[[float], None]  # called with the simulated time after each tick (or chunk)
 
 
@@ -69,14 +71,18 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
     ``docs/tutorial_control.md``), measured joint angles with the scene's noise."""
     hand = scene.hand
     assert hand is not None and scene.trajectory is not None
-    ctrl = grasp_controller(scene)
+    th, g, V = scene.theta0.copy(), scene.g_po0.copy(), np.zeros(hand.dim)
+    try:
+        ctrl = grasp_controller(scene)
+        dth = hand_state_from_object(hand, th, g, V)
+    except HanddynError as exc:  # e.g. a singular J_h: the controller cannot run, a finding
+        return _empty(hand), [{"t": 0.0, "kind": "singular" if "singular" in str(exc).lower() else "failed",
+                               "contact": None, "message": f"{type(exc).__name__}: {exc}"}]
     sim = scene.spec.simulation
     rng = np.random.default_rng(sim.seed)
     n_ticks = round(duration / dt)
     t: FloatArray = np.arange(n_ticks, dtype=np.float64) * dt
     g_d, V_d, dV_d = scene.trajectory(t)
-    th, g, V = scene.theta0.copy(), scene.g_po0.copy(), np.zeros(hand.dim)
-    dth = hand_state_from_object(hand, th, g, V)
     N, m = hand.n, hand.m
     log = {"theta": np.zeros((n_ticks, N)), "dtheta": np.zeros((n_ticks, N)), "tau": np.zeros((n_ticks, N)),
            "g_po": np.zeros((n_ticks, 4, 4)), "Vb_po": np.zeros((n_ticks, 6)), "f_model": np.zeros((n_ticks, m)),
@@ -84,6 +90,7 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
            "rot_err": np.zeros(n_ticks)}
     events: list[dict[str, Any]] = []
     n_ev, last = 0, n_ticks
+    violating = np.zeros(hand.k, dtype=bool)
     V6 = [0, 1, 5] if scene.planar else slice(None)
     for j in range(n_ticks):
         if stop.requested:
@@ -103,9 +110,11 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
             events.append({"t": float(t[j]), "kind": ev.kind, "contact": None, "message": ev.message})
         n_ev = len(ctrl.events)
         marg = cone_margins(hand.contacts, f)
-        for i in np.flatnonzero(marg < 0):
+        outside = marg < -CONE_TOL
+        for i in np.flatnonzero(outside & ~violating):  # reported when it starts, not every tick
             events.append({"t": float(t[j]), "kind": "cone_violation", "contact": int(i),
                            "message": f"contact {i}: force outside its friction cone (margin {marg[i]:.3g} N)"})
+        violating = outside
         g4 = lift(g)
         log["theta"][j], log["dtheta"][j], log["tau"][j], log["g_po"][j] = th, dth, tau, g4
         log["Vb_po"][j][V6] = V
@@ -118,6 +127,15 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
     series["t"] = t[:last]
     series["g_d"] = np.array([lift(x) for x in g_d[:last]]).reshape(-1, 4, 4)
     return series, events
+
+
+def _empty(hand: Any) -> dict[str, Any]:
+    """The series of a run that did not start."""
+    N, m, k = hand.n, hand.m, hand.k
+    return {"t": np.zeros(0), "theta": np.zeros((0, N)), "dtheta": np.zeros((0, N)), "tau": np.zeros((0, N)),
+            "g_po": np.zeros((0, 4, 4)), "Vb_po": np.zeros((0, 6)), "g_d": np.zeros((0, 4, 4)),
+            "f_model": np.zeros((0, m)), "cone_margin": np.zeros((0, k)), "drift": np.zeros(0),
+            "pos_err": np.zeros(0), "rot_err": np.zeros(0)}
 
 
 def _plant(scene: Scene, dt: float) -> tuple[Any, Any]:

@@ -185,8 +185,9 @@ def scene_from_dict(raw: dict[str, Any], *, file: str = "<dict>", base: Path | N
         return _build(spec, file, base or Path.cwd())
     except SceneError:
         raise
-    except (HanddynError, ValueError, np.linalg.LinAlgError) as exc:
-        raise SceneError(file, "", "a scene the library can build", f"{type(exc).__name__}: {exc}") from None
+    except Exception as exc:  # anything the library refuses: one line, never a traceback
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        raise SceneError(file, "", "a scene the library can build", f"{type(exc).__name__}: {msg}") from None
 
 
 def _tips(spec: SceneSpec, k: int, file: str) -> FloatArray:

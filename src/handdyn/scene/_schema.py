@@ -366,17 +366,18 @@ class SceneSpec(_Model):
     """A scene: a hand, an object, contacts, tendons, a controller, a trajectory and the simulation settings."""
 
     name: str = Field(description="the scene's name")
-    description: str = ""
+    description: str = Field(default="", description="one line: what the scene shows")
     gravity: Vec3 = Field(default=[0.0, 0.0, -9.81], description="in the palm frame (m/s²)")
     planar: bool = Field(default=False, description="planar scene: the x-y plane, SE(2) object poses")
-    hand: Annotated[HandRobot | HandUrdf | HandPoe, Field(discriminator="type")] | None = None
-    object: ObjectSpec | None = None
-    contacts: list[ContactSpec] = Field(default_factory=list)
-    tendons: Tendons | None = None
-    system: SystemSpec | None = None
-    controller: ControllerSpec | None = None
-    trajectory: Trajectory = Field(default_factory=Trajectory)
-    simulation: Simulation = Field(default_factory=Simulation)
+    hand: Annotated[HandRobot | HandUrdf | HandPoe, Field(discriminator="type")] | None = Field(
+        default=None, description="the fingers, selected by type: robot, urdf or poe")
+    object: ObjectSpec | None = Field(default=None, description="the grasped object, selected by shape")
+    contacts: list[ContactSpec] = Field(default_factory=list, description="one per finger, in finger order")
+    tendons: Tendons | None = Field(default=None, description="the tendon network of a tendon-driven finger")
+    system: SystemSpec | None = Field(default=None, description="a constrained system of MLS 6.1 (instead of a hand)")
+    controller: ControllerSpec | None = Field(default=None, description="the controller, selected by kind")
+    trajectory: Trajectory = Field(default_factory=Trajectory, description="the desired motion")
+    simulation: Simulation = Field(default_factory=Simulation, description="plant, step, duration, seed")
 
     @model_validator(mode="after")
     def _consistent(self) -> Any:
