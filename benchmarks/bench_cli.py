@@ -54,9 +54,9 @@ def _bare_handdyn(scene, duration: float) -> float:
 def _bare_mujoco(scene, duration: float) -> float:
     from handdyn.scene._plants import _plant, grasp_controller
 
+    t0 = time.perf_counter()  # the plant's construction counts on both sides
     plant, tips = _plant(scene, scene.spec.simulation.step)
     ctrl = grasp_controller(scene)
-    t0 = time.perf_counter()
     hd.run_grasp(plant, ctrl, scene.trajectory, duration, tips=tips, settle=scene.spec.simulation.mujoco.settle)
     return time.perf_counter() - t0
 
@@ -89,7 +89,8 @@ def run() -> str:
     out.append("")
     out.append("The bare loop is the library's own (GraspController + step_grasp as in docs/tutorial_control.md; "
                "run_grasp for MuJoCo) on the same scene; simulate adds the logging, the post-processed series "
-               "(link origins, contact frames, energy) and, with a run folder, writing it.")
+               "(link origins, contact frames, energy) and, with a run folder, writing it. On MuJoCo both sides include "
+               "building the plant.")
     return "\n".join(out)
 
 

@@ -85,12 +85,10 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
     g_d, V_d, dV_d = scene.trajectory(t)
     N, m = hand.n, hand.m
     log = {"theta": np.zeros((n_ticks, N)), "dtheta": np.zeros((n_ticks, N)), "tau": np.zeros((n_ticks, N)),
-           "g_po": np.zeros((n_ticks, 4, 4)), "Vb_po": np.zeros((n_ticks, 6)), "f_model": np.zeros((n_ticks, m)),
-           "cone_margin": np.zeros((n_ticks, hand.k)), "drift": np.zeros(n_ticks), "pos_err": np.zeros(n_ticks),
-           "rot_err": np.zeros(n_ticks)}
+           "g_po": np.zeros((n_ticks, 4, 4)), "Vb_po": np.zeros((n_ticks, 6)), "f_model": np.zeros((n_ticks, m))}
     events: list[dict[str, Any]] = []
     n_ev, last = 0, n_ticks
-    violating = np.zeros(hand.k, dtype=bool)
+    poses: list[FloatArray] = []
     V6 = [0, 1, 5] if scene.planar else slice(None)
     for j in range(n_ticks):
         if stop.requested:
@@ -109,24 +107,35 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
         for ev in ctrl.events[n_ev:]:
             events.append({"t": float(t[j]), "kind": ev.kind, "contact": None, "message": ev.message})
         n_ev = len(ctrl.events)
-        marg = cone_margins(hand.contacts, f)
-        outside = marg < -CONE_TOL
-        for i in np.flatnonzero(outside & ~violating):  # reported when it starts, not every tick
-            events.append({"t": float(t[j]), "kind": "cone_violation", "contact": int(i),
-                           "message": f"contact {i}: force outside its friction cone (margin {marg[i]:.3g} N)"})
-        violating = outside
-        g4 = lift(g)
-        log["theta"][j], log["dtheta"][j], log["tau"][j], log["g_po"][j] = th, dth, tau, g4
+        log["theta"][j], log["dtheta"][j], log["tau"][j], log["g_po"][j] = th, dth, tau, lift(g)
         log["Vb_po"][j][V6] = V
-        log["f_model"][j], log["cone_margin"][j] = f, marg
-        log["drift"][j] = float(np.abs(grasp_residual(hand, th, g)).max())
-        log["pos_err"][j], log["rot_err"][j] = _errors(g4, lift(g_d[j]))
+        log["f_model"][j] = f
+        poses.append(g)
         th, dth, g, V = th1, dth1, g1, V1
         progress(float(t[j] + dt))
     series = {k: v[:last] for k, v in log.items()}
     series["t"] = t[:last]
     series["g_d"] = np.array([lift(x) for x in g_d[:last]]).reshape(-1, 4, 4)
+    _after_handdyn(hand, series, poses, events)
     return series, events
+
+
+def _after_handdyn(hand: Any, series: dict[str, Any], poses: list[FloatArray], events: list[dict[str, Any]]) -> None:
+    """Cone margins, violations (when they start), grasp drift and tracking errors of a handdyn run, batched."""
+    T = len(series["t"])
+    marg = np.asarray(cone_margins(hand.contacts, series["f_model"])).reshape(T, hand.k)
+    series["cone_margin"] = marg
+    outside = marg < -CONE_TOL
+    for j, i in zip(*np.nonzero(outside & ~np.vstack([np.zeros((1, hand.k), bool), outside[:-1]]))):
+        events.append({"t": float(series["t"][j]), "kind": "cone_violation", "contact": int(i),
+                       "message": f"contact {i}: force outside its friction cone (margin {marg[j, i]:.3g} N)"})
+    events.sort(key=lambda e: e["t"])
+    # the grasp residual every 10th tick (it costs a forward kinematics per call), held in between
+    idx = np.arange(0, T, 10)
+    drift = np.array([float(np.abs(grasp_residual(hand, series["theta"][j], poses[j])).max()) for j in idx])
+    series["drift"] = drift[np.minimum(np.arange(T) // 10, len(idx) - 1)] if T else np.zeros(0)
+    err = np.array([_errors(g, gd) for g, gd in zip(series["g_po"], series["g_d"])]).reshape(T, 2)
+    series["pos_err"], series["rot_err"] = err[:, 0], err[:, 1]
 
 
 def _empty(hand: Any) -> dict[str, Any]:
