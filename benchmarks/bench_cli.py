@@ -89,7 +89,8 @@ def run() -> str:
     out.append("")
     out.append("The bare loop is the library's own (GraspController + step_grasp as in docs/tutorial_control.md; "
                "run_grasp for MuJoCo) on the same scene; simulate adds the logging, the post-processed series "
-               "(link origins, contact frames, energy) and, with a run folder, writing it. On MuJoCo both sides include "
+               "(link origins, contact frames, energy) and, with a run folder, writing it. On MuJoCo both "
+               "sides include "
                "building the plant.")
     return "\n".join(out)
 
