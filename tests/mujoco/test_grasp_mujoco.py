@@ -24,7 +24,7 @@ import pytest
 
 import handdyn as hd
 from handdyn._validation import check_se3
-from handdyn.hand import _system as H
+from handdyn import hand as H
 
 SETTLE, T, HOLD = 0.3, 2.0, 0.5
 GAINS = dict(Kp=400.0, Kv=40.0)
@@ -101,8 +101,8 @@ def test_contact_frames_against_mujoco(name: str) -> None:
     R_pc = scene.tips.contact_rotations(g_po)
     normal = R_pc[:, :, 1] if scene.tips.planar else R_pc[:, :, 2]
     np.testing.assert_allclose(c.frame[:, :, 2], normal, atol=1e-9)
-    g4 = H.lift_se2(g_po) if scene.tips.planar else g_po
-    g_oc4 = np.array([H.lift_se2(g) for g in g_oc]) if scene.tips.planar else g_oc
+    g4 = hd.lie.lift_se2(g_po) if scene.tips.planar else g_po
+    g_oc4 = np.array([hd.lie.lift_se2(g) for g in g_oc]) if scene.tips.planar else g_oc
     g_pc = g4 @ g_oc4
     np.testing.assert_allclose(c.gap, gap, atol=1e-9)
     np.testing.assert_allclose(c.point, g_pc[:, :3, 3] - 0.5 * gap[:, None] * normal, atol=1e-9)  # gap < 0
@@ -318,8 +318,8 @@ def test_sphere_fingertips_geometry(rng: np.random.Generator) -> None:
             else:
                 g_po = hd.make_se3(hd.exp_so3(rng.normal(size=3)), [0.0, 0.0, 0.05] + 0.01 * rng.normal(size=3))
             g_oc, g_tc, gap = tips.frames(fingers, theta, g_po)
-            g4 = H.lift_se2(g_po) if tips.planar else g_po
-            g_oc4 = np.array([H.lift_se2(g) for g in g_oc]) if tips.planar else g_oc
+            g4 = hd.lie.lift_se2(g_po) if tips.planar else g_po
+            g_oc4 = np.array([hd.lie.lift_se2(g) for g in g_oc]) if tips.planar else g_oc
             for g in g_oc4:
                 check_se3(g, "g_oc")
             _, c = tips.centres(fingers, theta)
@@ -349,8 +349,8 @@ def test_sphere_contact_frames_against_mujoco(name: str) -> None:
     g_oc, _, gap = scene.tips.frames(plant.fingers, theta, g_po)
     c = plant.finger_contacts()
     assert np.all(c.active) and np.all(c.n_contacts == 1)
-    g4 = H.lift_se2(g_po) if scene.tips.planar else g_po
-    g_oc4 = np.array([H.lift_se2(g) for g in g_oc]) if scene.tips.planar else g_oc
+    g4 = hd.lie.lift_se2(g_po) if scene.tips.planar else g_po
+    g_oc4 = np.array([hd.lie.lift_se2(g) for g in g_oc]) if scene.tips.planar else g_oc
     g_pc = g4 @ g_oc4
     normal = g_pc[:, :3, 1] if scene.tips.planar else g_pc[:, :3, 2]
     np.testing.assert_allclose(c.frame[:, :, 2], normal, atol=1e-9)

@@ -39,15 +39,17 @@ from ._redundant_sim import (
 from ._state import GraspState, grasp_state
 from ._simulation import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
 from ._system import (
-    GraspDynamics,
     HandObjectSystem,
-    contact_forces,
     contact_frames_finger,
     contact_frames_object,
-    grasp_dynamics,
     grasp_residual,
     hand_jacobian,
     hand_jacobian_dot,
+)
+from ._dynamics import (
+    GraspDynamics,
+    contact_forces,
+    grasp_dynamics,
     hand_state_from_object,
     object_acceleration,
     object_dynamics,

@@ -32,17 +32,19 @@ from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spati
 from ..constrained import integrate
 from ..errors import ConstraintViolationError, InputError, SingularConfigurationError, SolverError
 from ..lie import adjoint, lift_se2, lift_se2_twist
+from ._dynamics import (
+    _accelerations,
+    _grasp_pack,
+    grasp_dynamics,
+    hand_state_from_object,
+)
 from ._state import GraspState
 from ._system import (
     HandObjectSystem,
-    _accelerations,
-    _grasp_pack,
     _jh,
     _jh_dot,
     _pose,
     _single,
-    grasp_dynamics,
-    hand_state_from_object,
 )
 
 __all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
