@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 import handdyn as hd
-from handdyn._validation import check_se3
 from handdyn import hand as H
+from handdyn._validation import check_se3
 
 SETTLE, T, HOLD = 0.3, 2.0, 0.5
 GAINS = dict(Kp=400.0, Kv=40.0)
