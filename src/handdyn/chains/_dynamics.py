@@ -37,7 +37,8 @@ from numpy.typing import ArrayLike
 from .. import _compiled as _k
 from .._validation import FloatArray, as_array
 from ..errors import SingularConfigurationError
-from ._chain import AnyChain, ChainSet, _backend, _broadcast, _flat, _pin, _status, _theta, as_chain, body_jacobian
+from ._chain import AnyChain, ChainSet
+from ._kinematics import _backend, _broadcast, _flat, _pin, _status, _theta, as_chain, body_jacobian
 
 __all__ = [
     "coriolis_matrix",
@@ -324,7 +325,7 @@ def kinetic_energy_chain(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -
 def potential_energy(chain: AnyChain, theta: ArrayLike) -> FloatArray:
     r"""Gravitational potential energy :math:`V(\theta) = -\sum_i m_i\,g\cdot p_{c_i}(\theta)`, shape (...),
     zero for centres of mass at the base origin; :func:`gravity_forces` is its gradient."""
-    from ._chain import link_poses
+    from ._kinematics import link_poses
 
     chain = as_chain(chain)
     t = _theta(chain, theta)
