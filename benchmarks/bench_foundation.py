@@ -113,7 +113,7 @@ def run() -> str:
         f"loop — {'met' if ok_batch else 'NOT met'}.",
         "",
         "How: the POE kernels are compiled with Numba (handdyn._compiled), take all the chains of a ChainSet in one "
-        "call, and use the closed-form composite-inertia expressions for M and ∂M/∂θ (see handdyn.dynamics).",
+        "call, and use the closed-form composite-inertia expressions for M and ∂M/∂θ (see handdyn.chains).",
     ]
     return "\n".join(out)
 
