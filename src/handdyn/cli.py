@@ -92,8 +92,14 @@ def _new(args: argparse.Namespace) -> int:
 def _analyze(args: argparse.Namespace) -> int:
     from .scene import analyze, format_analysis, has_problems, load_scene
 
-    result = analyze(load_scene(args.scene))
+    scene = load_scene(args.scene)
+    result = analyze(scene)
     print(json.dumps(result, indent=1) if args.json else format_analysis(result))
+    if args.html:
+        from .scene import write_analysis_html
+
+        path = write_analysis_html(scene, result, args.html)
+        print(f"grasp drawn in {Path(path).resolve()} (open it in a browser; it needs no network)", file=sys.stderr)
     return EXIT_FINDINGS if has_problems(result) else 0
 
 
@@ -177,6 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "multipliers. Exits with 4 when something is infeasible or degenerate (see findings).")
     p.add_argument("scene", metavar="SCENE", help="scene file or built-in scene name")
     p.add_argument("--json", action="store_true", help="print the analysis as JSON (SI units) instead of text")
+    p.add_argument("--html", metavar="FILE", help="also draw the grasp (3D view, minimum forces, cones) into FILE")
     p.set_defaults(func=_analyze)
     p = sub.add_parser("simulate", help="run a scene's controller and write a run folder",
                        description="Run the scene's controller on its plant with a progress bar and write a run "

@@ -214,3 +214,25 @@ def test_trifinger_cube_on_mujoco(tmp_path: Path) -> None:
     # the rotation vector to 1e-11 rad): MuJoCo's contact solver amplifies that, but not beyond 1 µm
     np.testing.assert_allclose(series["pos_err"], run.position_error, atol=1e-6)
     assert summary["rms_position_error"] == pytest.approx(run.rms_position, rel=1e-2, abs=1e-7)
+
+
+def test_analyze_html_draws_the_grasp(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``analyze --html`` writes one self-contained page (plotly inlined, no network) that draws the grasp at its
+    posture with the minimum contact forces the analysis found, and the verdicts."""
+    out = tmp_path / "grasp.html"
+    assert cli.main(["analyze", "trifinger-cube", "--html", str(out)]) == 0
+    text = out.read_text(encoding="utf-8")
+    assert "Plotly" in text and "force closure" in text and "Ferrari" in text
+    from html.parser import HTMLParser
+
+    class Sources(HTMLParser):  # script contents are CDATA: only real tags are seen
+        found: list[str] = []
+
+        def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+            self.found += [v or "" for k, v in attrs if k in ("src", "href") and tag in ("script", "link", "img")]
+
+    parser = Sources()
+    parser.feed(text)
+    assert parser.found == []  # nothing loaded from elsewhere
+    f = analyze(load_scene("trifinger-cube"))["grasp"]["min_contact_forces"]["f"]
+    assert len(f) == 9 and max(abs(x) for x in f) > 0.2  # the forces drawn hold the 100 g cube (0.98 N)

@@ -14,7 +14,7 @@ from ._errors import SceneError
 from ._scene import BUILTIN_DIR, Scene, builtin_scenes, load_scene, scene_from_dict, scene_path
 from ._reference import reference_markdown, schema
 from ._analyze import analyze, format_analysis, has_problems
-from ._simulate import RunResult, simulate_scene
+from ._simulate import RunResult, simulate_scene, write_analysis_html
 from ._derive import derive
 
 __all__ = [
@@ -33,6 +33,7 @@ __all__ = [
     "scene_path",
     "schema",
     "simulate_scene",
+    "write_analysis_html",
 ]
 
 

@@ -22,7 +22,7 @@ from ._grasp import lift
 from ._plants import Stop, run_finger, run_handdyn, run_mujoco, run_system
 from ._scene import Scene
 
-__all__ = ["RunResult", "simulate_scene"]
+__all__ = ["RunResult", "simulate_scene", "write_analysis_html"]
 
 
 @dataclass(frozen=True)
@@ -223,3 +223,25 @@ def simulate_scene(scene: Scene, *, plant: str | None = None, duration: float | 
         path = write_run(out, scene=data, meta=meta, series=series, events=events, summary=summary,
                          geometry=geometry)
     return RunResult(path, data, meta, series, events, summary, geometry)
+
+
+def write_analysis_html(scene: Scene, result: dict[str, Any], path: str | Path) -> Path:
+    """The static drawing of a scene's grasp (``handdyn analyze SCENE --html``): the hand at its grasp posture, the
+    object, the contact frames, the minimum contact forces that hold the object against gravity with their friction
+    cones, and the analysis's verdicts as tables, drawn by :func:`handdyn.report.grasp_html`."""
+    from .. import report
+
+    if scene.hand is None:
+        raise SceneError(scene.file, "hand", "a hand holding an object to draw", "none")
+    frame = report.grasp_frame(scene.hand, scene.theta0, scene.g_po0)
+    grasp = result.get("grasp", {})
+    f = grasp.get("min_contact_forces", {}).get("f") if isinstance(grasp.get("min_contact_forces"), dict) else None
+    fc = grasp.get("force_closure", {})
+    rows = [["force closure", str(fc.get("is_force_closure"))], ["quality", fc.get("quality")],
+            ["Ferrari–Canny ε", grasp.get("ferrari_canny")],
+            ["findings", "; ".join(str(x) for x in result.get("findings", [])) or "none"]]
+    hand = result.get("hand", {})
+    rows += [[k.replace("_", " "), str(hand[k])] for k in ("redundant", "manipulable", "K_h_dim", "H_dim") if k in hand]
+    tables = [{"title": "grasp analysis (SI units)", "rows": [[str(a), b if isinstance(b, int | float) else str(b)]
+                                                             for a, b in rows]}]
+    return report.write_grasp_html(path, _geometry(scene), frame, title=f"{scene.name}: grasp", f=f, tables=tables)
