@@ -226,13 +226,15 @@ def test_analyze_html_draws_the_grasp(tmp_path: Path, capsys: pytest.CaptureFixt
     from html.parser import HTMLParser
 
     class Sources(HTMLParser):  # script contents are CDATA: only real tags are seen
-        found: list[str] = []
+        def __init__(self) -> None:
+            super().__init__()
+            self.found: list[str] = []
 
         def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
             self.found += [v or "" for k, v in attrs if k in ("src", "href") and tag in ("script", "link", "img")]
 
     parser = Sources()
     parser.feed(text)
-    assert parser.found == []  # nothing loaded from elsewhere
+    assert [u for u in parser.found if not u.startswith("data:")] == []  # nothing loaded from elsewhere
     f = analyze(load_scene("trifinger-cube"))["grasp"]["min_contact_forces"]["f"]
     assert len(f) == 9 and max(abs(x) for x in f) > 0.2  # the forces drawn hold the 100 g cube (0.98 N)
