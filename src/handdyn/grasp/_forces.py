@@ -102,7 +102,7 @@ def controllable_internal_forces(G: ArrayLike, J_h: ArrayLike, *, rtol: float = 
     ----------
     G : array-like, shape (p, m)
     J_h : array-like, shape (m, n)
-        Hand Jacobian (:func:`handdyn.hand_jacobian_from_chains`).
+        Hand Jacobian (:func:`handdyn.grasp.hand_jacobian_from_chains`).
 
     Returns
     -------

@@ -4,7 +4,7 @@ Clarabel's status turned into handdyn errors.
 Every Clarabel call of handdyn goes through this module. Two entry points:
 
 * :func:`solve_once` builds a program, solves it and returns its primal solution, raising
-  :class:`handdyn.SolverError` unless Clarabel reports it solved (the margin program of force closure);
+  :class:`handdyn.errors.SolverError` unless Clarabel reports it solved (the margin program of force closure);
 * :class:`UpdatableProgram` keeps one Clarabel solver for a fixed sparsity pattern and re-solves it after its
   data (``q``, the values of ``A``, ``b``) changed in place, through Clarabel's data-update API
   (``DefaultSolver.update(q=, A=, b=)``, which needs presolve off and structural zeros kept:
@@ -13,7 +13,7 @@ Every Clarabel call of handdyn goes through this module. Two entry points:
 
 Both return a :class:`Solution` (status name, iterations, x, z); :meth:`Solution.raise_for_status` maps
 Clarabel's status to :class:`handdyn.InfeasibleError` (with the certificate's separating direction) or
-:class:`handdyn.SolverError`.
+:class:`handdyn.errors.SolverError`.
 """
 
 from __future__ import annotations
@@ -132,7 +132,7 @@ class Solution:
         With ``infeasible`` (a message), a primal-infeasible status raises :class:`handdyn.InfeasibleError` with
         that message and, as ``direction``, the first ``direction_rows`` entries of Clarabel's certificate *z*
         normalised (a separating direction of the equality rows; None if zero); every other status that is not
-        "Solved" / "AlmostSolved" raises :class:`handdyn.SolverError`.
+        "Solved" / "AlmostSolved" raises :class:`handdyn.errors.SolverError`.
         """
         if infeasible is not None and self.status in INFEASIBLE_STATUSES:
             z = self.z[:direction_rows]
@@ -148,7 +148,7 @@ def solve_once(P: sparse.csc_matrix, q: FloatArray, A: sparse.csc_matrix, b: Flo
                what: str, st: Any = None) -> FloatArray:
     """min ½xᵀPx + qᵀx s.t. b − Ax ∈ cones (P upper triangular, CSC), solved once: the primal solution x.
 
-    Raises :class:`handdyn.SolverError` (naming ``what``) unless Clarabel reports the program solved. ``st``:
+    Raises :class:`handdyn.errors.SolverError` (naming ``what``) unless Clarabel reports the program solved. ``st``:
     Clarabel settings, default :func:`default_settings`.
     """
     sol = Solution(clarabel.DefaultSolver(P, q, A, b, cones, _DEFAULT if st is None else st).solve())

@@ -17,7 +17,7 @@ rigid         none (every wrench is admissible)            {0} (not representabl
 A rigid contact's force block is a free variable of the conic programs: it has no rows in Φ, and its normal
 component is left out of the interior direction ``e`` (which normalises the friction contacts' normal forces only).
 The dual description Ψ has no rows for a rigid contact either; its dual cone {0} would need equality rows, and the
-batched dual path (:func:`handdyn.force_closure_quality`) sends grasps with rigid contacts to the primal program.
+batched dual path (:func:`handdyn.grasp.force_closure_quality`) sends grasps with rigid contacts to the primal program.
 
 Rows are ordered second-order blocks first (all contacts), then the linear rows, which is the layout of the batched
 solver ``_socp_batch``; :func:`clarabel_order` gives the per-contact order Clarabel is given.

@@ -31,7 +31,7 @@ class WarmConeQP:
     Newton's method on the KKT equations of the previous tick's active set (which friction, torsion and
     normal-force constraints hold with equality) converges in one or two iterations when the set is unchanged; a
     changed set is corrected by adding the most violated or dropping the most negative multiplier (a few times),
-    and if that fails Clarabel solves the program cold (``fallback``, a :class:`handdyn.ContactForceSolver`) and
+    and if that fails Clarabel solves the program cold (``fallback``, a :class:`handdyn.grasp.ContactForceSolver`) and
     its answer, polished the same way, seeds the next tick. The result is the exact optimum (KKT residual below
     1e-11 relative), not an interior-point approximation.
 
