@@ -3,7 +3,7 @@ M, its derivatives ∂M/∂θ, the Coriolis matrix C (MLS (4.22)), gravity, and 
 Newton–Euler, for every chain of a :class:`~.packs.ChainPack` at once (formulas: :mod:`handdyn.chains`).
 
 The ``*_batch`` drivers loop over states and write into preallocated arrays; they return a status: 0 ok, 1 a
-non-finite joint value.
+non-finite joint value. Like those of :mod:`.kinematics` they take the pack's fields they need as separate arrays.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ import numpy as np
 from .kinematics import kin, kin_scratch
 from .linalg import row_finite
 from .options import INLINE, OPTS
-from .packs import ChainPack
 from .se3 import ad_transpose_apply, bracket, dot6
 
 
@@ -233,25 +232,21 @@ def mass_gravity_range(data, offsets, grav, thetas, want_M, want_G, M_out, G_out
 
 
 @nb.njit(**OPTS)
-def terms_batch(chains, thetas, dthetas, want_M, want_dM, want_C, want_G, M_out, dM_out, C_out, G_out
+def terms_batch(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G, M_out, dM_out, C_out, G_out
                 ):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """M, ∂M/∂θ, C and gravity (each only if wanted) of the pack ``chains`` (a plain tuple of a
-    :class:`ChainPack`'s fields) over the whole batch, in this thread: the fast path :func:`mass_gravity_range`
-    when neither ∂M/∂θ nor C is wanted, else :func:`terms_range`."""
-    cp = ChainPack(*chains)
+    """M, ∂M/∂θ, C and gravity (each only if wanted) over the whole batch, in this thread (data, offsets, grav: the
+    rows, offsets and gravity of a :class:`ChainPack`): the fast path :func:`mass_gravity_range` when neither
+    ∂M/∂θ nor C is wanted, else :func:`terms_range`."""
     if not want_dM and not want_C:
-        return mass_gravity_range(cp.rows, cp.offsets, cp.gravity, thetas, want_M, want_G, M_out, G_out, 0,
-                                  thetas.shape[0])
-    return terms_range(cp.rows, cp.offsets, cp.gravity, thetas, dthetas, want_M, want_dM, want_C, want_G, M_out,
-                       dM_out, C_out, G_out, 0, thetas.shape[0])
+        return mass_gravity_range(data, offsets, grav, thetas, want_M, want_G, M_out, G_out, 0, thetas.shape[0])
+    return terms_range(data, offsets, grav, thetas, dthetas, want_M, want_dM, want_C, want_G, M_out, dM_out, C_out,
+                       G_out, 0, thetas.shape[0])
 
 
 @nb.njit(**OPTS)
-def rnea_batch(chains, thetas, dthetas, ddthetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """Spatial recursive Newton–Euler for the pack ``chains`` (a plain tuple of a :class:`ChainPack`'s fields):
+def rnea_batch(data, offsets, grav, thetas, dthetas, ddthetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """Spatial recursive Newton–Euler (data, offsets, grav: the rows, offsets and gravity of a :class:`ChainPack`):
     τ_j = ξ'_j · Σ_{i≥j} (𝓜^s_i(V̇_i − (g, 0)) − ad_{V_i}ᵀ 𝓜^s_i V_i), without damping."""
-    cp = ChainPack(*chains)
-    data, offsets, grav = cp.rows, cp.offsets, cp.gravity
     N = data.shape[0]
     prefix, xi, E = kin_scratch(N)
     m = np.empty(N)

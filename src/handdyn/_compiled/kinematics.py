@@ -2,7 +2,9 @@ r"""Open-chain kinematics in POE form (MLS chapter 3): joint exponentials, forwa
 spatial / body Jacobians and their time derivatives, for every chain of a :class:`~.packs.ChainPack` at once.
 
 The ``*_batch`` drivers loop over states (rows of ``thetas``) and chains and write into preallocated arrays; they
-return a status: 0 ok, 1 a non-finite joint value.
+return a status: 0 ok, 1 a non-finite joint value. They take the few :class:`~.packs.ChainPack` fields they need
+as separate arrays (``data`` = its rows), not the pack: a single state takes a few µs, and the dispatcher's typing
+of each array of a tuple argument would add a tenth of a µs each.
 """
 
 from __future__ import annotations
@@ -14,7 +16,6 @@ import numpy as np
 
 from .linalg import row_finite
 from .options import INLINE, OPTS
-from .packs import ChainPack
 from .se3 import adjoint_apply, adjoint_inv_apply, bracket, exp_twist, matmul4
 
 
@@ -80,11 +81,9 @@ def kin_scratch(N):  # type: ignore[no-untyped-def]  # pragma: no cover - compil
 
 
 @nb.njit(**OPTS)
-def fk_batch(chains, thetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """out[b, c] = g_st(θ) of chain c of the pack ``chains`` (a plain tuple of a :class:`ChainPack`'s fields),
-    for the states thetas (B, N)."""
-    cp = ChainPack(*chains)
-    data, offsets, g_st0 = cp.rows, cp.offsets, cp.g_st0
+def fk_batch(data, offsets, g_st0, thetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out[b, c] = g_st(θ) of chain c, for the states thetas (B, N); data, offsets, g_st0: the rows, offsets and
+    g_st0 of a :class:`ChainPack`."""
     prefix, xi, E = kin_scratch(data.shape[0])
     for b in range(thetas.shape[0]):
         if not row_finite(thetas, b):
@@ -97,10 +96,8 @@ def fk_batch(chains, thetas, out):  # type: ignore[no-untyped-def]  # pragma: no
 
 
 @nb.njit(**OPTS)
-def link_poses_batch(chains, thetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """out[b, i] = g_sl_i(θ), rows of all chains."""
-    cp = ChainPack(*chains)
-    data, offsets, frames = cp.rows, cp.offsets, cp.link_frames
+def link_poses_batch(data, offsets, frames, thetas, out):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """out[b, i] = g_sl_i(θ), rows of all chains (frames: a :class:`ChainPack`'s link_frames)."""
     N = data.shape[0]
     prefix, xi, E = kin_scratch(N)
     for b in range(thetas.shape[0]):
@@ -114,10 +111,8 @@ def link_poses_batch(chains, thetas, out):  # type: ignore[no-untyped-def]  # pr
 
 
 @nb.njit(**OPTS)
-def jacobian_batch(chains, thetas, body, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def jacobian_batch(data, offsets, g_st0, thetas, body, out):  # type: ignore[no-untyped-def]  # pragma: no cover
     """out[b, c] = J^s (body False) or J^b (body True) of chain c, (6, N) with zeros outside its columns."""
-    cp = ChainPack(*chains)
-    data, offsets, g_st0 = cp.rows, cp.offsets, cp.g_st0
     prefix, xi, E = kin_scratch(data.shape[0])
     g = np.empty((4, 4))
     col = np.empty(6)
@@ -141,11 +136,9 @@ def jacobian_batch(chains, thetas, body, out):  # type: ignore[no-untyped-def]  
 
 
 @nb.njit(**OPTS)
-def jacobian_dot_batch(chains, thetas, dthetas, body, out):  # type: ignore[no-untyped-def]  # pragma: no cover
+def jacobian_dot_batch(data, offsets, g_st0, thetas, dthetas, body, out):  # type: ignore[no-untyped-def]  # pragma: no cover
     """out[b, c] = J̇^s or J̇^b of chain c. Column j of J̇^s is [V_{j−1}, ξ'_j];
     J̇^b = Ad⁻¹_{g_st}(J̇^s − ad_{V^s_st} J^s)."""
-    cp = ChainPack(*chains)
-    data, offsets, g_st0 = cp.rows, cp.offsets, cp.g_st0
     prefix, xi, E = kin_scratch(data.shape[0])
     g = np.empty((4, 4))
     V = np.zeros(6)

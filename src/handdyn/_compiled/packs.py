@@ -2,10 +2,11 @@ r"""The packed data the kernels take: a chain set (:class:`ChainPack`, built onc
 ``Chain.packed`` / ``ChainSet.packed``) and a hand's object and contacts (:class:`GraspPack`, assembled per call
 from the hand's fields, a handful of references), named tuples of NumPy arrays.
 
-Every kernel takes a pack as the *plain* tuple of its fields, ``tuple(pack)``: Numba's dispatcher types a plain
-tuple of arrays in C but a named tuple through Python (about 1 µs a call, as much as some kernels take). The
-kernels name the fields again with ``ChainPack(*chains)`` / ``GraspPack(*grasp)``, which costs nothing compiled;
-they accept the named tuple itself too (a second compiled specialisation, slower to call).
+The hand kernels (:mod:`.hand`) take both packs as the *plain* tuples of their fields, ``tuple(pack)``: Numba's
+dispatcher types a plain tuple of arrays in C but a named tuple through Python (about 1 µs a call). They name the
+fields again with ``ChainPack(*chains)`` / ``GraspPack(*grasp)``, which costs nothing compiled (and accept the named
+tuple itself too, as a second, slower-to-call specialisation). The chain kernels (:mod:`.kinematics`,
+:mod:`.dynamics`), whose single-state calls take a few µs, take only the fields they need, as separate arrays.
 """
 
 from __future__ import annotations

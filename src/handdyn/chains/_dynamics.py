@@ -84,7 +84,8 @@ def _terms(
     out_G = np.empty((B, n)) if G else _E2
     flat_t = t.reshape(B, n)
     flat_dt = dt.reshape(B, n) if dt is not None else flat_t
-    _status(_k.terms_batch(tuple(chain.packed), flat_t, flat_dt, M, dM, C, G, out_M, out_dM, out_C, out_G),
+    p = chain.packed
+    _status(_k.terms_batch(p.rows, p.offsets, p.gravity, flat_t, flat_dt, M, dM, C, G, out_M, out_dM, out_C, out_G),
             "theta, dtheta")
     return (
         out_M.reshape(batch + (n, n)) if M else out_M,
@@ -264,7 +265,8 @@ def inverse_dynamics(
         return _pin(chain, "inverse_dynamics", t, dt, ddt) + chain.damping * dt + extra
     t, dt, ddt = _broadcast(t, dt, ddt)
     out = np.empty(t.shape)
-    _status(_k.rnea_batch(tuple(chain.packed), _flat(t), _flat(dt), _flat(ddt), out.reshape(-1, chain.n)),
+    p = chain.packed
+    _status(_k.rnea_batch(p.rows, p.offsets, p.gravity, _flat(t), _flat(dt), _flat(ddt), out.reshape(-1, chain.n)),
             "theta, dtheta, ddtheta")
     return out + chain.damping * dt + extra
 

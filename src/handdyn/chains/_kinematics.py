@@ -93,9 +93,10 @@ def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe
     t = _theta(chain, theta, finite=False)
     if _backend(chain, backend):
         return _pin(chain, "forward_kinematics", t)
-    k = len(chain.packed.g_st0)
+    p = chain.packed
+    k = len(p.g_st0)
     out = np.empty(t.shape[:-1] + ((k,) if isinstance(chain, ChainSet) else ()) + (4, 4))
-    _status(_k.fk_batch(tuple(chain.packed), _flat(t), out.reshape(-1, k, 4, 4)))
+    _status(_k.fk_batch(p.rows, p.offsets, p.g_st0, _flat(t), out.reshape(-1, k, 4, 4)))
     return out
 
 
@@ -105,7 +106,8 @@ def link_poses(chain: AnyChain, theta: ArrayLike) -> FloatArray:
     chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     out = np.empty(t.shape + (4, 4))
-    _status(_k.link_poses_batch(tuple(chain.packed), _flat(t), out.reshape(-1, chain.n, 4, 4)))
+    p = chain.packed
+    _status(_k.link_poses_batch(p.rows, p.offsets, p.link_frames, _flat(t), out.reshape(-1, chain.n, 4, 4)))
     return out
 
 
@@ -121,7 +123,8 @@ def _jac_out(chain: AnyChain, batch: tuple[int, ...]) -> tuple[FloatArray, Float
 
 def _jacobian(chain: AnyChain, t: FloatArray, body: bool) -> FloatArray:
     out, view = _jac_out(chain, t.shape[:-1])
-    _status(_k.jacobian_batch(tuple(chain.packed), _flat(t), body, view))
+    p = chain.packed
+    _status(_k.jacobian_batch(p.rows, p.offsets, p.g_st0, _flat(t), body, view))
     return out
 
 
@@ -174,7 +177,8 @@ def body_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") ->
 def _jacobian_dot(chain: AnyChain, t: FloatArray, dt: FloatArray, body: bool) -> FloatArray:
     t, dt = _broadcast(t, dt)
     out, view = _jac_out(chain, t.shape[:-1])
-    _status(_k.jacobian_dot_batch(tuple(chain.packed), _flat(t), _flat(dt), body, view), "theta, dtheta")
+    p = chain.packed
+    _status(_k.jacobian_dot_batch(p.rows, p.offsets, p.g_st0, _flat(t), _flat(dt), body, view), "theta, dtheta")
     return out
 
 

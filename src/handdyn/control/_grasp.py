@@ -308,7 +308,8 @@ class GraspController:
             # M_f θ̈ + C_f(θ, θ̇)θ̇ + N_f(θ, θ̇) by Newton–Euler with the measured θ̇ (hd.inverse_dynamics)
             fs = hand.fingers
             finger = np.empty((1, hand.n))
-            _k.rnea_batch(tuple(fs.packed), th[None], dth[None], ddtheta[None], finger)
+            p = fs.packed
+            _k.rnea_batch(p.rows, p.offsets, p.gravity, th[None], dth[None], ddtheta[None], finger)
             finger = finger[0] + fs.damping * dth
         else:
             finger = gd.M_f @ ddtheta + gd.C_f @ gd.dtheta + gd.N_f
