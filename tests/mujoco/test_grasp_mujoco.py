@@ -48,7 +48,7 @@ def _internal_bias(ctrl: hd.GraspController) -> object:
     """An unmodelled loss of 40 % of the commanded squeeze: τ_b = −0.4 J_hᵀ f_d at the current contacts."""
 
     def bias(t: float, theta: np.ndarray, g_po: np.ndarray) -> np.ndarray:
-        return H.hand_jacobian(ctrl.hand, theta, g_po).T @ (-0.4 * ctrl.commanded_internal_force)
+        return H.hand_jacobian(ctrl.hand, theta, g_po, contacts=ctrl.grasp).T @ (-0.4 * ctrl.commanded_internal_force)
 
     return bias
 
