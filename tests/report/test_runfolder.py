@@ -89,3 +89,16 @@ def test_bad_input_messages(tmp_path: Path) -> None:
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputError, match=r"is not a run folder \(missing meta.json, series.npz, geometry.json\)"):
         report.read_run(tmp_path / "empty")
+
+
+def test_a_run_without_samples_is_a_folder_but_not_a_report(tmp_path: Path) -> None:
+    """A run that ended before its first tick (the controller refused the grasp) still writes a valid folder whose
+    events say why; the report of it is refused by name instead of drawing nothing."""
+    events = [{"t": 0.0, "kind": "singular", "contact": None, "message": "J_h is singular"}]
+    path = report.write_run(tmp_path / "empty", scene={"name": "x"}, meta={"complete": True},
+                            series={"t": np.zeros(0), "theta": np.zeros((0, 4))}, events=events,
+                            summary={"ticks": 0}, geometry={})
+    run = report.read_run(path)
+    assert run.series["t"].shape == (0,) and run.events[0]["kind"] == "singular"
+    with pytest.raises(InputError, match=r"run: no samples to report .*singular: J_h is singular"):
+        report.write_report(path)

@@ -289,6 +289,9 @@ def report_html(run: Run | str | os.PathLike[str], *, title: str | None = None, 
     r = run if isinstance(run, Run) else read_run(run)
     name = title or str(r.scene.get("name") or r.meta.get("scene_name") or "handdyn run")
     t = np.asarray(r.series["t"], dtype=float)
+    if t.size == 0:
+        why = "; ".join(f"{e.get('kind')}: {e.get('message')}" for e in r.events[:3]) or "no event recorded"
+        raise InputError(f"run: no samples to report (the run ended before its first tick: {why})")
     anim, label = _anim(r, _frame_indices(t, max_frames, frame_dt))
     fig, rows = plots_figure(r)
     data = {"geom": _geom(r.geometry, anim, label), "anim": anim, "tables": _tables(r), "meta_html": _meta_html(r)}

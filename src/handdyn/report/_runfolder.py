@@ -159,8 +159,8 @@ def _check_series(series: Mapping[str, Any]) -> dict[str, np.ndarray]:
     if "t" not in series:
         raise InputError("series: expected a time axis 't' (T,), got keys " + repr(sorted(series)))
     t = np.asarray(series["t"], dtype=float)
-    if t.ndim != 1 or t.size == 0:
-        raise ShapeError(f"series['t']: expected shape (T,) with T >= 1, got {t.shape}")
+    if t.ndim != 1:  # T = 0 is a run that ended before its first sample (its events say why)
+        raise ShapeError(f"series['t']: expected shape (T,), got {t.shape}")
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
         raise InputError("series['t']: expected finite, non-decreasing times")
     out: dict[str, np.ndarray] = {}
