@@ -67,6 +67,11 @@ def _frozen(x: FloatArray) -> FloatArray:
     return out
 
 
+def _make_state(g_oc: FloatArray, g_tc: FloatArray, G: FloatArray) -> GraspState:
+    """A GraspState of read-only copies of already validated arrays (lifted g_oc)."""
+    return GraspState(_frozen(g_oc), _frozen(g_tc), _frozen(G))
+
+
 def grasp_state(
     hand: HandObjectSystem,
     g_oc: ArrayLike | None = None,
@@ -122,4 +127,4 @@ def grasp_state(
     if oc.shape[:-3] != shape:
         oc = np.broadcast_to(oc, shape + oc.shape[-3:])
         G = np.broadcast_to(G, shape + G.shape[-2:])
-    return GraspState(_frozen(oc), _frozen(tc), _frozen(G))
+    return _make_state(oc, tc, G)

@@ -54,7 +54,7 @@ from ..chains import (
 )
 from ..errors import ConstraintViolationError, InputError, ShapeError
 from ..lie import ad, adjoint, adjoint_inv, inv_se3, lift_se2, lift_se2_twist, log_so3
-from ._state import GraspState, grasp_state
+from ._state import GraspState, _make_state, grasp_state
 
 __all__ = [
     "HandObjectSystem",
@@ -323,15 +323,6 @@ def _contact_rows(c: Any) -> tuple[int, ...]:
 
 
 # ---------------------------------------------------------------------------------------------- state checks
-def _make_state(g_oc: FloatArray, g_tc: FloatArray, G: FloatArray) -> GraspState:
-    vals = []
-    for val in (g_oc, g_tc, G):
-        v = np.array(val, dtype=float)
-        v.setflags(write=False)
-        vals.append(v)
-    return GraspState(*vals)
-
-
 def _state(hand: HandObjectSystem, contacts: GraspState | None) -> GraspState:
     """The grasp state to use: the given one (checked to be of this hand) or the model's nominal one."""
     if contacts is None:
