@@ -49,7 +49,7 @@ from .._validation import FloatArray, as_array, as_state, check_finite
 from ..errors import InfeasibleError, InputError, SingularConfigurationError
 from ..grasp import WarmConeQP as _WarmConeQP
 from ..hand import GraspState, HandObjectSystem, grasp_dynamics
-from ..lie import lift_se2, lift_se2_twist
+from ..lie import lift_se2, lift_se2_twist, unlift_se2
 from ._joint import gain_matrix
 
 __all__ = ["ControlEvent", "GraspController"]
@@ -154,7 +154,7 @@ class GraspController:
 
         s = 1.0 - float(self.margin)
         g = self.grasp.g_oc  # the current frames (lifted to SE(3) for a planar hand)
-        frames = [_unlift(x) for x in g] if self.hand.planar else list(g)
+        frames = list(unlift_se2(g)) if self.hand.planar else list(g)
         self._shrunk = tuple(
             Contact(f, c.model, c.mu * s if c.model != "frictionless" else None,
                     c.gamma * s if c.model == "soft" else None, check=False)
@@ -379,13 +379,6 @@ class GraspController:
         self._last_internal = self._f_ref.copy()
         self.events.clear()
         self._tick = 0
-
-
-def _unlift(g4: FloatArray) -> FloatArray:
-    """The SE(2) frame (3, 3) of a lifted planar frame (4, 4)."""
-    g = np.eye(3)
-    g[:2, :2], g[:2, 2] = g4[:2, :2], g4[:2, 3]
-    return g
 
 
 def _normal_index(c: Any) -> int:

@@ -14,7 +14,7 @@ from .._validation import FloatArray, as_array
 from ..chains import forward_kinematics
 from ..constrained import integrate
 from ..errors import InputError
-from ..lie import ad, exp_se3, lift_se2_twist
+from ..lie import ad, exp_se3, lift_se2_twist, unlift_se2
 from ._redundant import (
     GraspCoordinates,
 )
@@ -199,9 +199,4 @@ def _torque_fn(hand: HandObjectSystem, tau: Any, p: int) -> Callable[..., FloatA
 
 
 def _unlift(g4: FloatArray, planar: bool) -> FloatArray:
-    if not planar:
-        return g4
-    out = np.eye(3)
-    out[:2, :2] = g4[:2, :2]
-    out[:2, 2] = g4[:2, 3]
-    return out
+    return unlift_se2(g4) if planar else g4

@@ -23,6 +23,7 @@ from ._screw import (
     vee_so3,
     lift_se2,
     lift_se2_twist,
+    unlift_se2,
 )
 from ._trajectory import (
     SE3Errors,
@@ -62,6 +63,7 @@ __all__ = [
     "se3_decoupled_trajectory",
     "se3_tracking_errors",
     "se3_trajectory",
+    "unlift_se2",
     "vee_se3",
     "vee_so3",
     "via_points",

@@ -38,6 +38,7 @@ __all__ = [
     "make_se3",
     "prismatic_twist",
     "revolute_twist",
+    "unlift_se2",
     "vee_se3",
     "vee_so3",
 ]
@@ -448,4 +449,14 @@ def lift_se2_twist(V: ArrayLike) -> FloatArray:
     V3 = np.asarray(V, dtype=np.float64)
     out = np.zeros(V3.shape[:-1] + (6,))
     out[..., [0, 1, 5]] = V3
+    return out
+
+
+def unlift_se2(g: ArrayLike) -> FloatArray:
+    """The SE(2) pose ``(..., 3, 3)`` of a lifted planar pose ``(..., 4, 4)``: the inverse of :func:`lift_se2`."""
+    g4 = np.asarray(g, dtype=np.float64)
+    out = np.zeros(g4.shape[:-2] + (3, 3))
+    out[..., :2, :2] = g4[..., :2, :2]
+    out[..., :2, 2] = g4[..., :2, 3]
+    out[..., 2, 2] = 1.0
     return out
