@@ -164,12 +164,14 @@ def test_functions_a_reader_can_follow() -> None:
 
 def test_import_is_light_and_fast() -> None:
     code = (
-        "import sys, time; t = time.perf_counter(); import handdyn; dt = time.perf_counter() - t; "
+        "import sys, time; t = time.process_time(); import handdyn; dt = time.process_time() - t; "
         "heavy = [m for m in ('sympy', 'mujoco', 'scipy.integrate') if m in sys.modules]; print(dt, heavy)"
     )
+    # CPU time of the importing process, not wall time: a machine loaded by other work stretches the wall clock, not the
+    # work the import does. The first run may compile bytecode or warm the disk cache; the best of three is "warm".
     runs = []
-    for _ in range(3):  # the first run may compile bytecode or warm the disk cache; the best of three is "warm"
+    for _ in range(3):
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
         runs.append(float(out[0]))
         assert out[1:] == ["[]"], f"import handdyn imports {out[1:]}"
-    assert min(runs) < 1.0, f"import handdyn took {min(runs):.2f} s warm (best of 3)"
+    assert min(runs) < 1.0, f"import handdyn took {min(runs):.2f} s of CPU warm (best of 3)"
