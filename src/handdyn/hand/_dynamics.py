@@ -104,7 +104,8 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     out: Any = (np.empty((N, N)), np.empty((N, N)), np.empty((N, N)), np.empty(N, dtype=np.int32),
                 np.empty((N, d)), np.empty((N, d)), np.empty(N), np.empty((N, N)), np.empty((N, N)), np.empty(N),
                 np.empty((d, d)), np.empty((d, d)), np.empty(d), np.empty((d, d)), np.empty((d, d)), np.empty(d))
-    status = _k.hand_terms(tuple(hand.fingers.packed), _grasp_pack(hand, cs), t, g4, g_obj, V, _SING_PIVOT, check, out)
+    chains, grasp = tuple(hand.fingers.packed), _grasp_pack(hand, cs)
+    status = _k.hand_terms(chains, grasp, t, g4, g_obj, V, _SING_PIVOT, check, out)
     if status == 1:
         for name, a in (("theta", t), ("g_po", g_obj), ("Vb_po", V)):
             check_finite(a, name)
@@ -112,6 +113,10 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
         # the slow checks give the detailed message (and check the orientations of welded contacts)
         g4c = _pose(hand, g_obj)
         _check_grasp(hand, t, g4c, cs)
+        if status in (3, 4):
+            # the kernel stopped at its check, before filling ``out``, but the slower check passed: a rounding at the
+            # 1e-9 / atol limit. The state is accepted, so compute the terms without the kernel's check.
+            status = _k.hand_terms(chains, grasp, t, g4, g_obj, V, _SING_PIVOT, False, out)
     J_h, dJ_h, LU, piv, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t = out
     if status == 2:
         _lu(J_h)  # raises with the condition number
