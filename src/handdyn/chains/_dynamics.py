@@ -38,7 +38,7 @@ from .. import _compiled as _k
 from .._validation import FloatArray, as_array
 from ..errors import SingularConfigurationError
 from ._chain import AnyChain, ChainSet
-from ._kinematics import _backend, _broadcast, _flat, _pin, _status, _theta, as_chain, body_jacobian
+from ._kinematics import _args, _broadcast, _flat, _pin, _status, _theta, as_chain, body_jacobian
 
 __all__ = [
     "coriolis_matrix",
@@ -110,9 +110,8 @@ def mass_matrix(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> F
     -------
     ndarray, shape (..., n, n)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
-    if _backend(chain, backend):
+    chain, pin, t = _args(chain, backend, theta)
+    if pin:
         return _pin(chain, "mass_matrix", t)
     return _terms(chain, t, None, M=True)[0]
 
@@ -153,10 +152,9 @@ def coriolis_matrix(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, bac
     -------
     ndarray, shape (..., n, n)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
+    chain, pin, t = _args(chain, backend, theta)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
-    if _backend(chain, backend):
+    if pin:
         return _pin(chain, "coriolis_matrix", t, dt)
     return _terms(chain, t, dt, C=True)[2]
 
@@ -175,9 +173,8 @@ def gravity_forces(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -
     -------
     ndarray, shape (..., n)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
-    if _backend(chain, backend):
+    chain, pin, t = _args(chain, backend, theta)
+    if pin:
         return _pin(chain, "gravity_forces", t)
     return _terms(chain, t, None, G=True)[3]
 
@@ -212,10 +209,9 @@ def dynamics_terms(
     N : ndarray, shape (..., n)
         Gravity plus damping.
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
+    chain, pin, t = _args(chain, backend, theta)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
-    if _backend(chain, backend):
+    if pin:
         N = _pin(chain, "gravity_forces", t) + chain.damping * dt
         return _pin(chain, "mass_matrix", t), _pin(chain, "coriolis_matrix", t, dt), N
     M, _, C, G = _terms(chain, t, dt, M=True, C=True, G=True)
@@ -253,15 +249,14 @@ def inverse_dynamics(
     -------
     ndarray, shape (..., n)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
+    chain, pin, t = _args(chain, backend, theta)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     ddt = _theta(chain, ddtheta, "ddtheta", finite=False)
     extra = 0.0
     if wrench_tip is not None:
         Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),))
         extra = np.einsum("...ai,...a->...i", body_jacobian(chain, t), Ft)
-    if _backend(chain, backend):
+    if pin:
         return _pin(chain, "inverse_dynamics", t, dt, ddt) + chain.damping * dt + extra
     t, dt, ddt = _broadcast(t, dt, ddt)
     out = np.empty(t.shape)

@@ -4,7 +4,7 @@ Pinocchio (``backend="pinocchio"``) for chains from URDF. The chain models are i
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -12,9 +12,6 @@ from numpy.typing import ArrayLike
 from .. import _compiled as _k
 from .._validation import FloatArray, as_array
 from ..errors import InputError
-
-if TYPE_CHECKING:  # pragma: no cover
-    pass
 from ._chain import (
     AnyChain,
     Chain,
@@ -76,6 +73,14 @@ def _backend(chain: AnyChain, backend: str) -> bool:
     raise InputError(f"backend: expected 'poe' or 'pinocchio', got {backend!r}")
 
 
+def _args(chain: AnyChain, backend: str, theta: ArrayLike) -> tuple[AnyChain, bool, FloatArray]:
+    """The prologue of the public chain functions: the chain checked, whether ``backend`` asks for Pinocchio, and θ
+    as a float64 array of shape (..., n) (its finiteness is left to the kernels, :func:`_status`)."""
+    chain = as_chain(chain)
+    t = _theta(chain, theta, finite=False)
+    return chain, backend != "poe" and _backend(chain, backend), t
+
+
 def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
     r"""The tool pose :math:`g_{st}(\theta) = e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_n\theta_n}g_{st}(0)` (MLS (3.3)).
 
@@ -89,9 +94,8 @@ def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe
     -------
     ndarray, shape (..., 4, 4)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
-    if _backend(chain, backend):
+    chain, pin, t = _args(chain, backend, theta)
+    if pin:
         return _pin(chain, "forward_kinematics", t)
     p = chain.packed
     k = len(p.g_st0)
@@ -121,7 +125,11 @@ def _jac_out(chain: AnyChain, batch: tuple[int, ...]) -> tuple[FloatArray, Float
     return out, out.reshape(-1, k, 6, chain.n)
 
 
-def _jacobian(chain: AnyChain, t: FloatArray, body: bool) -> FloatArray:
+def _jacobian(chain: AnyChain, theta: ArrayLike, backend: str, body: bool) -> FloatArray:
+    """The spatial or the body Jacobian (``body``), compiled or through Pinocchio."""
+    chain, pin, t = _args(chain, backend, theta)
+    if pin:
+        return _pin(chain, "body_jacobian" if body else "spatial_jacobian", t)
     out, view = _jac_out(chain, t.shape[:-1])
     p = chain.packed
     _status(_k.jacobian_batch(p.rows, p.offsets, p.g_st0, _flat(t), body, view))
@@ -144,11 +152,7 @@ def spatial_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe")
     -------
     ndarray, shape (..., 6, n)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
-    if _backend(chain, backend):
-        return _pin(chain, "spatial_jacobian", t)
-    return _jacobian(chain, t, False)
+    return _jacobian(chain, theta, backend, False)
 
 
 def body_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
@@ -167,14 +171,15 @@ def body_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") ->
     -------
     ndarray, shape (..., 6, n)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
-    if _backend(chain, backend):
-        return _pin(chain, "body_jacobian", t)
-    return _jacobian(chain, t, True)
+    return _jacobian(chain, theta, backend, True)
 
 
-def _jacobian_dot(chain: AnyChain, t: FloatArray, dt: FloatArray, body: bool) -> FloatArray:
+def _jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, backend: str, body: bool) -> FloatArray:
+    """The time derivative of the spatial or the body Jacobian (``body``), compiled or through Pinocchio."""
+    chain, pin, t = _args(chain, backend, theta)
+    dt = _theta(chain, dtheta, "dtheta", finite=False)
+    if pin:
+        return _pin(chain, "body_jacobian_dot" if body else "spatial_jacobian_dot", t, dt)
     t, dt = _broadcast(t, dt)
     out, view = _jac_out(chain, t.shape[:-1])
     p = chain.packed
@@ -200,12 +205,7 @@ def spatial_jacobian_dot(
     -------
     ndarray, shape (..., 6, n)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
-    dt = _theta(chain, dtheta, "dtheta", finite=False)
-    if _backend(chain, backend):
-        return _pin(chain, "spatial_jacobian_dot", t, dt)
-    return _jacobian_dot(chain, t, dt, False)
+    return _jacobian_dot(chain, theta, dtheta, backend, False)
 
 
 def body_jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
@@ -225,12 +225,7 @@ def body_jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, b
     -------
     ndarray, shape (..., 6, n)
     """
-    chain = as_chain(chain)
-    t = _theta(chain, theta, finite=False)
-    dt = _theta(chain, dtheta, "dtheta", finite=False)
-    if _backend(chain, backend):
-        return _pin(chain, "body_jacobian_dot", t, dt)
-    return _jacobian_dot(chain, t, dt, True)
+    return _jacobian_dot(chain, theta, dtheta, backend, True)
 
 
 def as_chain(obj: Any, name: str = "chain") -> AnyChain:

@@ -222,6 +222,13 @@ def simulate(
     )
     lam = constrained_dynamics(system, q, dq, Fs)[1] if k else np.zeros((ts.shape[0], 0))
     pos_r, vel_r = constraint_residuals(system, q, dq)
+    return _result(system, ts, q, dq, lam, (pos_r, vel_r), method, stabilization, nfev)
+
+
+def _result(system: Any, ts: FloatArray, q: FloatArray, dq: FloatArray, lam: FloatArray | None,
+            residuals: tuple[FloatArray | None, FloatArray | None], method: str, stabilization: str | None,
+            nfev: int) -> SimulationResult:
+    """The :class:`SimulationResult` of a run, with the mechanical energy along it when the system has one."""
     energy = mechanical_energy(system, q, dq) if system.energy is not None else None
     return SimulationResult(
         t=ts,
@@ -229,8 +236,8 @@ def simulate(
         dq=dq,
         lam=lam,
         energy=None if energy is None else np.array(energy, dtype=float),
-        position_residual=pos_r,
-        velocity_residual=vel_r,
+        position_residual=residuals[0],
+        velocity_residual=residuals[1],
         method=method,
         stabilization=stabilization,
         nfev=nfev,
@@ -396,16 +403,4 @@ def _simulate_reduced(
     if P.shape != (ts.shape[0], n, m):
         P = np.stack([np.asarray(system.velocity_map(qi), dtype=float) for qi in q])
     dq = np.einsum("tim,tm->ti", P, ys[:, n:])
-    energy = mechanical_energy(system, q, dq) if system.energy is not None else None
-    return SimulationResult(
-        t=ts,
-        q=q,
-        dq=dq,
-        lam=None,
-        energy=None if energy is None else np.array(energy, dtype=float),
-        position_residual=None,
-        velocity_residual=None,
-        method=method,
-        stabilization=None,
-        nfev=nfev,
-    )
+    return _result(system, ts, q, dq, None, (None, None), method, None, nfev)

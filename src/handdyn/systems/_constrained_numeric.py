@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray, as_array
 from ..constrained import ConstrainedSystem, multipliers
 from ..errors import InputError
-from ._constrained_util import _RS_PRESETS, _nonneg, _positive, _q, _zeros_nn
+from ._constrained_util import _RS_PRESETS, _constant_inertia, _nonneg, _positive, _q
 
 __all__ = [
     "KnifeEdge",
@@ -104,20 +104,15 @@ def planar_pendulum(m: float = 1.0, l: float = 1.0, g: float = 9.81) -> PlanarPe
         qa = _q(q)
         return (0.5 * (np.sum(qa**2, axis=-1) - l**2))[..., None]
 
-    def energy(q: ArrayLike, dq: ArrayLike) -> FloatArray:
-        return 0.5 * m * np.sum(_q(dq) ** 2, axis=-1) + m * g * _q(q)[..., 1]
+    def potential(q: ArrayLike) -> FloatArray:
+        return m * g * _q(q)[..., 1]
 
     return PlanarPendulum(
-        mass=lambda q: Mm,
-        coriolis=_zeros_nn(2),
-        forces=lambda q, dq: Nv,
+        **_constant_inertia(Mm, potential, Nv),
         constraint=constraint,
         constraint_dot=constraint_dot,
-        n=2,
         k=1,
         holonomic=h,
-        energy=energy,
-        vectorized=True,
         coordinates=("x", "y"),
         name="planar pendulum",
         m=m,
@@ -208,20 +203,11 @@ def rolling_disk(
         Ad[..., 1, 3] = -rho * np.cos(th) * dth
         return Ad
 
-    def energy(q: ArrayLike, dq: ArrayLike) -> FloatArray:
-        d = _q(dq)
-        return 0.5 * np.einsum("...i,ij,...j->...", d, Mm, d)
-
     return RollingDisk(
-        mass=lambda q: Mm,
-        coriolis=_zeros_nn(4),
-        forces=lambda q, dq: np.zeros(4),
+        **_constant_inertia(Mm),
         constraint=constraint,
         constraint_dot=constraint_dot,
-        n=4,
         k=2,
-        energy=energy,
-        vectorized=True,
         coordinates=("x", "y", "theta", "phi"),
         name="rolling disk",
         m=m,
@@ -286,20 +272,11 @@ def knife_edge(m: float = 1.0, inertia: float = 0.1) -> KnifeEdge:
         th, dth = np.broadcast_arrays(_q(q)[..., 2], _q(dq)[..., 2])
         return np.stack([-np.cos(th) * dth, -np.sin(th) * dth, np.zeros_like(th)], axis=-1)[..., None, :]
 
-    def energy(q: ArrayLike, dq: ArrayLike) -> FloatArray:
-        d = _q(dq)
-        return 0.5 * np.einsum("...i,ij,...j->...", d, Mm, d)
-
     return KnifeEdge(
-        mass=lambda q: Mm,
-        coriolis=_zeros_nn(3),
-        forces=lambda q, dq: np.zeros(3),
+        **_constant_inertia(Mm),
         constraint=constraint,
         constraint_dot=constraint_dot,
-        n=3,
         k=1,
-        energy=energy,
-        vectorized=True,
         coordinates=("x", "y", "theta"),
         name="knife edge",
         m=m,
@@ -381,21 +358,12 @@ def rs_example(a: Any = "nonintegrable", masses: ArrayLike = (1.0, 1.0, 1.0)) ->
         adot = np.einsum("...ij,...j->...i", np.asarray(daf(qa[..., :2]), dtype=float), da[..., :2])
         return np.concatenate([adot, np.zeros(adot.shape[:-1] + (1,))], axis=-1)[..., None, :]
 
-    def energy(q: ArrayLike, dq: ArrayLike) -> FloatArray:
-        d = _q(dq)
-        return 0.5 * np.einsum("...i,ij,...j->...", d, Mm, d)
-
     return ConstrainedSystem(
-        mass=lambda q: Mm,
-        coriolis=_zeros_nn(3),
-        forces=lambda q, dq: np.zeros(3),
+        **_constant_inertia(Mm),
         constraint=constraint,
         constraint_dot=constraint_dot,
-        n=3,
         k=1,
         holonomic=hol,
-        energy=energy,
-        vectorized=True,
         coordinates=("r1", "r2", "s"),
         name=name,
     )

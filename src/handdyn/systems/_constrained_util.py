@@ -35,3 +35,20 @@ def _q(x: ArrayLike) -> FloatArray:
 def _zeros_nn(n: int) -> Any:
     z = np.zeros((n, n))
     return lambda q, dq: z
+
+
+def _constant_inertia(Mm: FloatArray, potential: Any = None, forces: FloatArray | None = None) -> dict[str, Any]:
+    r"""The fields of a :class:`~handdyn.constrained.ConstrainedSystem` with a constant mass matrix ``Mm`` (n, n):
+    no Coriolis terms, the constant generalized force ``forces`` (default 0; gravity as ∂V/∂q), and the energy
+    :math:`\tfrac12\dot q^TM\dot q + V(q)` with the potential ``potential(q)`` (default none). The systems give the
+    rest (constraints, coordinates, name, their own parameters)."""
+    n = Mm.shape[0]
+    Nv = np.zeros(n) if forces is None else forces
+
+    def energy(q: ArrayLike, dq: ArrayLike) -> FloatArray:
+        d = _q(dq)
+        T = 0.5 * np.einsum("...i,ij,...j->...", d, Mm, d)
+        return T if potential is None else T + potential(q)
+
+    return dict(mass=lambda q: Mm, coriolis=_zeros_nn(n), forces=lambda q, dq: Nv, n=n, energy=energy,
+                vectorized=True)

@@ -135,14 +135,13 @@ def generate(
     if len(set(flat)) != len(flat):
         raise InputError("args: a symbol appears in more than one argument")
     outs, multi = _outputs(expr, vector)
-    repl, reduced, spans = _eliminate(outs, groups, params)
-    sizes = [len(g) for g in groups]
-    argn = [f"a{i}" for i in range(len(groups))]
+    code = _Code(*_eliminate(outs, groups, params), [f"a{i}" for i in range(len(groups))], [len(g) for g in groups],
+                 multi)
     fname = _ident(name)
     pp, npp = _Printer(), _NpPrinter()
-    s_lines = _single_source(pp, fname, argn, sizes, repl, reduced, spans, multi)
-    g_lines = _general_source(name, argn, sizes)
-    b_lines = _batch_source(npp, argn, sizes, repl, reduced, spans, multi)
+    s_lines = _single_source(pp, fname, code)
+    g_lines = _general_source(name, code.argn, code.sizes)
+    b_lines = _batch_source(npp, code)
     src = "\n".join(s_lines) + "\n\n\n" + "\n".join(g_lines) + "\n\n\n" + "\n".join(b_lines)
     ns: dict[str, Any] = {
         "_array": np.array,
@@ -163,7 +162,7 @@ def generate(
     ns["_fast"] = ns[fname]
     fn = ns[fname]
     if backend == "numba":
-        jit = _numba_single(repl, reduced, spans, sizes, argn, name, multi)
+        jit = _numba_single(code, name)
         ns["_fast"] = jit
 
         def fn(*xs: Any) -> Any:  # the compiled single-state code, the NumPy code for batches
@@ -175,6 +174,19 @@ def generate(
 
 
 Spans = list[tuple[list[int], tuple[int, ...]]]  # per output: the indices of its entries among the unique ones, shape
+
+
+class _Code(NamedTuple):
+    """What the generated functions compute: the common subexpressions ``(symbol, expression)`` and the reduced
+    unique entries (from :func:`_eliminate`), the outputs' spans, the argument names and sizes, and whether the
+    function returns a tuple (``multi``)."""
+
+    repl: list[tuple[sp.Symbol, sp.Expr]]
+    reduced: list[sp.Expr]
+    spans: Spans
+    argn: list[str]
+    sizes: list[int]
+    multi: bool
 
 
 def _eliminate(
@@ -218,17 +230,21 @@ def _values(printer: Any, repl: list[tuple[sp.Symbol, sp.Expr]], reduced: list[s
     return lines + [f"{indent}_e{c} = {printer.doprint(e)}" for c, e in enumerate(reduced)]
 
 
-def _single_source(
-    pp: Any,
-    fname: str,
-    argn: list[str],
-    sizes: list[int],
-    repl: list[tuple[sp.Symbol, sp.Expr]],
-    reduced: list[sp.Expr],
-    spans: Spans,
-    multi: bool,
-) -> list[str]:
+def _results(spans: Spans, multi: bool, make: Callable[[int, list[int], tuple[int, ...]], tuple[list[str], str]],
+             ) -> list[str]:
+    """The lines that build each output (``make(k, indices, shape)`` gives its lines and the returned expression)
+    and the return statement (a tuple when ``multi``)."""
+    lines, results = [], []
+    for k, (idx, shape) in enumerate(spans):
+        body, result = make(k, idx, shape)
+        lines += body
+        results.append(result)
+    return lines + [f"    return {', '.join(results)}{',' if multi and len(results) == 1 else ''}"]
+
+
+def _single_source(pp: Any, fname: str, code: _Code) -> list[str]:
     """The single-state function on Python floats; the fast path sits in the function itself."""
+    argn, sizes = code.argn, code.sizes
     fast = " or ".join(f"{a}.__class__ is not _nd or {a}.shape != ({sz},)" for a, sz in zip(argn, sizes)) or "False"
     s_lines = [f"def {fname}({', '.join(argn)}):", f"    if {fast}:", f"        return _general({', '.join(argn)})"]
     s_lines += [
@@ -236,19 +252,16 @@ def _single_source(
         for i, sz in enumerate(sizes)
         if sz
     ]
-    s_lines += _values(pp, repl, reduced, "    ")
-    results = []
-    for k, (idx, shape) in enumerate(spans):
+    s_lines += _values(pp, code.repl, code.reduced, "    ")
+
+    def make(k: int, idx: list[int], shape: tuple[int, ...]) -> tuple[list[str], str]:
         vals = ", ".join(f"_e{c}" for c in idx)
-        if shape:
-            s_lines.append(f"    _r{k} = _array([{vals}], _f8)")
-            if len(shape) > 1:
-                s_lines.append(f"    _r{k}.shape = {shape}")
-        else:
-            s_lines.append(f"    _r{k} = _float64({vals})")
-        results.append(f"_r{k}")
-    s_lines.append(f"    return {', '.join(results)}{',' if multi and len(results) == 1 else ''}")
-    return s_lines
+        if not shape:
+            return [f"    _r{k} = _float64({vals})"], f"_r{k}"
+        reshape = [f"    _r{k}.shape = {shape}"] if len(shape) > 1 else []
+        return [f"    _r{k} = _array([{vals}], _f8)", *reshape], f"_r{k}"
+
+    return s_lines + _results(code.spans, code.multi, make)
 
 
 def _general_source(name: str, argn: list[str], sizes: list[int]) -> list[str]:
@@ -266,28 +279,19 @@ def _general_source(name: str, argn: list[str], sizes: list[int]) -> list[str]:
     return g_lines
 
 
-def _batch_source(
-    npp: Any,
-    argn: list[str],
-    sizes: list[int],
-    repl: list[tuple[sp.Symbol, sp.Expr]],
-    reduced: list[sp.Expr],
-    spans: Spans,
-    multi: bool,
-) -> list[str]:
+def _batch_source(npp: Any, code: _Code) -> list[str]:
     """The batch function on NumPy arrays (leading axes broadcast between the arguments)."""
+    argn = code.argn
     b_lines = [f"def _batch({', '.join(argn)}):"]
-    b_lines += [f"    _a{i}_{j} = {argn[i]}[..., {j}]" for i, sz in enumerate(sizes) for j in range(sz)]
-    b_lines += _values(npp, repl, reduced, "    ")
+    b_lines += [f"    _a{i}_{j} = {argn[i]}[..., {j}]" for i, sz in enumerate(code.sizes) for j in range(sz)]
+    b_lines += _values(npp, code.repl, code.reduced, "    ")
     b_lines.append(f"    _shape = _broadcast_shapes({', '.join(f'{a}.shape[:-1]' for a in argn)})")
-    results = []
-    for k, (idx, shape) in enumerate(spans):
-        size = len(idx)
-        b_lines.append(f"    _o{k} = _empty(_shape + {(size,)})")
-        b_lines += [f"    _o{k}[..., {c}] = _e{e}" for c, e in enumerate(idx)]
-        results.append(f"_o{k}.reshape(_shape + {shape})")
-    b_lines.append(f"    return {', '.join(results)}{',' if multi and len(results) == 1 else ''}")
-    return b_lines
+
+    def make(k: int, idx: list[int], shape: tuple[int, ...]) -> tuple[list[str], str]:
+        fill = [f"    _o{k}[..., {c}] = _e{e}" for c, e in enumerate(idx)]
+        return [f"    _o{k} = _empty(_shape + {(len(idx),)})", *fill], f"_o{k}.reshape(_shape + {shape})"
+
+    return b_lines + _results(code.spans, code.multi, make)
 
 
 def _ident(name: str) -> str:
@@ -295,30 +299,22 @@ def _ident(name: str) -> str:
     return s if s and not s[0].isdigit() else "f_" + s
 
 
-def _numba_single(
-    repl: list[tuple[sp.Symbol, sp.Expr]],
-    reduced: list[sp.Expr],
-    spans: list[tuple[list[int], tuple[int, ...]]],
-    sizes: list[int],
-    argn: list[str],
-    name: str,
-    multi: bool,
-) -> Callable[..., Any]:
+def _numba_single(code: _Code, name: str) -> Callable[..., Any]:
     try:
         import numba
     except ImportError as exc:
         raise InputError("backend: 'numba' needs the numba package, which is not installed") from exc
     pp = _Printer()
+    argn = code.argn
     lines = [f"def _single({', '.join(argn)}):"]
-    lines += [f"    _a{i}_{j} = {argn[i]}[{j}]" for i, sz in enumerate(sizes) for j in range(sz)]
-    lines += [f"    {s} = {pp.doprint(e)}" for s, e in repl]
-    lines += [f"    _e{c} = {pp.doprint(e)}" for c, e in enumerate(reduced)]
-    results = []
-    for k, (idx, shape) in enumerate(spans):
-        lines.append(f"    _r{k} = _np.empty({len(idx)})")
-        lines += [f"    _r{k}[{c}] = _e{e}" for c, e in enumerate(idx)]
-        results.append(f"_r{k}.reshape({shape})" if shape else f"_r{k}[0]")
-    lines.append(f"    return {', '.join(results)}{',' if multi and len(results) == 1 else ''}")
+    lines += [f"    _a{i}_{j} = {argn[i]}[{j}]" for i, sz in enumerate(code.sizes) for j in range(sz)]
+    lines += _values(pp, code.repl, code.reduced, "    ")
+
+    def make(k: int, idx: list[int], shape: tuple[int, ...]) -> tuple[list[str], str]:
+        return ([f"    _r{k} = _np.empty({len(idx)})"] + [f"    _r{k}[{c}] = _e{e}" for c, e in enumerate(idx)],
+                f"_r{k}.reshape({shape})" if shape else f"_r{k}[0]")
+
+    lines += _results(code.spans, code.multi, make)
     ns: dict[str, Any] = {"_np": np, **_imports(pp)}
     exec(compile("\n".join(lines), f"<handdyn.symbolic {name} numba>", "exec"), ns)
     return numba.njit(cache=False)(ns["_single"])  # type: ignore[no-any-return]
