@@ -12,6 +12,7 @@ and returns a status code (0 ok). Modules:
 - :mod:`.dynamics` — M, ∂M/∂θ, C, gravity, recursive Newton–Euler (MLS ch. 4).
 - :mod:`.hand` — the hand–object system: object-space dynamics, accelerations, full KKT (MLS §6.2–6.3).
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
+- :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
 - :mod:`.options` — the compile options every kernel shares.
 """
 
@@ -22,6 +23,7 @@ from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
 from .se3 import pose_step, se3_errors
+from .socp import coneqp, fc_margin
 
 __all__ = [
     "ChainPack",
@@ -29,6 +31,8 @@ __all__ = [
     "all_finite",
     "chain_pack",
     "cone_qp_active_set",
+    "coneqp",
+    "fc_margin",
     "fk_batch",
     "hand_accelerations",
     "hand_kkt",

@@ -9,7 +9,10 @@ zero), and the second-order cone program
 .. math:: t^* = \max_{f, t}\ t \quad\text{s.t.}\quad G f = 0,\quad \textstyle\sum_i f_{i,\mathrm{normal}} = 1,
    \quad f_{c_i} - t\,e_{c_i} \in FC_{c_i}\ (i = 1..k),
 
-solved with Clarabel over a basis of :math:`\mathcal N(G)` (so that :math:`Gf = 0` holds to rounding). The optimal
+solved over a basis of :math:`\mathcal N(G)` (so that :math:`Gf = 0` holds to rounding) by a compiled
+interior-point method (``handdyn._compiled.fc_margin``: a Householder QR of :math:`G^T` for the basis, then the
+cone QP ``coneqp``), with Clarabel as the fallback (a G not certainly of full row rank, rigid contacts, no
+convergence) and as the cross-check of the tests (equal margins to 1e-8). The optimal
 *f* is the strictly internal force that maximises the smallest cone margin (the normal force each contact could
 lose before slipping, as a fraction of the total normal force); a strictly internal force exists iff
 :math:`t^* > 0`. The **quality** is :math:`t^*` if *G* is surjective and :math:`\min(t^*, 0)` otherwise, so that a
@@ -53,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _compiled as _k
 from .._validation import FloatArray
 from ..errors import InputError, ShapeError, SolverError
 from ._conic import _clarabel
@@ -134,9 +138,25 @@ def _complement(a: FloatArray) -> FloatArray:
     return (np.eye(a.shape[0]) - (2.0 / (u @ u)) * np.outer(u, u))[:, 1:]
 
 
-def _max_margin(G: FloatArray, st: ConeStructure) -> tuple[int, FloatArray | None, float, FloatArray | None]:
-    """rank, argmax f (or None), t*, per-contact margins of f: the primal margin program, solved with Clarabel
-    over an orthonormal basis N of N(G) (f = N z, so that G f = 0 to rounding)."""
+def _max_margin(G: FloatArray, st: ConeStructure, solver: str = "compiled"
+                ) -> tuple[int, FloatArray | None, float, FloatArray | None]:
+    """rank, argmax f (or None), t*, per-contact margins of f: the primal margin program over an orthonormal basis
+    N of N(G) (f = N z, so that G f = 0 to rounding), by the compiled cone QP (``_compiled.fc_margin``) when G
+    certainly has full row rank and no contact is rigid, else (or when it does not converge) by Clarabel."""
+    lay = st.layout
+    if solver == "compiled" and not lay.n_rigid and lay.m > lay.p:
+        f = np.empty(lay.m)
+        r, status, _ = _k.fc_margin(np.ascontiguousarray(G), st.Phi_b, st.e, st.n_soc, lay.k, RANK_RTOL, f)
+        if status == 0:
+            margins = st.margins(f)
+            return r, f, float(margins.min()), margins
+        if status == 3:
+            return r, None, -math.inf, None
+    return _max_margin_clarabel(G, st)
+
+
+def _max_margin_clarabel(G: FloatArray, st: ConeStructure) -> tuple[int, FloatArray | None, float, FloatArray | None]:
+    """:func:`_max_margin` by Clarabel (the fallback and the cross-check of the compiled path)."""
     r, N = _null_space(G)
     lay = st.layout
     if lay.n_rigid == lay.k:  # only rigid contacts: every internal force is strictly admissible

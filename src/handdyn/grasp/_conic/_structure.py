@@ -24,7 +24,10 @@ class ConeStructure:
         self.mu = np.array(mu, dtype=np.float64)
         self.gamma = np.array(gamma, dtype=np.float64)
         perm, cones = layout.clarabel_order()
-        self.Phi = layout.primal_map(self.mu[None], self.gamma[None])[0][perm]
+        Phi_b = layout.primal_map(self.mu[None], self.gamma[None])[0]
+        self.Phi_b = np.ascontiguousarray(Phi_b)  # Q³ blocks first, then the linear rows (the compiled solvers)
+        self.n_soc = layout.n_soc
+        self.Phi = Phi_b[perm]  # per contact, the order of the Clarabel cones
         self.e = layout.e
         self.Phi_e = self.Phi @ self.e
         self.cones = _clarabel.cone_list(cones)
