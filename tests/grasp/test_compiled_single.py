@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import handdyn as hd
 from handdyn import _compiled as _k
@@ -67,3 +68,97 @@ def test_force_closure_verdicts_unchanged_by_the_compiled_path(rng: np.random.Ge
         _, _, t2, _ = _max_margin_clarabel(hd.grasp_map(cs), structure_of(cs))
         if abs(t2 - hd.grasp.MARGIN_TOL) > 1e-7:  # away from the boundary the verdicts agree
             assert r.is_force_closure == (r.surjective and t2 > hd.grasp.MARGIN_TOL)
+
+
+# ------------------------------------------------------------------------------------------- contact forces
+def _fc_grasp(rng: np.random.Generator) -> list[hd.Contact]:
+    while True:
+        models = rng.choice(["point", "soft"], size=int(rng.integers(3, 5)))
+        g = hd.systems.random_grasp_frames(rng, 1, len(models), spread=0.3)[0]
+        cs = [hd.Contact(x, str(m), **_kw(str(m), rng)) for x, m in zip(g, models)]
+        if hd.force_closure(cs).quality > 0.05:
+            return cs
+
+
+def _clarabel_forces(solver: hd.grasp.ContactForceSolver, F_o: np.ndarray) -> np.ndarray:
+    """The same program by Clarabel alone (the fallback path), polished to its exact optimum."""
+    qp = solver._qp
+    solver._qp = None
+    try:
+        return solver.solve(F_o)
+    finally:
+        solver._qp = qp
+
+
+def test_compiled_contact_forces_equal_clarabel(rng: np.random.Generator) -> None:
+    """The compiled path (interior point, then Newton on its active set) equals Clarabel's answer polished to
+    the exact optimum to 1e-9 (both are KKT points of the same strictly convex program, exact to 1e-11 relative;
+    the rest is the conditioning of the KKT system); warm re-solves (a moved grasp, a new wrench) equal cold ones."""
+    exact = 0
+    for _ in range(15):
+        cs = _fc_grasp(rng)
+        F_o = rng.normal(size=6) * np.array([1, 1, 1, 0.03, 0.03, 0.03])
+        for kw in ({}, {"max_normal": 200.0}, {"weights": rng.uniform(0.5, 2.0, size=sum(c.m for c in cs))}):
+            solver = hd.grasp.ContactForceSolver(cs, polish=True, **kw)  # type: ignore[arg-type]
+            f = solver.solve(F_o)
+            exact += solver.info["solver"] == "interior point (compiled)" and solver.info["polished"]
+            ref = _clarabel_forces(hd.grasp.ContactForceSolver(cs, polish=True, **kw), F_o)  # type: ignore[arg-type]
+            scale = max(1.0, float(np.abs(ref).max()))
+            np.testing.assert_allclose(f, ref, atol=1e-9 * scale)
+            for _ in range(3):  # warm: the object turns a little, the wrench changes
+                g = hd.exp_se3(0.05 * rng.normal(size=6))  # the object frame moves: still force-closure
+                moved = [c.with_frame(g @ c.g_oc) for c in cs]
+                G = hd.grasp_map(moved)
+                F2 = F_o + 0.05 * rng.normal(size=6)
+                fw = solver.solve(F2, G)
+                cold = hd.grasp.ContactForceSolver(moved, polish=True, **kw).solve(F2)  # type: ignore[arg-type]
+                np.testing.assert_allclose(fw, cold, atol=1e-9 * scale)
+                np.testing.assert_allclose(G @ fw, F2, atol=1e-10 * scale)
+    assert exact >= 40  # of 45: the compiled path, not the fallback, answers
+
+
+def _check_certificate(cs: list[hd.Contact], G: np.ndarray, F_o: np.ndarray, d: np.ndarray,
+                       max_normal: float | None) -> None:
+    """d . (G_i g) <= 0 for every generator g of every cone (64-edge circumscribed pyramids, unit normal force, and
+    the torsion interval; the circumscribed pyramid contains the cone), and d . F_o > the largest d . (G f) of an
+    admissible f (0 without bounds; with bounds, from the same generators scaled to the bound)."""
+    assert d is not None and abs(float(np.linalg.norm(d)) - 1.0) < 1e-12
+    o = 0
+    best = 0.0
+    for c in cs:
+        E = c.cone.edges(64, inscribed=False)  # generators with normal component 1
+        vals = E @ (G[:, o : o + c.m].T @ d)
+        if max_normal is None:
+            assert float(vals.max()) <= 1e-7, (c.model, float(vals.max()))
+        best += max_normal * max(0.0, float(vals.max())) if max_normal is not None else 0.0
+        o += c.m
+    assert float(d @ F_o) > best + 1e-9
+
+
+def test_infeasible_contact_forces_report_a_certificate(rng: np.random.Generator) -> None:
+    """Wrenches no cone combination produces: pulling a box away from fingers on one face, and random grasps
+    asked for a wrench outside their cone image (a grasp of 2-3 contacts on one side); with normal-force bounds, a
+    wrench beyond what the bounds allow. The error's direction is checked from the definitions, and the
+    controller's warm cone program (WarmConeQP) reports the same."""
+    face = [hd.Contact(hd.make_se3(np.eye(3), [x, y, -0.05]), "point", mu=0.5)
+            for x in (-0.03, 0.03) for y in (-0.03, 0.03)]
+    cases: list[tuple[list[hd.Contact], np.ndarray, float | None]] = [
+        (face, np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]), None),
+        (face, np.array([3.0, 0.0, 1.0, 0.0, 0.0, 0.0]), None),  # too much tangential force for μ = 0.5
+        (face, np.array([0.0, 0.0, 9.0, 0.0, 0.0, 0.0]), 2.0),  # 4 × 2 N < 9 N
+    ]
+    for _ in range(6):  # a few contacts whose normals all point up: a downward pull is infeasible
+        k = int(rng.integers(2, 4))
+        cs = [hd.Contact(hd.make_se3(hd.exp_so3(0.2 * rng.normal(size=3)), rng.uniform(-0.05, 0.05, 3)),
+                         str(m), **_kw(str(m), rng)) for m in rng.choice(["point", "soft"], size=k)]
+        cases.append((cs, np.r_[rng.normal(size=2) * 0.1, -1.0, rng.normal(size=3) * 0.01], None))
+    for cs, F_o, fmax in cases:
+        G = hd.grasp_map(cs)
+        with pytest.raises(hd.InfeasibleError, match=r"along the wrench direction d = .* d \. F_o = ") as err:
+            hd.optimal_contact_forces(cs, F_o, max_normal=fmax)
+        _check_certificate(cs, G, F_o, err.value.direction, fmax)
+        offsets = list(np.cumsum([0] + [c.m for c in cs]))
+        qp = hd.grasp.WarmConeQP(cs, offsets, fmax, hd.grasp.ContactForceSolver(cs, max_normal=fmax))
+        with pytest.raises(hd.InfeasibleError, match="along the wrench direction") as err2:
+            qp.solve(F_o, G, np.zeros(offsets[-1]))
+        _check_certificate(cs, G, F_o, err2.value.direction, fmax)

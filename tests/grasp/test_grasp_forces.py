@@ -163,11 +163,11 @@ def test_infeasible_wrench_raises_with_a_certificate() -> None:
         hd.InfeasibleError, match="no forces inside the friction cones produce the wanted wrench"
     ) as err:
         hd.optimal_contact_forces(face, F_o)
-    w = err.value.direction
-    assert w is not None and float(w @ F_o) < 0  # the certificate separates F_o ...
-    Gt_w = hd.grasp_map(face).T @ w
-    for i, c in enumerate(face):  # ... from G(FC): G^T w lies in the dual cones
-        assert c.cone.dual().margin(Gt_w[3 * i : 3 * i + 3]) >= -1e-7
+    d = err.value.direction  # the tendon solver's sign: d . (G f) <= 0 for every f in the cones, d . F_o > 0
+    assert d is not None and float(d @ F_o) > 0  # the certificate separates F_o ...
+    Gt_d = hd.grasp_map(face).T @ d
+    for i, c in enumerate(face):  # ... from G(FC): -G^T d lies in the dual cones
+        assert c.cone.dual().margin(-Gt_d[3 * i : 3 * i + 3]) >= -1e-7
     # too much tangential force for the normal-force bounds
     pair = hd.systems.scara_two_finger_grasp().contacts
     with pytest.raises(hd.InfeasibleError, match="normal-force bounds"):

@@ -16,9 +16,9 @@ from .options import OPTS
 
 
 @nb.njit(**OPTS)
-def cone_qp_active_set(G, W, r, nidx, nlen, ncoef, nnorm, ln, lsign, lb, act_n, act_l, f, lam, nu_n, nu_l,
+def cone_qp_active_set(P, G, W, r, nidx, nlen, ncoef, nnorm, ln, lsign, lb, act_n, act_l, f, lam, nu_n, nu_l,
                        tol, maxit, maxchanges):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """min ½‖f − r‖² s.t. G f = W, ‖f[nidx_j]‖ ≤ ncoef_j f[nnorm_j] (norm constraints: friction, torsion) and
+    """min ½(f − r)ᵀP(f − r) s.t. G f = W, ‖f[nidx_j]‖ ≤ ncoef_j f[nnorm_j] (norm constraints: friction, torsion) and
     lsign_j f[ln_j] ≤ lb_j (normal-force bounds), by Newton's method on the KKT equations of an active set, warm
     started from (f, lam, nu, act) and corrected by adding the most violated / dropping the most negative
     multiplier up to ``maxchanges`` times. Status: 0 optimal (KKT to tol), 1 no convergence or degenerate
@@ -48,10 +48,12 @@ def cone_qp_active_set(G, W, r, nidx, nlen, ncoef, nnorm, ln, lsign, lb, act_n, 
             for i in range(n):
                 for k in range(n):
                     A[i, k] = 0.0
-            # residual r1 = f − r + Gᵀλ + Σ ν ∇c
+            # residual r1 = P (f − r) + Gᵀλ + Σ ν ∇c
             for i in range(m):
-                A[i, i] = 1.0
-                s = f[i] - r[i]
+                s = 0.0
+                for k in range(m):
+                    A[i, k] = P[i, k]
+                    s += P[i, k] * (f[k] - r[k])
                 for a in range(d):
                     s += G[a, i] * lam[a]
                 rhs[i, 0] = s

@@ -14,15 +14,20 @@ grasping", IJRR 1995).
 .. math:: \min_f\ \tfrac12\|W f\|^2 \quad\text{or}\quad \max_{f,t}\ t
    \qquad\text{s.t.}\quad G f = F_o,\quad f_{c_i} - t\,e_{c_i} \in FC_{c_i},\quad f_{i,\mathrm{normal}} \le f_{\max}
 
-(for the norm objective *t* = 0, i.e. plain cone membership). Both are second-order cone programs, solved with
-Clarabel (through ``grasp._conic``, the package's one way into it). :class:`ContactForceSolver` is built once for a
-grasp structure (number and models of the contacts, friction, objective) and re-solved with a new *G* and
-:math:`F_o` every control tick through Clarabel's data-update API (``DefaultSolver.update(A=..., b=...)``, which
-needs presolve off and structural zeros kept): the symbolic factorisation and all allocations are reused. Clarabel
-(0.11) has no warm start of the interior-point iterates, so a re-solve runs as many iterations as a cold solve; what
-it saves is the setup (:class:`handdyn.grasp.WarmConeQP` warm-starts the program of a control loop instead, by
-Newton's method on the last active set). An infeasible wrench raises :class:`handdyn.InfeasibleError` with
-Clarabel's status and a separating wrench direction, never a wrong force.
+(for the norm objective *t* = 0, i.e. plain cone membership). Both are second-order cone programs.
+:class:`ContactForceSolver` is built once for a grasp structure (number and models of the contacts, friction,
+objective) and re-solved with a new *G* and :math:`F_o` every control tick. The ``min_norm`` program is solved by
+compiled code (``grasp._conic._qp``): warm, by Newton's method on the KKT equations of the last active set (one
+or two steps when the set is unchanged); cold, by a compiled interior-point method with the structure-exploiting
+reduction of Boyd and Wegbreit (2007), whose answer the same Newton method refines to the exact optimum (KKT
+residual ≤ 1e-11 relative). Clarabel (through ``grasp._conic``, the package's one way into it) solves the
+``max_margin`` program and whatever the compiled path does not converge on (re-solved through Clarabel's
+data-update API, ``DefaultSolver.update(A=..., b=...)``, which reuses the symbolic factorisation). An infeasible
+wrench raises :class:`handdyn.InfeasibleError` with a certificate, never a wrong force: ``direction`` is a unit
+wrench *d* with :math:`d^T G f \le \beta` for every admissible *f* and :math:`d^T F_o > \beta` (β = 0 without
+normal-force bounds: *d* has a non-positive inner product with every generator of every cone's image
+:math:`G_i\,FC_i`), from the Farkas alternative of Clarabel's dual (``grasp._conic._certificate``), and the
+message gives β and :math:`d^T F_o`.
 """
 
 from __future__ import annotations
@@ -38,7 +43,9 @@ from .._validation import FloatArray, as_array, check_finite
 from ..errors import FrictionConeViolation, InfeasibleError, InputError, ShapeError, SolverError
 from ._closure import MARGIN_TOL, _max_margin
 from ._conic import _clarabel
+from ._conic._certificate import infeasible_error as _infeasible_error
 from ._conic._polish import polish as _polish
+from ._conic._qp import CompiledQP as _CompiledQP
 from ._conic._structure import structure_of as _structure_of
 from ._contacts import Contact, as_contacts
 from ._map import RANK_RTOL, _intersection, _svd_spaces, grasp_map
@@ -222,14 +229,15 @@ class ContactForceSolver:
         Upper bounds on the normal forces (actuator limits), N; not applied to rigid contacts (a weld's force
         along its z axis is not a unilateral normal force).
     polish : bool
-        ``min_norm`` only: refine Clarabel's answer to the exact optimum of its active set (Newton's method on the
-        KKT equations of the active friction constraints); the refined point is used only when it passes every
-        optimality check (``info["polished"]``). Without it, an interior-point solution with active friction
-        constraints is accurate only to about the square root of ``tol`` (a few 1e-6 relative here), which is
-        far below any physical precision; polishing costs a few hundred µs of small dense linear algebra, so it
-        is off by default in this reusable (control-loop) solver and on in :func:`optimal_contact_forces`.
+        ``min_norm`` only. The compiled path always refines its interior-point answer to the exact optimum of its
+        active set when the compiled Newton method proves it (``info["polished"]``); ``polish`` adds the Python
+        polishing of the answers it does not prove (contacts at the apex of their cone) and of Clarabel's, used
+        only when it passes every optimality check. Without it such an answer is accurate only to about the
+        square root of ``tol`` (a few 1e-6 relative here), far below any physical precision; it costs a few
+        hundred µs, so it is off by default in this reusable (control-loop) solver and on in
+        :func:`optimal_contact_forces`.
     tol : float
-        Clarabel's feasibility and gap tolerances.
+        The interior-point methods' (compiled and Clarabel's) feasibility and gap tolerances.
 
     Examples
     --------
@@ -292,20 +300,26 @@ class ContactForceSolver:
         self.polish = bool(polish) and objective == "min_norm"
         self._f_ref = np.zeros(m)
         self._prog = _clarabel.UpdatableProgram(fs.P, fs.q.copy(), fs.A_data.copy(), fs.indices, fs.indptr, fs.shape,
-                                                fs.b.copy(), fs.cones, _clarabel.settings(updatable=True, tol=tol))
+                                                fs.b.copy(), fs.cones, _clarabel.updatable_settings(tol))
         self._A_data, self._b, self._q = self._prog.A_data, self._prog.b, self._prog.q  # edited in place
         self._q_changed = False
         self._g_pos = fs.g_pos
+        self.tol = float(tol)
+        self._qp: _CompiledQP | None = None
+        if objective == "min_norm":
+            offsets = list(layout.offsets) + [m]
+            self._qp = _CompiledQP(cs, offsets, self.max_normal, P_dense, st)
         self.G0 = grasp_map(cs, check=False)
         self.info: dict[str, Any] = {}
         self._set_G(self.G0)
 
     # -------------------------------------------------------------------------------------------- internals
     def _set_G(self, G: FloatArray) -> None:
-        self._A_data[self._g_pos] = G.ravel(order="F")
+        self._Gd = np.array(G, dtype=np.float64)  # C order, for the compiled path
+        self._g_dirty = True  # Clarabel's copy is written when Clarabel is needed
 
     def _G(self) -> FloatArray:
-        return self._A_data[self._g_pos].reshape((self.p, self.m), order="F")
+        return self._Gd
 
     def _set_data(self, F_o: ArrayLike, G: ArrayLike | None, f_ref: ArrayLike | None, check: bool) -> FloatArray:
         """Write F_o, G and f_ref into the program's data (validated if ``check``; sets ``_q_changed``); returns
@@ -372,17 +386,29 @@ class ContactForceSolver:
         ------
         InfeasibleError
             No contact forces in the cones (within the normal-force bounds) produce :math:`F_o`, or, for
-            ``max_margin``, only forces outside the cones do. ``err.direction`` is a wrench *w* (p,) with
-            :math:`w^T G f \ge 0` for every admissible *f* and :math:`w^T F_o < 0` (Clarabel's certificate), when
-            available.
+            ``max_margin``, only forces outside the cones do. ``err.direction`` is a unit wrench *d* (p,) with
+            :math:`d^T G f \le \beta` for every admissible *f* and :math:`d^T F_o > \beta` (β = 0 without
+            normal-force bounds; the message gives β and :math:`d^T F_o`), when available (module docstring).
         """
         m = self.m
         Fo = self._set_data(F_o, G, f_ref, check)
-        sol = self._prog.solve(q_changed=self._q_changed)
-        self.info = {"status": sol.status, "iterations": sol.iterations}
+        if self._qp is not None:
+            fc = self._qp.solve(self._Gd, Fo, self._f_ref, self._q[:m], self.tol, self.polish, self.info)
+            if fc is not None:
+                if check:
+                    self._verify(fc, Fo)
+                return fc
+        if self._g_dirty:
+            self._A_data[self._g_pos] = self._Gd.ravel(order="F")
+            self._g_dirty = False
+        sol = self._prog.solve(q_changed=True)
+        self.info = {"status": sol.status, "iterations": sol.iterations, "solver": "clarabel"}
         bounds = " and normal-force bounds" if self.max_normal is not None else ""
-        sol.raise_for_status("contact forces", direction_rows=self.p, infeasible=(
-            f"contact forces: no forces inside the friction cones{bounds} produce the wanted wrench F_o"))
+        what = f"contact forces: no forces inside the friction cones{bounds} produce the wanted wrench F_o"
+        if sol.infeasible:
+            raise _infeasible_error(sol.z[: self.p], self._Gd, Fo, self._st, self.max_normal,
+                                    f"{what} (Clarabel status {sol.status})")
+        sol.raise_for_status("contact forces")
         x = sol.x
         f = x[:m].copy()
         self.info["polished"] = False

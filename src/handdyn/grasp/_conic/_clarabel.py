@@ -54,6 +54,15 @@ def settings(*, updatable: bool = False, tol: float = 1e-10) -> Any:
 
 
 _DEFAULT = settings()
+_UPDATABLE: dict[float, Any] = {}
+
+
+def updatable_settings(tol: float) -> Any:
+    """The shared ``settings(updatable=True, tol=tol)`` (cached per tolerance; Clarabel copies its settings)."""
+    st = _UPDATABLE.get(tol)
+    if st is None:
+        st = _UPDATABLE[tol] = settings(updatable=True, tol=tol)
+    return st
 
 
 def default_settings() -> Any:
@@ -191,9 +200,7 @@ class UpdatableProgram:
         self.q = q
         self.A_data = A_data
         self.b = b
-        from scipy import sparse
-
-        self._A = sparse.csc_matrix((A_data.copy(), indices, indptr), shape=shape)
+        self._pattern = (indices, indptr, shape)
         self._cones = cones
         self._settings = st
         self._solver: Any = None
@@ -201,8 +208,11 @@ class UpdatableProgram:
     def solve(self, *, q_changed: bool = False) -> Solution:
         """Solve with the current data; ``q_changed``: ``q`` was changed since the last solve."""
         if self._solver is None:
-            self._A.data[:] = self.A_data
-            self._solver = clarabel.DefaultSolver(self.P, self.q, self._A, self.b, self._cones, self._settings)
+            from scipy import sparse
+
+            indices, indptr, shape = self._pattern
+            A = sparse.csc_matrix((self.A_data.copy(), indices, indptr), shape=shape)
+            self._solver = clarabel.DefaultSolver(self.P, self.q, A, self.b, self._cones, self._settings)
             if not self._solver.is_data_update_allowed():  # pragma: no cover - settings make it allowed
                 raise SolverError("Clarabel refuses data updates with these settings")
         elif q_changed:

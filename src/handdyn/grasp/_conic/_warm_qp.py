@@ -24,6 +24,95 @@ from ..._validation import FloatArray
 from .._contacts import Contact
 
 
+class ActiveSetQP:
+    r"""Newton's method on the KKT equations of an active set of
+    :math:`\min \tfrac12 (f - r)^T P (f - r)` s.t. :math:`Gf = W`, *f* in the cones, normal forces below their
+    bounds (the compiled kernel ``cone_qp_active_set``), with the last solution kept to warm-start the next.
+
+    ``bounded`` (k,) bool: the contacts whose normal force is bounded by ``max_normal`` (default all)."""
+
+    def __init__(self, contacts: Sequence[Contact], row_offsets: Sequence[int], max_normal: Any,
+                 P: FloatArray | None = None, bounded: Sequence[bool] | None = None) -> None:
+        nidx, nlen, ncoef, nnorm, ln, lsign, lb = [], [], [], [], [], [], []
+        k = len(contacts)
+        fmax = None if max_normal is None else np.broadcast_to(np.asarray(max_normal, dtype=float), (k,))
+        for i, c in enumerate(contacts):
+            o = row_offsets[i]
+            ni = o + c.cone.normal_index
+            if c.model in ("point", "soft"):
+                tang = [o] if c.planar else [o, o + 1]
+                nidx.append(tang + [-1] * (2 - len(tang)))
+                nlen.append(len(tang))
+                ncoef.append(c.mu)
+                nnorm.append(ni)
+            if c.model == "soft":
+                nidx.append([o + 3, -1])
+                nlen.append(1)
+                ncoef.append(c.gamma)
+                nnorm.append(ni)
+            if c.model == "frictionless":
+                ln.append(ni)
+                lsign.append(-1.0)
+                lb.append(0.0)
+            if fmax is not None and (bounded is None or bounded[i]):
+                ln.append(ni)
+                lsign.append(1.0)
+                lb.append(float(fmax[i]))
+        self.nidx = np.array(nidx, dtype=np.int64).reshape(-1, 2)
+        self.nlen = np.array(nlen, dtype=np.int64)
+        self.ncoef = np.array(ncoef, dtype=float)
+        self.nnorm = np.array(nnorm, dtype=np.int64)
+        self.ln = np.array(ln, dtype=np.int64)
+        self.lsign = np.array(lsign, dtype=float)
+        self.lb = np.array(lb, dtype=float)
+        self.m = row_offsets[-1]
+        self.P = np.eye(self.m) if P is None else np.ascontiguousarray(P, dtype=float)
+        self.f: FloatArray = np.zeros(self.m)
+        self.lam: FloatArray = np.zeros(0)
+        self.nu_n: FloatArray = np.zeros(len(self.nlen))
+        self.nu_l: FloatArray = np.zeros(len(self.ln))
+        self.act_n: np.ndarray = np.zeros(len(self.nlen), dtype=bool)
+        self.act_l: np.ndarray = np.zeros(len(self.ln), dtype=bool)
+        self.warm = False
+
+    def constraints(self, f: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The constraint values (≤ 0 when satisfied): norm constraints ‖f_t‖ − μ f_n, then the linear ones."""
+        cn = np.array([np.linalg.norm(f[self.nidx[j, : self.nlen[j]]]) - self.ncoef[j] * f[self.nnorm[j]]
+                       for j in range(len(self.nlen))])
+        cl = self.lsign * f[self.ln] - self.lb if len(self.ln) else np.zeros(0)
+        return cn, cl
+
+    def _newton(self, G: FloatArray, W: FloatArray, r: FloatArray, f: FloatArray, lam: FloatArray,
+                nu_n: FloatArray, nu_l: FloatArray, act_n: np.ndarray, act_l: np.ndarray) -> bool:
+        scale = 1.0 + float(np.abs(W).max()) + float(np.abs(r).max())
+        ok = _k.cone_qp_active_set(self.P, G, W, r, self.nidx, self.nlen, self.ncoef, self.nnorm, self.ln,
+                                   self.lsign, self.lb, act_n, act_l, f, lam, nu_n, nu_l, 1e-11 * scale, 8, 4) == 0
+        if ok:
+            self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
+            self.warm = True
+        return ok
+
+    def solve_warm(self, G: FloatArray, W: FloatArray, r: FloatArray) -> FloatArray | None:
+        """The exact optimum from the last active set and solution, or None (no warm state, or Newton failed)."""
+        if not self.warm:
+            return None
+        if self._newton(G, W, r, self.f.copy(), self.lam.copy(), self.nu_n.copy(), self.nu_l.copy(),
+                        self.act_n.copy(), self.act_l.copy()):
+            return self.f.copy()
+        return None
+
+    def solve_from(self, f0: FloatArray, G: FloatArray, W: FloatArray, r: FloatArray) -> FloatArray | None:
+        """The exact optimum from an approximate solution ``f0`` (its active set: the constraints within 1e-6
+        relative of equality), or None; on failure the warm state is dropped."""
+        cn, cl = self.constraints(f0)
+        tol = 1e-6 * (1.0 + float(np.abs(f0).max()))
+        if self._newton(G, W, r, f0.copy(), np.zeros(W.shape[0]), np.zeros(len(cn)), np.zeros(len(cl)),
+                        cn > -tol, cl > -tol):
+            return self.f.copy()
+        self.warm = False
+        return None
+
+
 class WarmConeQP:
     r"""The contact-force program :math:`\min \tfrac12\|f - f_{\mathrm{ref}}\|^2` s.t. :math:`Gf = W`, *f* in the
     cones (and normal forces below their bounds), re-solved every tick from the last solution.
@@ -75,96 +164,37 @@ class WarmConeQP:
 
     def __init__(self, contacts: Sequence[Contact], row_offsets: Sequence[int], max_normal: Any, fallback: Any
                  ) -> None:
-        nidx, nlen, ncoef, nnorm, ln, lsign, lb = [], [], [], [], [], [], []
-        k = len(contacts)
-        fmax = None if max_normal is None else np.broadcast_to(np.asarray(max_normal, dtype=float), (k,))
-        for i, c in enumerate(contacts):
-            o = row_offsets[i]
-            ni = o + c.cone.normal_index
-            if c.model in ("point", "soft"):
-                tang = [o] if c.planar else [o, o + 1]
-                nidx.append(tang + [-1] * (2 - len(tang)))
-                nlen.append(len(tang))
-                ncoef.append(c.mu)
-                nnorm.append(ni)
-            if c.model == "soft":
-                nidx.append([o + 3, -1])
-                nlen.append(1)
-                ncoef.append(c.gamma)
-                nnorm.append(ni)
-            if c.model == "frictionless":
-                ln.append(ni)
-                lsign.append(-1.0)
-                lb.append(0.0)
-            if fmax is not None:
-                ln.append(ni)
-                lsign.append(1.0)
-                lb.append(float(fmax[i]))
-        self.nidx = np.array(nidx, dtype=np.int64).reshape(-1, 2)
-        self.nlen = np.array(nlen, dtype=np.int64)
-        self.ncoef = np.array(ncoef, dtype=float)
-        self.nnorm = np.array(nnorm, dtype=np.int64)
-        self.ln = np.array(ln, dtype=np.int64)
-        self.lsign = np.array(lsign, dtype=float)
-        self.lb = np.array(lb, dtype=float)
+        self._qp = ActiveSetQP(contacts, row_offsets, max_normal)
         self.fallback = fallback
         self.m = row_offsets[-1]
-        self.f: FloatArray = np.zeros(self.m)
-        self.lam: FloatArray = np.zeros(0)
-        self.nu_n: FloatArray = np.zeros(len(self.nlen))
-        self.nu_l: FloatArray = np.zeros(len(self.ln))
-        self.act_n: np.ndarray = np.zeros(len(self.nlen), dtype=bool)
-        self.act_l: np.ndarray = np.zeros(len(self.ln), dtype=bool)
-        self.warm = False
         self.last_exact = False
         self.cold_solves = 0
         self.solves = 0
 
-    def _c(self, f: FloatArray) -> tuple[FloatArray, FloatArray]:
-        cn = np.array([np.linalg.norm(f[self.nidx[j, : self.nlen[j]]]) - self.ncoef[j] * f[self.nnorm[j]]
-                       for j in range(len(self.nlen))])
-        cl = self.lsign * f[self.ln] - self.lb if len(self.ln) else np.zeros(0)
-        return cn, cl
-
-    def _newton(self, G: FloatArray, W: FloatArray, r: FloatArray, f: FloatArray, lam: FloatArray,
-                nu_n: FloatArray, nu_l: FloatArray, act_n: np.ndarray, act_l: np.ndarray) -> int:
-        scale = 1.0 + float(np.abs(W).max()) + float(np.abs(r).max())
-        return int(_k.cone_qp_active_set(G, W, r, self.nidx, self.nlen, self.ncoef, self.nnorm, self.ln,
-                                         self.lsign, self.lb, act_n, act_l, f, lam, nu_n, nu_l, 1e-11 * scale,
-                                         8, 4))
-
     def solve(self, W: FloatArray, G: FloatArray, r: FloatArray) -> FloatArray:
-        """The optimal contact forces (Σm,) for the object wrench ``W`` (p,), grasp map ``G`` (p, Σm) and
+        r"""The optimal contact forces (Σm,) for the object wrench ``W`` (p,), grasp map ``G`` (p, Σm) and
         reference ``r`` (Σm,); no input checks (a control loop's inner call).
 
         Raises
         ------
         InfeasibleError
-            From the fallback, when no admissible forces produce ``W``.
+            From the fallback, when no admissible forces produce ``W``: its ``direction`` *d* (p,) is a unit
+            wrench with :math:`d^T G f \le \beta` for every admissible *f* and :math:`d^T W > \beta`
+            (:math:`\beta = 0` without normal-force bounds), the message says both numbers.
         """
         self.solves += 1
         W = np.ascontiguousarray(W, dtype=float)
         G = np.ascontiguousarray(G, dtype=float)
         r = np.ascontiguousarray(r, dtype=float)
-        if self.warm:
-            f, lam = self.f.copy(), self.lam.copy()
-            nu_n, nu_l, act_n, act_l = self.nu_n.copy(), self.nu_l.copy(), self.act_n.copy(), self.act_l.copy()
-            if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
-                self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
-                self.last_exact = True
-                return f.copy()
+        f = self._qp.solve_warm(G, W, r)
+        if f is not None:
+            self.last_exact = True
+            return f
         self.cold_solves += 1
         self.last_exact = False
         f0 = np.asarray(self.fallback.solve(W, G, f_ref=r, check=False), dtype=float)
-        cn, cl = self._c(f0)
-        tol = 1e-6 * (1.0 + float(np.abs(f0).max()))
-        act_n, act_l = cn > -tol, cl > -tol
-        f, lam = f0.copy(), np.zeros(W.shape[0])
-        nu_n, nu_l = np.zeros(len(cn)), np.zeros(len(cl))
-        if self._newton(G, W, r, f, lam, nu_n, nu_l, act_n, act_l) == 0:
-            self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
-            self.warm = True
+        f = self._qp.solve_from(f0, G, W, r)
+        if f is not None:
             self.last_exact = True
-            return f.copy()
-        self.warm = False
+            return f
         return f0
