@@ -11,6 +11,8 @@ and returns a status code (0 ok). Modules:
 - :mod:`.kinematics` — forward kinematics, link poses, Jacobians and their derivatives (MLS ch. 3).
 - :mod:`.dynamics` — M, ∂M/∂θ, C, gravity, recursive Newton–Euler (MLS ch. 4).
 - :mod:`.hand` — the hand–object system: object-space dynamics, accelerations, full KKT (MLS §6.2–6.3).
+- :mod:`.redundant` — redundant hands: the terms of a control tick with a J_h of full row rank (J_h⁺, θ̇ made
+  consistent, J̇_hθ̇, the fingers' manipulability gradient) and the exact singular values of J_h by finger block.
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
 - :mod:`.options` — the compile options every kernel shares.
 """
@@ -21,6 +23,7 @@ from .hand import hand_accelerations, hand_kkt, hand_terms
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
+from .redundant import jh_block_singular_values, redundant_tick_terms
 from .se3 import pose_step, se3_errors
 
 __all__ = [
@@ -35,11 +38,13 @@ __all__ = [
     "hand_terms",
     "jacobian_batch",
     "jacobian_dot_batch",
+    "jh_block_singular_values",
     "link_poses_batch",
     "lu_factor_checked",
     "lu_solve_vec",
     "pack_rows",
     "pose_step",
+    "redundant_tick_terms",
     "rnea_batch",
     "se3_errors",
     "stack_packs",

@@ -29,6 +29,19 @@ C_f\dot\theta + N_f` — the same object motion as the law above (``G J_h⁻ᵀ�
 so that the predicted contact forces are exactly f. When the program is infeasible the controller keeps the last
 feasible internal force, reports it in :attr:`GraspController.events` and goes on.
 
+**Redundant hands** (J_h of full row rank with more columns than rows, MLS §6.3): the same object law and internal
+forces, plus a posture task in the internal motions :math:`\mathcal N(J_h)` that does no work on the object
+(:mod:`handdyn.control._grasp_redundant` derives it; the closed-loop object error dynamics are those of the square
+law). Nonmanipulable grasps (allowable twists H ≠ I) are refused with the object motions the fingers cannot produce.
+
+**Checks** (runs never fail silently): at construction a grasp that is not force-closure is refused
+(:class:`~handdyn.errors.NotForceClosureError`) unless ``allow_not_force_closure=True``; with ``theta0`` the hand
+Jacobian is checked there too (otherwise at the first tick): a singular or ill-conditioned J_h (cond > ``cond_max``)
+is refused unless ``allow_singular=True``, with the finger and the cause named. Every tick checks that the state is
+finite and that cond(J_h) (exact, from the singular values of the fingers' blocks of J_h) stays below
+``cond_max``: past ``cond_warn`` a :class:`ControlEvent` ("ill-conditioned") is logged, past ``cond_max`` one
+("singular") is logged and :class:`~handdyn.errors.SingularConfigurationError` raised.
+
 **Method 2** (``method="feedback"``): integral force feedback on measured contact forces (MLS (6.42)): the internal
 force command is :math:`f_N = f_d + \alpha\int(f_d - P_N f_{\mathrm{meas}})\,dt`, with :math:`P_N = I - G^+G` the
 projector onto the internal forces and α > 0. The printed law is written with :math:`(f - f_d)`; with that sign the
@@ -46,10 +59,12 @@ from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
 from .._validation import FloatArray, as_array, as_state, check_finite
-from ..errors import InfeasibleError, InputError, SingularConfigurationError
+from ..errors import ConstraintViolationError, InfeasibleError, InputError, SingularConfigurationError
 from ..grasp import WarmConeQP as _WarmConeQP
-from ..hand import GraspState, HandObjectSystem, grasp_dynamics
+from ..hand import GraspState, HandObjectSystem, grasp_dynamics, grasp_residual, hand_jacobian
 from ..lie import lift_se2, lift_se2_twist, unlift_se2
+from . import _grasp_checks as _chk
+from . import _grasp_redundant as _red
 from ._joint import gain_matrix
 
 __all__ = ["ControlEvent", "GraspController"]
@@ -73,7 +88,7 @@ class GraspController:
     Parameters
     ----------
     hand : HandObjectSystem
-        With a square J_h.
+        With a square J_h, or a redundant one (full row rank, more joints than contact constraints).
     Kp, Kv : float, (d,) or (d, d)
         Positive definite gains on the pose and twist errors (d = 6, planar 3).
     margin : float
@@ -95,7 +110,34 @@ class GraspController:
         resist any wrench by squeezing harder, so the cone program is never infeasible.
     use_measured_dtheta : bool
         Use the measured finger velocities in the fingers' velocity terms (a real plant's θ̇ differs from
-        J_h⁻¹GᵀV by the contacts' compliance and rolling); otherwise θ̇ = J_h⁻¹GᵀV.
+        J_h⁻¹GᵀV by the contacts' compliance and rolling); otherwise θ̇ = J_h⁻¹GᵀV (redundant hands: the measured
+        θ̇ made consistent with the grasp constraint, its internal part kept).
+    theta0, g_po0 : array-like, optional
+        The grasp posture (and object pose; default the finger-side contact frames): the hand Jacobian is checked at
+        construction (rank, manipulability, conditioning); without them at the first tick. ``theta0`` is also the
+        default nominal posture of the null-space task.
+    allow_singular : bool
+        Opt in to a grasp whose J_h is singular or ill-conditioned (cond > ``cond_max``) where the check is made
+        (construction or first tick), or nonmanipulable; the ticks still raise once cond(J_h) exceeds
+        ``cond_max``.
+    allow_not_force_closure : bool
+        Opt in to a grasp that is not force-closure (e.g. an object resting on fingers under gravity).
+    cond_warn, cond_max : float
+        The condition numbers of J_h at which a tick logs an "ill-conditioned" event (once, until cond falls
+        below half of it) and at which it logs "singular" and raises SingularConfigurationError (naming the finger
+        and the cause). Defaults 1e3 and 1e6.
+    theta_nominal : array-like (N,), optional
+        Redundant hands: the nominal posture of the null-space task (default ``theta0``, else the posture of the
+        first tick).
+    null_Kp, null_Kv : float
+        Redundant hands: the posture stiffness K_N,p (1/s², default 25) and damping K_N,v (1/s, default 10, a
+        critically damped pair) of θ̈_N = −K_N,v θ̇ − K_N,p (θ − θ_nom) − k_lim ∇φ_lim + k_man ∇Σ log w_c.
+    joint_limits : array-like (2, N), optional
+        Redundant hands: lower and upper joint limits (rad) for the barrier φ_lim (the chains carry none; without
+        them that term is off).
+    limit_gain, manipulability_gain : float
+        Redundant hands: k_lim (rad/s², default 1) and k_man (rad²/s², default 1), the gains on the joint-limit
+        barrier and on the fingers' log-manipulability gradient (away from singular finger postures).
 
     Attributes
     ----------
@@ -104,6 +146,10 @@ class GraspController:
         model ``hand`` stays as it is unless the contact models or friction change).
     contact_forces : ndarray (Σm,)
         The contact forces the model predicts under the torques of the last call (fingers' dynamics included).
+    null_space_torque : ndarray (N,)
+        Redundant hands: the part τ_N = M_f(I − J_h⁺J_h)θ̈_N of the last torques (zero for a square J_h).
+    condition_number : float
+        cond(J_h) at the last tick.
     events : list of ControlEvent
     """
 
@@ -117,6 +163,18 @@ class GraspController:
     alpha: float = 20.0
     use_measured_dtheta: bool = True
     max_normal: Any = None
+    theta0: Any = None
+    g_po0: Any = None
+    allow_singular: bool = False
+    allow_not_force_closure: bool = False
+    cond_warn: float = 1e3
+    cond_max: float = 1e6
+    theta_nominal: Any = None
+    null_Kp: float = 25.0
+    null_Kv: float = 10.0
+    joint_limits: Any = None
+    limit_gain: float = 1.0
+    manipulability_gain: float = 1.0
     contact_forces: FloatArray = field(init=False)
     events: list[ControlEvent] = field(init=False, default_factory=list)
     grasp: GraspState = field(init=False)
@@ -126,10 +184,13 @@ class GraspController:
 
         if not isinstance(self.hand, HandObjectSystem):
             raise InputError(f"hand: expected a handdyn.HandObjectSystem, got {type(self.hand).__name__}")
-        if self.hand.m != self.hand.n:
+        if self.hand.m > self.hand.n:
             raise SingularConfigurationError(
-                f"hand: J_h is {self.hand.m}x{self.hand.n}; the grasp controller needs a square J_h"
+                f"hand: J_h is {self.hand.m}x{self.hand.n}: more contact constraints than joints, so J_h cannot "
+                "have full row rank (some contact forces would be produced by no joint torque); the grasp "
+                "controller needs a square J_h or a redundant one (more joints than constraints)"
             )
+        self._init_checks()
         d = self.hand.dim
         self._Kp = gain_matrix(self.Kp, d, "Kp")
         self._Kv = gain_matrix(self.Kv, d, "Kv")
@@ -147,8 +208,51 @@ class GraspController:
         self._integral = np.zeros(self.hand.m)
         self._last_internal = self._f_ref.copy()
         self.contact_forces = np.zeros(self.hand.m)
+        self.null_space_torque = np.zeros(self.hand.n)
+        self.condition_number = float("nan")
+        if self.theta0 is not None:
+            th0 = as_array(self.theta0, "theta0", (self.hand.n,), batch=False)
+            check_finite(th0, "theta0")
+            g0 = None if self.g_po0 is None else as_array(self.g_po0, "g_po0", self.hand.pose_shape, batch=False)
+            self._check_structure(th0, g0)
 
     # ------------------------------------------------------------------ set-up
+    def _init_checks(self) -> None:
+        """Thresholds, null-space gains and force closure (see the class docstring)."""
+        cw, cm = float(self.cond_warn), float(self.cond_max)
+        if not (cw >= 1.0 and cm >= cw):  # also rejects NaN
+            raise InputError(f"cond_warn, cond_max: expected 1 <= cond_warn <= cond_max, got {self.cond_warn!r}, "
+                             f"{self.cond_max!r}")
+        for name in ("null_Kp", "null_Kv", "limit_gain", "manipulability_gain"):
+            v = float(getattr(self, name))
+            if not (np.isfinite(v) and v >= 0):
+                raise InputError(f"{name}: expected a finite gain >= 0, got {getattr(self, name)!r}")
+        n = self.hand.n
+        self._limits = None
+        if self.joint_limits is not None:
+            lim = as_array(self.joint_limits, "joint_limits", (2, n), batch=False)
+            check_finite(lim, "joint_limits")
+            if np.any(lim[1] <= lim[0]):
+                raise InputError("joint_limits: expected lower < upper for every joint (rows: lower, upper)")
+            self._limits = lim
+        self._theta_nom = (None if self.theta_nominal is None
+                           else as_array(self.theta_nominal, "theta_nominal", (n,), batch=False).copy())
+        if self._theta_nom is None and self.theta0 is not None:
+            self._theta_nom = as_array(self.theta0, "theta0", (n,), batch=False).copy()
+        self._structure = _red.contact_structure(self.hand)
+        self._structure_checked = False
+        self._warned = False
+        if not self.allow_not_force_closure:
+            _chk.check_force_closure(self.hand)
+
+    def _check_structure(self, theta: FloatArray, g_po: FloatArray | None) -> None:
+        """Rank, manipulability and conditioning of J_h at a posture (skipped with ``allow_singular``)."""
+        self._structure_checked = True
+        if self.allow_singular:
+            return
+        J = hand_jacobian(self.hand, theta, g_po, contacts=self.grasp)
+        _chk.check_hand_jacobian(self.hand, J, self.grasp.G, self._structure, float(self.cond_max))
+
     def _set_contacts(self, contacts: tuple[Any, ...]) -> None:
         from ..grasp import Contact, max_margin_internal_force
 
@@ -294,25 +398,27 @@ class GraspController:
         th = as_state(theta, "theta", (hand.n,))
         dth = as_state(dtheta, "dtheta", (hand.n,))
         V = as_state(Vb_po, "Vb_po", (hand.dim,))
+        g = as_state(g_po, "g_po", hand.pose_shape)
         if not (_k.all_finite(th) and _k.all_finite(dth)):
             raise InputError("theta, dtheta: expected finite values, got NaN or inf")
-        gd = grasp_dynamics(hand, th, g_po, V, check=check, contacts=self.grasp)
-        a = self._commanded_acceleration(g_po, V, g_d, Vb_d, dVb_d)
+        if not (_k.all_finite(g) and _k.all_finite(V)):
+            raise InputError("g_po, Vb_po: expected finite values, got NaN or inf")
+        if not self._structure_checked:
+            self._check_structure(th, g)
+        if hand.n > hand.m:
+            return self._redundant_torques(th, dth, g, V, g_d, Vb_d, dVb_d, f_measured, dt, check)
+        try:
+            gd = grasp_dynamics(hand, th, g, V, check=check, contacts=self.grasp)
+        except SingularConfigurationError:
+            J = hand_jacobian(hand, th, g, contacts=self.grasp)
+            self._monitor(_chk.block_singular_values(J, hand, self._structure), J)
+            raise
+        self._monitor(_chk.block_singular_values(gd.J_h, hand, self._structure), gd.J_h)
+        a = self._commanded_acceleration(g, V, g_d, Vb_d, dVb_d)
         W_obj = gd.M_o @ a + gd.C_o @ V + gd.N_o
-        if self.method == "optimize":
-            f = self._optimize(W_obj, gd)
-        else:
-            f = self._feedback(W_obj, f_measured, dt)
+        f = self._internal(W_obj, f_measured, dt)
         ddtheta = gd.X @ a + gd.dX @ V
-        if self.use_measured_dtheta:
-            # M_f θ̈ + C_f(θ, θ̇)θ̇ + N_f(θ, θ̇) by Newton–Euler with the measured θ̇ (hd.inverse_dynamics)
-            fs = hand.fingers
-            finger = np.empty((1, hand.n))
-            p = fs.packed
-            _k.rnea_batch(p.rows, p.offsets, p.gravity, th[None], dth[None], ddtheta[None], finger)
-            finger = finger[0] + fs.damping * dth
-        else:
-            finger = gd.M_f @ ddtheta + gd.C_f @ gd.dtheta + gd.N_f
+        finger = self._finger_terms(th, dth, ddtheta, gd.M_f, gd.C_f, gd.N_f, gd.dtheta)
         tau: FloatArray = gd.J_h.T @ f + finger
         # The model's contact forces under these torques (as hd.contact_forces computes them).
         pred = tau - gd.M_f @ ddtheta - gd.C_f @ gd.dtheta - gd.N_f
@@ -320,6 +426,70 @@ class GraspController:
         if not _k.all_finite(tau):  # pragma: no cover - every step above is checked
             raise SingularConfigurationError("grasp controller: non-finite torques")
         return tau
+
+    def _internal(self, W_obj: FloatArray, f_measured: ArrayLike | None, dt: float | None) -> FloatArray:
+        return self._optimize(W_obj) if self.method == "optimize" else self._feedback(W_obj, f_measured, dt)
+
+    def _finger_terms(self, th: FloatArray, dth: FloatArray, ddtheta: FloatArray, M_f: FloatArray, C_f: FloatArray,
+                      N_f: FloatArray, dth_model: FloatArray) -> FloatArray:
+        """M_f θ̈ + C_f θ̇ + N_f, by Newton–Euler with the measured θ̇ (hd.inverse_dynamics) if
+        ``use_measured_dtheta``, else from the model's terms at the consistent θ̇."""
+        if self.use_measured_dtheta:
+            fs = self.hand.fingers
+            finger = np.empty((1, self.hand.n))
+            p = fs.packed
+            _k.rnea_batch(p.rows, p.offsets, p.gravity, th[None], dth[None], ddtheta[None], finger)
+            return np.asarray(finger[0] + fs.damping * dth, dtype=float)
+        return np.asarray(M_f @ ddtheta + C_f @ dth_model + N_f, dtype=float)
+
+    def _redundant_torques(self, th: FloatArray, dth: FloatArray, g: FloatArray, V: FloatArray, g_d: ArrayLike,
+                           Vb_d: ArrayLike, dVb_d: ArrayLike, f_measured: ArrayLike | None, dt: float | None,
+                           check: bool) -> FloatArray:
+        """The redundant law (:mod:`handdyn.control._grasp_redundant`)."""
+        hand = self.hand
+        rt = _red.redundant_terms(hand, self._structure, self.grasp, th, dth, g, V, check)
+        if rt.status in (3, 4):
+            res = float(np.max(grasp_residual(hand, th, g, contacts=self.grasp)))
+            raise ConstraintViolationError(f"theta, g_po: not a consistent grasp (grasp residual {res:.3g} > "
+                                           f"{hand.atol:g}); pass check=False on a compliant plant")
+        self._monitor(rt.sigma, rt.J_h)
+        if rt.status == 2:  # pragma: no cover - the condition check above raises first
+            raise SingularConfigurationError("J_h is singular at this configuration (not of full row rank)")
+        if self._theta_nom is None:
+            self._theta_nom = th.copy()
+        a = self._commanded_acceleration(g, V, g_d, Vb_d, dVb_d)
+        W_obj = rt.M_o @ a + rt.C_o @ V + rt.N_o
+        f = self._internal(W_obj, f_measured, dt)
+        acc_N = _red.null_space_acceleration(th, rt.dtheta, self._theta_nom, float(self.null_Kp),
+                                             float(self.null_Kv), self._limits, float(self.limit_gain),
+                                             rt.grad_log_w, float(self.manipulability_gain))
+        ddtheta, dd_null = _red.redundant_accelerations(rt, self.grasp.G, a, acc_N)
+        finger = self._finger_terms(th, dth, ddtheta, rt.M_f, rt.C_f, rt.N_f, rt.dtheta)
+        tau: FloatArray = rt.J_h.T @ f + finger
+        self.null_space_torque = rt.M_f @ dd_null
+        pred = tau - rt.M_f @ ddtheta - rt.C_f @ rt.dtheta - rt.N_f
+        self.contact_forces = rt.J_pinv.T @ pred
+        if not _k.all_finite(tau):  # pragma: no cover - every step above is checked
+            raise SingularConfigurationError("grasp controller: non-finite torques")
+        return tau
+
+    def _monitor(self, sigma: FloatArray, J: FloatArray) -> None:
+        """cond(J_h) against ``cond_warn`` and ``cond_max`` (class docstring)."""
+        lo = float(sigma[0].min())
+        cond = float(sigma[1].max()) / lo if lo > 0 else float("inf")
+        self.condition_number = cond
+        if cond > float(self.cond_max) or not np.isfinite(cond):
+            msg = _chk.singular_message(self.hand, J, sigma, cond, float(self.cond_max))
+            self.events.append(ControlEvent(self._tick, "singular", msg))
+            raise SingularConfigurationError(msg)
+        if cond > float(self.cond_warn) and not self._warned:
+            self._warned = True
+            self.events.append(ControlEvent(self._tick, "ill-conditioned",
+                                            f"cond(J_h) = {cond:.3g} passed cond_warn = {float(self.cond_warn):g} "
+                                            f"(the controller fails at cond_max = {float(self.cond_max):g}); "
+                                            + _chk.worst_finger(self.hand, sigma)))
+        elif self._warned and cond < 0.5 * float(self.cond_warn):
+            self._warned = False
 
     def _commanded_acceleration(self, g_po: ArrayLike, V: FloatArray, g_d: ArrayLike, Vb_d: ArrayLike,
                                 dVb_d: ArrayLike) -> FloatArray:
@@ -342,7 +512,7 @@ class GraspController:
         self.last_errors = (e_g, e_V)
         return a_d - self._Kv @ e_V - self._Kp @ e_g
 
-    def _optimize(self, W_obj: FloatArray, gd: Any) -> FloatArray:
+    def _optimize(self, W_obj: FloatArray) -> FloatArray:
         try:
             f = self._qp.solve(W_obj, self.grasp.G, self._f_ref)
             if not self._qp.last_exact:  # Clarabel's answer: check it (the Newton path proved its KKT conditions)
@@ -379,6 +549,7 @@ class GraspController:
         self._last_internal = self._f_ref.copy()
         self.events.clear()
         self._tick = 0
+        self._warned = False
 
 
 def _normal_index(c: Any) -> int:
