@@ -35,8 +35,37 @@ def _analyze_wall(scene: str, repeats: int = 3) -> float:
     return best
 
 
+_STAGES = (  # what bounds `handdyn analyze`: each a fresh interpreter that stops after one more stage
+    ("interpreter start + NumPy", "import numpy"),
+    ("+ Numba", "import numpy, numba"),
+    ("+ `import handdyn` (the kernels' modules, not compiled)", "import handdyn"),
+    ("+ handdyn.scene (pydantic schema, report layer)", "import handdyn.scene"),
+    ("+ load_scene (Pinocchio, the URDF, the first cached kernel: Numba's cache load and LLVM init)",
+     "import handdyn.scene as s; s.load_scene('allegro-sphere')"),
+    ("+ analyze (two more cached kernels, SciPy's hull, Clarabel)",
+     "import handdyn.scene as s; s.analyze(s.load_scene('allegro-sphere'))"),
+)
+
+
+def _stage_walls(repeats: int = 3) -> list[tuple[str, float]]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "OPENBLAS_NUM_THREADS": "1"}
+    out = []
+    for label, code in _STAGES:
+        cmd = [sys.executable, "-c", code]
+        subprocess.run(cmd, capture_output=True, env=env, check=False)
+        best = np.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, capture_output=True, env=env, check=False)
+            best = min(best, time.perf_counter() - t0)
+        out.append((label, best))
+    return out
+
+
 def _bare_handdyn(scene, duration: float) -> float:
-    """The loop of docs/tutorial_control.md for the scene, with nothing logged."""
+    """The loop of docs/tutorial_control.md for the scene, with nothing logged; like simulate, it builds its
+    controller and evaluates the desired trajectory inside the timing."""
+    t0 = time.perf_counter()
     c = scene.spec.controller
     hand = scene.hand
     ctrl = hd.GraspController(hand, c.Kp, c.Kv, margin=c.margin, squeeze=c.squeeze)
@@ -44,7 +73,6 @@ def _bare_handdyn(scene, duration: float) -> float:
     dth = hd.hand_state_from_object(hand, th, g, V)
     n = round(duration / dt)
     g_d, V_d, dV_d = scene.trajectory(np.arange(n) * dt)
-    t0 = time.perf_counter()
     for k in range(n):
         tau = ctrl.torques(th, dth, g, V, g_d[k], V_d[k], dV_d[k], check=False)
         th, dth, g, V, _ = hd.step_grasp(hand, th, dth, g, V, tau, dt)
@@ -73,6 +101,11 @@ def run() -> str:
     rows = [["`handdyn analyze allegro-sphere --json` (interpreter start included, warm)", fmt_time(wall),
              f"< {TARGET_ANALYZE} s", "yes" if wall < TARGET_ANALYZE else "**no**"]]
     out = [table(["command", "wall time", "target", "met"], rows), ""]
+    stages = _stage_walls()
+    rows = [[label, fmt_time(w), f"{w / wall:.0%}"] for label, w in stages]
+    out += ["What bounds it: fresh interpreters that stop after each stage (best of 3, warm caches; "
+            "each row includes the ones above it):", "",
+            table(["stage", "wall time", "of analyze"], rows), ""]
     rows = []
     for name, plant, duration, bare in (("trifinger-ball", "handdyn", 1.0, _bare_handdyn),
                                         ("trifinger-cube", "mujoco", 2.0, _bare_mujoco)):

@@ -24,6 +24,7 @@ whether the *run* finished).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -77,20 +78,39 @@ class Run:
 
 
 def versions() -> dict[str, str]:
-    """The versions a run records: handdyn, NumPy, MuJoCo, Pinocchio, Python (``"n/a"`` if not installed)."""
-    from importlib import metadata
+    """The versions a run records: handdyn, NumPy, MuJoCo, Pinocchio, Python (``"n/a"`` if not installed).
 
+    Looked up once per process (they do not change while it runs)."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple[tuple[str, str], ...]:
     out = {"python": platform.python_version()}
     for key, dist in (("handdyn", "handdyn"), ("numpy", "numpy"), ("mujoco", "mujoco"), ("pinocchio", "pin")):
-        try:
-            out[key] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[key] = "n/a"
+        out[key] = _dist_version(dist)
     if out["handdyn"] == "n/a":
         import handdyn
 
         out["handdyn"] = handdyn.__version__
-    return out
+    return tuple(out.items())
+
+
+def _dist_version(dist: str) -> str:
+    """An installed distribution's version from the ``Version:`` line of its metadata (``importlib.metadata.version``
+    parses the whole file as an e-mail message, ~5 ms a package), ``"n/a"`` if it is not installed."""
+    from importlib import metadata
+
+    try:
+        d = metadata.distribution(dist)
+    except metadata.PackageNotFoundError:
+        return "n/a"
+    for line in (d.read_text("METADATA") or d.read_text("PKG-INFO") or "").splitlines():
+        if line.startswith("Version:"):
+            return line[len("Version:"):].strip()
+        if not line:  # the end of the headers
+            break
+    return str(d.version)
 
 
 # ------------------------------------------------------------------------------------------ JSON and TOML
@@ -196,7 +216,8 @@ def _parquet_bytes(series: Mapping[str, np.ndarray], path: Path) -> None:
 
     table = pa.table(flatten_series(series))
     tmp = path.with_name(f".{path.name}.tmp")
-    pq.write_table(table, tmp, compression="zstd")
+    # float series: a dictionary page and per-column statistics cost half the write time and save nothing
+    pq.write_table(table, tmp, compression="zstd", use_dictionary=False, write_statistics=False)
     os.replace(tmp, path)
 
 
@@ -243,7 +264,8 @@ def write_run(out_dir: str | os.PathLike[str], *, scene: Mapping[str, Any], meta
     ser = _check_series(series)
     evs = _check_events(events)
     m = dict(meta)
-    m.setdefault("versions", versions())
+    if "versions" not in m:
+        m["versions"] = versions()
     m.setdefault("complete", True)
     m.setdefault("samples", int(ser["t"].size))
     out = Path(out_dir)

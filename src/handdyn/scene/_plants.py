@@ -20,6 +20,7 @@ from ..control import GraspController, TendonDrive, computed_torque
 from ..errors import HanddynError
 from ..grasp import cone_margins
 from ..hand import grasp_residual, hand_state_from_object, step_grasp
+from ..lie import lift_se2
 from ..tendons import tendon_forward_dynamics
 from ._errors import SceneError
 from ._grasp import lift
@@ -57,12 +58,13 @@ def grasp_controller(scene: Scene, cls: type[GraspController] = GraspController)
                method="optimize" if c.method == 1 else "feedback", alpha=c.alpha, max_normal=c.max_normal)
 
 
-def _errors(g: FloatArray, g_d: FloatArray) -> tuple[float, float]:
-    """Position error (m) and rotation angle (rad) between two poses (4, 4)."""
-    pos = float(np.linalg.norm(g[:3, 3] - g_d[:3, 3]))
-    Re = g_d[:3, :3].T @ g[:3, :3]
-    s = 0.5 * float(np.linalg.norm([Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]]))
-    return pos, float(np.arctan2(s, 0.5 * (float(np.trace(Re)) - 1.0)))
+def _errors(g: FloatArray, g_d: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Position errors (m) and rotation angles (rad) between poses (T, 4, 4), shapes (T,)."""
+    pos = np.linalg.norm(g[:, :3, 3] - g_d[:, :3, 3], axis=-1)
+    Re = np.swapaxes(g_d[:, :3, :3], -1, -2) @ g[:, :3, :3]
+    s = 0.5 * np.linalg.norm(np.stack([Re[:, 2, 1] - Re[:, 1, 2], Re[:, 0, 2] - Re[:, 2, 0], Re[:, 1, 0] - Re[:, 0, 1]],
+                                      axis=-1), axis=-1)
+    return pos, np.arctan2(s, 0.5 * (np.trace(Re, axis1=-2, axis2=-1) - 1.0))
 
 
 def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, stop: Stop
@@ -84,18 +86,21 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
     t: FloatArray = np.arange(n_ticks, dtype=np.float64) * dt
     g_d, V_d, dV_d = scene.trajectory(t)
     N, m = hand.n, hand.m
+    # preallocated per-tick logs (the pose as the hand takes it, lifted after the run); derived series after the run
     log = {"theta": np.zeros((n_ticks, N)), "dtheta": np.zeros((n_ticks, N)), "tau": np.zeros((n_ticks, N)),
-           "g_po": np.zeros((n_ticks, 4, 4)), "Vb_po": np.zeros((n_ticks, 6)), "f_model": np.zeros((n_ticks, m))}
+           "g_po": np.zeros((n_ticks, *hand.pose_shape)), "Vb_po": np.zeros((n_ticks, hand.dim)),
+           "f_model": np.zeros((n_ticks, m))}
+    L_th, L_dth, L_tau, L_g, L_V, L_f = log.values()
     events: list[dict[str, Any]] = []
     n_ev, last = 0, n_ticks
-    poses: list[FloatArray] = []
-    V6 = [0, 1, 5] if scene.planar else slice(None)
+    noise = sim.noise if sim.noise > 0 else 0.0
+    t_next = (t + dt).tolist()
     for j in range(n_ticks):
         if stop.requested:
             last = j
             events.append({"t": float(t[j]), "kind": "interrupted", "contact": None, "message": "stopped (Ctrl-C)"})
             break
-        th_meas = th + rng.normal(0.0, sim.noise, N) if sim.noise > 0 else th
+        th_meas = th + rng.normal(0.0, noise, N) if noise else th
         try:
             tau = ctrl.torques(th_meas, dth, g, V, g_d[j], V_d[j], dV_d[j], check=False)
             th1, dth1, g1, V1, f = step_grasp(hand, th, dth, g, V, tau, dt)
@@ -104,23 +109,27 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
             kind = "singular" if "singular" in type(exc).__name__.lower() else "failed"
             events.append({"t": float(t[j]), "kind": kind, "contact": None, "message": f"{type(exc).__name__}: {exc}"})
             break
-        for ev in ctrl.events[n_ev:]:
-            events.append({"t": float(t[j]), "kind": ev.kind, "contact": None, "message": ev.message})
-        n_ev = len(ctrl.events)
-        log["theta"][j], log["dtheta"][j], log["tau"][j], log["g_po"][j] = th, dth, tau, lift(g)
-        log["Vb_po"][j][V6] = V
-        log["f_model"][j] = f
-        poses.append(g)
+        if len(ctrl.events) != n_ev:
+            for ev in ctrl.events[n_ev:]:
+                events.append({"t": float(t[j]), "kind": ev.kind, "contact": None, "message": ev.message})
+            n_ev = len(ctrl.events)
+        L_th[j], L_dth[j], L_tau[j], L_g[j], L_V[j], L_f[j] = th, dth, tau, g, V, f
         th, dth, g, V = th1, dth1, g1, V1
-        progress(float(t[j] + dt))
+        progress(t_next[j])
     series = {k: v[:last] for k, v in log.items()}
     series["t"] = t[:last]
-    series["g_d"] = np.array([lift(x) for x in g_d[:last]]).reshape(-1, 4, 4)
+    poses = series["g_po"]
+    if scene.planar:
+        series["g_po"] = lift_se2(poses)
+        V6 = np.zeros((last, 6))
+        V6[:, [0, 1, 5]] = series["Vb_po"]
+        series["Vb_po"] = V6
+    series["g_d"] = lift_se2(g_d[:last]) if scene.planar else np.array(g_d[:last], dtype=float)
     _after_handdyn(hand, series, poses, events)
     return series, events
 
 
-def _after_handdyn(hand: Any, series: dict[str, Any], poses: list[FloatArray], events: list[dict[str, Any]]) -> None:
+def _after_handdyn(hand: Any, series: dict[str, Any], poses: FloatArray, events: list[dict[str, Any]]) -> None:
     """Cone margins, violations (when they start), grasp drift and tracking errors of a handdyn run, batched."""
     T = len(series["t"])
     marg = np.asarray(cone_margins(hand.contacts, series["f_model"])).reshape(T, hand.k)
@@ -130,12 +139,11 @@ def _after_handdyn(hand: Any, series: dict[str, Any], poses: list[FloatArray], e
         events.append({"t": float(series["t"][j]), "kind": "cone_violation", "contact": int(i),
                        "message": f"contact {i}: force outside its friction cone (margin {marg[j, i]:.3g} N)"})
     events.sort(key=lambda e: e["t"])
-    # the grasp residual every 10th tick (it costs a forward kinematics per call), held in between
+    # the grasp residual every 10th tick, one batched call (a forward kinematics per sample), held in between
     idx = np.arange(0, T, 10)
-    drift = np.array([float(np.abs(grasp_residual(hand, series["theta"][j], poses[j])).max()) for j in idx])
+    drift = np.abs(grasp_residual(hand, series["theta"][idx], poses[idx])).max(axis=-1) if T else np.zeros(0)
     series["drift"] = drift[np.minimum(np.arange(T) // 10, len(idx) - 1)] if T else np.zeros(0)
-    err = np.array([_errors(g, gd) for g, gd in zip(series["g_po"], series["g_d"])]).reshape(T, 2)
-    series["pos_err"], series["rot_err"] = err[:, 0], err[:, 1]
+    series["pos_err"], series["rot_err"] = _errors(series["g_po"], series["g_d"])
 
 
 def _empty(hand: Any) -> dict[str, Any]:

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import platform
 import signal
 import threading
 import time
@@ -143,20 +142,6 @@ def _summary(scene: Scene, series: dict[str, FloatArray], events: list[dict[str,
     return out
 
 
-def _versions() -> dict[str, str]:
-    import numpy
-
-    out = {"python": platform.python_version(), "numpy": numpy.__version__}
-    from importlib.metadata import PackageNotFoundError, version
-
-    for name, dist in (("handdyn", "handdyn"), ("mujoco", "mujoco"), ("pinocchio", "pin")):
-        try:
-            out[name] = version(dist)
-        except PackageNotFoundError:
-            out[name] = "not installed"
-    return out
-
-
 def _geometry(scene: Scene) -> dict[str, Any]:
     k = len(scene.contacts)
     return {"object": scene.obj.geometry() if scene.obj is not None else None,
@@ -210,7 +195,9 @@ def simulate_scene(scene: Scene, *, plant: str | None = None, duration: float | 
     if scene.kind in ("grasp", "finger"):
         _geometry_series(scene, series)
     complete = not stop.requested and not any(e["kind"] == "interrupted" for e in events)
-    meta = {"versions": _versions(), "seed": sim.seed, "plant": plant, "step": dt, "duration": dur,
+    from ..report import versions
+
+    meta = {"versions": versions(), "seed": sim.seed, "plant": plant, "step": dt, "duration": dur,
             "wall_time": wall, "complete": complete, "scene": scene.name, "scene_file": scene.file}
     data = scene.data
     data["simulation"] = {**data["simulation"], "plant": plant, "duration": dur, "step": dt}
