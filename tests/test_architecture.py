@@ -1,8 +1,8 @@
 """The package's layout rules (issue 10), checked on the source tree itself.
 
 - Layers: a subpackage imports only from lower ones (deferred imports inside functions included), in the book's
-  order ``lie < chains < constrained < grasp < hand < tendons < control < mujoco < systems < report < demos, cli``; the
-  foundation (``errors``, ``_validation``, ``_compiled``) imports no subpackage.
+  order ``lie < chains < constrained < grasp < shapes < hand < tendons < control < mujoco < systems < report <
+  demos, cli``; the foundation (``errors``, ``_validation``, ``_compiled``) imports no subpackage.
 - No private name crosses a subpackage: outside ``handdyn.X``, code imports only the public namespace of ``X``
   (no ``handdyn.X._module``, no ``_name``). The foundation modules are the exception, by design.
 - ``__all__`` everywhere, and each namespace shows what its ``__all__`` says (no stray ``np`` in ``dir()``).
@@ -25,7 +25,8 @@ import pytest
 import handdyn
 
 SRC = Path(handdyn.__file__).resolve().parent
-LAYERS = ("lie", "chains", "constrained", "grasp", "hand", "tendons", "control", "mujoco", "systems", "report", "scene")
+LAYERS = ("lie", "chains", "constrained", "grasp", "shapes", "hand", "tendons", "control", "mujoco", "systems",
+          "report", "scene")
 TOP = ("demos", "cli", "__main__")  # the product layer: may import every subpackage
 FOUNDATION = ("errors", "_validation", "_compiled")
 MAX_FILE_LINES = 600

@@ -11,6 +11,7 @@ subpackage                         MLS
 :mod:`handdyn.constrained`         §6.1: Pfaffian constraints, multipliers, Lagrange–d'Alembert, simulation
 :mod:`handdyn.constrained.symbolic` §6.1 in SymPy (imported on first use; also ``hd.symbolic``)
 :mod:`handdyn.grasp`               ch. 5: contacts, friction cones, grasp map, force closure, contact forces
+:mod:`handdyn.shapes`              objects with geometry: sphere, box, cylinder, capsule, meshes (trimesh)
 :mod:`handdyn.hand`                §6.2–6.3: the hand–object system, object-space dynamics, simulation,
                                    redundant and nonmanipulable hands, lifting, tools, hybrid control
 :mod:`handdyn.tendons`             §6.4: tendon networks, coupling matrix, elastic tendons, tensions
@@ -82,6 +83,7 @@ from .grasp import (
     Contact,
     FrictionCone,
     cone_margins,
+    contact_frame,
     controllable_internal_forces,
     ferrari_canny,
     force_closure,
@@ -154,7 +156,7 @@ from .errors import (
     ShapeError,
     SingularConfigurationError,
 )
-from . import lie, chains, constrained, grasp, hand, tendons, control, mujoco
+from . import lie, chains, constrained, grasp, shapes, hand, tendons, control, mujoco
 from . import systems
 
 
@@ -220,6 +222,7 @@ __all__ = [
     "constrained_dynamics",
     "constraint_forces",
     "contact_forces",
+    "contact_frame",
     "control",
     "controllable_internal_forces",
     "coriolis_matrix",
@@ -280,6 +283,7 @@ __all__ = [
     "se3_decoupled_trajectory",
     "se3_tracking_errors",
     "se3_trajectory",
+    "shapes",
     "simulate",
     "simulate_grasp",
     "simulate_redundant",

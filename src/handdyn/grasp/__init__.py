@@ -19,6 +19,7 @@ from ._closure import (
     primitive_wrenches,
 )
 from ._cones import CONTACT_MODELS, FrictionCone
+from ._frame import contact_frame
 from ._contacts import (
     Contact,
     cone_margins,
@@ -56,6 +57,7 @@ __all__ = [
     "as_contacts",
     "characteristic_length",
     "cone_margins",
+    "contact_frame",
     "contact_frames",
     "contact_jacobian",
     "controllable_internal_forces",
