@@ -1,5 +1,6 @@
 """MLS §6.2–6.3: the hand–object system (fingers plus a grasped object), object-space dynamics, contact forces,
-simulation, redundant and nonmanipulable hands, coordinated lifting, tools and hybrid position/force.
+simulation, redundant and nonmanipulable hands, coordinated lifting, tools and hybrid position/force; setting up a
+grasp on an object of known shape (fingertip placement, contact-normal checks).
 """
 
 from __future__ import annotations
@@ -37,6 +38,14 @@ from ._redundant_sim import (
     simulate_redundant,
 )
 from ._state import GraspState, grasp_state
+from ._placement import (
+    ContactNormalWarning,
+    FingertipPlacement,
+    check_contact_normals,
+    fingertip_ik,
+    joint_limits,
+    place_fingertips,
+)
 from ._simulation import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
 from ._system import (
     HandObjectSystem,
@@ -58,6 +67,8 @@ from ._dynamics import (
 )
 
 __all__ = [
+    "ContactNormalWarning",
+    "FingertipPlacement",
     "GraspCoordinates",
     "GraspDynamics",
     "GraspSimulation",
@@ -69,10 +80,12 @@ __all__ = [
     "RedundantDynamics",
     "RedundantTrajectory",
     "allowable_motions",
+    "check_contact_normals",
     "contact_forces",
     "contact_frames_finger",
     "contact_frames_object",
     "extended_hand_jacobian",
+    "fingertip_ik",
     "full_accelerations",
     "grasp_constraint_residual",
     "grasp_coordinates",
@@ -87,10 +100,12 @@ __all__ = [
     "hybrid_dynamics",
     "hybrid_torques",
     "internal_wrench_forces",
+    "joint_limits",
     "object_acceleration",
     "object_dynamics",
     "object_wrench",
     "pinv_dot",
+    "place_fingertips",
     "plane_constraint_system",
     "redundant_acceleration",
     "redundant_contact_forces",
