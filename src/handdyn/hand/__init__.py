@@ -37,6 +37,13 @@ from ._redundant_sim import (
     simulate_redundant,
 )
 from ._state import GraspState, grasp_state
+from ._health import (
+    COND_LIMIT,
+    COND_WARNING,
+    IllConditionedWarning,
+    JacobianCondition,
+    hand_jacobian_condition,
+)
 from ._simulation import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
 from ._system import (
     HandObjectSystem,
@@ -58,12 +65,16 @@ from ._dynamics import (
 )
 
 __all__ = [
+    "COND_LIMIT",
+    "COND_WARNING",
     "GraspCoordinates",
     "GraspDynamics",
     "GraspSimulation",
     "GraspState",
     "HandObjectSystem",
     "HybridDynamics",
+    "IllConditionedWarning",
+    "JacobianCondition",
     "PlaneConstraint",
     "RedundantContactForces",
     "RedundantDynamics",
@@ -80,6 +91,7 @@ __all__ = [
     "grasp_residual",
     "grasp_state",
     "hand_jacobian",
+    "hand_jacobian_condition",
     "hand_jacobian_dot",
     "hand_null_space",
     "hand_state_from_object",

@@ -19,7 +19,8 @@ from ._conventions import (
 from ._estimators import BoxFingertips, SphereFingertips
 from ._mjcf import mjcf_chain, mjcf_hand
 from ._plant import MujocoPlant, mujoco_plant
-from ._runner import GraspRun, RunEvent, object_trajectory, run_grasp
+from ._run import GraspRun, RunEvent
+from ._runner import object_trajectory, run_grasp
 from ._slip import SlipMeter
 
 __all__ = [

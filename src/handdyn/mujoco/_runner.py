@@ -15,23 +15,27 @@ r"""Closed-loop grasp control on MuJoCo: a plant with real contacts and friction
 3. computes the torques, applies them (as joint torques, plus an optional unmodelled bias) and steps MuJoCo.
 
 It logs the tracking errors, MuJoCo's contact forces in the controller's contact frames with their friction-cone
-margins, the forces the controller predicts, the slip at each contact (the tangential displacement of the finger's
-material point against the object's at the contact, :class:`~handdyn.SlipMeter`), the torques and the events
-(infeasible cone program, lost contact, singular J_h), in a :class:`GraspRun`.
+margins (soft fingers: with MuJoCo's condim-4 torsional friction as the fourth component), the forces the
+controller predicts, the slip at each contact (the tangential displacement of the finger's material point against
+the object's at the contact, :class:`~handdyn.SlipMeter`), the torques, cond J_h and the events (infeasible cone
+program, lost contact, ill-conditioned or singular J_h), in a :class:`GraspRun`.
+
+A run never fails silently: every tick checks that the measured state is finite, that cond J_h (of the
+controller's current contacts) is below ``cond_limit`` (an ``"ill-conditioned"`` event is logged when it first
+passes ``cond_warning``), that every finger still touches the object, that MuJoCo's step is stable and that the
+controller did not raise; the first check that fails ends the run as *failed* (:attr:`GraspRun.failure`: the
+reason, the time and the last good state).
 
 The ready-made scenes (a plant, the matching handdyn model and the contact geometry) are in :mod:`handdyn.systems`:
 :func:`handdyn.systems.planar_box_scene`, :func:`~handdyn.systems.planar_ball_scene`,
 :func:`~handdyn.systems.trifinger_box_scene` and :func:`~handdyn.systems.trifinger_ball_scene`.
 
-The cone margin of a contact force is :math:`1 - \|f_t\|/(\mu f_n)`: 1 on the cone's axis, 0 on its boundary,
-negative outside (a controller margin m asks for ≥ m). For MuJoCo's forces of a planar scene the tangential part
-includes the out-of-plane friction.
+The cone margins are those of :mod:`handdyn.mujoco._run` (torsion included for soft fingers).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -40,13 +44,16 @@ from numpy.typing import ArrayLike
 from .._validation import FloatArray, as_array, check_finite
 from ..control import GraspController
 from ..errors import HanddynError, InputError, SingularConfigurationError
-from ..hand import HandObjectSystem
+from ..hand import COND_LIMIT, COND_WARNING, HandObjectSystem, hand_jacobian_condition
 from ..lie import exp_so3
 from ._estimators import Fingertips, _lift, _lift_frames
 from ._plant import MujocoPlant
+from ._run import GraspRun, RunEvent, _margins
 from ._slip import SlipMeter
 
 __all__ = ["GraspRun", "RunEvent", "object_trajectory", "run_grasp"]
+
+_COND_EVERY = 10  # ticks between checks of cond J_h (10 ms at 1 ms steps; a singular value decomposition each)
 
 Trajectory = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
 
@@ -103,173 +110,6 @@ def object_trajectory(g0: ArrayLike, T: float, displacement: ArrayLike, angle: f
 
 
 # ------------------------------------------------------------------------------------------ the run
-@dataclass(frozen=True)
-class RunEvent:
-    """Something that happened at one tick of a run: ``kind`` is ``"infeasible"`` (the controller's cone program),
-    ``"lost contact"``, ``"singular"`` (J_h) or ``"dropped"``."""
-
-    time: float
-    kind: str
-    message: str
-
-
-@dataclass(eq=False)
-class GraspRun:
-    r"""The log of a closed-loop run (one row per tick, time t < 0 while settling) and its summary.
-
-    Attributes
-    ----------
-    scene : str
-        The controller's hand name (or the ``name`` given to :func:`run_grasp`).
-    t : ndarray (T,)
-        Time (s); the trajectory starts at 0.
-    g_po, g_d : ndarray (T, 4, 4) (planar (T, 3, 3))
-        Measured and desired object poses.
-    position_error, orientation_error : ndarray (T,)
-        ‖p − p_d‖ (m) and the angle of :math:`R_d^TR` (rad).
-    f_mujoco : ndarray (T, Σm)
-        MuJoCo's contact forces in the MLS contact frames ``tips`` estimates at the tick (force the finger applies
-        to the object; planar: the in-plane (f_t, f_n) of each contact): the controller's frames when it
-        re-estimates them; with frozen contacts (``update_contacts=False``) still the true frames, so that the
-        margins are those of the true cones.
-    f_mujoco_3d : ndarray (T, k, 3)
-        All three components in the (lifted) contact frames (planar: (f_t, f_n, f_z)).
-    f_predicted : ndarray (T, Σm)
-        :attr:`GraspController.contact_forces` of the same tick (same state, same torques), in the controller's
-        contact frames (with frozen contacts not those of ``f_mujoco``, nor then is ``max_force_error`` a
-        comparison of the same components).
-    margin_mujoco, margin_predicted : ndarray (T, k)
-        Cone margins 1 − ‖f_t‖/(μ f_n) (NaN where a finger has no contact).
-    active : ndarray of bool (T, k)
-        MuJoCo reports a contact between the finger and the object.
-    gap : ndarray (T, k)
-        The estimated signed distance between each fingertip sphere and the object (negative: sunk in).
-    slip : ndarray (T, k)
-        Accumulated slip distance ∫‖v_t‖dt since the trajectory started (0 while settling), m.
-    slip_displacement : ndarray (T, k, 3)
-        ∫v_t dt since the start of the trajectory (palm frame).
-    tau : ndarray (T, N)
-        Torques the controller commanded (without the bias).
-    internal_force : ndarray (T, Σm)
-        The internal part :math:`P_Nf` of MuJoCo's contact forces (:math:`P_N = I - G^+G` of the tick's contacts).
-    internal_command : ndarray (T, Σm)
-        :attr:`GraspController.commanded_internal_force` (method 2: f_d; method 1: P_N f of the cone program).
-    contact_points : ndarray (T, k, 3)
-        The estimated contact points in object coordinates (planar: z = 0): they move as the fingertips roll.
-    events : list of RunEvent
-    dropped : bool
-        The position error exceeded ``drop_distance`` (settling included); ``drop_time`` when (else None).
-    mu : ndarray (k,)
-        The friction coefficients of the margins.
-    row_offsets : tuple of int
-        Where each contact's components start in the (Σm,) force vectors.
-    seconds : float
-        Wall-clock time of the run.
-    theta, dtheta : ndarray (T, N)
-        The measured joint angles and velocities the controller got at each tick (before MuJoCo's step).
-    Vb_po : ndarray (T, 6) (planar (T, 3))
-        The measured object body twist of each tick (the pose is ``g_po``).
-    """
-
-    scene: str
-    t: FloatArray
-    g_po: FloatArray
-    g_d: FloatArray
-    position_error: FloatArray
-    orientation_error: FloatArray
-    f_mujoco: FloatArray
-    f_mujoco_3d: FloatArray
-    f_predicted: FloatArray
-    margin_mujoco: FloatArray
-    margin_predicted: FloatArray
-    active: np.ndarray
-    gap: FloatArray
-    slip: FloatArray
-    slip_displacement: FloatArray
-    tau: FloatArray
-    events: list[RunEvent]
-    dropped: bool
-    drop_time: float | None
-    mu: FloatArray
-    row_offsets: tuple[int, ...]
-    internal_force: FloatArray
-    internal_command: FloatArray
-    contact_points: FloatArray
-    seconds: float = 0.0
-    theta: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
-    dtheta: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
-    Vb_po: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
-
-    @property
-    def after(self) -> np.ndarray:
-        """Mask of the ticks after settling (t ≥ 0)."""
-        return self.t >= 0
-
-    @property
-    def rms_position(self) -> float:
-        """RMS position error after settling (m)."""
-        e = self.position_error[self.after]
-        return float(np.sqrt(np.mean(e**2))) if e.size else np.nan
-
-    @property
-    def rms_orientation(self) -> float:
-        """RMS orientation error after settling (rad)."""
-        e = self.orientation_error[self.after]
-        return float(np.sqrt(np.mean(e**2))) if e.size else np.nan
-
-    @property
-    def max_slip(self) -> FloatArray:
-        """Largest accumulated slip distance at each contact after settling (k,), m."""
-        s = self.slip[self.after]
-        return s.max(axis=0) if s.size else np.full(self.slip.shape[1], np.nan)
-
-    @property
-    def max_slip_displacement(self) -> FloatArray:
-        """Largest ‖∫v_t dt‖ at each contact after settling (k,), m."""
-        s = np.linalg.norm(self.slip_displacement[self.after], axis=-1)
-        return s.max(axis=0) if s.size else np.full(self.slip.shape[1], np.nan)
-
-    @property
-    def min_margin(self) -> float:
-        """Smallest cone margin of MuJoCo's contact forces after settling (−inf if a contact was lost)."""
-        m = self.margin_mujoco[self.after]
-        return float(np.nanmin(np.where(np.isnan(m), -np.inf, m))) if m.size else np.nan
-
-    @property
-    def min_predicted_margin(self) -> float:
-        m = self.margin_predicted[self.after]
-        return float(np.nanmin(m)) if m.size else np.nan
-
-    @property
-    def max_force_error(self) -> float:
-        """max over ticks after settling and components of |f_predicted − f_mujoco| (N)."""
-        d = np.abs(self.f_predicted - self.f_mujoco)[self.after]
-        return float(d.max()) if d.size else np.nan
-
-    def summary(self) -> dict[str, Any]:
-        """The summary numbers (SI units; angles also in degrees)."""
-        return dict(scene=self.scene, rms_position=self.rms_position, rms_orientation=self.rms_orientation,
-                    rms_orientation_deg=np.degrees(self.rms_orientation), max_slip=self.max_slip.tolist(),
-                    max_slip_displacement=self.max_slip_displacement.tolist(), min_margin=self.min_margin,
-                    min_predicted_margin=self.min_predicted_margin, max_force_error=self.max_force_error,
-                    dropped=self.dropped, drop_time=self.drop_time,
-                    events={k: sum(e.kind == k for e in self.events) for k in {e.kind for e in self.events}},
-                    seconds=self.seconds)
-
-
-def _margins(f3: FloatArray, mu: FloatArray, planar: bool) -> FloatArray:
-    """1 − ‖f_t‖/(μ f_n) of (k, 3) forces in (lifted) contact frames."""
-    if planar:
-        ft = np.hypot(f3[:, 0], f3[:, 2])
-        fn = f3[:, 1]
-    else:
-        ft = np.hypot(f3[:, 0], f3[:, 1])
-        fn = f3[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        m = np.where(fn > 0, 1.0 - ft / (mu * np.where(fn > 0, fn, 1.0)), -np.inf)
-    return m
-
-
 class _Measurement(NamedTuple):
     """What the controller gets at one tick, and the contact frames estimated from it."""
 
@@ -283,6 +123,14 @@ class _Measurement(NamedTuple):
     gap: FloatArray
 
 
+class _Failure(Exception):
+    """Ends a run at the current tick (not a handdyn error: never escapes :func:`run_grasp`)."""
+
+    def __init__(self, kind: str, message: str, dropped: bool = False) -> None:
+        super().__init__(message)
+        self.kind, self.message, self.dropped = kind, message, dropped
+
+
 def _new_log(n_total: int, hand: HandObjectSystem) -> dict[str, np.ndarray]:
     """The per-tick arrays of a run (one row per tick)."""
     k, m, N = hand.k, hand.m, hand.n
@@ -293,7 +141,7 @@ def _new_log(n_total: int, hand: HandObjectSystem) -> dict[str, np.ndarray]:
         active=np.zeros((n_total, k), dtype=bool), gap=np.zeros((n_total, k)), slip=np.zeros((n_total, k)),
         slip_d=np.zeros((n_total, k, 3)), tau=np.zeros((n_total, N)), f_int=np.zeros((n_total, m)),
         f_int_cmd=np.zeros((n_total, m)), points=np.zeros((n_total, k, 3)), theta=np.zeros((n_total, N)),
-        dtheta=np.zeros((n_total, N)), V=np.zeros((n_total, hand.dim)),
+        dtheta=np.zeros((n_total, N)), V=np.zeros((n_total, hand.dim)), cond=np.full(n_total, np.nan),
     )
 
 
@@ -309,8 +157,9 @@ def _tracking_errors(g_po: FloatArray, g_d: FloatArray, planar: bool) -> tuple[f
     return pos, float(np.arctan2(sin, 0.5 * (float(np.trace(Re)) - 1.0)))
 
 
-def _check_run(plant: MujocoPlant, hand: HandObjectSystem, tips: Fingertips, duration: float, settle: float) -> None:
-    """The plant and the contact geometry match the controller's hand; the durations are valid."""
+def _check_run(plant: MujocoPlant, hand: HandObjectSystem, tips: Fingertips, duration: float, settle: float,
+               cond_warning: float, cond_limit: float) -> None:
+    """The plant and the contact geometry match the controller's hand; the durations and thresholds are valid."""
     if hand.k != tips.k or hand.planar != tips.planar:
         raise InputError(f"tips: expected {hand.k} {'planar ' if hand.planar else ''}fingertips for the "
                          f"controller's hand, got {tips.k} {'planar' if tips.planar else 'spatial'}")
@@ -322,20 +171,39 @@ def _check_run(plant: MujocoPlant, hand: HandObjectSystem, tips: Fingertips, dur
         raise InputError(f"duration: expected a positive number of seconds, got {duration!r}")
     if not (np.isfinite(settle) and settle >= 0):
         raise InputError(f"settle: expected a number of seconds >= 0, got {settle!r}")
+    if not (1.0 <= cond_warning <= cond_limit):
+        raise InputError(f"cond_warning, cond_limit: expected 1 <= cond_warning <= cond_limit, got {cond_warning!r} "
+                         f"and {cond_limit!r}")
+
+
+def _state_dict(t: float, s: _Measurement) -> dict[str, Any]:
+    """A measured state as lists (for events and JSON summaries)."""
+    return {"t": float(t), "theta": s.theta.tolist(), "dtheta": s.dtheta.tolist(), "g_po": s.g_po.tolist(),
+            "Vb_po": s.V.tolist()}
+
+
+def _nonfinite(theta: FloatArray, dtheta: FloatArray, g_po: FloatArray, V: FloatArray) -> str:
+    """The names of the non-finite parts of a measured state ('' when all are finite)."""
+    bad = [name for name, x in (("theta", theta), ("dtheta", dtheta), ("g_po", g_po), ("Vb_po", V))
+           if not np.all(np.isfinite(x))]
+    return ", ".join(bad)
 
 
 class _Loop:
     """The state of one closed-loop run of :func:`run_grasp` between ticks, and its log."""
 
     def __init__(self, plant: MujocoPlant, controller: GraspController, tips: Fingertips, t: FloatArray,
-                 feedback: bool, update_contacts: bool) -> None:
+                 feedback: bool, update_contacts: bool, cond_warning: float, cond_limit: float) -> None:
         hand = controller.hand
         self.plant, self.controller, self.tips, self.t = plant, controller, tips, t
         self.feedback, self.update_contacts = feedback, update_contacts
+        self.cond_warning, self.cond_limit, self.warned = cond_warning, cond_limit, False
         self.dt = plant.timestep
         self.k, self.m, self.planar = hand.k, hand.m, hand.planar
         self.fingers = hand.fingers
         self.mu = np.array([c.mu for c in hand.contacts])
+        self.gamma = np.array([c.gamma if c.model == "soft" else 0.0 for c in hand.contacts])
+        self.rows = hand.rows
         self.offs = hand.row_offsets
         self.log = _new_log(len(t), hand)
         self.events: list[RunEvent] = []
@@ -343,62 +211,108 @@ class _Loop:
         self.meter = SlipMeter(plant)
         self.f_prev: FloatArray | None = None
         self.lost = np.zeros(self.k, dtype=bool)
+        self.lost_since = np.full(self.k, np.inf)
         self.PN = np.eye(self.m) - np.linalg.pinv(hand.G) @ hand.G
+        self.good: dict[str, Any] | None = None  # the last measured state that was finite
+        self.failure: RunEvent | None = None
+        self.failed_dropped = False
 
-    def measure(self) -> _Measurement:
-        """The measured state (before MuJoCo's step) and the contact frames estimated from it."""
+    def measure(self, t: float) -> _Measurement:
+        """The measured state (before MuJoCo's step) and the contact frames estimated from it; a non-finite state
+        ends the run."""
         plant, data = self.plant, self.plant.data
         theta = data.qpos[plant.finger_qpos].copy()
         dtheta = data.qvel[plant.finger_dof].copy()
         g_po, V = plant.object_state()
+        bad = _nonfinite(theta, dtheta, g_po, V)
+        if bad:
+            raise _Failure("non-finite", f"the measured state is not finite ({bad} has NaN or inf)", dropped=True)
         qvel = data.qvel.copy()
         g_oc, g_tc, gap = self.tips.frames(self.fingers, theta, g_po)
-        return _Measurement(theta, dtheta, g_po, V, qvel, g_oc, g_tc, gap)
+        s = _Measurement(theta, dtheta, g_po, V, qvel, g_oc, g_tc, gap)
+        self.good = _state_dict(t, s)
+        return s
 
-    def command(self, t: float, s: _Measurement, g_d: FloatArray, V_d: FloatArray,
-                dV_d: FloatArray) -> FloatArray | None:
-        """The controller's torques (after updating its contacts); None, with an event, when it raises."""
+    def check_conditioning(self, j: int, t: float, s: _Measurement) -> None:
+        """cond J_h of the controller's current contacts (every ``_COND_EVERY`` ticks): an event past the warning
+        level, failure past the limit."""
+        if j % _COND_EVERY and j + 1 < len(self.t):
+            return
+        ctrl = self.controller
+        c = hand_jacobian_condition(ctrl.hand, s.theta, s.g_po, contacts=ctrl.grasp)
+        self.log["cond"][j] = c.cond
+        if not c.cond <= self.cond_limit:
+            raise _Failure("singular", c.describe(ctrl.hand, self.cond_limit))
+        if c.cond > self.cond_warning and not self.warned:
+            self.events.append(RunEvent(t, "ill-conditioned", c.describe(ctrl.hand) +
+                                        f" (warning level {self.cond_warning:.3g}, limit {self.cond_limit:.3g})"))
+        self.warned = c.cond > 0.5 * self.cond_warning if self.warned else c.cond > self.cond_warning
+
+    def command(self, j: int, t: float, s: _Measurement, g_d: FloatArray, V_d: FloatArray,
+                dV_d: FloatArray) -> FloatArray:
+        """The controller's torques (after updating its contacts and checking cond J_h); a handdyn error raised by
+        the controller ends the run with its reason."""
         ctrl = self.controller
         try:
             if self.update_contacts:
                 ctrl.update_contacts(np.asarray(s.g_oc), s.g_tc, check=False)  # a new grasp state, no model
                 G = ctrl.grasp.G
                 self.PN = np.eye(self.m) - np.linalg.pinv(G) @ G
+            self.check_conditioning(j, t, s)
             tau = ctrl.torques(s.theta, s.dtheta, s.g_po, s.V, g_d, V_d, dV_d,
                                f_measured=self.f_prev if self.feedback else None,
                                dt=self.dt if self.feedback else None, check=False)
-        except HanddynError as exc:
+        except (HanddynError, np.linalg.LinAlgError) as exc:
             kind = "singular" if isinstance(exc, SingularConfigurationError) else "controller error"
-            self.events.append(RunEvent(t, kind, f"{type(exc).__name__}: {exc}"))
-            return None
+            raise _Failure(kind, f"{type(exc).__name__}: {exc}") from exc
         for ev in ctrl.events[self.n_events:]:
             self.events.append(RunEvent(t, ev.kind, ev.message))
         self.n_events = len(ctrl.events)
-        return tau
+        if not np.all(np.isfinite(tau)):
+            raise _Failure("controller error", "the controller returned non-finite torques")
+        return np.asarray(tau, dtype=float)
 
-    def record(self, j: int, s: _Measurement, tau: FloatArray, g_d: FloatArray) -> float:
+    def fail(self, t: float, exc: _Failure) -> None:
+        """Record the failure: its own event and the ``"failed"`` event with the last good state."""
+        self.events.append(RunEvent(t, exc.kind, exc.message))
+        self.failure = RunEvent(t, "failed", f"{exc.kind}: {exc.message}", self.good)
+        self.events.append(self.failure)
+        self.failed_dropped = exc.dropped
+
+    def _contact_wrenches(self, fc: Any) -> FloatArray:
+        """MuJoCo's contact wrenches (k, 6) in the logged frames: force, and the torsion about the normal."""
+        w = np.zeros((self.k, 6))
+        w[:, :3] = fc.force_c
+        if not self.planar:
+            w[:, 5] = fc.torsion
+        return w
+
+    def _stacked_wrenches(self, f: FloatArray) -> FloatArray:
+        """(k, 6) wrenches of a stacked (Σm,) force vector of the controller's contacts."""
+        w = np.zeros((self.k, 6))
+        for i, rows in enumerate(self.rows):
+            w[i, list(rows)] = f[self.offs[i]:self.offs[i + 1]]
+        return w
+
+    def record(self, j: int, s: _Measurement, tau: FloatArray, g_d: FloatArray, lost_time: float | None) -> float:
         """Log tick j after MuJoCo's step (whose forces belong to the state and torques of the tick); returns the
-        position error."""
-        planar, k, log, t = self.planar, self.k, self.log, self.t
+        position error. A contact lost for ``lost_time`` ends the run (after logging the tick)."""
+        planar, log, t = self.planar, self.log, self.t
         R_pc = _lift(s.g_po, planar)[:3, :3] @ (_lift_frames(s.g_oc) if planar else s.g_oc)[:, :3, :3]  # true frames
         fc = self.plant.finger_contacts(frames=R_pc)
-        f3 = fc.force_c
-        f_mls = np.concatenate([f3[i, :2] if planar else f3[i] for i in range(k)])
+        w_mj = self._contact_wrenches(fc)
+        f_mls = np.concatenate([w_mj[i, list(rows)] for i, rows in enumerate(self.rows)])
         if t[j] >= 0 and j > 0 and t[j - 1] < 0:
             self.meter = SlipMeter(self.plant)
         if t[j] >= 0:
             self.meter.update(self.dt, s.qvel)
         fpred = self.controller.contact_forces
-        f_pred3 = np.zeros((k, 3))
-        for i in range(k):
-            seg = fpred[self.offs[i]:self.offs[i + 1]]
-            f_pred3[i, : seg.size] = seg
         pos, ang = _tracking_errors(s.g_po, g_d, planar)
         log["g_po"][j] = s.g_po
         log["pos"][j], log["rot"][j] = pos, ang
-        log["f_mj"][j], log["f_mj3"][j], log["f_pred"][j] = f_mls, f3, fpred
-        log["m_mj"][j] = np.where(fc.active, _margins(f3, self.mu, planar), np.nan)
-        log["m_pred"][j] = _margins(f_pred3, self.mu, planar)
+        log["f_mj"][j], log["f_mj3"][j], log["f_pred"][j] = f_mls, fc.force_c, fpred
+        log["m_mj"][j] = np.where(fc.active, _margins(w_mj, self.mu, self.gamma, planar), np.nan)
+        log["m_pred"][j] = _margins(self._stacked_wrenches(fpred), self.mu, self.gamma, planar)
         log["active"][j], log["gap"][j] = fc.active, s.gap
         log["slip"][j], log["slip_d"][j] = self.meter.distance, self.meter.displacement
         log["tau"][j] = tau
@@ -409,16 +323,29 @@ class _Loop:
             log["points"][j, :, :2] = s.g_oc[:, :2, 2]
         else:
             log["points"][j] = s.g_oc[:, :3, 3]
-        for i in map(int, np.flatnonzero(~fc.active & ~self.lost)):
+        newly = np.flatnonzero(~fc.active & ~self.lost)
+        for i in map(int, newly):
             self.events.append(RunEvent(float(t[j]), "lost contact", f"finger {int(i)} lost contact with the object"))
+            self.lost_since[i] = float(t[j])
         self.lost = ~fc.active
         self.f_prev = f_mls
+        if lost_time is None:
+            return pos
+        gone = np.flatnonzero(self.lost & (float(t[j]) - self.lost_since >= lost_time - 1e-12))
+        if gone.size:
+            names = ", ".join(str(int(i)) for i in gone)
+            self.failure = RunEvent(float(t[j]), "failed", f"lost contact: finger {names} has not touched the object "
+                                    f"for {lost_time * 1e3:.3g} ms", self.good)
+            self.events.append(self.failure)
+            self.failed_dropped = True
         return pos
 
     def result(self, name: str, g_d: FloatArray, last: int, dropped: bool, drop_time: float | None,
                seconds: float) -> GraspRun:
         """The :class:`GraspRun` of the first ``last`` ticks."""
         log, sl = self.log, slice(0, last)
+        if self.failure is not None and self.failed_dropped and not dropped:
+            dropped, drop_time = True, self.failure.time  # the object is no longer held: never a NaN "held"
         return GraspRun(
             scene=name, t=self.t[sl], g_po=log["g_po"][sl], g_d=np.asarray(g_d)[sl],
             position_error=log["pos"][sl], orientation_error=log["rot"][sl], f_mujoco=log["f_mj"][sl],
@@ -427,8 +354,19 @@ class _Loop:
             slip_displacement=log["slip_d"][sl], tau=log["tau"][sl], events=self.events, dropped=dropped,
             drop_time=drop_time, mu=self.mu, row_offsets=tuple(self.offs), internal_force=log["f_int"][sl],
             internal_command=log["f_int_cmd"][sl], contact_points=log["points"][sl], seconds=seconds,
-            theta=log["theta"][sl], dtheta=log["dtheta"][sl], Vb_po=log["V"][sl],
+            theta=log["theta"][sl], dtheta=log["dtheta"][sl], Vb_po=log["V"][sl], failure=self.failure,
+            cond=log["cond"][sl],
         )
+
+
+def _step(plant: MujocoPlant, t: float) -> None:
+    """``mj_step``; an unstable plant (non-finite or bad accelerations) ends the run."""
+    import mujoco
+
+    mujoco.mj_step(plant.model, plant.data)
+    data = plant.data
+    if not np.all(np.isfinite(data.qacc)) or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+        raise _Failure("unstable", "MuJoCo reports a bad acceleration (unstable plant)", dropped=True)
 
 
 def run_grasp(
@@ -444,6 +382,9 @@ def run_grasp(
     torque_bias: ArrayLike | Callable[[float, FloatArray, FloatArray], FloatArray] | None = None,
     drop_distance: float = 5e-3,
     stop_when_dropped: bool = True,
+    cond_warning: float = COND_WARNING,
+    cond_limit: float = COND_LIMIT,
+    lost_contact_time: float | None = 0.02,
     name: str = "",
 ) -> GraspRun:
     r"""Run the grasp controller in closed loop on MuJoCo (module docstring) from the plant's current state.
@@ -478,17 +419,26 @@ def run_grasp(
         Position error (m) beyond which the object counts as dropped.
     stop_when_dropped : bool
         End the run at the tick it is dropped (the arrays are then shorter).
+    cond_warning, cond_limit : float
+        cond J_h (of the controller's contacts at the measured state, :func:`handdyn.hand.hand_jacobian_condition`,
+        checked every 10 ticks and at the last)
+        past which an ``"ill-conditioned"`` event is logged (once per crossing), and past which the run fails as
+        singular, naming the finger (defaults :data:`handdyn.hand.COND_WARNING`, :data:`handdyn.hand.COND_LIMIT`).
+    lost_contact_time : float or None
+        A finger out of contact with the object for this long (s; default 20 ms: MuJoCo's soft contacts chatter
+        for a tick or two while settling) ends the run as failed (and dropped); None: only the events.
 
     Returns
     -------
     GraspRun
+        :attr:`GraspRun.failure` says why and when a run ended early (with the last good state).
     """
     import time as _time
 
-    import mujoco
-
     hand = controller.hand
-    _check_run(plant, hand, tips, duration, settle)
+    _check_run(plant, hand, tips, duration, settle, float(cond_warning), float(cond_limit))
+    if lost_contact_time is not None and not (np.isfinite(lost_contact_time) and lost_contact_time >= 0):
+        raise InputError(f"lost_contact_time: expected None or a number of seconds >= 0, got {lost_contact_time!r}")
     bias_fn = torque_bias if callable(torque_bias) else None
     bias = np.zeros(hand.n)
     if torque_bias is not None and not callable(torque_bias):
@@ -500,32 +450,36 @@ def run_grasp(
     n_total = n_settle + round(duration / dt)
     t: FloatArray = np.asarray((np.arange(n_total) - n_settle) * dt, dtype=np.float64)
     g_d, V_d, dV_d = trajectory(t)
-    loop = _Loop(plant, controller, tips, t, feedback, update_contacts)
-    data = plant.data
+    loop = _Loop(plant, controller, tips, t, feedback, update_contacts, float(cond_warning), float(cond_limit))
     dropped, drop_time = False, None
     start = _time.perf_counter()
     last = n_total
     for j in range(n_total):
-        s = loop.measure()
-        tau = loop.command(float(t[j]), s, g_d[j], V_d[j], dV_d[j])
-        if tau is None:  # the controller raised: the event says why
+        tj = float(t[j])
+        try:
+            try:
+                s = loop.measure(tj)
+            except HanddynError as exc:  # the contact geometry cannot be estimated at this state
+                raise _Failure("singular", f"{type(exc).__name__}: {exc}") from exc
+            tau = loop.command(j, tj, s, g_d[j], V_d[j], dV_d[j])
+            if bias_fn is not None:
+                bias = as_array(bias_fn(tj, s.theta, s.g_po), "torque_bias", (hand.n,), batch=False)
+            plant.set_torques(tau + bias)
+            _step(plant, tj)
+        except _Failure as exc:
+            loop.fail(tj, exc)
             last = j
             break
-        if bias_fn is not None:
-            bias = as_array(bias_fn(float(t[j]), s.theta, s.g_po), "torque_bias", (hand.n,), batch=False)
-        plant.set_torques(tau + bias)
-        mujoco.mj_step(plant.model, data)
-        if not np.all(np.isfinite(data.qacc)) or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-            loop.events.append(RunEvent(float(t[j]), "unstable", "MuJoCo reports a bad acceleration (unstable plant)"))
-            last = j
-            break
-        pos = loop.record(j, s, tau, g_d[j])  # MuJoCo's forces of this step: at the state and torques above
+        pos = loop.record(j, s, tau, g_d[j], lost_contact_time)  # MuJoCo's forces of this step
         if pos > drop_distance and not dropped:
-            dropped, drop_time = True, float(t[j])
-            loop.events.append(RunEvent(float(t[j]), "dropped", f"position error {pos * 1e3:.3g} mm > "
-                                                                f"{drop_distance * 1e3:.3g} mm"))
+            dropped, drop_time = True, tj
+            loop.events.append(RunEvent(tj, "dropped", f"position error {pos * 1e3:.3g} mm > "
+                                                       f"{drop_distance * 1e3:.3g} mm"))
             if stop_when_dropped:
                 last = j + 1
                 break
+        if loop.failure is not None:
+            last = j + 1
+            break
     seconds = _time.perf_counter() - start
     return loop.result(name or hand.name, g_d, last, dropped, drop_time, seconds)

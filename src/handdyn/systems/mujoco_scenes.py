@@ -25,9 +25,11 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array
 from ..chains import (
+    ALLEGRO_FINGERS,
     Chain,
     ChainSet,
     RigidBody,
+    allegro_hand,
     chain_from_urdf,
     finger_edu_urdf,
     forward_kinematics,
@@ -44,7 +46,10 @@ from ..mujoco import BoxFingertips, MujocoPlant, SphereFingertips, mujoco_plant
 from .grasps import _ik_2r
 
 __all__ = [
+    "ALLEGRO_BALL_CONTACTS",
     "GraspScene",
+    "allegro_ball_scene",
+    "allegro_box_scene",
     "planar_ball_scene",
     "planar_box_scene",
     "trifinger_ball_scene",
@@ -89,20 +94,31 @@ class GraspScene:
 
 
 def _contact_options(mu: float, solref: ArrayLike, solimp: ArrayLike, impratio: float, timestep: float,
-                     noslip_iterations: int) -> dict[str, Any]:
-    return dict(friction=(mu, 0.0, 0.0), condim=3, cone="elliptic", impratio=impratio, solref=solref,
-                solimp=solimp, timestep=timestep, noslip_iterations=noslip_iterations)
+                     noslip_iterations: int, contact: str = "point", gamma: float = 0.0) -> dict[str, Any]:
+    """MuJoCo's contact options: point contacts with friction (condim 3), or soft fingers (condim 4, MuJoCo's
+    torsional friction coefficient = the model's γ, both in metres: |τ_n| ≤ γ f_n)."""
+    if contact not in ("point", "soft"):
+        raise InputError(f"contact: expected 'point' (condim 3) or 'soft' (condim 4), got {contact!r}")
+    if contact == "soft" and not (np.isfinite(gamma) and gamma > 0):
+        raise InputError(f"gamma: soft fingers need a torsional friction coefficient > 0 (m), got {gamma!r}")
+    soft = contact == "soft"
+    return dict(friction=(mu, gamma if soft else 0.0, 0.0), condim=4 if soft else 3, cone="elliptic",
+                impratio=impratio, solref=solref, solimp=solimp, timestep=timestep,
+                noslip_iterations=noslip_iterations)
 
 
 def _hand_from_tips(fingers: ChainSet, tips: BoxFingertips | SphereFingertips, theta: FloatArray,
-                    g_po: FloatArray, body: RigidBody, mu: float, gravity: FloatArray, name: str) -> HandObjectSystem:
+                    g_po: FloatArray, body: RigidBody, mu: float, gravity: FloatArray, name: str,
+                    contact: str = "point", gamma: float | None = None) -> HandObjectSystem:
     g_oc, g_tc, _ = tips.frames(fingers, theta, g_po)
-    contacts = [Contact(g, "point", mu, name=f"{tips.labels[i]} {i}") for i, g in enumerate(g_oc)]
+    contacts = [Contact(g, contact, mu, gamma if contact == "soft" else None, name=f"{tips.labels[i]} {i}")
+                for i, g in enumerate(g_oc)]
     return HandObjectSystem(fingers, contacts, body.mass, body.inertia, g_tc=g_tc, gravity=gravity, name=name)
 
 
-def _tip_ik(chain: Chain, target: FloatArray, theta0: FloatArray, iterations: int = 50) -> FloatArray:
-    """Joint angles putting the tool point of a 3-joint chain at ``target`` (Newton's method)."""
+def _tip_ik(chain: Chain, target: FloatArray, theta0: FloatArray, iterations: int = 200) -> FloatArray:
+    """Joint angles putting the tool point of a chain at ``target``: Newton's method (3 joints), or damped least
+    squares with steps of at most 0.3 rad (more joints: the minimum-norm step keeps the posture near θ0)."""
     th = np.array(theta0, dtype=float)
     for _ in range(iterations):
         g = forward_kinematics(chain, th)
@@ -111,8 +127,12 @@ def _tip_ik(chain: Chain, target: FloatArray, theta0: FloatArray, iterations: in
             return th
         Js = spatial_jacobian(chain, th)
         Jp = Js[:3] - hat_so3(g[:3, 3]) @ Js[3:]  # velocity of the tool point: v + ω × p
-        th = th + np.linalg.solve(Jp, err)
-    raise SingularConfigurationError(f"_tip_ik: the fingertip cannot reach {target} from {theta0}")
+        if chain.n == 3:
+            th = th + np.linalg.solve(Jp, err)
+            continue
+        step = Jp.T @ np.linalg.solve(Jp @ Jp.T + 1e-6 * np.eye(3), err)
+        th = th + step * min(1.0, 0.3 / max(float(np.linalg.norm(step)), 1e-300))
+    raise SingularConfigurationError(f"_tip_ik: the fingertip of {chain.name!r} cannot reach {target} from {theta0}")
 
 
 def planar_box_scene(
@@ -311,6 +331,131 @@ def trifinger_ball_scene(
                          tip_radius=tip_radius, link_radius=0.008,
                          **_contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations))
     return GraspScene("TriFinger ball grasp", plant, hand, tips, theta, g_po)
+
+
+#: Where the Allegro scenes' fingertips touch the ball, (latitude, longitude) in degrees in the ball's frame
+#: (palm axes): where the fingertips of ``ALLEGRO_GRASP_THETA`` point at a 4 cm ball centred at (0.10, 0.01,
+#: 0.03) (the built-in scene ``allegro-sphere.toml``).
+ALLEGRO_BALL_CONTACTS = {"index": (36.264243, 99.537557), "middle": (72.273318, -127.658352),
+                         "ring": (27.634558, -96.791145), "thumb": (-53.388955, 77.082541)}
+_ALLEGRO_BOX_FACES = {"index": "+z", "middle": "+z", "ring": "+z", "thumb": "-z"}
+
+
+def _allegro_fingers(fingers: Any) -> tuple[list[Chain], FloatArray, list[str]]:
+    """The chosen Allegro fingers (names of ``ALLEGRO_FINGERS``), their nominal posture and their names."""
+    from .hands import ALLEGRO_GRASP_THETA
+
+    names = [str(f) for f in fingers]
+    if not names or len(set(names)) != len(names) or any(f not in ALLEGRO_FINGERS for f in names):
+        raise InputError(f"fingers: expected distinct names among {ALLEGRO_FINGERS}, got {fingers!r}")
+    chains = allegro_hand()
+    idx = [ALLEGRO_FINGERS.index(f) for f in names]
+    th0 = np.asarray(ALLEGRO_GRASP_THETA, dtype=float).reshape(4, 4)
+    return [chains[i] for i in idx], th0[idx], names
+
+
+def _least_aligned(u: FloatArray) -> FloatArray:
+    """Per row of unit vectors (k, 3), the coordinate axis least aligned with it (a tangent reference)."""
+    out = np.zeros_like(u)
+    out[np.arange(len(u)), np.argmin(np.abs(u), axis=1)] = 1.0
+    return out
+
+
+def _allegro_scene(name: str, chains: list[Chain], targets: FloatArray, th0: FloatArray, tips: Any, body: RigidBody,
+                   g_po: FloatArray, contact: str, mu: float, gamma: float, shape: dict[str, Any],
+                   mj: dict[str, Any]) -> GraspScene:
+    """The scene of Allegro fingers whose tip centres are put on ``targets`` (k, 3) by inverse kinematics."""
+    theta = np.concatenate([_tip_ik(c, tgt, q0) for c, tgt, q0 in zip(chains, targets, th0)])
+    fset = ChainSet(chains, gravity=np.array([0.0, 0.0, -9.81]))
+    hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, name, contact, gamma)
+    plant = mujoco_plant(fset, theta=theta, body=body, g_po=g_po, tip_radius=float(tips.radii[0]),
+                         link_radius=0.008, **shape, **mj)
+    return GraspScene(name, plant, hand, tips, theta, g_po)
+
+
+def allegro_ball_scene(
+    *,
+    fingers: Any = ALLEGRO_FINGERS,
+    contact: str = "soft",
+    mass: float = 0.1,
+    radius: float = 0.04,
+    centre: ArrayLike = (0.10, 0.01, 0.03),
+    mu: float = 1.0,
+    gamma: float = 0.01,
+    tip_radius: float = 0.012,
+    depth: float = 1e-5,
+    solref: ArrayLike = (0.005, 1.0),
+    solimp: ArrayLike = (0.99, 0.999, 0.001, 0.5, 2.0),
+    impratio: float = 10.0,
+    timestep: float = 1e-3,
+    noslip_iterations: int = 0,
+) -> GraspScene:
+    r"""The Allegro hand (example-robot-data's URDF, 4 joints per finger) holding a solid ball with its fingertips.
+
+    The ball (``radius``, ``mass``) has its centre at ``centre`` in the palm frame (gravity −z, the fingers
+    pointing up) on a free joint. Each chosen finger (names of :data:`handdyn.chains.ALLEGRO_FINGERS`) touches
+    it at :data:`ALLEGRO_BALL_CONTACTS` (where the fingertips of ``ALLEGRO_GRASP_THETA`` point at the ball):
+    damped least squares from that posture puts the fingertip sphere (``tip_radius``, at the tool frame) there,
+    sunk ``depth`` into the ball. ``contact="soft"``: soft fingers (MuJoCo condim 4, torsional friction γ m);
+    ``"point"``: point contacts with friction (condim 3). Four soft fingers make J_h 16 × 16, three 12 × 12;
+    point contacts make the hand redundant (12 × 16, 9 × 12). Contacts re-estimated by
+    :class:`~handdyn.mujoco.SphereFingertips` (tangent references: the ball axis least aligned with each
+    normal). MuJoCo options as :func:`planar_box_scene`.
+    """
+    chains, th0, names = _allegro_fingers(fingers)
+    R = float(radius)
+    if not (np.isfinite(R) and R > 0):
+        raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
+    c = as_array(centre, "centre", (3,), batch=False)
+    la, lo = np.radians(np.array([ALLEGRO_BALL_CONTACTS[f] for f in names])).T
+    u = np.column_stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)])
+    body = RigidBody.sphere(mass, R)
+    tips = SphereFingertips(R, tip_radius, k=len(names), tangents=_least_aligned(u))
+    mj = _contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations, contact, gamma)
+    return _allegro_scene(f"Allegro {len(names)}-finger ball grasp ({contact})", chains,
+                          c + (R + tip_radius - depth) * u, th0, tips, body, make_se3(np.eye(3), c), contact, mu,
+                          gamma, {"object_shape": "sphere", "object_size": R}, mj)
+
+
+def allegro_box_scene(
+    *,
+    fingers: Any = ALLEGRO_FINGERS,
+    contact: str = "soft",
+    mass: float = 0.1,
+    size: ArrayLike = (0.06, 0.15, 0.064),
+    centre: ArrayLike = (0.10, 0.0, 0.022),
+    mu: float = 1.0,
+    gamma: float = 0.01,
+    tip_radius: float = 0.012,
+    depth: float = 1e-5,
+    solref: ArrayLike = (0.005, 1.0),
+    solimp: ArrayLike = (0.99, 0.999, 0.001, 0.5, 2.0),
+    impratio: float = 10.0,
+    timestep: float = 1e-3,
+    noslip_iterations: int = 0,
+) -> GraspScene:
+    r"""The Allegro hand holding a box between its fingers (on the top face) and its thumb (on the bottom face).
+
+    The box (``size``, ``mass``) has its centre at ``centre`` in the palm frame (gravity −z) on a free joint. The
+    index, middle and ring fingertips press on the +z face and the thumb on the −z face, each where the
+    fingertip of ``ALLEGRO_GRASP_THETA`` is above or below the face (damped least squares moves it onto the face,
+    its sphere sunk ``depth``). ``contact`` as :func:`allegro_ball_scene`; contacts re-estimated by
+    :class:`~handdyn.mujoco.BoxFingertips`.
+    """
+    chains, th0, names = _allegro_fingers(fingers)
+    sz = as_array(size, "size", (3,), batch=False)
+    c = as_array(centre, "centre", (3,), batch=False)
+    half = sz / 2
+    faces = [_ALLEGRO_BOX_FACES[f] for f in names]
+    targets = np.array([forward_kinematics(ch, q)[:3, 3] for ch, q in zip(chains, th0)])
+    sign = np.array([1.0 if f[0] == "+" else -1.0 for f in faces])
+    targets[:, 2] = c[2] + sign * (half[2] + tip_radius - depth)
+    body = RigidBody.box(mass, sz)
+    tips = BoxFingertips(half, faces, tip_radius)
+    mj = _contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations, contact, gamma)
+    return _allegro_scene(f"Allegro {len(names)}-finger box grasp ({contact})", chains, targets, th0, tips, body,
+                          make_se3(np.eye(3), c), contact, mu, gamma, {"object_size": sz}, mj)
+
 
 
 def _finger_edu() -> Chain:
