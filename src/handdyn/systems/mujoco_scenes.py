@@ -422,8 +422,9 @@ def allegro_box_scene(
     fingers: Any = ALLEGRO_FINGERS,
     contact: str = "soft",
     mass: float = 0.1,
-    size: ArrayLike = (0.06, 0.15, 0.064),
-    centre: ArrayLike = (0.10, 0.0, 0.022),
+    size: ArrayLike | None = None,
+    centre: ArrayLike | None = None,
+    tilt_deg: float = 20.0,
     mu: float = 1.0,
     gamma: float = 0.01,
     tip_radius: float = 0.012,
@@ -436,25 +437,42 @@ def allegro_box_scene(
 ) -> GraspScene:
     r"""The Allegro hand holding a box between its fingers (on the top face) and its thumb (on the bottom face).
 
-    The box (``size``, ``mass``) has its centre at ``centre`` in the palm frame (gravity −z) on a free joint. The
-    index, middle and ring fingertips press on the +z face and the thumb on the −z face, each where the
-    fingertip of ``ALLEGRO_GRASP_THETA`` is above or below the face (damped least squares moves it onto the face,
-    its sphere sunk ``depth``). ``contact`` as :func:`allegro_ball_scene`; contacts re-estimated by
-    :class:`~handdyn.mujoco.BoxFingertips`.
+    The box (``size``, ``mass``) has its centre at ``centre`` in the palm frame (gravity −z) on a free joint,
+    turned by ``tilt_deg`` about the palm's x axis. By default it is 6 cm × 20 cm across and as thick as the gap
+    between the fingers' and the thumb's fingertip spheres of ``ALLEGRO_GRASP_THETA`` along the box's z axis
+    (6.4 cm at the default tilt), centred between them at x = 0.10, y = 0.
+    The index, middle and ring fingertips press on its +z face and
+    the thumb on its −z face, each at the point of the face nearest the fingertip of ``ALLEGRO_GRASP_THETA``
+    (damped least squares moves it there, its sphere sunk ``depth``). ``contact`` as :func:`allegro_ball_scene`;
+    contacts re-estimated by :class:`~handdyn.mujoco.BoxFingertips`.
+
+    The tilt is what soft fingers need: an Allegro finger turns about its contact normal n only through its
+    abduction joint (axis ≈ palm z) and its three parallel flexion joints (axis ≈ palm y); on a face with
+    n = ±z the abduction must also give the fingertip's sideways motion, and the finger's 4 × 4 block of J_h is
+    singular (cond ≈ 1e17). Turning the faces about x gives n a component along the flexion axes.
     """
     chains, th0, names = _allegro_fingers(fingers)
-    sz = as_array(size, "size", (3,), batch=False)
-    c = as_array(centre, "centre", (3,), batch=False)
-    half = sz / 2
     faces = [_ALLEGRO_BOX_FACES[f] for f in names]
-    targets = np.array([forward_kinematics(ch, q)[:3, 3] for ch, q in zip(chains, th0)])
-    sign = np.array([1.0 if f[0] == "+" else -1.0 for f in faces])
-    targets[:, 2] = c[2] + sign * (half[2] + tip_radius - depth)
+    R = exp_so3([np.radians(float(tilt_deg)), 0.0, 0.0])
+    nominal = np.array([forward_kinematics(ch, q)[:3, 3] for ch, q in zip(chains, th0)])
+    if size is None or centre is None:
+        h = nominal @ R[:, 2]  # heights of the nominal tips along the box's z axis
+        top = float(np.mean([hi for hi, f in zip(h, faces) if f == "+z"] or [h.max()]))
+        bottom = float(np.mean([hi for hi, f in zip(h, faces) if f == "-z"] or [h.min()]))
+        c0 = np.array([0.10, 0.0, 0.0])
+        c0 += (0.5 * (top + bottom) - c0 @ R[:, 2]) * R[:, 2]
+        thick = top - bottom - 2 * (tip_radius - depth)
+    sz = np.array([0.06, 0.2, thick]) if size is None else as_array(size, "size", (3,), batch=False)
+    c = c0 if centre is None else as_array(centre, "centre", (3,), batch=False)
+    half = sz / 2
+    n = np.array([(1.0 if f[0] == "+" else -1.0) * R[:, 2] for f in faces])  # outward face normals (palm)
+    dist = np.einsum("ki,ki->k", nominal - c, n) - (half[2] + tip_radius - depth)
+    targets = nominal - dist[:, None] * n
     body = RigidBody.box(mass, sz)
     tips = BoxFingertips(half, faces, tip_radius)
     mj = _contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations, contact, gamma)
     return _allegro_scene(f"Allegro {len(names)}-finger box grasp ({contact})", chains, targets, th0, tips, body,
-                          make_se3(np.eye(3), c), contact, mu, gamma, {"object_size": sz}, mj)
+                          make_se3(R, c), contact, mu, gamma, {"object_size": sz}, mj)
 
 
 

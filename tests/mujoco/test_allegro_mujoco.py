@@ -1,0 +1,168 @@
+"""The Allegro hand on MuJoCo with every contact model, and runs that never fail silently (issue 11, items 2 and 4).
+
+Scenes: ``hd.systems.allegro_ball_scene`` (a 4 cm, 100 g ball at the contacts the fingertips of
+``ALLEGRO_GRASP_THETA`` point at) and ``hd.systems.allegro_box_scene`` (a 100 g box between the fingers and the thumb,
+turned 20° about x), soft fingers (MuJoCo condim 4 with torsional friction γ = 1 cm, the model's γ) or point contacts
+(condim 3). The controller is method 1 (Kp = 400, Kv = 40, margin 0.3, 1 N squeeze: without a squeeze the
+minimum-norm forces leave the upper fingers unloaded and they lift off during settling).
+
+MuJoCo's forces are checked against the MLS cones, torsion included for soft fingers, and against MuJoCo's own
+elliptic condim-4 cone f_n² ≥ (‖f_t‖/μ)² + (f_4/γ)², which lies inside the MLS soft-finger cone (a product of a disc
+and an interval): both hold for every logged force.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import handdyn as hd
+
+GAINS = dict(Kp=400.0, Kv=40.0, margin=0.3, squeeze=1.0)
+FOUR = ("index", "middle", "ring", "thumb")
+THREE = ("index", "middle", "thumb")
+
+
+def _scene(obj: str, fingers: tuple[str, ...], contact: str) -> hd.systems.GraspScene:
+    make = hd.systems.allegro_ball_scene if obj == "ball" else hd.systems.allegro_box_scene
+    return make(fingers=fingers, contact=contact)
+
+
+@functools.cache
+def _hold(obj: str, fingers: tuple[str, ...], contact: str) -> hd.mujoco.GraspRun:
+    """0.1 s of settling and 0.2 s holding the start pose."""
+    scene = _scene(obj, fingers, contact)
+    ctrl = scene.controller(**GAINS)
+    traj = hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.0])
+    return hd.run_grasp(scene.plant, ctrl, traj, 0.2, tips=scene.tips, settle=0.1)
+
+
+SQUARE = [("ball", FOUR), ("box", FOUR), ("ball", THREE), ("box", THREE)]
+
+
+@pytest.mark.parametrize(("obj", "fingers"), SQUARE)
+def test_scenes_are_consistent_grasps(obj: str, fingers: tuple[str, ...]) -> None:
+    """Soft fingers make J_h square (16 × 16, 12 × 12) and well conditioned (< 1e3); point contacts make the hand
+    redundant (12 × 16, 9 × 12); both are force-closure. The fingertip spheres touch the object: MuJoCo reports one
+    contact per finger at the initial state, sunk by the scenes' 1e-5 m (1e-9: MuJoCo's collision distance)."""
+    for contact, rows in (("soft", 4), ("point", 3)):
+        scene = _scene(obj, fingers, contact)
+        k = len(fingers)
+        assert (scene.hand.m, scene.hand.n) == (rows * k, 4 * k)
+        assert hd.grasp.force_closure(scene.hand.contacts).is_force_closure
+        if contact == "soft":
+            assert hd.hand.hand_jacobian_condition(scene.hand, scene.theta0, scene.g_po0).cond < 1e3
+        c = scene.plant.finger_contacts()
+        assert np.all(c.active) and np.all(c.n_contacts == 1)
+        np.testing.assert_allclose(c.gap, -1e-5, atol=1e-9)
+        assert scene.plant.model.geom_condim[scene.plant.tip_geoms].tolist() == [4 if contact == "soft" else 3] * k
+
+
+@pytest.mark.parametrize(("obj", "fingers"), SQUARE)
+def test_soft_fingers_hold_with_forces_in_their_cones(obj: str, fingers: tuple[str, ...]) -> None:
+    """Soft fingers run through run_grasp (they crashed: the force log assumed 3 components) and hold the object
+    still: no event, position error < 0.5 mm, slip < 1 mm; MuJoCo's forces have 4 components per contact, a real
+    torsion (> 1e-4 N m at some contact), and every one is inside its MLS cone with torsion (margin ≥ 0) and inside
+    MuJoCo's elliptic cone (1e-9 N: the solver tolerance)."""
+    run = _hold(obj, fingers, "soft")
+    assert run.held and not run.events, run.events[:3]
+    assert run.position_error.max() < 0.5e-3 and np.all(run.max_slip < 1e-3)
+    k = len(fingers)
+    f = run.f_mujoco.reshape(-1, k, 4)
+    assert np.abs(f[..., 3]).max() > 1e-4
+    assert run.margin_mujoco.min() >= 0.0, run.margin_mujoco.min()
+    mu, gamma = 1.0, 0.01
+    ellipse = f[..., 2] ** 2 - (np.hypot(f[..., 0], f[..., 1]) / mu) ** 2 - (f[..., 3] / gamma) ** 2
+    assert ellipse.min() > -1e-9, ellipse.min()
+    assert run.min_margin > 0.25  # the controller's margin 0.3, less MuJoCo's soft-contact drift
+    np.testing.assert_allclose(run.f_predicted, run.f_mujoco, atol=0.05)  # the model predicts MuJoCo's forces
+
+
+@pytest.mark.xfail(strict=True, reason="issue 11 target not reached: under the 1 cm / 10° motion the thumb drifts "
+                   "(0.15 rad in 0.2 s, object error < 0.01 mm), cond J_h rises from 400 to 1e3-4e4 and the "
+                   "contacts are lost ~0.22 s into the motion (ball and box, soft fingers)")
+def test_four_soft_fingers_move_the_ball() -> None:
+    """The issue's target: 1 cm up and 10° about x over 1 s, RMS position < 0.5 mm, orientation < 0.5°, held."""
+    scene = _scene("ball", FOUR, "soft")
+    ctrl = scene.controller(**GAINS)
+    traj = hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.01], np.radians(10), [1.0, 0.0, 0.0])
+    run = hd.run_grasp(scene.plant, ctrl, traj, 1.2, tips=scene.tips, settle=0.2)
+    assert run.held and run.rms_position < 0.5e-3 and np.degrees(run.rms_orientation) < 0.5
+
+
+# ------------------------------------------------------------------------------------------ failing loudly
+def test_a_singular_grasp_fails_at_once_naming_the_finger() -> None:
+    """Soft fingers on an untilted box: an Allegro finger cannot turn about a vertical normal and move sideways
+    at once (its 4 × 4 block of J_h is singular, cond ~ 1e17): the run fails at the first tick as singular, naming
+    the finger, with the last good state, and no NaN summary is reported as held."""
+    scene = hd.systems.allegro_box_scene(fingers=FOUR, contact="soft", tilt_deg=0.0)
+    ctrl = scene.controller(**GAINS)
+    run = hd.run_grasp(scene.plant, ctrl, hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.0]), 0.1,
+                       tips=scene.tips, settle=0.05)
+    assert run.failed and not run.held and run.t.size == 0
+    assert run.failure is not None and run.failure.time == pytest.approx(-0.05)
+    assert "singular: cond J_h" in run.failure.message and "finger" in run.failure.message
+    assert "near a singular posture" in run.failure.message
+    s = run.summary()
+    assert s["failed"] and not s["held"] and s["failure_reason"] == run.failure.message
+    np.testing.assert_allclose(s["last_good_state"]["theta"], scene.theta0, atol=1e-12)
+    assert np.isnan(s["rms_position"])
+
+
+def test_ill_conditioning_is_reported_before_the_failure() -> None:
+    """With the warning level below the grasp's cond J_h (~400) an "ill-conditioned" event is logged once and the
+    run goes on; with the limit below it the run fails as singular."""
+    scene = _scene("ball", THREE, "soft")
+    traj = hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.0])
+    run = hd.run_grasp(scene.plant, scene.controller(**GAINS), traj, 0.05, tips=scene.tips, settle=0.02,
+                       cond_warning=100.0, cond_limit=1e6)
+    assert run.held and [e.kind for e in run.events] == ["ill-conditioned"]
+    assert run.summary()["max_cond"] == pytest.approx(381, rel=0.05)
+    scene.reset()
+    run = hd.run_grasp(scene.plant, scene.controller(**GAINS), traj, 0.05, tips=scene.tips, settle=0.02,
+                       cond_warning=100.0, cond_limit=200.0)
+    assert run.failed and run.failure is not None and "> 200" in run.failure.message
+    with pytest.raises(hd.InputError, match="cond_warning, cond_limit: expected 1 <= cond_warning <= cond_limit"):
+        hd.run_grasp(scene.plant, scene.controller(**GAINS), traj, 0.05, tips=scene.tips, cond_warning=10.0,
+                     cond_limit=5.0)
+
+
+def test_an_exploding_plant_is_failed_and_dropped() -> None:
+    """A torque bias of 1e6 N m blows MuJoCo up: the run ends as failed (unstable or non-finite state) and counts as
+    dropped, with the last good state finite."""
+    scene = _scene("ball", THREE, "soft")
+    traj = hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.0])
+    run = hd.run_grasp(scene.plant, scene.controller(**GAINS), traj, 0.1, tips=scene.tips, settle=0.0,
+                       torque_bias=lambda t, th, g: np.full(12, 1e6 if t > 0.02 else 0.0))
+    assert run.failed and run.dropped and not run.held
+    assert run.failure is not None and run.failure.state is not None
+    assert run.failure.message.split(":")[0] in ("unstable", "non-finite", "lost contact")
+    assert np.all(np.isfinite(run.failure.state["theta"]))
+
+
+def test_controller_errors_end_the_run_with_their_reason() -> None:
+    """A handdyn error raised by the controller ends the run as failed with its message, not an exception."""
+    scene = _scene("ball", THREE, "soft")
+
+    class Broken(hd.GraspController):
+        def torques(self, *args: object, **kw: object) -> np.ndarray:
+            if self._tick >= 5:
+                raise hd.InfeasibleError("no contact forces for this wrench")
+            return super().torques(*args, **kw)  # type: ignore[arg-type]
+
+    ctrl = Broken(scene.hand, **GAINS)  # type: ignore[arg-type]
+    run = hd.run_grasp(scene.plant, ctrl, hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.0]), 0.1,
+                       tips=scene.tips, settle=0.0)
+    assert run.failed and not run.dropped and run.t.size == 5
+    assert run.failure is not None and "InfeasibleError: no contact forces for this wrench" in run.failure.message
+
+
+def test_bad_scene_input() -> None:
+    with pytest.raises(hd.InputError, match="fingers: expected distinct names among"):
+        hd.systems.allegro_ball_scene(fingers=("index", "pinky"))
+    with pytest.raises(hd.InputError, match="contact: expected 'point' \\(condim 3\\) or 'soft' \\(condim 4\\)"):
+        hd.systems.allegro_ball_scene(contact="rigid")
+    with pytest.raises(hd.InputError, match="gamma: soft fingers need a torsional friction coefficient > 0"):
+        hd.systems.allegro_box_scene(gamma=0.0)
