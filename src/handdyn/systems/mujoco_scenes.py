@@ -440,7 +440,7 @@ def allegro_box_scene(
     The box (``size``, ``mass``) has its centre at ``centre`` in the palm frame (gravity −z) on a free joint,
     turned by ``tilt_deg`` about the palm's x axis. By default it is 6 cm × 20 cm across and as thick as the gap
     between the fingers' and the thumb's fingertip spheres of ``ALLEGRO_GRASP_THETA`` along the box's z axis
-    (6.4 cm at the default tilt), centred between them at x = 0.10, y = 0.
+    (7.7 cm at the default tilt), centred between them at x = 0.10 (y = −4 mm, z = 12 mm).
     The index, middle and ring fingertips press on its +z face and
     the thumb on its −z face, each at the point of the face nearest the fingertip of ``ALLEGRO_GRASP_THETA``
     (damped least squares moves it there, its sphere sunk ``depth``). ``contact`` as :func:`allegro_ball_scene`;
