@@ -46,6 +46,13 @@ from ._placement import (
     joint_limits,
     place_fingertips,
 )
+from ._health import (
+    COND_LIMIT,
+    COND_WARNING,
+    IllConditionedWarning,
+    JacobianCondition,
+    hand_jacobian_condition,
+)
 from ._simulation import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
 from ._system import (
     HandObjectSystem,
@@ -67,6 +74,8 @@ from ._dynamics import (
 )
 
 __all__ = [
+    "COND_LIMIT",
+    "COND_WARNING",
     "ContactNormalWarning",
     "FingertipPlacement",
     "GraspCoordinates",
@@ -75,6 +84,8 @@ __all__ = [
     "GraspState",
     "HandObjectSystem",
     "HybridDynamics",
+    "IllConditionedWarning",
+    "JacobianCondition",
     "PlaneConstraint",
     "RedundantContactForces",
     "RedundantDynamics",
@@ -93,6 +104,7 @@ __all__ = [
     "grasp_residual",
     "grasp_state",
     "hand_jacobian",
+    "hand_jacobian_condition",
     "hand_jacobian_dot",
     "hand_null_space",
     "hand_state_from_object",
