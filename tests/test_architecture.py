@@ -25,7 +25,8 @@ import pytest
 import handdyn
 
 SRC = Path(handdyn.__file__).resolve().parent
-LAYERS = ("lie", "chains", "constrained", "grasp", "hand", "tendons", "control", "mujoco", "systems", "report", "scene")
+LAYERS = ("lie", "chains", "constrained", "grasp", "hand", "tendons", "control", "mujoco", "systems", "synthesis",
+          "report", "scene")
 TOP = ("demos", "cli", "__main__")  # the product layer: may import every subpackage
 FOUNDATION = ("errors", "_validation", "_compiled")
 MAX_FILE_LINES = 600

@@ -171,6 +171,11 @@ def __getattr__(name: str) -> Any:
         return importlib.import_module(f".{name}", __name__)
     if name in ("load_scene", "Scene"):
         return getattr(importlib.import_module(".scene", __name__), name)
+    # Grasp synthesis (issue 14) imports pyarrow and, for validation, MuJoCo: loaded on first use.
+    if name == "synthesis":
+        return importlib.import_module(".synthesis", __name__)
+    if name in ("synthesize_grasps", "GraspSet"):
+        return getattr(importlib.import_module(".synthesis", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -188,6 +193,7 @@ __all__ = [
     "FrictionCone",
     "FrictionConeViolation",
     "GraspController",
+    "GraspSet",
     "HandObjectSystem",
     "HanddynError",
     "HierarchicalController",
@@ -288,6 +294,8 @@ __all__ = [
     "squeeze_forces",
     "step_grasp",
     "symbolic",
+    "synthesis",
+    "synthesize_grasps",
     "systems",
     "tendon_force_closure",
     "tendon_tensions",

@@ -1,0 +1,33 @@
+"""Grasp synthesis (issue 14): where a hand should put its fingers on an object.
+
+Hands with fingertip geometry (:class:`SynthesisHand`; :func:`allegro`, :func:`trifinger`,
+:func:`planar_two_finger`, :func:`hand_from_urdf_tips`), batched synthesis with the exact force-closure verdict
+(:func:`synthesize_grasps` returning a :class:`GraspSet`, which round-trips through Parquet), validation of the grasps
+on MuJoCo (:func:`validate_grasps`), and sharded datasets, on Ray when there are several workers
+(:func:`synthesize_dataset`). Imported on first use (``hd.synthesis``, ``hd.synthesize_grasps``), not by
+``import handdyn``.
+"""
+
+from ._graspset import GraspSet, read_parquet
+from ._hands import SynthesisHand, allegro, hand_from_urdf_tips, planar_two_finger, trifinger
+from ._optimize import DescentOptions, StepTimes
+from ._synthesize import contact_frames_from_normals, evaluate_grasps, synthesize_grasps
+
+__all__ = [
+    "DescentOptions",
+    "GraspSet",
+    "StepTimes",
+    "SynthesisHand",
+    "allegro",
+    "contact_frames_from_normals",
+    "evaluate_grasps",
+    "hand_from_urdf_tips",
+    "planar_two_finger",
+    "read_parquet",
+    "synthesize_grasps",
+    "trifinger",
+]
+
+
+def __dir__() -> list[str]:  # dir() lists the API, not the imports
+    return sorted(__all__)

@@ -1,0 +1,144 @@
+r"""The lower level of the synthesis: damped Gauss–Newton descent, batched over many candidate grasps, on
+
+.. math:: E(\xi, \theta) = \sum_{i \le k} \phi_i^2 + \sum_{j} \min(0, \phi_j)^2
+   + w_{fc}^2 \Big\| \sum_i \begin{bmatrix} \nu_i \\ (x_i \times \nu_i)/\rho \end{bmatrix} \Big\|^2
+
+with :math:`\phi = d(y) - r` the signed distance of a hand point to the object's surface less its clearance (the
+fingertip spheres must touch, :math:`\phi_i = 0`; links and palm must not sink in), :math:`\nu_i` the inward
+normal at fingertip *i*'s closest surface point :math:`x_i` and ρ the object's bounding radius. The last term is
+DexGraspNet's differentiable force-closure energy (the net wrench of unit normal forces, zero for a grasp that
+equal normal forces balance); it only steers the descent: the verdict is the exact cone program
+(:func:`handdyn.grasp.force_closure_quality`). Joint angles are clipped to their limits after each step, steps are
+bounded (a trust region), and a decaying random perturbation in the first iterations (annealing) moves candidates
+out of poor basins.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from time import perf_counter
+from typing import Any
+
+import numpy as np
+
+from .._validation import FloatArray
+from ..lie import exp_se3
+from ._hands import SynthesisHand
+from ._kinematics import PointLayout, cross, distance_jacobian, hand_points, tip_jacobian
+
+__all__ = ["DescentOptions", "StepTimes", "descend", "surface_query"]
+
+
+@dataclass(frozen=True)
+class DescentOptions:
+    """Options of :func:`descend`: iterations, the force-closure weight, damping, trust region, annealing."""
+
+    iterations: int = 25
+    w_fc: float = 0.02
+    damping: float = 1e-6
+    max_translation: float = 0.01
+    max_rotation: float = 0.2
+    max_joint_step: float = 0.2
+    anneal_iterations: int = 8
+    anneal_joint: float = 0.15
+    anneal_translation: float = 0.005
+    polish_iterations: int = 8
+
+
+@dataclass
+class StepTimes:
+    """Seconds spent in kinematics, distance queries, quality and updates."""
+
+    kinematics: float = 0.0
+    distances: float = 0.0
+    quality: float = 0.0
+    updates: float = 0.0
+
+    def total(self) -> float:
+        return self.kinematics + self.distances + self.quality + self.updates
+
+
+def surface_query(shape: Any, points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Signed distances (...,), closest surface points (..., 3) and unit outward normals (..., 3), from one
+    ``closest_point`` call (the signed distance is :math:`(p - q)\\cdot n`, exact for every shape whose normal
+    is the gradient of its signed distance)."""
+    cp = shape.closest_point(points)
+    q, n = np.asarray(cp.point, dtype=float), np.asarray(cp.normal, dtype=float)
+    return np.einsum("...i,...i->...", points - q, n), q, n
+
+
+def _residuals(hand: SynthesisHand, layout: PointLayout, shape: Any, g_po: FloatArray, theta: FloatArray,
+               rho: float, w_fc: float, times: StepTimes) -> tuple[FloatArray, FloatArray]:
+    """The residual vector r (B, R) and its Jacobian (B, R, 6 + N)."""
+    t0 = perf_counter()
+    hp = hand_points(hand, layout, g_po, theta)
+    t1 = perf_counter()
+    sd, q, n = surface_query(shape, hp.y_o)
+    t2 = perf_counter()
+    k = layout.k
+    phi = sd - layout.radius  # (B, M)
+    dphi = distance_jacobian(layout, hp, n)  # n is the gradient of the signed distance
+    active = phi[:, k:] < 0
+    nu = -n[:, :k]  # inward normals (B, k, 3)
+    w_f = nu.sum(axis=1)
+    w_t = cross(q[:, :k], nu).sum(axis=1) / rho
+    # d(x × ν)/dq with ν frozen and x moving with the fingertip centre: ν̂ᵀ... = -ν × dx
+    dx = tip_jacobian(layout, hp)  # (B, k, 3, Q)
+    J_t = -cross(nu[:, :, None, :], np.swapaxes(dx, 2, 3)).sum(axis=1).swapaxes(1, 2) / rho
+    r = np.concatenate([phi[:, :k], np.where(active, phi[:, k:], 0.0), w_fc * w_f, w_fc * w_t], axis=1)
+    J = np.concatenate([dphi[:, :k], dphi[:, k:] * active[..., None], np.zeros_like(J_t), w_fc * J_t], axis=1)
+    times.kinematics += t1 - t0
+    times.distances += t2 - t1
+    times.updates += perf_counter() - t2
+    return r, J
+
+
+def _step(hand: SynthesisHand, g_po: FloatArray, theta: FloatArray, r: FloatArray, J: FloatArray,
+          opt: DescentOptions) -> tuple[FloatArray, FloatArray]:
+    """One damped Gauss–Newton step with a trust region; joint angles clipped to their limits."""
+    Q = J.shape[-1]
+    Jt = np.swapaxes(J, 1, 2)
+    A = Jt @ J
+    lam = opt.damping + 1e-3 * np.trace(A, axis1=1, axis2=2) / Q
+    A += lam[:, None, None] * np.eye(Q)
+    dq = -np.linalg.solve(A, Jt @ r[..., None])[..., 0]
+    sv = np.linalg.norm(dq[:, :3], axis=1, keepdims=True)
+    sw = np.linalg.norm(dq[:, 3:6], axis=1, keepdims=True)
+    st = np.abs(dq[:, 6:]).max(axis=1, keepdims=True)
+    scale = np.minimum.reduce([np.ones_like(sv), opt.max_translation / np.maximum(sv, 1e-300),
+                               opt.max_rotation / np.maximum(sw, 1e-300), opt.max_joint_step / np.maximum(st, 1e-300)])
+    dq = dq * scale
+    g_new = g_po @ exp_se3(dq[:, :6])
+    th_new = np.clip(theta + dq[:, 6:], hand.lower, hand.upper)
+    return g_new, th_new
+
+
+def descend(hand: SynthesisHand, layout: PointLayout, shape: Any, g_po: FloatArray, theta: FloatArray,
+            rng: np.random.Generator, opt: DescentOptions, times: StepTimes,
+            fixed_object: bool = False) -> tuple[FloatArray, FloatArray]:
+    """Run the descent from (g_po, θ), batched; then polish without the force-closure term so that the
+    fingertips touch the surface. ``fixed_object`` keeps g_po."""
+    rho = float(shape.bounding_radius)
+    total = opt.iterations + opt.polish_iterations
+    for it in range(total):
+        w_fc = opt.w_fc if it < opt.iterations else 0.0
+        r, J = _residuals(hand, layout, shape, g_po, theta, rho, w_fc, times)
+        t0 = perf_counter()
+        if fixed_object:
+            J[..., :6] = 0.0
+        g_new, th_new = _step(hand, g_po, theta, r, J, opt)
+        if fixed_object:
+            g_new = g_po
+        if it < opt.anneal_iterations:
+            a = 1.0 - it / opt.anneal_iterations
+            th_new = np.clip(th_new + a * opt.anneal_joint * rng.standard_normal(theta.shape), hand.lower, hand.upper)
+            if not fixed_object:
+                g_new = g_new.copy()
+                g_new[:, :3, 3] += a * opt.anneal_translation * rng.standard_normal((theta.shape[0], 3))
+        g_po, theta = g_new, th_new
+        times.updates += perf_counter() - t0
+    return g_po, theta
+
+
+def __dir__() -> list[str]:
+    return list(__all__)
