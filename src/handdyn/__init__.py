@@ -176,7 +176,7 @@ def __getattr__(name: str) -> Any:
     # Grasp synthesis (issue 14) imports pyarrow and, for validation, MuJoCo: loaded on first use.
     if name == "synthesis":
         return importlib.import_module(".synthesis", __name__)
-    if name in ("synthesize_grasps", "GraspSet"):
+    if name in ("synthesize_grasps", "validate_grasps", "GraspSet"):
         return getattr(importlib.import_module(".synthesis", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
@@ -305,6 +305,7 @@ __all__ = [
     "tendon_tensions",
     "tendon_torques",
     "tendons",
+    "validate_grasps",
     "wrench_basis",
 ]
 

@@ -12,12 +12,15 @@ from ._graspset import GraspSet, read_parquet
 from ._hands import SynthesisHand, allegro, hand_from_urdf_tips, planar_two_finger, trifinger
 from ._optimize import DescentOptions, StepTimes
 from ._synthesize import contact_frames_from_normals, evaluate_grasps, synthesize_grasps
+from ._validate import DIRECTIONS, ValidationResult, validate_grasps
 
 __all__ = [
+    "DIRECTIONS",
     "DescentOptions",
     "GraspSet",
     "StepTimes",
     "SynthesisHand",
+    "ValidationResult",
     "allegro",
     "contact_frames_from_normals",
     "evaluate_grasps",
@@ -26,6 +29,7 @@ __all__ = [
     "read_parquet",
     "synthesize_grasps",
     "trifinger",
+    "validate_grasps",
 ]
 
 

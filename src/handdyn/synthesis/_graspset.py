@@ -130,8 +130,11 @@ class GraspSet:
         cols = {}
         for f in ARRAY_FIELDS:
             a = getattr(self, f)
-            flat = a.reshape(len(self), -1) if a.ndim > 1 else a
-            cols[f] = pa.array(list(flat)) if a.ndim > 1 else pa.array(flat)
+            if a.ndim > 1:
+                flat = a.reshape(len(self), int(np.prod(a.shape[1:])))
+                cols[f] = pa.array(list(flat), type=pa.list_(pa.float64()))
+            else:
+                cols[f] = pa.array(a)
         shapes = {f: list(getattr(self, f).shape[1:]) for f in ARRAY_FIELDS}
         meta = {"handdyn.graspset": json.dumps({"meta": self.metadata(), "shapes": shapes})}
         table = pa.table(cols).replace_schema_metadata(meta)

@@ -206,7 +206,7 @@ def allegro(side: str = "right") -> SynthesisHand:
     path = allegro_hand_urdf(side)
     links, _ = _urdf_tree(path)
     hand = hand_from_urdf_tips(path, ALLEGRO_RIGHT_TIPS, names=ALLEGRO_FINGERS, name=f"allegro_{side}")
-    palm = links.get("base_link")
+    palm = links.get("palm_link")
     col = None if palm is None else palm.find("collision")
     if col is None:  # pragma: no cover - the shipped URDF has it
         return hand
