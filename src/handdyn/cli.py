@@ -15,6 +15,9 @@ import shutil
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from . import demos
 
@@ -152,6 +155,108 @@ def _derive(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------------------------ synthesize (issue 14)
+def _scene_hand_and_shape(scene: Any) -> tuple[Any, Any, float]:
+    """The synthesis hand, the object's shape and its mass from a loaded grasp scene (its contacts are ignored)."""
+    from . import shapes, synthesis
+    from .errors import InputError
+
+    spec = scene.spec
+    if spec.hand is None or spec.object is None or not scene.fingers:
+        raise InputError(f"SCENE: {scene.file} has no hand and object to synthesize grasps for")
+    radii = scene.tip_radius
+    if radii.size == 0 or float(np.min(radii)) <= 0:
+        raise InputError(f"SCENE: {scene.file}: hand.tip_radius is 0; grasp synthesis needs the fingertip radii (m)")
+    if spec.hand.type == "robot" and spec.hand.robot == "allegro" and spec.hand.bases is None:
+        hand = synthesis.as_synthesis_hand(synthesis.allegro(), radii)
+    elif spec.hand.type == "robot" and spec.hand.robot == "trifinger" and spec.hand.bases is None:
+        hand = synthesis.as_synthesis_hand(synthesis.trifinger(), radii)
+    else:
+        hand = synthesis.SynthesisHand(scene.fingers, radii, name=scene.name)
+    o = spec.object
+    if o.shape == "box":
+        shape: Any = shapes.Box(o.size)
+    elif o.shape == "sphere":
+        shape = shapes.Sphere(o.radius)
+    elif o.shape == "cylinder":
+        shape = shapes.Cylinder(o.radius, o.height)
+    else:
+        shape = shapes.Mesh.from_file(Path(scene.file).parent / o.file, scale=o.scale)
+    mass = float(o.mass) if o.mass is not None else float(o.density) * float(shape.volume)
+    return hand, shape, mass
+
+
+def _rpy(R: Any) -> list[float]:
+    """Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll) (the scene files' convention)."""
+    import math
+
+    pitch = -math.asin(max(-1.0, min(1.0, float(R[2, 0]))))
+    return [math.atan2(float(R[2, 1]), float(R[2, 2])), pitch, math.atan2(float(R[1, 0]), float(R[0, 0]))]
+
+
+def _best_scene(scene: Any, gs: Any, path: Path) -> Path:
+    """Write the best grasp of ``gs`` as a scene file: the input scene with the grasp's posture, object pose and
+    contacts (position, inward normal and x axis of each contact frame)."""
+    import tomli_w
+
+    data = dict(scene.data)
+    best = gs.best(1)
+    g_po, g_oc, theta = best.g_po[0], best.g_oc[0], best.theta[0]
+    data["name"] = f"{scene.name}-synthesized"
+    data["description"] = (f"the best synthesized grasp of {scene.name} (quality {best.quality[0]:.4g}, "
+                           f"{best.contact_model} contacts, mu {best.mu:g})")
+    hand = dict(data["hand"])
+    hand["theta"] = [float(x) for x in theta]
+    hand["tip_depth"] = 0.0
+    data["hand"] = hand
+    obj = dict(data["object"])
+    obj["pose"] = {"xyz": [float(x) for x in g_po[:3, 3]], "rpy": _rpy(g_po[:3, :3])}
+    if obj.get("shape") == "mesh":
+        obj["file"] = str((Path(scene.file).parent / obj["file"]).resolve())
+    data["object"] = obj
+    names = [c.name for c in scene.fingers]
+    contacts = []
+    for i in range(g_oc.shape[0]):
+        c = {"name": names[i] if i < len(names) else f"finger {i}", "model": best.contact_model, "mu": best.mu,
+             "position": [float(x) for x in g_oc[i, :3, 3]], "normal": [float(x) for x in g_oc[i, :3, 2]],
+             "x_axis": [float(x) for x in g_oc[i, :3, 0]]}
+        if best.contact_model == "soft":
+            c["gamma"] = best.gamma
+        contacts.append(c)
+    data["contacts"] = contacts
+    path.write_bytes(tomli_w.dumps(data).encode())
+    return path
+
+
+def _synthesize(args: argparse.Namespace) -> int:
+    from .errors import InputError
+    from .scene import load_scene
+    from .synthesis import read_dataset, synthesize_dataset
+
+    scene = load_scene(args.scene)
+    try:
+        hand, shape, _ = _scene_hand_and_shape(scene)
+        options: dict[str, Any] = {"mu": args.mu, "contact_model": args.contact_model, "epsilon": not args.no_epsilon}
+        if args.contact_model == "soft":
+            options["gamma"] = args.gamma
+        res = synthesize_dataset(hand, shape, args.n, args.out, shard_size=args.shard_size, seed=args.seed,
+                                 workers=args.workers, address=args.address, progress=not args.quiet, **options)
+    except InputError as exc:
+        print(f"handdyn synthesize: {exc}", file=sys.stderr)
+        return 2
+    print(f"{res.grasps} force-closure grasps from {args.n} candidates in {res.path} ({res.shards_run} shards run, "
+          f"{res.shards_resumed} found done; {res.seconds:.1f} s" +
+          (f", Ray start {res.ray_start:.1f} s)" if res.ray_start else ")"))
+    if args.best:
+        gs = read_dataset(res.path)
+        if len(gs) == 0:
+            print("handdyn synthesize: no grasp found, no --best scene written", file=sys.stderr)
+            return EXIT_FINDINGS
+        path = _best_scene(scene, gs, Path(res.path) / "best.toml")
+        print(f"best grasp written to {path} (handdyn analyze {path})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="handdyn",
@@ -215,6 +320,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder written by 'handdyn simulate'")
     p.add_argument("-o", "--output", metavar="FILE", default=None, help="the HTML file (default RUN_DIR/report.html)")
     p.set_defaults(func=_report)
+    p = sub.add_parser("synthesize", help="synthesize force-closure grasps of a scene's hand and object",
+                       description="Synthesize grasps of the scene's hand on its object (its contacts are ignored): "
+                       "N candidates in shards, each judged by the exact force-closure program; writes Parquet "
+                       "shards and manifest.json into DIR, resumes an interrupted job, and gives the same grasps "
+                       "for a seed whatever the number of workers. One worker runs in-process; more start a local "
+                       "Ray; --address runs on an existing Ray cluster.")
+    p.add_argument("scene", metavar="SCENE", help="scene file or built-in scene name")
+    p.add_argument("--n", type=int, required=True, metavar="N", help="candidate grasps in all")
+    p.add_argument("--out", required=True, metavar="DIR", help="the dataset folder")
+    p.add_argument("--workers", type=int, default=1, metavar="K", help="parallel workers (default 1: no Ray)")
+    p.add_argument("--address", metavar="ADDR", help="an existing Ray cluster (e.g. ray://host:10001 or auto)")
+    p.add_argument("--best", action="store_true", help="also write the best grasp as DIR/best.toml, a scene file")
+    p.add_argument("--seed", type=int, default=0, help="the dataset's seed (default 0)")
+    p.add_argument("--shard-size", type=int, default=128, metavar="M", help="candidates per shard (default 128)")
+    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    p.add_argument("--contact-model", choices=("point", "soft"), default="point", help="contact model")
+    p.add_argument("--gamma", type=float, default=0.005, help="torsional friction of soft fingers (m)")
+    p.add_argument("--no-epsilon", action="store_true", help="skip the Ferrari-Canny epsilon (faster)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_synthesize)
     return parser
 
 

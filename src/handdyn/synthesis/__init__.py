@@ -8,25 +8,31 @@ on MuJoCo (:func:`validate_grasps`), and sharded datasets, on Ray when there are
 ``import handdyn``.
 """
 
+from ._dataset import DatasetResult, read_dataset, shard_seeds, synthesize_dataset
 from ._graspset import GraspSet, read_parquet
 from ._hands import SynthesisHand, allegro, hand_from_urdf_tips, planar_two_finger, trifinger
 from ._optimize import DescentOptions, StepTimes
-from ._synthesize import contact_frames_from_normals, evaluate_grasps, synthesize_grasps
+from ._synthesize import as_synthesis_hand, contact_frames_from_normals, evaluate_grasps, synthesize_grasps
 from ._validate import DIRECTIONS, ValidationResult, validate_grasps
 
 __all__ = [
     "DIRECTIONS",
+    "DatasetResult",
     "DescentOptions",
     "GraspSet",
     "StepTimes",
     "SynthesisHand",
     "ValidationResult",
     "allegro",
+    "as_synthesis_hand",
     "contact_frames_from_normals",
     "evaluate_grasps",
     "hand_from_urdf_tips",
     "planar_two_finger",
+    "read_dataset",
     "read_parquet",
+    "shard_seeds",
+    "synthesize_dataset",
     "synthesize_grasps",
     "trifinger",
     "validate_grasps",
