@@ -26,7 +26,7 @@ from ..lie import exp_se3
 from ._hands import SynthesisHand
 from ._kinematics import PointLayout, cross, distance_jacobian, hand_points, tip_jacobian
 
-__all__ = ["DescentOptions", "StepTimes", "descend", "surface_query"]
+__all__ = ["DescentOptions", "StepTimes", "SurfaceProxy", "descend", "surface_query"]
 
 
 @dataclass(frozen=True)
@@ -67,13 +67,60 @@ def surface_query(shape: Any, points: FloatArray) -> tuple[FloatArray, FloatArra
     return np.einsum("...i,...i->...", points - q, n), q, n
 
 
+class SurfaceProxy:
+    r"""A fast stand-in for a shape's exact queries during the descent: ``samples`` points on the surface with their
+    outward normals (``shape.sample_surface``) in a k-d tree; a query point *p* takes its nearest sample *s* and the
+    tangent plane there, :math:`d \approx (p - s)\cdot n_s`, :math:`q = p - d\,n_s`. Exact on a planar face when
+    the nearest sample lies on the face of the true closest point; otherwise within about the sample spacing times
+    the angle between neighbouring faces. Used for meshes, whose exact queries (trimesh) cost ~0.3 ms a point; the
+    final evaluation (:func:`evaluate_grasps`) answers with the exact query wherever it matters.
+
+    Attributes
+    ----------
+    spacing : float
+        The covering radius h of the samples, estimated as the largest nearest-neighbour distance between them:
+        the true distance of any point differs from its distance to the nearest sample by at most about h.
+    """
+
+    def __init__(self, shape: Any, samples: int = 20000, seed: int = 0) -> None:
+        from scipy.spatial import cKDTree
+
+        s = shape.sample_surface(samples, seed=seed)
+        self.points = np.asarray(s.points, dtype=float)
+        self.normals = np.asarray(s.normals, dtype=float)
+        self.tree = cKDTree(self.points)
+        d, _ = self.tree.query(self.points, k=2)
+        self.spacing = float(d[:, 1].max())
+        self.bounding_radius = float(shape.bounding_radius)
+
+    def query(self, p: FloatArray, eps: float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Approximate signed distances (...,), closest points, outward normals, and the distance to the chosen
+        sample (...,); with ``eps`` > 0 the sample is within (1 + eps) times the nearest one's distance (k-d tree
+        approximate search: much faster for points away from the surface)."""
+        flat = p.reshape(-1, 3)
+        dist, i = self.tree.query(flat, eps=eps)
+        n = self.normals[i]
+        sd = np.einsum("ij,ij->i", flat - self.points[i], n)
+        q = flat - sd[:, None] * n
+        b = p.shape[:-1]
+        return sd.reshape(b), q.reshape(p.shape), n.reshape(p.shape), dist.reshape(b)
+
+
+def _query(shape: Any, proxy: SurfaceProxy | None, points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    if proxy is None:
+        return surface_query(shape, points)
+    sd, q, n, _ = proxy.query(points, eps=1.0)  # a sample within twice the nearest one's distance: descent only
+    return sd, q, n
+
+
 def _residuals(hand: SynthesisHand, layout: PointLayout, shape: Any, g_po: FloatArray, theta: FloatArray,
-               rho: float, w_fc: float, times: StepTimes) -> tuple[FloatArray, FloatArray]:
+               rho: float, w_fc: float, times: StepTimes,
+               proxy: SurfaceProxy | None = None) -> tuple[FloatArray, FloatArray]:
     """The residual vector r (B, R) and its Jacobian (B, R, 6 + N)."""
     t0 = perf_counter()
     hp = hand_points(hand, layout, g_po, theta)
     t1 = perf_counter()
-    sd, q, n = surface_query(shape, hp.y_o)
+    sd, q, n = _query(shape, proxy, hp.y_o)
     t2 = perf_counter()
     k = layout.k
     phi = sd - layout.radius  # (B, M)
@@ -115,14 +162,15 @@ def _step(hand: SynthesisHand, g_po: FloatArray, theta: FloatArray, r: FloatArra
 
 def descend(hand: SynthesisHand, layout: PointLayout, shape: Any, g_po: FloatArray, theta: FloatArray,
             rng: np.random.Generator, opt: DescentOptions, times: StepTimes,
-            fixed_object: bool = False) -> tuple[FloatArray, FloatArray]:
+            fixed_object: bool = False, proxy: SurfaceProxy | None = None) -> tuple[FloatArray, FloatArray]:
     """Run the descent from (g_po, θ), batched; then polish without the force-closure term so that the
-    fingertips touch the surface. ``fixed_object`` keeps g_po."""
+    fingertips touch the surface. ``fixed_object`` keeps g_po; ``proxy`` answers the distance queries instead of
+    the shape."""
     rho = float(shape.bounding_radius)
     total = opt.iterations + opt.polish_iterations
     for it in range(total):
         w_fc = opt.w_fc if it < opt.iterations else 0.0
-        r, J = _residuals(hand, layout, shape, g_po, theta, rho, w_fc, times)
+        r, J = _residuals(hand, layout, shape, g_po, theta, rho, w_fc, times, proxy)
         t0 = perf_counter()
         if fixed_object:
             J[..., :6] = 0.0

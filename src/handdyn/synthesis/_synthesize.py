@@ -26,7 +26,7 @@ from ..lie import inv_se3, make_se3
 from ._graspset import GraspSet
 from ._hands import SynthesisHand
 from ._kinematics import hand_points, point_layout
-from ._optimize import DescentOptions, StepTimes, descend, surface_query
+from ._optimize import DescentOptions, StepTimes, SurfaceProxy, descend, surface_query
 
 __all__ = ["as_synthesis_hand", "contact_frames_from_normals", "evaluate_grasps", "synthesize_grasps"]
 
@@ -80,17 +80,35 @@ def _cond_J_h(hand: SynthesisHand, theta: FloatArray, g_pc: FloatArray, contacts
         return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
 
 
+def _exact_where_it_matters(shape: Any, proxy: SurfaceProxy, y: FloatArray, radius: FloatArray,
+                            k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Distances, closest points and normals: exact (the shape's own query) for the fingertips and every point
+    the proxy finds within its clearance + 2 h + 2 mm of the surface; the proxy's elsewhere (those points are
+    clear of the surface by more than the proxy's error, or deep inside, which rejects the grasp either way)."""
+    sd, q, n, dist = proxy.query(y)
+    near = dist - 2.0 * proxy.spacing < radius + 2e-3
+    near[:, :k] = True
+    if np.any(near):
+        sd_e, q_e, n_e = surface_query(shape, y[near])
+        sd[near], q[near], n[near] = sd_e, q_e, n_e
+    return sd, q, n
+
+
 def evaluate_grasps(hand: SynthesisHand, shape: Any, g_po: FloatArray, theta: FloatArray, *,
                     contact_model: str = "point", mu: float = 0.5, gamma: float | None = None,
                     epsilon: bool = True, seed: Any = 0, times: StepTimes | None = None,
-                    tolerance: float = 1e-3) -> tuple[GraspSet, np.ndarray]:
-    """Every measure of a :class:`GraspSet` at (g_po, θ) (B candidates) and the mask of the accepted ones."""
+                    tolerance: float = 1e-3, proxy: SurfaceProxy | None = None) -> tuple[GraspSet, np.ndarray]:
+    """Every measure of a :class:`GraspSet` at (g_po, θ) (B candidates) and the mask of the accepted ones.
+    Distances are the shape's exact ones (with a ``proxy``, exact for every point near the surface)."""
     times = StepTimes() if times is None else times
     t0 = perf_counter()
     layout = point_layout(hand)
     hp = hand_points(hand, layout, g_po, theta, with_jacobian=False)
     t1 = perf_counter()
-    sd, q, n = surface_query(shape, hp.y_o)
+    if proxy is None:
+        sd, q, n = surface_query(shape, hp.y_o)
+    else:
+        sd, q, n = _exact_where_it_matters(shape, proxy, hp.y_o, layout.radius, hand.k)
     t2 = perf_counter()
     k = hand.k
     tip_distance = sd[:, :k] - layout.radius[:k]
@@ -261,14 +279,17 @@ def synthesize_grasps(
     opt = DescentOptions() if options is None else options
     times = StepTimes() if times is None else times
     layout = point_layout(hand)
+    proxy = SurfaceProxy(shape) if _geometry(shape).get("shape") == "mesh" else None
     parts = []
     for b, start in enumerate(range(0, N, batch)):
         B = min(batch, N - start)
         rng = np.random.default_rng([seed, b])
         g0, th0 = _initial(hand, shape, B, rng, g_fix)
-        g1, th1 = descend(hand, layout, shape, g0, th0, rng, opt, times, fixed_object=g_fix is not None)
+        g1, th1 = descend(hand, layout, shape, g0, th0, rng, opt, times, fixed_object=g_fix is not None,
+                          proxy=proxy)
         gs, ok = evaluate_grasps(hand, shape, g1, th1, contact_model=contact_model, mu=m, gamma=gamma,
-                                 epsilon=epsilon, seed=seed * 1_000_003 + b, times=times, tolerance=tolerance)
+                                 epsilon=epsilon, seed=seed * 1_000_003 + b, times=times, tolerance=tolerance,
+                                 proxy=proxy)
         parts.append(gs if keep == "all" else gs[np.flatnonzero(ok)])
     out = GraspSet.concatenate(parts)
     n_ok = int(np.count_nonzero(out.is_force_closure))
