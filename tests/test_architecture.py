@@ -26,7 +26,7 @@ import handdyn
 
 SRC = Path(handdyn.__file__).resolve().parent
 LAYERS = ("lie", "chains", "constrained", "grasp", "shapes", "hand", "tendons", "control", "mujoco", "systems",
-          "report", "scene")
+          "synthesis", "report", "scene")
 TOP = ("demos", "cli", "__main__")  # the product layer: may import every subpackage
 FOUNDATION = ("errors", "_validation", "_compiled")
 MAX_FILE_LINES = 600

@@ -173,6 +173,11 @@ def __getattr__(name: str) -> Any:
         return importlib.import_module(f".{name}", __name__)
     if name in ("load_scene", "Scene"):
         return getattr(importlib.import_module(".scene", __name__), name)
+    # Grasp synthesis (issue 14) imports pyarrow and, for validation, MuJoCo: loaded on first use.
+    if name == "synthesis":
+        return importlib.import_module(".synthesis", __name__)
+    if name in ("synthesize_grasps", "validate_grasps", "GraspSet"):
+        return getattr(importlib.import_module(".synthesis", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -190,6 +195,7 @@ __all__ = [
     "FrictionCone",
     "FrictionConeViolation",
     "GraspController",
+    "GraspSet",
     "HandObjectSystem",
     "HanddynError",
     "HierarchicalController",
@@ -292,11 +298,14 @@ __all__ = [
     "squeeze_forces",
     "step_grasp",
     "symbolic",
+    "synthesis",
+    "synthesize_grasps",
     "systems",
     "tendon_force_closure",
     "tendon_tensions",
     "tendon_torques",
     "tendons",
+    "validate_grasps",
     "wrench_basis",
 ]
 
