@@ -10,7 +10,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.handdyn-installed
 
-.PHONY: demo demo-all test lint typecheck pytest bench clean venv browser
+.PHONY: demo demo-all test lint typecheck pytest bench clean venv browser docs docs-strict
 
 venv: $(STAMP)
 
@@ -45,8 +45,21 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy
 
-pytest: $(STAMP) browser
-	MPLBACKEND=Agg $(PY) -m pytest -q
+# The documentation site (Sphinx, docs/conf.py): the API reference from the docstrings and the tutorials executed.
+# `make docs` builds it into docs/_build/html (open docs/_build/html/index.html); `make test` rebuilds it from
+# scratch with warnings as errors (a broken cross-reference, an undocumented public name, a docstring that does not
+# parse, a tutorial block that fails), then tests/test_docs_site.py checks that build.
+DOCS_OUT := docs/_build
+SPHINX := MPLBACKEND=Agg $(PY) -m sphinx -b html -q docs $(DOCS_OUT)/html -d $(DOCS_OUT)/doctrees
+docs: $(STAMP)
+	$(SPHINX)
+	@echo "the site: $(DOCS_OUT)/html/index.html"
+
+docs-strict: $(STAMP)
+	$(SPHINX) -W --keep-going -E
+
+pytest: $(STAMP) browser docs-strict
+	HANDDYN_DOCS_SITE=$(DOCS_OUT)/html MPLBACKEND=Agg $(PY) -m pytest -q
 
 test: lint typecheck pytest
 
@@ -54,4 +67,4 @@ bench: $(STAMP)
 	$(PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) docs/_build docs/api build *.egg-info src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -3,24 +3,24 @@ Manipulation* (MLS), chapter 6, on top of chapters 2 to 5.
 
 The package is the book's table of contents; each subpackage holds one part and exports it in ``__all__``:
 
-=================================  ========================================================================
-subpackage                         MLS
-=================================  ========================================================================
-:mod:`handdyn.lie`                 ch. 2: twists, wrenches, exp/log, adjoints; SE(3) trajectories and errors
-:mod:`handdyn.chains`              ch. 3–4: open chains (POE), Jacobians, M, C, N; a rigid body; URDF robots
-:mod:`handdyn.constrained`         §6.1: Pfaffian constraints, multipliers, Lagrange–d'Alembert, simulation
-:mod:`handdyn.constrained.symbolic` §6.1 in SymPy (imported on first use; also ``hd.symbolic``)
-:mod:`handdyn.grasp`               ch. 5: contacts, friction cones, grasp map, force closure, contact forces
-:mod:`handdyn.hand`                §6.2–6.3: the hand–object system, object-space dynamics, simulation,
-                                   redundant and nonmanipulable hands, lifting, tools, hybrid control
-:mod:`handdyn.tendons`             §6.4: tendon networks, coupling matrix, elastic tendons, tensions
-:mod:`handdyn.control`             §4.5, §6.5: computed torque, grasp control, tendon drives, hierarchy
-:mod:`handdyn.mujoco`              MuJoCo as an independent plant: MJCF, plant, slip, the grasp runner
-:mod:`handdyn.systems`             the book's systems, grasps, fingers, hands and MuJoCo scenes
-:mod:`handdyn.scene`               scene files, the loader, analyze, simulate, derive (imported on first use)
-:mod:`handdyn.report`              run folders and the HTML report (plots and a 3D animation)
-:mod:`handdyn.errors`              the exception hierarchy
-=================================  ========================================================================
+====================================  ========================================================================
+subpackage                            MLS
+====================================  ========================================================================
+:mod:`handdyn.lie`                    ch. 2: twists, wrenches, exp/log, adjoints; SE(3) trajectories and errors
+:mod:`handdyn.chains`                 ch. 3–4: open chains (POE), Jacobians, M, C, N; a rigid body; URDF robots
+:mod:`handdyn.constrained`            §6.1: Pfaffian constraints, multipliers, Lagrange–d'Alembert, simulation
+:mod:`handdyn.constrained.symbolic`   §6.1 in SymPy (imported on first use; also ``hd.symbolic``)
+:mod:`handdyn.grasp`                  ch. 5: contacts, friction cones, grasp map, force closure, contact forces
+:mod:`handdyn.hand`                   §6.2–6.3: the hand–object system, object-space dynamics, simulation,
+                                      redundant and nonmanipulable hands, lifting, tools, hybrid control
+:mod:`handdyn.tendons`                §6.4: tendon networks, coupling matrix, elastic tendons, tensions
+:mod:`handdyn.control`                §4.5, §6.5: computed torque, grasp control, tendon drives, hierarchy
+:mod:`handdyn.mujoco`                 MuJoCo as an independent plant: MJCF, plant, slip, the grasp runner
+:mod:`handdyn.systems`                the book's systems, grasps, fingers, hands and MuJoCo scenes
+:mod:`handdyn.scene`                  scene files, the loader, analyze, simulate, derive (imported on first use)
+:mod:`handdyn.report`                 run folders and the HTML report (plots and a 3D animation)
+:mod:`handdyn.errors`                 the exception hierarchy
+====================================  ========================================================================
 
 The top level re-exports what a reader of the chapter needs (the names of the README's tour and the tutorials);
 everything else is in its subpackage (``hd.grasp.force_closure_hull``, ``hd.control.hierarchy.Stack``).

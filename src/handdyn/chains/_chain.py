@@ -3,7 +3,7 @@ r"""Open kinematic chains in product-of-exponentials form (MLS chapter 3).
 A :class:`Chain` is the constant model of MLS §3.2 and §4.2: joint twists :math:`\xi_i` written in the base frame
 *s* at θ = 0, the tool pose :math:`g_{st}(0)`, the reference poses :math:`g_{sl_i}(0)` of the link frames and the
 6×6 generalised inertias :math:`\mathcal M_i` of the links in those frames, gravity in *s* and optional viscous joint
-damping. Functions of (chain, state) compute kinematics (this module) and dynamics (:mod:`handdyn.dynamics`);
+damping. Functions of (chain, state) compute kinematics (this module) and dynamics (:mod:`handdyn.chains`);
 all broadcast over leading batch axes of the state.
 
 The forward kinematics is MLS (3.3),
@@ -282,7 +282,7 @@ def place_chain(chain: Chain, g_pb: ArrayLike) -> Chain:
 class ChainSet:
     r"""Several open chains with a common base frame: the fingers of a hand, or two arms lifting an object.
 
-    The functions of this module and of :mod:`handdyn.dynamics` accept a ChainSet wherever they accept a
+    The kinematics and dynamics functions of :mod:`handdyn.chains` accept a ChainSet wherever they accept a
     :class:`Chain`. Its joint vector stacks the chains' joints in order, θ = (θ_1, …, θ_k) of size
     N = Σ n_i, and the results are assembled as for one system of N joints: M, C (N × N) block diagonal, N and τ
     (N,), Jacobians block diagonal (6k × N), forward kinematics (k, 4, 4) — one compiled call for all chains.
@@ -372,6 +372,7 @@ class ChainSet:
         return f"<ChainSet{label}: {self.k} chains, {self.n} joints {[c.name for c in self.chains]}>"
 
 
+#: A single chain or a set of chains: what the kinematics and dynamics functions accept.
 AnyChain = Chain | ChainSet
 
 

@@ -25,7 +25,9 @@ __all__ = [
     "ur5_urdf",
 ]
 
+#: The Allegro hand's fingers, in the order of :func:`allegro_hand`.
 ALLEGRO_FINGERS = ("index", "middle", "ring", "thumb")
+#: The fingertip links of the right Allegro hand's URDF, one per finger of :data:`ALLEGRO_FINGERS`.
 ALLEGRO_RIGHT_TIPS = ("link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip")
 
 

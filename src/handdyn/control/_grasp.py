@@ -78,7 +78,7 @@ class GraspController:
         Positive definite gains on the pose and twist errors (d = 6, planar 3).
     margin : float
         Method 1: the friction-cone margin, 0 ≤ margin < 1: every predicted contact force satisfies
-        ‖(f1, f2)‖ ≤ (1 − margin) μ f3 (and |f4| ≤ (1 − margin) γ f3).
+        ‖(f1, f2)‖ ≤ (1 − margin) μ f3 (and ``|f4|`` ≤ (1 − margin) γ f3).
     squeeze : float or array-like (Σm,)
         Method 1: a reference internal force f_ref the cone program stays close to: a number is the normal force
         per contact of the internal force that maximises the smallest cone margin

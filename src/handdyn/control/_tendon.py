@@ -84,7 +84,7 @@ class TendonDrive:
         As :func:`handdyn.tendon_tensions` (default the minimum-norm tensions, continuous in τ).
     on_infeasible : {"raise", "hold"}
         What to do when no admissible tensions exist: raise :class:`~handdyn.errors.InfeasibleError`, or return
-        the last feasible tensions and record a :class:`TendonEvent` in :attr:`events` (one tick at a time). A
+        the last feasible tensions and record a :class:`TendonEvent` in ``events`` (one tick at a time). A
         network that is not force-closure with ``method="internal"`` always raises
         :class:`~handdyn.errors.NotForceClosureError` (a modelling error, not an event).
     stiffness : array-like (p,), optional

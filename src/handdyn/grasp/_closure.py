@@ -75,6 +75,7 @@ __all__ = [
     "primitive_wrenches",
 ]
 
+#: A grasp is force-closure iff its quality exceeds this (margins are per unit total normal force).
 MARGIN_TOL = 1e-9  # a grasp is force-closure iff its quality exceeds this (margins are per unit total normal force)
 
 

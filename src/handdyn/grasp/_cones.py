@@ -43,6 +43,7 @@ from ..errors import InputError
 
 __all__ = ["CONTACT_MODELS", "FrictionCone"]
 
+#: The contact models of MLS §5.2 (the wrench bases B_c of :func:`wrench_basis`), ``model=`` values.
 CONTACT_MODELS: tuple[str, ...] = ("frictionless", "point", "soft", "rigid")
 
 # Columns of the 6x6 identity (spatial) or 3x3 identity (planar) that B_c selects, per model.

@@ -362,7 +362,7 @@ class ContactForceSolver:
             desired internal (squeezing) force; kept for the next calls; default zero.
         check : bool
             Validate the inputs and verify the answer (:math:`\|Gf - F_o\| \le 10^{-6}(1 + \|F_o\|)` and every cone
-            margin ≥ −1e-7 (1 + max |f|)); pass False in a control loop once the setup is tested.
+            margin ≥ −1e-7 (1 + ``max |f|``)); pass False in a control loop once the setup is tested.
 
         Returns
         -------

@@ -294,7 +294,7 @@ class HandObjectSystem:
                                 name=self.name)
 
     def object_terms(self, g_po: FloatArray, Vb_po: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """M_o, C_o (skew), N_o of the object in its own coordinates (see :mod:`handdyn.rigid`)."""
+        """M_o, C_o (skew), N_o of the object in its own coordinates (see :class:`handdyn.chains.RigidBody`)."""
         m = self.body.mass
         if not self.planar:
             from ..chains import body_dynamics

@@ -240,9 +240,9 @@ def exp_se3(xi_theta: ArrayLike) -> FloatArray:
     r"""The exponential :math:`e^{\hat\xi\theta}` of the twist coordinates ξθ = (vθ, ωθ) (MLS (2.36)).
 
     For ω ≠ 0 this is MLS (2.36) written for a non-unit ω:
-    :math:`p = (I + B\hat w + C\hat w^2)\,v\theta` with w = ωθ, B = (1 − cos|w|)/|w|², C = (|w| − sin|w|)/|w|³,
+    :math:`p = (I + B\hat w + C\hat w^2)\,v\theta` with w = ωθ, B = (1 − cos‖w‖)/‖w‖², C = (‖w‖ − sin‖w‖)/‖w‖³,
     which reduces to the printed :math:`(I - e^{\hat\omega\theta})(\omega\times v) + \omega\omega^T v\theta` for
-    |ω| = 1 and to the pure translation (MLS (2.32)) for ω = 0, without a branch.
+    ‖ω‖ = 1 and to the pure translation (MLS (2.32)) for ω = 0, without a branch.
 
     Parameters
     ----------

@@ -135,7 +135,7 @@ class GraspRun:
     f_mujoco_3d : ndarray (T, k, 3)
         All three components in the (lifted) contact frames (planar: (f_t, f_n, f_z)).
     f_predicted : ndarray (T, Σm)
-        :attr:`GraspController.contact_forces` of the same tick (same state, same torques), in the controller's
+        ``GraspController.contact_forces`` of the same tick (same state, same torques), in the controller's
         contact frames (with frozen contacts not those of ``f_mujoco``, nor then is ``max_force_error`` a
         comparison of the same components).
     margin_mujoco, margin_predicted : ndarray (T, k)
@@ -242,7 +242,7 @@ class GraspRun:
 
     @property
     def max_force_error(self) -> float:
-        """max over ticks after settling and components of |f_predicted − f_mujoco| (N)."""
+        """max over ticks after settling and components of ``|f_predicted − f_mujoco|`` (N)."""
         d = np.abs(self.f_predicted - self.f_mujoco)[self.after]
         return float(d.max()) if d.size else np.nan
 

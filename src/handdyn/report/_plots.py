@@ -17,7 +17,9 @@ from ._series import contact_dimensions
 
 __all__ = ["MAX_PLOT_POINTS", "PALETTE", "contact_force_parts", "plots_figure"]
 
+#: Series longer than this are decimated by a constant stride in the report's plots.
 MAX_PLOT_POINTS = 5000
+#: The colours of the contacts (one per contact, cycled) in the report's plots and 3D view.
 PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
 _DASH = ("solid", "dot", "dashdot", "longdash", "dash", "longdashdot")
 

@@ -40,6 +40,7 @@ from ..errors import InputError, ShapeError
 
 __all__ = ["EVENT_KINDS", "FILES", "SERIES_KEYS", "Run", "flatten_series", "read_run", "versions", "write_run"]
 
+#: The files of a run folder (:func:`write_run` writes them, :func:`read_run` reads them).
 FILES = ("scene.toml", "meta.json", "series.npz", "series.parquet", "events.json", "summary.json", "geometry.json")
 
 #: The standard series and the shape of one row (after the time axis): ``N`` joints, ``m`` force components,
@@ -55,6 +56,7 @@ SERIES_KEYS: dict[str, str] = {
     "link_origins": "(T, k, L, 3) m, base, each joint, tip", "tips": "(T, k, 3) m, fingertip centres",
 }
 
+#: The kinds of event a run's ``events.json`` may hold.
 EVENT_KINDS = ("contact_lost", "slip", "cone_violation", "singular", "dropped", "failed", "infeasible", "unstable")
 
 

@@ -5,7 +5,7 @@ nonsense (negative masses, non-positive-definite inertias, contacts off the obje
 :class:`Scene` holding the library objects it describes. Every ``handdyn`` command is a function of a scene:
 :func:`analyze` (the dict ``handdyn analyze --json`` prints), :func:`simulate_scene` (a run folder, written by
 :func:`handdyn.report.write_run`) and :func:`derive` (the symbolic equations of a constrained system). Errors in a
-file are one-line :class:`SceneError`s naming the file, the field, what was expected and what was given.
+file are one-line :class:`SceneError` exceptions naming the file, the field, what was expected and what was given.
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ from ._trajectory import Trajectory, joint_trajectory, object_trajectory
 
 __all__ = ["BUILTIN_DIR", "Scene", "builtin_scenes", "load_scene", "scene_from_dict", "scene_path"]
 
+#: The folder of the built-in scene files (``handdyn scenes`` lists them).
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenes"
 
 

@@ -23,10 +23,10 @@ from ..lie import exp_so3, hat_so3, make_se3
 __all__ = ["UR5_LIFT_THETA", "UR5_TOOL_THETA", "CooperativeSystem", "WritingArm", "planar_writer",
            "robot_with_tool", "two_arm_lift"]
 
-# A UR5 posture with the flange (tool0) 0.45 m in front of the base, 0.4 m up, its z axis horizontal along the base
-# x axis (solved once by Newton's method on the body Jacobian and rounded; the grasps below use the exact FK).
+#: A UR5 posture with the flange (tool0) 0.45 m in front of the base, 0.4 m up, its z axis horizontal along the base
+#: x axis (solved once by Newton's method on the body Jacobian and rounded; the grasps below use the exact FK).
 UR5_LIFT_THETA = np.array([-0.3014, -1.6668, 1.7115, -0.0448, 1.2694, 0.0])
-# A UR5 posture holding a tool in front of it, away from singularities.
+#: A UR5 posture holding a tool in front of it, away from singularities.
 UR5_TOOL_THETA = np.array([0.3, -1.2, 1.5, -0.4, 1.1, 0.2])
 
 

@@ -14,7 +14,9 @@ from ..lie import exp_so3, make_se3
 
 __all__ = ["ALLEGRO_GRASP_THETA", "TRIFINGER_THETA", "allegro_grasp", "trifinger_fingers", "trifinger_grasp"]
 
+#: The TriFinger posture of :func:`trifinger_grasp` (rad; per finger: upper, middle, lower joint).
 TRIFINGER_THETA = np.tile([0.0, 0.7, -1.4], 3)
+#: The Allegro posture of :func:`allegro_grasp` (rad; index, middle, ring, thumb, four joints each).
 ALLEGRO_GRASP_THETA = np.array([0.1, 0.6, 0.6, 0.6, 0.0, 0.6, 0.6, 0.6, -0.1, 0.6, 0.6, 0.6, 1.2, 0.3, 0.4, 0.6])
 
 

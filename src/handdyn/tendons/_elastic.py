@@ -165,7 +165,7 @@ class ElasticEquilibrium(NamedTuple):
     """Whether every tension is positive (the linear elastic model assumes taut tendons)."""
     iterations: int
     residual: float
-    """max |P f + τ_ext − G(θ)|, N·m."""
+    """``max |P f + τ_ext − G(θ)|``, N·m."""
 
 
 def elastic_equilibrium(

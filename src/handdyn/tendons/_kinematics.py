@@ -121,7 +121,7 @@ def tendon_forward_dynamics(
     Parameters
     ----------
     chain : Chain
-        The finger's links (M, C, N from :mod:`handdyn.dynamics`).
+        The finger's links (M, C, N from :mod:`handdyn.chains`).
     net : TendonNetwork
     theta, dtheta : array-like, shape (..., n)
     f : array-like, shape (..., p)
