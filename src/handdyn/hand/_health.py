@@ -15,12 +15,15 @@ check this every tick: :func:`handdyn.step_grasp` raises past ``cond_limit`` and
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _compiled as _k
 from .._validation import FloatArray
+from ..constrained import integrate
 from ..errors import HanddynError
 from ._dynamics import grasp_dynamics
 from ._state import GraspState
@@ -34,6 +37,10 @@ COND_LIMIT = 1e6
 #: Default condition number of J_h past which a run logs that the grasp is becoming ill-conditioned (the grasps
 #: of the ready-made scenes stay below 1e3).
 COND_WARNING = 1e4
+
+
+#: A simulated state with a component beyond this (rad, m, rad/s, m/s) has diverged: the run fails there.
+DIVERGED = 1e9
 
 
 class IllConditionedWarning(UserWarning):
@@ -122,3 +129,69 @@ def hand_jacobian_condition(hand: HandObjectSystem, theta: ArrayLike, g_po: Arra
         except HanddynError:
             pass
     return _blocks_condition(hand, hand_jacobian(hand, theta, g_po, contacts=contacts))
+
+
+def _nonfinite_names(**parts: FloatArray) -> str:
+    """The names of the non-finite arrays among ``parts`` ('' when all are finite)."""
+    return ", ".join(name for name, x in parts.items() if not np.all(np.isfinite(x)))
+
+
+def _singular_message(hand: HandObjectSystem, theta: FloatArray, g_po: FloatArray, contacts: GraspState | None,
+                      what: str) -> str:
+    """Why a step failed: cond J_h at the state and the finger that limits it (or that J_h is well conditioned)."""
+    try:
+        c = hand_jacobian_condition(hand, theta, g_po, contacts=contacts)
+    except HanddynError as exc:  # pragma: no cover - the state was checked finite
+        return f"{what} ({exc})"
+    if c.cond > COND_LIMIT:
+        return f"{what}: {c.describe(hand, COND_LIMIT)}"
+    return f"{what} (cond J_h = {c.cond:.3g}, not singular: the step dt is too large for the state, or the torques)"
+
+
+class _NonFinite(HanddynError):
+    """The integrator reached a non-finite state (raised by the vector field; never escapes simulate_grasp)."""
+
+
+def _integrate_or_fail(rhs: Callable[[float, FloatArray], FloatArray], y0: FloatArray, times: FloatArray,
+                       integrator: str, dt: float | None, rtol: float, atol: float, events_fn: list[Any]
+                       ) -> tuple[FloatArray, FloatArray, int, str, float]:
+    """Integrate; when the integration fails (a singular state, a non-finite or diverged one, the integrator gives
+    up, a handdyn error raised by the torques), redo it sample by sample up to the failure: (T, Y, nfev, reason,
+    time of the last good sample) (reason '' if none)."""
+
+    def check(t: float, y: FloatArray) -> None:
+        if not _k.all_finite(y):
+            raise _NonFinite(f"the state became non-finite at t = {t:.6g} s")
+        big = float(np.abs(y).max())
+        if big > DIVERGED:
+            raise _NonFinite(f"the state diverged at t = {t:.6g} s (a component reached {big:.3g})")
+
+    def guarded(t: float, y: FloatArray) -> FloatArray:
+        check(t, y)
+        return rhs(t, y)
+
+    failing = HanddynError  # the torques' errors too (the controller's): the run ends as failed with the reason
+    try:
+        T, Y, nfev = integrate(guarded, y0, times, method=integrator, dt=dt, rtol=rtol, atol=atol, events=events_fn,
+                               who="simulate_grasp")
+        for ti, yi in zip(T, Y):
+            check(float(ti), yi)
+        return np.asarray(T), np.asarray(Y), int(nfev), "", np.nan
+    except failing:
+        pass
+    Ts, Ys, total = [float(times[0])], [np.asarray(y0, dtype=float)], 0
+    for i in range(len(times) - 1):
+        try:
+            T, Y, nfev = integrate(guarded, Ys[-1], times[i:i + 2], method=integrator, dt=dt, rtol=rtol, atol=atol,
+                                   events=events_fn, who="simulate_grasp")
+            check(float(T[-1]), Y[-1])
+        except failing as exc:
+            reason = f"{type(exc).__name__}: {exc}" if not isinstance(exc, _NonFinite) else f"non-finite state: {exc}"
+            where = f"between t = {times[i]:.6g} and {times[i + 1]:.6g} s"
+            return np.array(Ts), np.array(Ys), total, f"{where}, {reason}", float(times[i])
+        total += int(nfev)
+        Ts.append(float(T[-1]))
+        Ys.append(np.asarray(Y[-1]))
+        if len(T) < 2:  # pragma: no cover - a terminal event ended the segment at its start
+            break
+    return np.array(Ts), np.array(Ys), total, "", np.nan  # pragma: no cover - the whole run failed, its parts not

@@ -19,6 +19,7 @@ the pose is returned as 4×4 matrices), with SciPy's adaptive ``solve_ivp`` (def
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -29,14 +30,24 @@ from numpy.typing import ArrayLike
 from .. import _compiled as _k
 from .._validation import FloatArray, as_array
 from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
-from ..constrained import integrate
-from ..errors import ConstraintViolationError, InputError, SingularConfigurationError, SolverError
+from ..errors import ConstraintViolationError, InputError, SingularConfigurationError
 from ..lie import adjoint, lift_se2, lift_se2_twist
+from ._coding import _Coder
 from ._dynamics import (
     _accelerations,
     _grasp_pack,
     grasp_dynamics,
     hand_state_from_object,
+)
+from ._health import (
+    COND_LIMIT,
+    COND_WARNING,
+    IllConditionedWarning,
+    _blocks_condition,
+    _integrate_or_fail,
+    _nonfinite_names,
+    _singular_message,
+    hand_jacobian_condition,
 )
 from ._state import GraspState
 from ._system import (
@@ -50,78 +61,6 @@ from ._system import (
 __all__ = ["GraspSimulation", "full_accelerations", "grasp_constraint_residual", "simulate_grasp", "step_grasp"]
 
 TorqueInput = Callable[[float, FloatArray, FloatArray, FloatArray, FloatArray], ArrayLike] | ArrayLike
-
-
-# ---------------------------------------------------------------------------------------------- pose coding
-def _quat_from_R(R: FloatArray) -> FloatArray:
-    w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    x = np.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2
-    y = np.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2
-    z = np.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2
-    x = np.copysign(x, R[2, 1] - R[1, 2])
-    y = np.copysign(y, R[0, 2] - R[2, 0])
-    z = np.copysign(z, R[1, 0] - R[0, 1])
-    q = np.array([w, x, y, z])
-    return q / np.linalg.norm(q)
-
-
-def _R_from_quat(q: FloatArray) -> FloatArray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-class _Coder:
-    """Packs (θ, θ̇, g, V) into a flat state vector and back (spatial: position + quaternion; planar: x, y, φ)."""
-
-    def __init__(self, hand: HandObjectSystem, full: bool) -> None:
-        self.n, self.d, self.planar, self.full = hand.n, hand.dim, hand.planar, full
-        self.np_ = 3 if self.planar else 7
-
-    def pack(self, theta: FloatArray, dtheta: FloatArray | None, g: FloatArray, V: FloatArray) -> FloatArray:
-        if self.planar:
-            pose = np.array([g[0, 2], g[1, 2], np.arctan2(g[1, 0], g[0, 0])])
-        else:
-            pose = np.concatenate([g[:3, 3], _quat_from_R(g[:3, :3])])
-        parts = [theta] + ([dtheta] if self.full else []) + [pose, V]
-        return np.concatenate([np.asarray(p, dtype=float) for p in parts])
-
-    def unpack(self, y: FloatArray) -> tuple[FloatArray, FloatArray | None, FloatArray, FloatArray]:
-        n = self.n
-        theta = y[:n]
-        off = n
-        dtheta = None
-        if self.full:
-            dtheta = y[n:2 * n]
-            off = 2 * n
-        pose = y[off:off + self.np_]
-        V = y[off + self.np_:]
-        if self.planar:
-            c, s = np.cos(pose[2]), np.sin(pose[2])
-            g = np.array([[c, -s, pose[0]], [s, c, pose[1]], [0.0, 0.0, 1.0]])
-        else:
-            g = np.eye(4)
-            g[:3, :3] = _R_from_quat(pose[3:])
-            g[:3, 3] = pose[:3]
-        return theta, dtheta, g, V
-
-    def pose_rate(self, y: FloatArray, g: FloatArray, V: FloatArray) -> FloatArray:
-        if self.planar:
-            R = g[:2, :2]
-            return np.concatenate([R @ V[:2], [V[2]]])
-        off = self.n * (2 if self.full else 1)
-        q = y[off + 3:off + 7]
-        q = q / np.linalg.norm(q)
-        w, x, yy, z = q
-        ox, oy, oz = V[3:]
-        dq = 0.5 * np.array([-x * ox - yy * oy - z * oz, w * ox + yy * oz - z * oy, w * oy + z * ox - x * oz,
-                             w * oz + x * oy - yy * ox])
-        # keep |q| = 1 to first order: pull the norm back to 1
-        dq -= 10.0 * (q @ q - 1.0) * q
-        return np.concatenate([g[:3, :3] @ V[:3], dq])
 
 
 # ---------------------------------------------------------------------------------------------- residuals
@@ -173,10 +112,17 @@ class GraspSimulation:
     position_residual, velocity_residual : (T,)
         ‖φ‖ and ‖J_hθ̇ − GᵀV‖.
     events : list of (time, contact index, kind)
-        kind "slip" (the force left its friction cone) or "open" (the normal force turned negative).
+        kind "slip" (the force left its friction cone) or "open" (the normal force turned negative); contact
+        index −1: "ill-conditioned" (cond J_h passed the warning level) and "failed".
     method : str
     status : str
+        "ok", "stopped: ..." (``stop_on_slip``) or "failed: <reason>".
     nfev : int
+    failure : str
+        Why the run failed ('' if it did not); ``failure_time`` when (the first bad sample, or the last good one
+        before the integrator failed), ``last_good_state`` the last good sample (t, theta, dtheta, g_po, Vb_po).
+    cond : (T,)
+        cond J_h at each sample.
     """
 
     t: FloatArray
@@ -192,6 +138,14 @@ class GraspSimulation:
     method: str = "full"
     status: str = ""
     nfev: int = 0
+    failure: str = ""
+    failure_time: float | None = None
+    last_good_state: dict[str, Any] | None = None
+    cond: FloatArray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def failed(self) -> bool:
+        return bool(self.failure)
 
     @property
     def max_position_residual(self) -> float:
@@ -274,6 +228,8 @@ def simulate_grasp(
     baumgarte: tuple[float, float] = (0.0, 0.0),
     stop_on_slip: bool = False,
     contacts: GraspState | None = None,
+    cond_warning: float = COND_WARNING,
+    cond_limit: float = COND_LIMIT,
 ) -> GraspSimulation:
     r"""Simulate the hand–object system from a consistent grasp state.
 
@@ -296,10 +252,16 @@ def simulate_grasp(
         the output samples).
     contacts : GraspState, optional
         The contact frames, fixed during the simulation (default: the model's nominal ones).
+    cond_warning, cond_limit : float
+        cond J_h at each output sample: past the warning level an ``"ill-conditioned"`` event (contact index −1),
+        past the limit the run ends there as failed.
 
     Returns
     -------
     GraspSimulation
+        A run never fails silently: a singular state (cond J_h past ``cond_limit``, dependent constraints), a
+        non-finite one or an integrator that gives up ends it at the last good sample, with ``failed``, the
+        reason (``failure``, also in ``status``), ``failure_time`` and ``last_good_state``, and a ``"failed"`` event.
     """
     if method not in ("full", "reduced"):
         raise InputError(f"method: expected 'full' or 'reduced', got {method!r}")
@@ -334,36 +296,70 @@ def simulate_grasp(
         raise InputError("dt: only used by the fixed-step 'rk4' integrator")
     if integrator == "rk4" and (dt is None or not dt > 0):
         raise InputError("dt: the fixed-step 'rk4' integrator needs a positive step")
-    try:
-        T, Y, nfev = integrate(rhs, y0, times, method=integrator, dt=dt, rtol=rtol, atol=atol, events=events_fn,
-                               who="simulate_grasp")
-    except SolverError as e:
-        raise ConstraintViolationError(f"simulate_grasp: the integrator failed: {e}") from e
+    run = _integrate_or_fail(rhs, y0, times, integrator, dt, rtol, atol, events_fn)
+    T, Y = run[0], run[1]
     status = "stopped: a contact left its friction cone" if T.shape[0] < times.shape[0] else "ok"
-    thetas, dthetas, poses, twists, forces, margins, pres, vres = [], [], [], [], [], [], [], []
+    sim = _samples(hand, coder, tau_fn, method, T, Y, alpha, beta, cs, cond_warning, cond_limit)
+    sim.status, sim.nfev = status, int(run[2])
+    failure = run[3] or sim.failure  # the integrator's own failure comes first (its samples stop there)
+    if failure:
+        t_fail = float(run[4]) if run[3] else float(sim.failure_time or 0.0)
+        sim.failure, sim.failure_time = failure, t_fail
+        sim.status = f"failed: {failure}"
+        if run[3]:
+            sim.events.append((t_fail, -1, "failed"))
+    return sim
+
+
+def _samples(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], method: str, T: FloatArray,
+             Y: FloatArray, alpha: float, beta: float, cs: GraspState, cond_warning: float, cond_limit: float
+             ) -> GraspSimulation:
+    """The :class:`GraspSimulation` of the output samples: forces, margins, residuals, cond J_h and the events; a
+    sample past ``cond_limit`` (or at which the forces cannot be computed) ends it as failed."""
+    thetas, dthetas, poses, twists, forces, margins, pres, vres, conds = [], [], [], [], [], [], [], [], []
     events: list[tuple[float, int, str]] = []
     prev_bad = np.zeros(hand.k, dtype=bool)
+    warned, failure, t_fail, good = False, "", None, None
     for t, y in zip(T, Y):
         th, _, g, V = coder.unpack(y)
-        f, mg, dth_v = _forces_at(hand, coder, tau_fn, method, float(t), y, alpha, beta, cs)
         g4 = lift_se2(g) if hand.planar else g
         J_h = _jh(hand, spatial_jacobian(hand.fingers, th), g4 @ cs.g_oc)
+        c = _blocks_condition(hand, J_h)
+        if not c.cond <= cond_limit:
+            failure, t_fail = f"singular: {c.describe(hand, cond_limit)}", float(t)
+            break
+        try:
+            f, mg, dth_v = _forces_at(hand, coder, tau_fn, method, float(t), y, alpha, beta, cs)
+        except SingularConfigurationError as exc:
+            failure, t_fail = f"singular: {exc}", float(t)
+            break
+        if c.cond > cond_warning and not warned:
+            events.append((float(t), -1, "ill-conditioned"))
+        warned = c.cond > 0.5 * cond_warning if warned else c.cond > cond_warning
         thetas.append(th)
         dthetas.append(dth_v)
         poses.append(g)
         twists.append(V)
         forces.append(f)
         margins.append(mg)
+        conds.append(c.cond)
         pres.append(float(np.linalg.norm(_phi(hand, th, g4, cs))))
         vres.append(float(np.linalg.norm(J_h @ dth_v - cs.G.T @ V)))
+        good = {"t": float(t), "theta": th.tolist(), "dtheta": dth_v.tolist(), "g_po": g.tolist(), "Vb_po": V.tolist()}
         bad = mg < 0
         for i in np.flatnonzero(bad & ~prev_bad):
             normal = f[hand.row_offsets[i] + hand.contacts[i].cone.normal_index]
             events.append((float(t), int(i), "open" if normal < 0 else "slip"))
         prev_bad = bad
-    return GraspSimulation(np.asarray(T), np.array(thetas), np.array(dthetas), np.array(poses), np.array(twists),
-                           np.array(forces), np.array(margins), np.array(pres), np.array(vres), events, method,
-                           status, int(nfev))
+    if failure:
+        events.append((float(t_fail or 0.0), -1, "failed"))
+    d, m, n = hand.dim, hand.m, hand.n
+    shape = (-1,) + hand.pose_shape
+    return GraspSimulation(np.asarray(T[:len(thetas)]), np.array(thetas).reshape(-1, n),
+                           np.array(dthetas).reshape(-1, n), np.array(poses).reshape(shape),
+                           np.array(twists).reshape(-1, d), np.array(forces).reshape(-1, m),
+                           np.array(margins).reshape(-1, hand.k), np.array(pres), np.array(vres), events, method, "",
+                           0, failure, t_fail, good, np.array(conds))
 
 
 def _forces_at(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatArray], method: str, t: float,
@@ -462,9 +458,11 @@ def _full_acc(hand: HandObjectSystem, t: FloatArray, dt: FloatArray, g: FloatArr
     status = _k.hand_kkt(tuple(hand.fingers.packed), _grasp_pack(hand, cs), t, dt, g4, g, V, tq, float(alpha),
                          float(beta), ddth, dV, f)
     if status == 1:
-        raise InputError("theta, dtheta, Vb_po, tau: expected finite values, got NaN or inf")
+        bad = _nonfinite_names(theta=t, dtheta=dt, g_po=g, Vb_po=V, tau=tq)
+        raise InputError(f"{bad or 'theta, dtheta, Vb_po, tau'}: expected finite values, got NaN or inf")
     if status == 2:
-        raise SingularConfigurationError("the grasp constraints are dependent at this state (singular KKT matrix)")
+        raise SingularConfigurationError(_singular_message(
+            hand, t, g, cs, "the grasp constraints are dependent at this state (singular KKT matrix)"))
     return ddth, dV, f
 
 
@@ -479,10 +477,25 @@ def step_grasp(
     *,
     baumgarte: tuple[float, float] = (10.0, 10.0),
     contacts: GraspState | None = None,
+    cond_warning: float | None = None,
+    cond_limit: float | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     r"""One semi-implicit Euler step of the full constrained system (MuJoCo's scheme): velocities from the
     accelerations, then positions from the new velocities, the object pose by :math:`g\,e^{\hat V h}`, with
     Baumgarte stabilisation.
+
+    Every step checks its state: a non-finite input raises :class:`~handdyn.InputError` naming it; dependent
+    constraints (a singular J_h) and a step that produces a non-finite state raise
+    :class:`~handdyn.SingularConfigurationError` saying what went wrong (cond J_h and the finger near a singular
+    posture, :func:`handdyn.hand.hand_jacobian_condition`, or a well-conditioned J_h and too large a step).
+
+    Parameters
+    ----------
+    cond_warning, cond_limit : float, optional
+        Check cond J_h at the state (one decomposition of J_h per step): past ``cond_warning`` an
+        :class:`~handdyn.hand.IllConditionedWarning` is issued, past ``cond_limit`` the step raises
+        :class:`~handdyn.SingularConfigurationError` naming the finger (e.g. :data:`handdyn.hand.COND_WARNING`,
+        :data:`handdyn.hand.COND_LIMIT`). Default: not checked (the checks above still are).
 
     Returns
     -------
@@ -494,7 +507,10 @@ def step_grasp(
     g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
     V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
     tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
-    ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, *baumgarte, _single(hand, contacts))
+    cs = _single(hand, contacts)
+    if cond_warning is not None or cond_limit is not None:
+        _check_condition(hand, t, g, cs, cond_warning, cond_limit)
+    ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, *baumgarte, cs)
     dth1 = dth + dt * ddth
     V1 = V + dt * dV
     if hand.planar:
@@ -511,4 +527,19 @@ def step_grasp(
     else:
         g1 = np.empty((4, 4))
         _k.pose_step(g, V1, float(dt), g1)
-    return t + dt * dth1, dth1, g1, V1, f
+    th1 = t + dt * dth1
+    bad = _nonfinite_names(theta=th1, dtheta=dth1, g_po=g1, Vb_po=V1, contact_forces=f)
+    if bad:
+        raise SingularConfigurationError(_singular_message(hand, t, g, cs, f"step_grasp: the step produced a "
+                                                           f"non-finite state ({bad})"))
+    return th1, dth1, g1, V1, f
+
+
+def _check_condition(hand: HandObjectSystem, theta: FloatArray, g: FloatArray, cs: GraspState,
+                     warning: float | None, limit: float | None) -> None:
+    """cond J_h against the warning level (a warning) and the limit (raises)."""
+    c = hand_jacobian_condition(hand, theta, g, contacts=cs)
+    if limit is not None and not c.cond <= limit:
+        raise SingularConfigurationError(f"step_grasp: {c.describe(hand, limit)}")
+    if warning is not None and c.cond > warning:
+        warnings.warn(f"step_grasp: {c.describe(hand, warning)}", IllConditionedWarning, stacklevel=3)
