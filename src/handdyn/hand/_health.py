@@ -21,7 +21,6 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _compiled as _k
 from .._validation import FloatArray
 from ..constrained import integrate
 from ..errors import HanddynError
@@ -160,7 +159,7 @@ def _integrate_or_fail(rhs: Callable[[float, FloatArray], FloatArray], y0: Float
     time of the last good sample) (reason '' if none)."""
 
     def check(t: float, y: FloatArray) -> None:
-        if not _k.all_finite(y):
+        if not np.isfinite(y).all():
             raise _NonFinite(f"the state became non-finite at t = {t:.6g} s")
         big = float(np.abs(y).max())
         if big > DIVERGED:
