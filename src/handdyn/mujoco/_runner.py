@@ -418,7 +418,7 @@ def run_grasp(
     drop_distance : float
         Position error (m) beyond which the object counts as dropped.
     stop_when_dropped : bool
-        End the run at the tick it is dropped (the arrays are then shorter).
+        End the run at the tick it is dropped, as failed (the arrays are then shorter).
     cond_warning, cond_limit : float
         cond J_h (of the controller's contacts at the measured state, :func:`handdyn.hand.hand_jacobian_condition`,
         checked every 10 ticks and at the last)
@@ -473,9 +473,12 @@ def run_grasp(
         pos = loop.record(j, s, tau, g_d[j], lost_contact_time)  # MuJoCo's forces of this step
         if pos > drop_distance and not dropped:
             dropped, drop_time = True, tj
-            loop.events.append(RunEvent(tj, "dropped", f"position error {pos * 1e3:.3g} mm > "
-                                                       f"{drop_distance * 1e3:.3g} mm"))
+            why = f"position error {pos * 1e3:.3g} mm > {drop_distance * 1e3:.3g} mm"
+            loop.events.append(RunEvent(tj, "dropped", why))
             if stop_when_dropped:
+                if loop.failure is None:
+                    loop.failure = RunEvent(tj, "failed", f"dropped: {why}", loop.good)
+                    loop.events.append(loop.failure)
                 last = j + 1
                 break
         if loop.failure is not None:

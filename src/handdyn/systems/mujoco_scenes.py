@@ -341,8 +341,9 @@ ALLEGRO_BALL_CONTACTS = {"index": (36.264243, 99.537557), "middle": (72.273318, 
 _ALLEGRO_BOX_FACES = {"index": "+z", "middle": "+z", "ring": "+z", "thumb": "-z"}
 
 
-def _allegro_fingers(fingers: Any) -> tuple[list[Chain], FloatArray, list[str]]:
-    """The chosen Allegro fingers (names of ``ALLEGRO_FINGERS``), their nominal posture and their names."""
+def _allegro_fingers(fingers: Any, theta0: ArrayLike | None) -> tuple[list[Chain], FloatArray, list[str]]:
+    """The chosen Allegro fingers (names of ``ALLEGRO_FINGERS``), the start posture of their inverse kinematics
+    (k, 4) (default: their rows of ``ALLEGRO_GRASP_THETA``) and their names."""
     from .hands import ALLEGRO_GRASP_THETA
 
     names = [str(f) for f in fingers]
@@ -350,8 +351,11 @@ def _allegro_fingers(fingers: Any) -> tuple[list[Chain], FloatArray, list[str]]:
         raise InputError(f"fingers: expected distinct names among {ALLEGRO_FINGERS}, got {fingers!r}")
     chains = allegro_hand()
     idx = [ALLEGRO_FINGERS.index(f) for f in names]
-    th0 = np.asarray(ALLEGRO_GRASP_THETA, dtype=float).reshape(4, 4)
-    return [chains[i] for i in idx], th0[idx], names
+    if theta0 is None:
+        th0 = np.asarray(ALLEGRO_GRASP_THETA, dtype=float).reshape(4, 4)[idx]
+    else:
+        th0 = as_array(theta0, "theta0", (4 * len(idx),), batch=False).reshape(-1, 4)
+    return [chains[i] for i in idx], th0, names
 
 
 def _least_aligned(u: FloatArray) -> FloatArray:
@@ -377,6 +381,7 @@ def allegro_ball_scene(
     *,
     fingers: Any = ALLEGRO_FINGERS,
     contact: str = "soft",
+    theta0: ArrayLike | None = None,
     mass: float = 0.1,
     radius: float = 0.04,
     centre: ArrayLike = (0.10, 0.01, 0.03),
@@ -396,13 +401,14 @@ def allegro_ball_scene(
     pointing up) on a free joint. Each chosen finger (names of :data:`handdyn.chains.ALLEGRO_FINGERS`) touches
     it at :data:`ALLEGRO_BALL_CONTACTS` (where the fingertips of ``ALLEGRO_GRASP_THETA`` point at the ball):
     damped least squares from that posture puts the fingertip sphere (``tip_radius``, at the tool frame) there,
-    sunk ``depth`` into the ball. ``contact="soft"``: soft fingers (MuJoCo condim 4, torsional friction γ m);
+    sunk ``depth`` into the ball (``theta0`` (4k,): another start posture).
+    ``contact="soft"``: soft fingers (MuJoCo condim 4, torsional friction γ m);
     ``"point"``: point contacts with friction (condim 3). Four soft fingers make J_h 16 × 16, three 12 × 12;
     point contacts make the hand redundant (12 × 16, 9 × 12). Contacts re-estimated by
     :class:`~handdyn.mujoco.SphereFingertips` (tangent references: the ball axis least aligned with each
     normal). MuJoCo options as :func:`planar_box_scene`.
     """
-    chains, th0, names = _allegro_fingers(fingers)
+    chains, th0, names = _allegro_fingers(fingers, theta0)
     R = float(radius)
     if not (np.isfinite(R) and R > 0):
         raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
@@ -421,6 +427,7 @@ def allegro_box_scene(
     *,
     fingers: Any = ALLEGRO_FINGERS,
     contact: str = "soft",
+    theta0: ArrayLike | None = None,
     mass: float = 0.1,
     size: ArrayLike | None = None,
     centre: ArrayLike | None = None,
@@ -443,7 +450,8 @@ def allegro_box_scene(
     (7.7 cm at the default tilt), centred between them at x = 0.10 (y = −4 mm, z = 12 mm).
     The index, middle and ring fingertips press on its +z face and
     the thumb on its −z face, each at the point of the face nearest the fingertip of ``ALLEGRO_GRASP_THETA``
-    (damped least squares moves it there, its sphere sunk ``depth``). ``contact`` as :func:`allegro_ball_scene`;
+    (damped least squares moves it there, its sphere sunk ``depth``). ``contact``, ``theta0`` as
+    :func:`allegro_ball_scene`;
     contacts re-estimated by :class:`~handdyn.mujoco.BoxFingertips`.
 
     The tilt is what soft fingers need: an Allegro finger turns about its contact normal n only through its
@@ -451,7 +459,7 @@ def allegro_box_scene(
     n = ±z the abduction must also give the fingertip's sideways motion, and the finger's 4 × 4 block of J_h is
     singular (cond ≈ 1e17). Turning the faces about x gives n a component along the flexion axes.
     """
-    chains, th0, names = _allegro_fingers(fingers)
+    chains, th0, names = _allegro_fingers(fingers, theta0)
     faces = [_ALLEGRO_BOX_FACES[f] for f in names]
     R = exp_so3([np.radians(float(tilt_deg)), 0.0, 0.0])
     nominal = np.array([forward_kinematics(ch, q)[:3, 3] for ch, q in zip(chains, th0)])
