@@ -166,3 +166,16 @@ def test_bad_scene_input() -> None:
         hd.systems.allegro_ball_scene(contact="rigid")
     with pytest.raises(hd.InputError, match="gamma: soft fingers need a torsional friction coefficient > 0"):
         hd.systems.allegro_box_scene(gamma=0.0)
+
+
+def test_scene_file_with_soft_fingers_on_mujoco() -> None:
+    """The built-in scene allegro-ball-mujoco.toml (soft fingers, plant = "mujoco"): the scene layer builds MuJoCo's
+    condim-4 contacts with the contacts' γ as torsional friction, and ``simulate_scene`` holds the ball with no
+    event and MuJoCo's forces inside their cones (margin > 0.25: the controller's 0.3 less the soft contacts')."""
+    from handdyn import scene as S
+
+    sc = S.load_scene(S.builtin_scenes()["allegro-ball-mujoco"])
+    assert {c.model for c in sc.contacts} == {"soft"}
+    r = S.simulate_scene(sc, duration=0.1)
+    assert not r.events and not r.summary["dropped"], r.events[:3]
+    assert r.summary["min_cone_margin"] > 0.25 and r.summary["max_position_error"] < 0.5e-3

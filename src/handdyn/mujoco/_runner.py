@@ -346,6 +346,7 @@ class _Loop:
         log, sl = self.log, slice(0, last)
         if self.failure is not None and self.failed_dropped and not dropped:
             dropped, drop_time = True, self.failure.time  # the object is no longer held: never a NaN "held"
+            self.events.append(RunEvent(drop_time, "dropped", f"the object is no longer held ({self.failure.message})"))
         return GraspRun(
             scene=name, t=self.t[sl], g_po=log["g_po"][sl], g_d=np.asarray(g_d)[sl],
             position_error=log["pos"][sl], orientation_error=log["rot"][sl], f_mujoco=log["f_mj"][sl],

@@ -148,17 +148,23 @@ def _empty(hand: Any) -> dict[str, Any]:
 
 
 def _plant(scene: Scene, dt: float) -> tuple[Any, Any]:
-    """A MuJoCo plant of the scene and its fingertip geometry (:func:`handdyn.mujoco_plant`, Box/SphereFingertips)."""
+    """A MuJoCo plant of the scene and its fingertip geometry (:func:`handdyn.mujoco_plant`, Box/SphereFingertips):
+    point contacts with friction (condim 3) or soft fingers (condim 4, MuJoCo's torsional friction = the contacts'
+    γ), one μ (and γ) for all contacts."""
     obj, sim = scene.obj, scene.spec.simulation
     assert obj is not None and scene.hand is not None
     cs = scene.contacts
     why = []
     if obj.shape.kind not in ("box", "sphere"):
         why.append(f"a {obj.shape.kind} object (MuJoCo scenes take a box or a sphere)")
-    if any(c.model != "point" for c in cs):
-        why.append("contacts other than 'point' (MuJoCo's condim 3)")
+    models = {c.model for c in cs}
+    soft = models == {"soft"}
+    if models not in ({"point"}, {"soft"}):
+        why.append("contacts other than all 'point' (MuJoCo's condim 3) or all 'soft' (condim 4, torsional friction)")
     if len({c.mu for c in cs}) > 1:
         why.append("different friction coefficients (the plant has one)")
+    if soft and len({c.gamma for c in cs}) > 1:
+        why.append("different torsional friction coefficients gamma (the plant has one)")
     if np.any(scene.tip_radius <= 0):
         why.append("fingertips without spheres (hand.tip_radius > 0)")
     if why:
@@ -179,7 +185,8 @@ def _plant(scene: Scene, dt: float) -> tuple[Any, Any]:
     if scene.planar:
         shape["object_joint"] = "planar"
     plant = hm.mujoco_plant(fset, theta=scene.theta0, body=body, g_po=scene.g_po0, tip_radius=float(radii[0]),
-                            link_radius=mj.link_radius, friction=(cs[0].mu, 0.0, 0.0), condim=3, cone="elliptic",
+                            link_radius=mj.link_radius, friction=(cs[0].mu, cs[0].gamma if soft else 0.0, 0.0),
+                            condim=4 if soft else 3, cone="elliptic",
                             impratio=mj.impratio, solref=mj.solref, solimp=mj.solimp, timestep=dt,
                             noslip_iterations=mj.noslip_iterations, **shape)
     return plant, tips
