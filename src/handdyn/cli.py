@@ -257,6 +257,29 @@ def _synthesize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_synthesize(sub: Any) -> None:
+    p = sub.add_parser("synthesize", help="synthesize force-closure grasps of a scene's hand and object",
+                       description="Synthesize grasps of the scene's hand on its object (its contacts are ignored): "
+                       "N candidates in shards, each judged by the exact force-closure program; writes Parquet "
+                       "shards and manifest.json into DIR, resumes an interrupted job, and gives the same grasps "
+                       "for a seed whatever the number of workers. One worker runs in-process; more start a local "
+                       "Ray; --address runs on an existing Ray cluster.")
+    p.add_argument("scene", metavar="SCENE", help="scene file or built-in scene name")
+    p.add_argument("--n", type=int, required=True, metavar="N", help="candidate grasps in all")
+    p.add_argument("--out", required=True, metavar="DIR", help="the dataset folder")
+    p.add_argument("--workers", type=int, default=1, metavar="K", help="parallel workers (default 1: no Ray)")
+    p.add_argument("--address", metavar="ADDR", help="an existing Ray cluster (e.g. ray://host:10001 or auto)")
+    p.add_argument("--best", action="store_true", help="also write the best grasp as DIR/best.toml, a scene file")
+    p.add_argument("--seed", type=int, default=0, help="the dataset's seed (default 0)")
+    p.add_argument("--shard-size", type=int, default=128, metavar="M", help="candidates per shard (default 128)")
+    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    p.add_argument("--contact-model", choices=("point", "soft"), default="point", help="contact model")
+    p.add_argument("--gamma", type=float, default=0.005, help="torsional friction of soft fingers (m)")
+    p.add_argument("--no-epsilon", action="store_true", help="skip the Ferrari-Canny epsilon (faster)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_synthesize)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="handdyn",
@@ -320,26 +343,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder written by 'handdyn simulate'")
     p.add_argument("-o", "--output", metavar="FILE", default=None, help="the HTML file (default RUN_DIR/report.html)")
     p.set_defaults(func=_report)
-    p = sub.add_parser("synthesize", help="synthesize force-closure grasps of a scene's hand and object",
-                       description="Synthesize grasps of the scene's hand on its object (its contacts are ignored): "
-                       "N candidates in shards, each judged by the exact force-closure program; writes Parquet "
-                       "shards and manifest.json into DIR, resumes an interrupted job, and gives the same grasps "
-                       "for a seed whatever the number of workers. One worker runs in-process; more start a local "
-                       "Ray; --address runs on an existing Ray cluster.")
-    p.add_argument("scene", metavar="SCENE", help="scene file or built-in scene name")
-    p.add_argument("--n", type=int, required=True, metavar="N", help="candidate grasps in all")
-    p.add_argument("--out", required=True, metavar="DIR", help="the dataset folder")
-    p.add_argument("--workers", type=int, default=1, metavar="K", help="parallel workers (default 1: no Ray)")
-    p.add_argument("--address", metavar="ADDR", help="an existing Ray cluster (e.g. ray://host:10001 or auto)")
-    p.add_argument("--best", action="store_true", help="also write the best grasp as DIR/best.toml, a scene file")
-    p.add_argument("--seed", type=int, default=0, help="the dataset's seed (default 0)")
-    p.add_argument("--shard-size", type=int, default=128, metavar="M", help="candidates per shard (default 128)")
-    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
-    p.add_argument("--contact-model", choices=("point", "soft"), default="point", help="contact model")
-    p.add_argument("--gamma", type=float, default=0.005, help="torsional friction of soft fingers (m)")
-    p.add_argument("--no-epsilon", action="store_true", help="skip the Ferrari-Canny epsilon (faster)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_synthesize)
+    _add_synthesize(sub)
     return parser
 
 

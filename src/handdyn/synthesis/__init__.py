@@ -12,6 +12,7 @@ from ._dataset import DatasetResult, read_dataset, shard_seeds, synthesize_datas
 from ._graspset import GraspSet, read_parquet
 from ._hands import SynthesisHand, allegro, hand_from_urdf_tips, planar_two_finger, trifinger
 from ._optimize import DescentOptions, StepTimes
+from ._system import grasp_system
 from ._synthesize import as_synthesis_hand, contact_frames_from_normals, evaluate_grasps, synthesize_grasps
 from ._validate import DIRECTIONS, ValidationResult, validate_grasps
 
@@ -27,6 +28,7 @@ __all__ = [
     "as_synthesis_hand",
     "contact_frames_from_normals",
     "evaluate_grasps",
+    "grasp_system",
     "hand_from_urdf_tips",
     "planar_two_finger",
     "read_dataset",
