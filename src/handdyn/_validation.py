@@ -6,6 +6,8 @@ shape in its error message. Hot loops may pass ``check=False`` to the functions 
 
 from __future__ import annotations
 
+import math
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -17,14 +19,25 @@ from .errors import InputError, ShapeError
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "SE3_ATOL",
     "FloatArray",
     "as_array",
+    "as_int",
+    "as_scalar",
+    "as_se3",
     "as_state",
+    "check_choice",
+    "check_count",
     "check_finite",
+    "check_instance",
+    "check_pose",
     "check_rotation",
     "check_se2",
     "check_se3",
+    "check_spd",
+    "check_symmetric",
     "fmt_shape",
+    "renamed",
 ]
 
 
@@ -34,6 +47,43 @@ def fmt_shape(shape: Sequence[int | None]) -> str:
     return f"(..., {inner})" if inner else "(...)"
 
 
+_NUMERIC_KINDS = frozenset("fiub")  # float, signed and unsigned integer, bool: converted to float64 exactly
+_KIND_NAMES = {"c": "complex", "U": "text", "S": "bytes", "O": "object", "V": "structured", "M": "datetime",
+               "m": "timedelta"}
+
+
+def _kind_error(x: Any, a: np.ndarray, name: str, tail: Sequence[int | None]) -> InputError:
+    what = _KIND_NAMES.get(a.dtype.kind, str(a.dtype))
+    what = ("an " if what[0] in "aeiou" else "a ") + what
+    shown = repr(x) if len(repr(x)) <= 80 else repr(x)[:77] + "..."
+    return InputError(f"{name}: expected a numeric array of shape {fmt_shape(tail)} (real numbers), got {what} array "
+                      f"(dtype {a.dtype}): {shown}")
+
+
+def _convert(x: Any, name: str, tail: Sequence[int | None], dtype: Any) -> np.ndarray:
+    """``x`` as an array of ``dtype``; complex, text, object and other non-real inputs are refused by name (the same
+    rule for NumPy arrays and for lists: NumPy itself would truncate complex values and raise its own error for
+    text)."""
+    if type(x) is np.ndarray and x.dtype == dtype:  # the common case: no copy, no further test
+        return x
+    try:
+        a = x if isinstance(x, np.ndarray) else np.asarray(x)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise InputError(f"{name}: expected a numeric array of shape {fmt_shape(tail)}, got {x!r}") from exc
+    if a.dtype.kind not in _NUMERIC_KINDS:
+        if a.dtype.kind == "O" and not isinstance(x, np.ndarray):  # a list mixing number types (Fraction, SymPy)
+            try:
+                if any(v is None for v in a.flat):  # NumPy would turn None into NaN; rare path, so a loop is fine
+                    raise TypeError("None")
+                with warnings.catch_warnings():
+                    warnings.simplefilter("error", np.exceptions.ComplexWarning)
+                    return np.array(a, dtype=dtype)
+            except (TypeError, ValueError, np.exceptions.ComplexWarning):
+                pass
+        raise _kind_error(x, a, name, tail)
+    return a.astype(dtype, copy=False)
+
+
 def as_array(
     x: ArrayLike,
     name: str,
@@ -41,8 +91,12 @@ def as_array(
     *,
     batch: bool = True,
     dtype: Any = np.float64,
+    finite: bool = False,
 ) -> FloatArray:
     """Convert ``x`` to a float64 array whose trailing axes are ``tail``.
+
+    Complex, text, object and other non-real arrays are refused (NumPy would silently drop the imaginary part), for
+    NumPy arrays and lists alike.
 
     Parameters
     ----------
@@ -54,11 +108,10 @@ def as_array(
         The expected trailing shape; ``None`` matches any size.
     batch : bool
         Whether leading batch axes are allowed. If False the shape must equal ``tail`` exactly.
+    finite : bool
+        Also refuse NaN and infinities.
     """
-    try:
-        a = np.asarray(x, dtype=dtype)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: expected a numeric array of shape {fmt_shape(tail)}, got {x!r}") from exc
+    a = _convert(x, name, tail, dtype)
     k = len(tail)
     ok = a.ndim >= k if batch else a.ndim == k
     if ok and k:
@@ -67,6 +120,8 @@ def as_array(
         exact = tuple("n" if t is None else str(t) for t in tail)
         want = fmt_shape(tail) if batch else "(" + ", ".join(exact) + ("," if len(exact) == 1 else "") + ")"
         raise ShapeError(f"{name}: expected shape {want}, got {a.shape}")
+    if finite:
+        check_finite(a, name)
     return a
 
 
@@ -85,33 +140,219 @@ def check_finite(a: np.ndarray, name: str) -> None:
         raise InputError(f"{name}: expected finite values, got NaN or inf")
 
 
-def check_rotation(R: FloatArray, name: str, atol: float = 1e-9) -> None:
-    """Raise unless every ``R`` in the batch is in SO(3): ``R^T R = I`` to ``atol`` and ``det R = +1``."""
+#: Tolerance of the rigid-motion checks: max |R^T R - I| (an orthonormal matrix rounded to float64 is ~1e-16 off;
+#: poses composed over a long simulation drift by ~1e-13; a user's hand-written rotation to 10 digits passes).
+SE3_ATOL = 1e-9
+
+
+def _rotation_defect3(r: list[list[float]]) -> tuple[float, float]:
+    """(max |R^T R - I|, det R) of one 3×3 rotation given as nested lists (pure Python: faster than NumPy for one
+    matrix; a NaN gives a NaN defect)."""
+    (a, b, c), (d, e, f), (h, i, j) = r
+    if not math.isfinite(a + b + c + d + e + f + h + i + j):  # max() below would drop a NaN
+        return float("nan"), 0.0
+    err = max(abs(a * a + d * d + h * h - 1.0), abs(b * b + e * e + i * i - 1.0), abs(c * c + f * f + j * j - 1.0),
+              abs(a * b + d * e + h * i), abs(a * c + d * f + h * j), abs(b * c + e * f + i * j))
+    return err, a * (e * j - f * i) - b * (d * j - f * h) + c * (d * i - e * h)
+
+
+def _raise_rotation(name: str, err: float, det: float, atol: float) -> None:
+    if not np.isfinite(err):
+        raise InputError(f"{name}: expected finite values, got NaN or inf")
+    if err > atol:
+        raise InputError(f"{name}: rotation part is not orthonormal (max |R^T R - I| = {err:.3g} > {atol:g})")
+    if det <= 0:
+        raise InputError(f"{name}: rotation part has det R <= 0 (det R = {det:.3g}: a reflection, not a rotation)")
+
+
+def check_rotation(R: FloatArray, name: str, atol: float = SE3_ATOL) -> None:
+    """Raise unless every ``R`` in the batch is in SO(3): finite, ``R^T R = I`` to ``atol`` and ``det R = +1``."""
+    if R.shape == (3, 3):
+        err, det = _rotation_defect3(R.tolist())
+        if not err <= atol or det <= 0:
+            _raise_rotation(name, err, det, atol)
+        return
     check_finite(R, name)
-    err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3))
-    worst = float(err.max()) if err.size else 0.0
-    if worst > atol:
-        raise InputError(f"{name}: rotation part is not orthonormal (max |R^T R - I| = {worst:.3g} > {atol:g})")
-    if R.size and float(np.min(np.linalg.det(R))) <= 0:
-        raise InputError(f"{name}: rotation part has det R <= 0 (a reflection, not a rotation)")
+    if not R.size:
+        return
+    err = float(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max())
+    det = float(np.min(np.linalg.det(R)))
+    if err > atol or det <= 0:
+        _raise_rotation(name, err, det, atol)
 
 
-def check_se3(g: FloatArray, name: str, atol: float = 1e-9) -> None:
-    """Raise unless every ``g`` in the batch is a homogeneous transform in SE(3)."""
-    bottom = g[..., 3, :]
-    if bottom.size and float(np.abs(bottom - np.array([0.0, 0.0, 0.0, 1.0])).max()) > atol:
-        raise InputError(f"{name}: not in SE(3), the last row must be [0, 0, 0, 1]")
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def check_se3(g: FloatArray, name: str, atol: float = SE3_ATOL) -> None:
+    """Raise unless every ``g`` in the batch is a homogeneous transform in SE(3): shape (..., 4, 4), finite, last row
+    exactly [0, 0, 0, 1], rotation part orthonormal to ``atol`` (:data:`SE3_ATOL`) with det +1."""
+    if g.shape[-2:] != (4, 4):
+        raise ShapeError(f"{name}: expected shape (..., 4, 4), got {g.shape}")
+    if g.shape == (4, 4):
+        r = g.tolist()
+        if r[3] != [0.0, 0.0, 0.0, 1.0]:
+            raise InputError(f"{name}: not in SE(3), the last row must be [0, 0, 0, 1] exactly, got {r[3]}")
+        if not np.isfinite(r[0][3] + r[1][3] + r[2][3]):
+            raise InputError(f"{name}: expected finite values, got NaN or inf")
+        check_rotation(g[:3, :3], name, atol)
+        return
+    if g.size and not bool((g[..., 3, :] == _LAST_ROW).all()):
+        raise InputError(f"{name}: not in SE(3), the last row must be [0, 0, 0, 1] exactly")
+    check_finite(g[..., :3, 3], name)
     check_rotation(g[..., :3, :3], name, atol)
 
 
-def check_se2(g: FloatArray, name: str, atol: float = 1e-9) -> None:
-    """Check that ``g`` (..., 3, 3) is a planar rigid motion: finite, last row [0, 0, 1], R orthonormal, det R = +1."""
+def check_se2(g: FloatArray, name: str, atol: float = SE3_ATOL) -> None:
+    """Check that ``g`` (..., 3, 3) is a planar rigid motion: finite, last row [0, 0, 1] exactly, R orthonormal to
+    ``atol``, det R = +1."""
+    if g.shape[-2:] != (3, 3):
+        raise ShapeError(f"{name}: expected shape (..., 3, 3), got {g.shape}")
+    if g.shape == (3, 3):  # one pose: pure Python, a few microseconds
+        (a, b, x), (c, d, y), last = g.tolist()
+        if not math.isfinite(a + b + x + c + d + y):
+            raise InputError(f"{name}: expected finite values, got NaN or inf")
+        if last != [0.0, 0.0, 1.0]:
+            raise InputError(f"{name}: not in SE(2), the last row must be [0, 0, 1] exactly, got {last}")
+        err = max(abs(a * a + c * c - 1.0), abs(b * b + d * d - 1.0), abs(a * b + c * d))
+        if not err <= atol:
+            raise InputError(f"{name}: rotation part is not orthonormal (max |R^T R - I| = {err:.3g} > {atol:g})")
+        if a * d - b * c <= 0:
+            raise InputError(f"{name}: rotation part has det R <= 0 (a reflection, not a rotation)")
+        return
     check_finite(g, name)
-    if float(np.abs(g[..., 2, :] - np.array([0.0, 0.0, 1.0])).max()) > atol:
-        raise InputError(f"{name}: not in SE(2), the last row must be [0, 0, 1]")
+    if g.size and not bool((g[..., 2, :] == np.array([0.0, 0.0, 1.0])).all()):
+        raise InputError(f"{name}: not in SE(2), the last row must be [0, 0, 1] exactly")
+    if not g.size:
+        return
     R = g[..., :2, :2]
     err = float(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(2)).max())
     if err > atol:
         raise InputError(f"{name}: rotation part is not orthonormal (max |R^T R - I| = {err:.3g} > {atol:g})")
     if float(np.min(np.linalg.det(R))) <= 0:
         raise InputError(f"{name}: rotation part has det R <= 0 (a reflection, not a rotation)")
+
+
+def as_se3(x: ArrayLike, name: str, *, batch: bool = True, atol: float = SE3_ATOL) -> FloatArray:
+    """``x`` as a float64 array of shape (..., 4, 4) (exactly (4, 4) if not ``batch``) checked by :func:`check_se3`."""
+    g = as_array(x, name, (4, 4), batch=batch)
+    check_se3(g, name, atol)
+    return g
+
+
+def check_spd(M: FloatArray, name: str, rtol: float = 1e-9) -> None:
+    """Raise unless every ``M`` in the batch (..., n, n) is finite, symmetric to ``rtol`` relative to its largest entry,
+    and positive definite (a Cholesky factorisation exists)."""
+    check_symmetric(M, name, rtol)
+    if not M.size:
+        return
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise InputError(f"{name}: expected a symmetric positive definite matrix, it is not positive definite") \
+            from None
+
+
+def check_symmetric(M: FloatArray, name: str, rtol: float = 1e-9) -> None:
+    """Raise unless every ``M`` in the batch (..., n, n) is square, finite and symmetric to ``rtol`` relative to its
+    largest entry (rounding in a product such as J^T M J leaves ~1e-16 relative asymmetry)."""
+    if M.ndim < 2 or M.shape[-1] != M.shape[-2]:
+        raise ShapeError(f"{name}: expected a square matrix of shape (..., n, n), got {M.shape}")
+    check_finite(M, name)
+    if not M.size:
+        return
+    scale = float(np.abs(M).max())
+    asym = float(np.abs(M - np.swapaxes(M, -1, -2)).max())
+    if asym > rtol * max(scale, 1.0):
+        raise InputError(f"{name}: expected a symmetric matrix, max |M - M^T| = {asym:.3g}")
+
+
+def as_scalar(x: Any, name: str, *, positive: bool = False, nonnegative: bool = False, finite: bool = True,
+              allow_inf: bool = False) -> float:
+    """A real number argument as a float: text, bool, complex, arrays of more than one value and NaN are refused
+    (``float('1')`` would accept text); ``positive`` / ``nonnegative`` check the range; inf only if ``allow_inf``;
+    ``finite=False`` checks the type only."""
+    if isinstance(x, (str, bytes, bool, np.bool_)) or np.iscomplexobj(x):
+        raise InputError(f"{name}: expected a real number, got {x!r}")
+    try:
+        v = float(np.asarray(x, dtype=np.float64).reshape(()))
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a real number, got {x!r}") from None
+    if not finite:  # the type only: the caller checks the range with its own message
+        return v
+    if v != v or (not allow_inf and v in (np.inf, -np.inf)):
+        raise InputError(f"{name}: expected a finite number, got {v}")
+    if positive and not v > 0:
+        raise InputError(f"{name}: expected a number > 0, got {v:g}")
+    if nonnegative and not v >= 0:
+        raise InputError(f"{name}: expected a number >= 0, got {v:g}")
+    return v
+
+
+def as_int(x: Any, name: str, *, minimum: int | None = None) -> int:
+    """An integer argument (a Python or NumPy integer, or a float with an integer value); ``minimum`` bounds it."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer, float, np.floating)):
+        raise InputError(f"{name}: expected an integer, got {x!r}")
+    if isinstance(x, (float, np.floating)) and not (np.isfinite(x) and float(x).is_integer()):
+        raise InputError(f"{name}: expected an integer, got {x!r}")
+    v = int(x)
+    if minimum is not None and v < minimum:
+        raise InputError(f"{name}: expected an integer >= {minimum}, got {v}")
+    return v
+
+
+def check_choice(x: Any, name: str, choices: Sequence[Any]) -> None:
+    """Raise unless ``x`` is one of ``choices`` (a method or backend name)."""
+    try:
+        ok = x in choices
+    except TypeError:
+        ok = False
+    if not ok:
+        raise InputError(f"{name}: expected one of {', '.join(repr(c) for c in choices)}, got {x!r}")
+
+
+def check_instance(x: Any, cls: type | tuple[type, ...], name: str) -> None:
+    """Raise unless ``x`` is an instance of ``cls`` (a model passed where another model is expected)."""
+    if not isinstance(x, cls):
+        want = " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))
+        raise InputError(f"{name}: expected a {want}, got {type(x).__name__}")
+
+
+def check_count(name: str, given: int, expected: int, what: str = "items") -> None:
+    """Raise unless ``given == expected`` (one contact frame per contact, one chain per finger)."""
+    if given != expected:
+        raise ShapeError(f"{name}: expected {expected} {what}, got {given}")
+
+
+class renamed:
+    """Report an inner function's argument under the name the caller wrote: inside ``with renamed(q="q0"):`` an
+    :class:`InputError` whose message starts with ``q:`` (or lists ``q`` among the names before the colon) is re-raised
+    with ``q0`` in its place. Costs nothing unless an error is raised (a wrapper's prelude stays cheap)."""
+
+    __slots__ = ("names",)
+
+    def __init__(self, **names: str) -> None:
+        self.names = names
+
+    def __enter__(self) -> renamed:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: Any) -> None:
+        if exc is None or not isinstance(exc, InputError) or not exc.args or not isinstance(exc.args[0], str):
+            return
+        msg = exc.args[0]
+        head, sep, rest = msg.partition(":")
+        if not sep:
+            return
+        parts = [p.strip() for p in head.split(",")]
+        if not all(p.isidentifier() for p in parts):  # "F(t, q, dq): ..." names a callable's output, not q
+            return
+        new = [self.names.get(p, p) for p in parts]
+        if new != parts:
+            exc.args = (", ".join(new) + sep + rest, *exc.args[1:])
+        return
+
+
+def check_pose(g: FloatArray, name: str, planar: bool) -> None:
+    """:func:`check_se2` for a planar model's (3, 3) pose, :func:`check_se3` otherwise."""
+    (check_se2 if planar else check_se3)(g, name)

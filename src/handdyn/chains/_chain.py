@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, check_finite, check_se3
+from .._validation import FloatArray, as_array, as_scalar, check_finite, check_se3
 from ..errors import InputError, ShapeError
 from ..lie import adjoint, hat_so3
 
@@ -70,14 +70,15 @@ def generalized_inertia(mass: float, inertia: ArrayLike, com: ArrayLike = (0.0, 
     -------
     ndarray, shape (6, 6)
     """
+    mass = as_scalar(mass, "mass", finite=False)
     if not np.isfinite(mass) or mass <= 0:
         raise InputError(f"mass: expected a positive number, got {mass!r}")
-    I_c = as_array(inertia, "inertia", (3, 3), batch=False)
+    I_c = as_array(inertia, "inertia", (3, 3), batch=False, finite=True)
     if float(np.abs(I_c - I_c.T).max()) > 1e-12 * max(1.0, float(np.abs(I_c).max())):
         raise InputError("inertia: expected a symmetric 3x3 matrix")
     if float(np.linalg.eigvalsh(I_c).min()) < -1e-12 * max(1.0, float(np.abs(I_c).max())):
         raise InputError("inertia: expected a positive semi-definite matrix")
-    c = as_array(com, "com", (3,), batch=False)
+    c = as_array(com, "com", (3,), batch=False, finite=True)
     C = hat_so3(c)
     M = np.zeros((6, 6))
     M[:3, :3] = mass * np.eye(3)
@@ -87,7 +88,7 @@ def generalized_inertia(mass: float, inertia: ArrayLike, com: ArrayLike = (0.0, 
     return M
 
 
-def rigid_body_parameters(M: ArrayLike, name: str = "inertia") -> tuple[float, FloatArray, FloatArray]:
+def rigid_body_parameters(M: ArrayLike, name: str = "M") -> tuple[float, FloatArray, FloatArray]:
     r"""Mass, centre of mass and rotational inertia about the centre of mass of a generalised inertia.
 
     The inverse of :func:`generalized_inertia`: from
@@ -100,7 +101,7 @@ def rigid_body_parameters(M: ArrayLike, name: str = "inertia") -> tuple[float, F
     com : ndarray, shape (3,)
     inertia : ndarray, shape (3, 3)
     """
-    M = as_array(M, name, (6, 6), batch=False)
+    M = as_array(M, name, (6, 6), batch=False, finite=True)
     scale = max(1.0, float(np.abs(M).max()))
     m = float(np.trace(M[:3, :3]) / 3)
     tol = 1e-9 * scale
@@ -265,6 +266,8 @@ def place_chain(chain: Chain, g_pb: ArrayLike) -> Chain:
     -------
     Chain
     """
+    if not isinstance(chain, Chain):
+        raise InputError(f"chain: expected a handdyn.Chain, got {type(chain).__name__}")
     g = as_array(g_pb, "g_pb", (4, 4), batch=False)
     check_se3(g, "g_pb")
     binding = chain.pinocchio.placed(g) if chain.pinocchio is not None else None
@@ -318,6 +321,8 @@ class ChainSet:
     link_frames: FloatArray = field(init=False, repr=False)
 
     def __init__(self, chains: Sequence[Chain], gravity: ArrayLike | None = None, name: str = "") -> None:
+        if not isinstance(chains, Sequence) or isinstance(chains, str):
+            raise InputError(f"chains: expected a sequence of Chains, got {type(chains).__name__}")
         chains = tuple(chains)
         if not chains:
             raise InputError("chains: expected at least one Chain, got none")
@@ -403,8 +408,10 @@ def planar_chain(
     -------
     Chain
     """
-    L = as_array(lengths, "lengths", (None,), batch=False)
-    m = as_array(masses, "masses", (L.shape[0],), batch=False)
+    L = as_array(lengths, "lengths", (None,), batch=False, finite=True)
+    m = as_array(masses, "masses", (None,), batch=False, finite=True)
+    if m.shape != L.shape:
+        raise ShapeError(f"masses: expected shape ({L.shape[0]},), got {m.shape} (one mass per entry of lengths)")
     n = L.shape[0]
     if n == 0 or np.any(L <= 0):
         raise InputError(f"lengths: expected positive link lengths, got {L}")

@@ -259,7 +259,7 @@ def inverse_dynamics(
     ddt = _theta(chain, ddtheta, "ddtheta", finite=False)
     extra = 0.0
     if wrench_tip is not None:
-        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),))
+        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),), finite=True)
         extra = np.einsum("...ai,...a->...i", body_jacobian(chain, t), Ft)
     if _backend(chain, backend):
         return _pin(chain, "inverse_dynamics", t, dt, ddt) + chain.damping * dt + extra
@@ -304,7 +304,7 @@ def forward_dynamics(
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     rhs = tq - np.einsum("...ij,...j->...i", C, dt) - N
     if wrench_tip is not None:
-        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),))
+        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),), finite=True)
         rhs = rhs - np.einsum("...ai,...a->...i", body_jacobian(chain, theta), Ft)
     try:
         L = np.linalg.cholesky(M)

@@ -36,7 +36,8 @@ __all__ = [
 def _theta(chain: AnyChain, theta: ArrayLike, name: str = "theta", *, finite: bool = True) -> FloatArray:
     """``theta`` as a C-contiguous float64 array of shape (..., n); ``finite``: also checked finite (the kernels
     check it themselves, see :func:`_status`)."""
-    t = np.ascontiguousarray(theta, dtype=np.float64) if isinstance(theta, np.ndarray) else None
+    fast = isinstance(theta, np.ndarray) and theta.dtype.kind in "fiub"  # real: complex and text go to as_array
+    t = np.ascontiguousarray(theta, dtype=np.float64) if fast else None
     if t is None or t.ndim == 0 or t.shape[-1] != chain.n:
         t = np.ascontiguousarray(as_array(theta, name, (chain.n,)))
     if finite and not _k.all_finite(t):

@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se3
+from .. import _compiled as _k
+from .._validation import FloatArray, as_array, as_scalar, as_se3, check_finite, check_instance, check_se3
 from ..errors import InputError
 from ..lie import exp_se3, hat_so3
 
@@ -51,7 +52,7 @@ class RigidBody:
     M: FloatArray = field(repr=False)
 
     def __init__(self, mass: float, inertia: ArrayLike, name: str = "object") -> None:
-        m = float(mass)
+        m = as_scalar(mass, "mass", finite=False)
         if not np.isfinite(m) or m <= 0:
             raise InputError(f"mass: expected a positive number, got {mass!r}")
         I = as_array(inertia, "inertia", (3, 3), batch=False)
@@ -107,9 +108,10 @@ def body_dynamics(
     C_o : ndarray, shape (..., 6, 6), skew-symmetric
     N_o : ndarray, shape (..., 6)
     """
-    g = as_array(g_po, "g_po", (4, 4))
-    V = as_array(Vb_po, "Vb_po", (6,))
-    grav = as_array(gravity, "gravity", (3,), batch=False)
+    check_instance(body, RigidBody, "body")
+    g = as_se3(g_po, "g_po")
+    V = as_array(Vb_po, "Vb_po", (6,), finite=True)
+    grav = as_array(gravity, "gravity", (3,), batch=False, finite=True)
     batch = np.broadcast_shapes(g.shape[:-2], V.shape[:-1])
     C = np.zeros(batch + (6, 6))
     C[..., :3, :3] = body.mass * hat_so3(V[..., 3:])
@@ -129,7 +131,7 @@ def body_forward_dynamics(
     r""":math:`\dot V = M_o^{-1}(F - C_o V - N_o)` for a body wrench F = (f, τ) in the body frame."""
     _, C, N = body_dynamics(body, g_po, Vb_po, gravity)
     V = as_array(Vb_po, "Vb_po", (6,))
-    F = as_array(wrench, "wrench", (6,))
+    F = as_array(wrench, "wrench", (6,), finite=True)
     rhs = F - np.einsum("...ij,...j->...i", C, V) - N
     out = np.empty(rhs.shape)
     out[..., :3] = rhs[..., :3] / body.mass
@@ -139,17 +141,23 @@ def body_forward_dynamics(
 
 def kinetic_energy(body: RigidBody, Vb_po: ArrayLike) -> FloatArray:
     """½ Vᵀ M_o V."""
-    V = as_array(Vb_po, "Vb_po", (6,))
+    check_instance(body, RigidBody, "body")
+    V = as_array(Vb_po, "Vb_po", (6,), finite=True)
     return 0.5 * np.einsum("...i,ij,...j->...", V, body.M, V)
 
 
-def integrate_pose(g_po: ArrayLike, Vb_po: ArrayLike, h: float, *, check: bool = False) -> FloatArray:
+def integrate_pose(g_po: ArrayLike, Vb_po: ArrayLike, h: float, *, check: bool = True) -> FloatArray:
     r"""One exact step of :math:`\dot g = g\hat V` for a constant body velocity: :math:`g\,e^{\hat V h}`.
 
     The result stays on SE(3) to machine precision whatever the step, unlike integrating the matrix entries.
+    ``check=False`` skips the SE(3) test of ``g_po`` (finiteness is still checked): the caller's promise that it is a
+    rigid motion, for an integrator's inner loop.
     """
     g = as_array(g_po, "g_po", (4, 4))
     if check:
         check_se3(g, "g_po")
-    V = as_array(Vb_po, "Vb_po", (6,))
+    elif not _k.all_finite(np.ascontiguousarray(g).reshape(-1)):
+        raise InputError("g_po: expected finite values, got NaN or inf")
+    V = as_array(Vb_po, "Vb_po", (6,), finite=True)
+    h = as_scalar(h, "h")  # any sign: a negative step integrates backwards (finite differences use it)
     return g @ exp_se3(V * h)

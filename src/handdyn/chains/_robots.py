@@ -49,6 +49,8 @@ def example_robot_data_dir() -> Path:
 
 def robot_urdf(relative: str) -> Path:
     """The path of a URDF inside example-robot-data's ``robots`` folder, checked to exist."""
+    if not isinstance(relative, str):
+        raise InputError(f"relative: expected a path relative to example-robot-data's robots folder, got {relative!r}")
     p = example_robot_data_dir() / relative
     if not p.is_file():
         raise InputError(f"relative: no file {relative!r} in example-robot-data ({example_robot_data_dir()})")

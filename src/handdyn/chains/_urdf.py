@@ -46,6 +46,8 @@ def _pin() -> Any:
 
 def load_urdf_model(urdf_path: str | os.PathLike[str]) -> Any:
     """Pinocchio model of a URDF file (kinematics and inertias only; meshes are not read)."""
+    if not isinstance(urdf_path, (str, os.PathLike)):
+        raise InputError(f"urdf_path: expected a path to a URDF file, got {type(urdf_path).__name__}")
     path = os.fspath(urdf_path)
     if not os.path.isfile(path):
         raise InputError(f"urdf_path: no such file {path!r}")
@@ -60,6 +62,8 @@ def _se3(M: Any) -> FloatArray:
 
 
 def _frame_id(model: Any, name: str, what: str) -> int:
+    if not isinstance(name, str):  # Pinocchio's Boost.Python binding would raise its own ArgumentError
+        raise InputError(f"{what}: expected a frame name (str), got {name!r}")
     if not model.existFrame(name):
         names = sorted({f.name for f in model.frames})
         raise UnknownFrameError(f"{what}: frame {name!r} does not exist in the URDF; frames are {names}")

@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_array, as_scalar, check_choice
 from ..errors import InputError, SolverError
 
 __all__ = ["ADAPTIVE_METHODS", "Integration", "integrate"]
@@ -78,8 +78,17 @@ def integrate(
     Integration
         ``(t, y, nfev)`` with ``y`` of shape (T, n).
     """
-    y = np.array(y0, dtype=np.float64)
-    te = np.asarray(t_eval, dtype=np.float64)
+    if not callable(f):
+        raise InputError(f"f: expected a callable f(t, y) -> dy, got {type(f).__name__}")
+    y = np.array(as_array(y0, "y0", (None,), batch=False, finite=True))
+    te = as_array(t_eval, "t_eval", (None,), batch=False, finite=True)
+    if te.shape[0] < 1 or np.any(np.diff(te) <= 0):
+        raise InputError(f"t_eval: expected at least one time, increasing, got {te.shape[0]} times")
+    check_choice(method, "method", ("rk4", *ADAPTIVE_METHODS))
+    if dt is not None:
+        dt = as_scalar(dt, "dt", positive=True)
+    rtol, atol = as_scalar(rtol, "rtol", positive=True), as_scalar(atol, "atol", positive=True)
+    max_step = as_scalar(max_step, "max_step", positive=True, allow_inf=True)
     if method == "rk4":
         if dt is None or not np.isfinite(dt) or dt <= 0:
             raise InputError(f"{who}: method 'rk4' needs a step dt > 0, got {dt!r}")

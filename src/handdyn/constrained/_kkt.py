@@ -49,7 +49,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, check_finite, check_symmetric
 from ..errors import InputError, RankDeficientError, ShapeError, SingularConfigurationError
 from ._system import (
     _DEPENDENT,
@@ -245,6 +245,7 @@ def solve_constrained(
     c = as_array(Adot_dq, "Adot_dq", (k,))
     for arr, nm in ((Ma, "M"), (Aa, "A"), (r, "rhs"), (c, "Adot_dq")):
         check_finite(arr, nm)
+    check_symmetric(Ma, "M")  # positive definiteness is the factorisation's test (SingularConfigurationError)
     try:
         batch = np.broadcast_shapes(Ma.shape[:-2], Aa.shape[:-2], r.shape[:-1], c.shape[:-1])
     except ValueError as exc:

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array
+from .._validation import FloatArray, as_array, as_int, as_scalar
 from ..errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
 from ._kkt import _cholesky
 from ._system import (
@@ -67,6 +67,8 @@ def project(
         If the Newton iteration does not reach ``tol``.
     """
     _check_system(system)
+    tol = as_scalar(tol, "tol", positive=True)
+    max_iter = as_int(max_iter, "max_iter", minimum=1)
     qa, dqa = _states(system, q, dq)
     qa, dqa = qa.copy(), dqa.copy()
     batch, n = qa.shape[:-1], qa.shape[-1]

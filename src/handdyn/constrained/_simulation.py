@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, as_int, as_scalar, check_choice, check_finite, renamed
 from ..errors import ConstraintViolationError, InputError
-from ._integrate import integrate
+from ._integrate import ADAPTIVE_METHODS, integrate
 from ._kkt import _solve_core, constrained_dynamics
 from ._reduce import ReducedSystem, _reduced_core, project
 from ._system import (
@@ -201,7 +201,17 @@ def simulate(
         raise InputError(f"system: expected a ConstrainedSystem or ReducedSystem, got {type(system).__name__}")
     if stabilization not in _STABILIZATION:
         raise InputError(f"stabilization: expected one of {_STABILIZATION}, got {stabilization!r}")
+    check_choice(method, "method", (*_FIXED, *ADAPTIVE_METHODS))
     t_final, fixed, te = _output_times(t_final, method, dt, t_eval, samples)
+    with renamed(q="q0", dq="dq0"):
+        return _simulate(system, q0, dq0, t_final, F, rtol, atol, method, dt, te, fixed, stabilization, baumgarte,
+                         max_step, initial_tol, project_tol)
+
+
+def _simulate(system: Any, q0: ArrayLike, dq0: ArrayLike, t_final: float, F: Any, rtol: float, atol: float,
+              method: str, dt: float | None, te: FloatArray, fixed: bool, stabilization: str | None,
+              baumgarte: tuple[float, float], max_step: float, initial_tol: float, project_tol: float
+              ) -> SimulationResult:
     if isinstance(system, ReducedSystem):
         if stabilization is not None:
             raise InputError("stabilization: a reduced system satisfies its constraints by construction; use None")
@@ -241,17 +251,17 @@ def _output_times(
     t_final: float, method: str, dt: float | None, t_eval: ArrayLike | None, samples: int
 ) -> tuple[float, bool, FloatArray]:
     """Check the time arguments of :func:`simulate`: ``(t_final, fixed-step?, output times of the adaptive run)``."""
-    t_final = float(t_final)
+    t_final = as_scalar(t_final, "t_final", finite=False)
     if not (np.isfinite(t_final) and t_final > 0):
         raise InputError(f"t_final: expected a positive time, got {t_final}")
     fixed = method in _FIXED
     if fixed:
-        if dt is None or not (np.isfinite(dt) and dt > 0):
+        if dt is None or isinstance(dt, str) or not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt: method {method!r} is fixed-step and needs a positive step dt, got {dt!r}")
     elif dt is not None:
         raise InputError(f"dt: only used by the fixed-step methods {_FIXED}, not by {method!r}")
     if t_eval is None:
-        if int(samples) < 2:
+        if as_int(samples, "samples") < 2:
             raise InputError(f"samples: expected at least 2 output times, got {samples}")
         return t_final, fixed, np.linspace(0.0, t_final, int(samples))
     te = as_array(t_eval, "t_eval", (None,), batch=False)

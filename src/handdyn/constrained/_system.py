@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, check_finite, check_symmetric
 from ..errors import InputError, ShapeError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -207,12 +207,14 @@ def _terms(system: ConstrainedSystem, q: FloatArray, dq: FloatArray) -> Constrai
         except (TypeError, ValueError) as exc:
             raise ShapeError("terms(q, dq): expected the five arrays (M, C, N, A, Adot)") from exc
         M = _out(M, "terms(q, dq)[0] (M)", (n, n), batch)
+        check_symmetric(M, "terms(q, dq)[0] (M)")
         C = _out(C, "terms(q, dq)[1] (C)", (n, n), batch)
         N = _out(N, "terms(q, dq)[2] (N)", (n,), batch)
         A = _out(A, "terms(q, dq)[3] (A)", (system.k, n), batch)
         Ad = _out(Ad, "terms(q, dq)[4] (Adot)", (A.shape[-2], n), batch)
         return ConstrainedTerms(M, C, N, A, Ad)
     M = _out(_per_state(system.mass, [q], batch, v), "mass(q)", (n, n), batch)
+    check_symmetric(M, "mass(q)")
     C = _out(_per_state(system.coriolis, [q, dq], batch, v), "coriolis(q, dq)", (n, n), batch)
     N = _out(_per_state(system.forces, [q, dq], batch, v), "forces(q, dq)", (n,), batch)
     A = _out(_per_state(system.constraint, [q], batch, v), "constraint(q)", (system.k, n), batch)

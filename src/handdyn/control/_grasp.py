@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, as_state, check_finite
+from .._validation import FloatArray, as_array, as_state, check_finite, check_pose
 from ..errors import InfeasibleError, InputError, SingularConfigurationError
 from ..grasp import WarmConeQP as _WarmConeQP
 from ..hand import GraspState, HandObjectSystem, grasp_dynamics
@@ -296,6 +296,7 @@ class GraspController:
         V = as_state(Vb_po, "Vb_po", (hand.dim,))
         if not (_k.all_finite(th) and _k.all_finite(dth)):
             raise InputError("theta, dtheta: expected finite values, got NaN or inf")
+        check_pose(as_state(g_d, "g_d", hand.pose_shape), "g_d", hand.planar)  # the target is a rigid motion too
         gd = grasp_dynamics(hand, th, g_po, V, check=check, contacts=self.grasp)
         a = self._commanded_acceleration(g_po, V, g_d, Vb_d, dVb_d)
         W_obj = gd.M_o @ a + gd.C_o @ V + gd.N_o

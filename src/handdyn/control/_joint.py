@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, as_int, check_finite
 from ..chains import AnyChain, as_chain, gravity_forces, inverse_dynamics, mass_matrix
 from ..errors import InputError, ShapeError
 
@@ -57,10 +57,10 @@ def gain_matrix(K: ArrayLike, n: int, name: str = "K") -> FloatArray:
     array([[4., 0.],
            [0., 4.]])
     """
-    try:
-        a = np.asarray(K, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name}: expected a number, an ({n},) diagonal or an ({n}, {n}) matrix, got {K!r}") from exc
+    n = as_int(n, "n", minimum=1)
+    if isinstance(K, (str, bytes)):
+        raise InputError(f"{name}: expected a number, an ({n},) diagonal or an ({n}, {n}) matrix, got {K!r}")
+    a = as_array(K, name)
     check_finite(a, name)
     if a.ndim == 0:
         if a <= 0:

@@ -53,7 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_array, renamed
 from ..errors import InputError, ShapeError, SolverError
 from ._conic import _clarabel
 from ._conic._layout import ConeLayout, layout_of
@@ -429,7 +429,7 @@ def _broadcast_coeff(x: ArrayLike | None, name: str, batch: tuple[int, ...], mod
         if any(needs):
             raise InputError(f"{name}: needed for the {'point/soft' if name == 'mu' else 'soft'} contacts")
         return np.zeros(batch + (k,))
-    a = np.asarray(x, dtype=np.float64)
+    a = as_array(x, name)
     try:
         a = np.broadcast_to(a[..., None] if a.ndim == 0 or a.shape[-1:] != (k,) else a, batch + (k,))
     except ValueError:
@@ -477,7 +477,7 @@ def force_closure_quality(
     items that do not converge (those without an internal force of positive normal sum, quality −inf, and rare
     badly scaled ones) use the Clarabel path of :func:`force_closure`.
     """
-    g = np.asarray(g_oc, dtype=np.float64)
+    g = as_array(g_oc, "g_oc")
     if g.ndim < 3 or g.shape[-2:] not in ((4, 4), (3, 3)):
         raise ShapeError(f"g_oc: expected contact frames of shape (..., k, 4, 4) or (..., k, 3, 3), got {g.shape}")
     planar = g.shape[-1] == 3
@@ -488,7 +488,8 @@ def force_closure_quality(
     batch = g.shape[:-3]
     mus = _broadcast_coeff(mu, "mu", batch, models)
     gammas = _broadcast_coeff(gamma, "gamma", batch, models)
-    G = grasp_map(g, models, check=check)
+    with renamed(contacts="g_oc"):
+        G = grasp_map(g, models, check=check)
     layout = layout_of(models, planar)
     p, m = layout.p, layout.m
     B = int(np.prod(batch, dtype=np.int64))

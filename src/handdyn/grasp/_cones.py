@@ -89,6 +89,8 @@ def _check_coefficients(model: str, mu: float | None, gamma: float | None) -> tu
     """Validated (mu, gamma); 0.0 stands for 'not used by this model'."""
 
     def positive(x: object, name: str, what: str) -> float:
+        if isinstance(x, (str, bytes, complex, np.complexfloating)):
+            raise InputError(f"{name}: expected a number > 0 {what}, got {x!r}")
         try:
             v = float(x)  # type: ignore[arg-type]
         except (TypeError, ValueError):

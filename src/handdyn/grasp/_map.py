@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se2, check_se3
+from .._validation import FloatArray, as_array, check_finite, check_se2, check_se3, renamed
 from ..chains import Chain, spatial_jacobian
 from ..errors import InputError, ShapeError
 from ..lie import adjoint_inv, lift_se2
@@ -60,6 +60,8 @@ RANK_RTOL = 1e-9  # singular values below RANK_RTOL * sigma_max count as zero
 def _models(model: str | Sequence[str] | None, k: int, planar: bool) -> tuple[str, ...]:
     if model is None:
         raise InputError("model: needed with an array of contact frames ('frictionless', 'point', 'soft' or 'rigid')")
+    if not isinstance(model, (str, Sequence)):
+        raise InputError(f"model: expected a contact model name or one per contact frame, got {model!r}")
     models = (model,) * k if isinstance(model, str) else tuple(model)
     if len(models) != k:
         raise ShapeError(f"model: expected one model or {k} (one per contact frame), got {len(models)}")
@@ -220,17 +222,23 @@ def hand_jacobian_from_chains(
     cs = as_contacts(contacts) if check else tuple(contacts)
     k = len(cs)
     if check:
+        if not isinstance(chains, Sequence) or not isinstance(thetas, Sequence):
+            raise InputError("chains, thetas: expected a sequence of chains and one of joint angles")
         if len(chains) != k or len(thetas) != k:
             raise ShapeError(
-                f"chains, thetas: expected one finger per contact ({k}), got {len(chains)} and {len(thetas)}"
+                f"chains, thetas: expected one finger per contact ({k}), got {len(chains)} and {len(thetas)} "
+                "(one per entry of contacts)"
             )
     if isinstance(g_pcs, np.ndarray) and g_pcs.ndim >= 3:
+        if g_pcs.shape[-3] != k:
+            raise ShapeError(f"g_pcs: expected {k} contact frames (..., {k}, 4, 4), got shape {g_pcs.shape}")
         frames = [g_pcs[..., i, :, :] for i in range(k)]
     else:
         frames = list(g_pcs)  # type: ignore[arg-type]
         if len(frames) != k:
             raise ShapeError(f"g_pcs: expected {k} contact frames, got {len(frames)}")
-    blocks = [contact_jacobian(ch, th, gp, c, check=check) for ch, th, gp, c in zip(chains, thetas, frames, cs)]
+    with renamed(g_pc="g_pcs", chain="chains", theta="thetas", contact="contacts"):
+        blocks = [contact_jacobian(ch, th, gp, c, check=check) for ch, th, gp, c in zip(chains, thetas, frames, cs)]
     batch = np.broadcast_shapes(*(b.shape[:-2] for b in blocks))
     M = sum(b.shape[-2] for b in blocks)
     N = sum(b.shape[-1] for b in blocks)

@@ -65,7 +65,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se3
+from .._validation import FloatArray, as_array, check_finite, check_instance, check_se3
 from ..chains import (
     Chain,
     ChainSet,
@@ -79,7 +79,7 @@ from ..chains import (
     spatial_jacobian_dot,
 )
 from ..constrained import ConstrainedSystem
-from ..errors import InputError, SingularConfigurationError
+from ..errors import InputError, ShapeError, SingularConfigurationError
 from ..lie import hat_so3, inv_se3
 from ._system import HandObjectSystem
 
@@ -144,11 +144,15 @@ def rigid_grasp(
     """
     from ..grasp import Contact
 
+    if not isinstance(arms, (ChainSet, list, tuple)):
+        raise InputError(f"arms: expected a ChainSet or a sequence of handdyn.Chain, got {type(arms).__name__}")
     chains = arms.chains if isinstance(arms, ChainSet) else tuple(arms)
     if not chains or not all(isinstance(c, Chain) for c in chains):
         raise InputError("arms: expected a non-empty sequence of handdyn.Chain")
     fset = ChainSet(chains, gravity=np.asarray(gravity, dtype=float))
-    t = as_array(theta, "theta", (fset.n,), batch=False)
+    t = as_array(theta, "theta", (None,), batch=False)
+    if t.shape != (fset.n,):
+        raise ShapeError(f"theta: expected shape ({fset.n},) (the joints of arms), got {t.shape}")
     check_finite(t, "theta")
     g_pt = forward_kinematics(fset, t)
     if g_po is None:
@@ -189,6 +193,7 @@ def internal_wrench_forces(hand: HandObjectSystem, W: ArrayLike, pair: tuple[int
     ndarray, shape (Σm,)
         Contact-frame components (the wrench each arm applies to the object, in its contact frame).
     """
+    check_instance(hand, HandObjectSystem, "hand")
     i = _weld_index(hand, pair[0], "pair[0]")
     j = _weld_index(hand, pair[1], "pair[1]")
     if i == j:
@@ -211,6 +216,7 @@ def squeeze_forces(hand: HandObjectSystem, squeeze: float = 0.0, twist: float = 
     (:func:`internal_wrench_forces` with :math:`W = (s u,\ p_i \times s u + t u)`). ``squeeze`` > 0 compresses the
     object (N), ``twist`` is in N·m.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     i = _weld_index(hand, pair[0], "pair[0]")
     j = _weld_index(hand, pair[1], "pair[1]")
     if i == j:

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, as_state, check_finite
+from .._validation import FloatArray, as_array, as_state, check_finite, check_instance
 from ..errors import SingularConfigurationError
 from ..lie import lift_se2
 from ._state import GraspState
@@ -93,6 +93,7 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
     terms and M̃, C̃, Ñ. ``check=False`` skips the grasp-consistency check (a controller on a compliant plant).
     ``contacts`` is the grasp state (default: the model's nominal contact frames).
     """
+    check_instance(hand, HandObjectSystem, "hand")
     cs = _single(hand, contacts)
     if hand.m != hand.n:
         _require_square(hand)
@@ -157,6 +158,7 @@ def object_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, V
         If J_h is not square (redundant or over-constrained hand) or singular (nonmanipulable grasp, finger
         singularity); the message names the extended forms of MLS 6.3.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     gd = grasp_dynamics(hand, theta, g_po, Vb_po, contacts=contacts)
     return gd.M_t, gd.C_t, gd.N_t
 
@@ -169,6 +171,7 @@ def object_wrench(hand: HandObjectSystem, theta: ArrayLike, tau: ArrayLike, g_po
     (see :func:`hand_jacobian`): that is right only when their orientations match the object's contact frames
     (as for hands built by :meth:`HandObjectSystem.from_fingertips`); otherwise pass the object pose.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     _require_square(hand)
     tq = _joints(hand, tau, "tau")
     cs = _single(hand, contacts)
@@ -202,6 +205,7 @@ def _accelerations(hand: HandObjectSystem, gd: GraspDynamics, V: FloatArray, tau
 def object_acceleration(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike,
                         tau: ArrayLike, *, contacts: GraspState | None = None) -> FloatArray:
     r"""The object's body acceleration :math:`\dot V = \tilde M^{-1}(F - \tilde C V - \tilde N)` under joint torques."""
+    check_instance(hand, HandObjectSystem, "hand")
     gd = grasp_dynamics(hand, theta, g_po, Vb_po, contacts=contacts)
     return _accelerations(hand, gd, _twist(hand, Vb_po), _joints(hand, tau, "tau"))[0]
 
@@ -218,6 +222,7 @@ def contact_forces(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
         f3 normal > 0 when pushing, f4 torsion for soft fingers). :func:`split_contact_forces` separates the part
         that moves the object from the internal part.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     gd = grasp_dynamics(hand, theta, g_po, Vb_po, contacts=contacts)
     return _accelerations(hand, gd, _twist(hand, Vb_po), _joints(hand, tau, "tau"))[2]
 
@@ -226,6 +231,7 @@ def split_contact_forces(hand: HandObjectSystem, f: ArrayLike, *, contacts: Gras
                          ) -> tuple[FloatArray, FloatArray]:
     r"""Split contact forces into the part that produces the object wrench, :math:`G^+Gf`, and the internal part
     :math:`(I - G^+G)f \in \mathcal N(G)` (MLS §5.3)."""
+    check_instance(hand, HandObjectSystem, "hand")
     fc = as_array(f, "f", (hand.m,), batch=False)
     G = _single(hand, contacts).G
     moving = np.linalg.pinv(G) @ (G @ fc)
@@ -236,6 +242,7 @@ def split_contact_forces(hand: HandObjectSystem, f: ArrayLike, *, contacts: Gras
 def hand_state_from_object(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike, *,
                            contacts: GraspState | None = None) -> FloatArray:
     r"""The finger velocities that the grasp constraint gives, :math:`\dot\theta = J_h^{-1}G^TV`, shape (N,)."""
+    check_instance(hand, HandObjectSystem, "hand")
     _require_square(hand)
     cs = _single(hand, contacts)
     J = hand_jacobian(hand, _joints(hand, theta, "theta"), g_po, contacts=cs)

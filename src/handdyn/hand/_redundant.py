@@ -100,7 +100,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, check_finite, check_instance
 from ..chains import spatial_jacobian
 from ..errors import InputError
 from ._system import HandObjectSystem, _check_grasp, _jh, _joints, _pose
@@ -221,6 +221,7 @@ def hand_null_space(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike | 
     Finger velocities :math:`\dot\theta = K_hv_N` move the fingers without moving the contacts, hence the object
     (MLS §6.3). ``g_po`` as in :func:`handdyn.hand_jacobian` (the contact frames of the object if given).
     """
+    check_instance(hand, HandObjectSystem, "hand")
     from ._system import hand_jacobian
 
     J = hand_jacobian(hand, theta, g_po)
@@ -236,6 +237,7 @@ def allowable_motions(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike,
     For a manipulable grasp p = d (then H is an orthonormal basis of the whole twist space). For the
     two-fingered SCARA grasp p = 5: no rotation about the line through the contacts.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     _, _, J, _, _ = _hand_parts(hand, theta, g_po, check=True)
     pj = _pinv(J, _j_scale(J), rtol)
     B = (np.eye(hand.m) - pj.P_range) @ hand.G.T
@@ -324,6 +326,7 @@ def grasp_coordinates(
     InputError
         If K0 or H0 does not span the right space.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     _, _, J, _, _ = _hand_parts(hand, theta, g_po, check=True)
     pj = _pinv(J, _j_scale(J), rtol)
     B = (np.eye(hand.m) - pj.P_range) @ hand.G.T

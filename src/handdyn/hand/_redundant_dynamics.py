@@ -8,7 +8,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, check_finite, check_instance
 from ..chains import dynamics_terms, spatial_jacobian_dot
 from ..errors import InputError, SingularConfigurationError
 from ..lie import adjoint, lift_se2_twist
@@ -311,6 +311,7 @@ def extended_hand_jacobian(hand: HandObjectSystem, theta: ArrayLike, g_po: Array
                            coords: GraspCoordinates | None = None) -> tuple[FloatArray, FloatArray]:
     r"""MLS's extended constraint :math:`\bar J_h\dot\theta = \bar G^T\nu`: returns
     :math:`\bar J_h = [J_h;\ K_h^T]` (Σm + r, N) and :math:`\bar G = \mathrm{diag}(H^TG, I_r)` (p + r, Σm + r)."""
+    check_instance(hand, HandObjectSystem, "hand")
     cs = _coords(hand, theta, g_po, coords)
     kin = _kinematics(hand, theta, g_po, cs, check=True)
     Gb = np.zeros((cs.size, hand.m + cs.r))

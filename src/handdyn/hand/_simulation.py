@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array
+from .._validation import FloatArray, as_array, as_scalar, check_instance, check_pose
 from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
 from ..constrained import integrate
 from ..errors import ConstraintViolationError, InputError, SingularConfigurationError, SolverError
@@ -136,8 +136,10 @@ def grasp_constraint_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: Ar
     not integrable — rotations about the two tangent axes generate every relative rotation — so it has no
     position-level residual and is stabilised at the velocity level only.
     """
-    t = as_array(theta, "theta", (hand.n,), batch=False)
+    check_instance(hand, HandObjectSystem, "hand")
+    t = as_array(theta, "theta", (hand.n,), batch=False, finite=True)
     g = as_array(g_po, "g_po", hand.pose_shape, batch=False)
+    check_pose(g, "g_po", hand.planar)
     g4 = lift_se2(g) if hand.planar else g
     return _phi(hand, t, g4, _single(hand, contacts))
 
@@ -303,11 +305,14 @@ def simulate_grasp(
     """
     if method not in ("full", "reduced"):
         raise InputError(f"method: expected 'full' or 'reduced', got {method!r}")
+    check_instance(hand, HandObjectSystem, "hand")
+    t_final = as_scalar(t_final, "t_final", finite=False)
     if not (np.isfinite(t_final) and t_final > 0):
         raise InputError(f"t_final: expected a positive time, got {t_final!r}")
-    th0 = as_array(theta0, "theta0", (hand.n,), batch=False)
+    th0 = as_array(theta0, "theta0", (hand.n,), batch=False, finite=True)
     g0 = as_array(g_po0, "g_po0", hand.pose_shape, batch=False)
-    V0 = as_array(Vb_po0, "Vb_po0", (hand.dim,), batch=False)
+    check_pose(g0, "g_po0", hand.planar)
+    V0 = as_array(Vb_po0, "Vb_po0", (hand.dim,), batch=False, finite=True)
     cs = _single(hand, contacts)
     resid = float(np.abs(_phi(hand, th0, lift_se2(g0) if hand.planar else g0, cs)).max())
     if resid > hand.atol:
@@ -418,11 +423,13 @@ def full_accelerations(
     dV : ndarray, shape (d,)
     f_c : ndarray, shape (Σm,)
     """
+    check_instance(hand, HandObjectSystem, "hand")
     if dependent not in ("raise", "lstsq"):
         raise InputError(f"dependent: expected 'raise' or 'lstsq', got {dependent!r}")
     t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
     dt = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
     g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+    check_pose(g, "g_po", hand.planar)
     V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
     tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
     if dependent == "lstsq":
@@ -489,9 +496,12 @@ def step_grasp(
     theta, dtheta, g_po, Vb_po, contact_forces
         The state after the step and the contact forces during it.
     """
+    check_instance(hand, HandObjectSystem, "hand")
+    dt = as_scalar(dt, "dt", positive=True)
     t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
     dth = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
     g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+    check_pose(g, "g_po", hand.planar)
     V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
     tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
     ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, *baumgarte, _single(hand, contacts))

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se2, check_se3
+from .._validation import FloatArray, as_array, check_finite, check_instance, check_se2, check_se3
 from ..errors import ShapeError
 from ..grasp import grasp_map
 from ..lie import lift_se2
@@ -98,6 +98,8 @@ def grasp_state(
     -------
     GraspState
     """
+    from ._system import HandObjectSystem  # deferred: _system imports this module
+    check_instance(hand, HandObjectSystem, "hand")
     k = hand.k
     if g_oc is None:
         oc = hand.nominal.g_oc

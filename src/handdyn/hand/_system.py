@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se2, check_se3
+from .._validation import FloatArray, as_array, check_finite, check_instance, check_se2, check_se3
 from ..chains import (
     Chain,
     ChainSet,
@@ -125,6 +125,8 @@ class HandObjectSystem:
     ) -> None:
         from ..grasp import as_contacts, grasp_map
 
+        if not isinstance(fingers, (ChainSet, Sequence)) or isinstance(fingers, str):
+            raise InputError(f"fingers: expected a ChainSet or a sequence of Chains, got {type(fingers).__name__}")
         chains = fingers.chains if isinstance(fingers, ChainSet) else tuple(fingers)
         cs = as_contacts(contacts)
         if len(chains) != len(cs):
@@ -141,7 +143,7 @@ class HandObjectSystem:
             fset = fingers
         else:
             fset = ChainSet(chains, gravity=grav)
-        I = np.asarray(inertia, dtype=float)
+        I = as_array(inertia, "inertia")
         if planar and I.ndim == 0:
             I = np.diag([float(I), float(I), float(I)])
         body = RigidBody(mass, I, name="object")
@@ -373,6 +375,7 @@ def contact_frames_finger(hand: HandObjectSystem, theta: ArrayLike, *, contacts:
 
     Broadcasts over leading batch axes of ``theta`` (..., N) and of the grasp state ``contacts``.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     t = as_array(theta, "theta", (hand.n,))
     check_finite(t, "theta")
     g_pt = forward_kinematics(hand.fingers, t)
@@ -385,6 +388,7 @@ def contact_frames_object(hand: HandObjectSystem, g_po: ArrayLike, *, contacts: 
 
     Broadcasts over leading batch axes of ``g_po`` (..., 4, 4) and of the grasp state ``contacts``.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     g = as_array(g_po, "g_po", hand.pose_shape)
     check_finite(g, "g_po")
     if hand.planar:
@@ -403,6 +407,7 @@ def grasp_residual(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, *,
     Broadcasts over leading batch axes of ``theta``, ``g_po`` and ``contacts`` (e.g. many candidate contact
     placements for one hand).
     """
+    check_instance(hand, HandObjectSystem, "hand")
     gf = contact_frames_finger(hand, theta, contacts=contacts)
     go = contact_frames_object(hand, g_po, contacts=contacts)
     return np.linalg.norm(gf[..., :3, 3] - go[..., :3, 3], axis=-1)
@@ -461,6 +466,7 @@ def hand_jacobian(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike | No
 
     Broadcasts over leading batch axes of ``theta`` (..., N), ``g_po`` and ``contacts``.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     t = as_array(theta, "theta", (hand.n,))
     check_finite(t, "theta")
     g_pc = (contact_frames_finger(hand, t, contacts=contacts) if g_po is None
@@ -489,6 +495,7 @@ def hand_jacobian_dot(
     :math:`\dot J_h = \mathrm{diag}(B_{c_i}^T\mathrm{Ad}^{-1}_{g_{pc_i}}(\dot J^s_{pf_i}-\mathrm{ad}_{V^s_{po}}
     J^s_{pf_i}))` with :math:`V^s_{po} = \mathrm{Ad}_{g_{po}}V^b_{po}`.
     """
+    check_instance(hand, HandObjectSystem, "hand")
     t = _joints(hand, theta, "theta")
     dt = _joints(hand, dtheta, "dtheta")
     g4 = _pose(hand, g_po)

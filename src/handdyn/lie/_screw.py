@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se3
+from .._validation import FloatArray, as_array, check_finite, check_rotation, check_se2, check_se3
 from ..errors import InputError
 
 __all__ = [
@@ -63,7 +63,7 @@ def hat_so3(w: ArrayLike) -> FloatArray:
     >>> hat_so3([1.0, 2.0, 3.0]) @ [4.0, 5.0, 6.0]
     array([-3.,  6., -3.])
     """
-    w = as_array(w, "w", (3,))
+    w = as_array(w, "w", (3,), finite=True)
     out = np.zeros(w.shape[:-1] + (3, 3))
     out[..., 0, 1] = -w[..., 2]
     out[..., 0, 2] = w[..., 1]
@@ -85,7 +85,7 @@ def vee_so3(W: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (..., 3)
     """
-    W = as_array(W, "W", (3, 3))
+    W = as_array(W, "W", (3, 3), finite=True)
     return 0.5 * np.stack(
         [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], axis=-1
     )
@@ -103,7 +103,7 @@ def hat_se3(xi: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (..., 4, 4)
     """
-    xi = as_array(xi, "xi", (6,))
+    xi = as_array(xi, "xi", (6,), finite=True)
     out = np.zeros(xi.shape[:-1] + (4, 4))
     out[..., :3, :3] = hat_so3(xi[..., 3:])
     out[..., :3, 3] = xi[..., :3]
@@ -121,7 +121,7 @@ def vee_se3(X: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (..., 6)
     """
-    X = as_array(X, "X", (4, 4))
+    X = as_array(X, "X", (4, 4), finite=True)
     return np.concatenate([X[..., :3, 3], vee_so3(X[..., :3, :3])], axis=-1)
 
 
@@ -168,7 +168,7 @@ def exp_so3(w: ArrayLike) -> FloatArray:
            [ 1.,  0.,  0.],
            [ 0.,  0.,  1.]])
     """
-    w = as_array(w, "w", (3,))
+    w = as_array(w, "w", (3,), finite=True)
     theta = np.sqrt(_sq(w))
     A, B, _ = _coefficients(theta)
     return _rotation_from_coeffs(w, A, B)
@@ -176,8 +176,8 @@ def exp_so3(w: ArrayLike) -> FloatArray:
 
 def exp_rotation(omega: ArrayLike, theta: ArrayLike) -> FloatArray:
     r""":math:`e^{\hat\omega\theta}` for an axis ω (any norm) and an angle θ, broadcast together (MLS (2.14))."""
-    omega = as_array(omega, "omega", (3,))
-    theta = as_array(theta, "theta")
+    omega = as_array(omega, "omega", (3,), finite=True)
+    theta = as_array(theta, "theta", finite=True)
     return exp_so3(omega * theta[..., None])
 
 
@@ -200,8 +200,6 @@ def log_so3(R: ArrayLike, *, check: bool = True) -> FloatArray:
     """
     R = as_array(R, "R", (3, 3))
     if check:
-        from .._validation import check_rotation
-
         check_rotation(R, "R")
     skew = vee_so3(R)  # = sin θ · n
     s = np.sqrt(_sq(skew))
@@ -225,9 +223,14 @@ def log_so3(R: ArrayLike, *, check: bool = True) -> FloatArray:
 
 # --------------------------------------------------------------------------------------------- SE(3)
 def make_se3(R: ArrayLike, p: ArrayLike) -> FloatArray:
-    """The 4×4 homogeneous matrix of rotation ``R`` (..., 3, 3) and translation ``p`` (..., 3)."""
+    """The 4×4 homogeneous matrix of rotation ``R`` (..., 3, 3) and translation ``p`` (..., 3).
+
+    ``R`` must be a rotation to 1e-6 (max |RᵀR − I|): looser than the 1e-9 of the SE(3) checks, because a rotation
+    matrix integrated entry by entry by a generic ODE solver (RK4 over a simulation) drifts by ~1e-8 and is meant to
+    be assembled here; a scaled, sheared or reflected R is refused."""
     R = as_array(R, "R", (3, 3))
-    p = as_array(p, "p", (3,))
+    check_rotation(R, "R", atol=1e-6)
+    p = as_array(p, "p", (3,), finite=True)
     shape = np.broadcast_shapes(R.shape[:-2], p.shape[:-1])
     g = np.zeros(shape + (4, 4))
     g[..., :3, :3] = R
@@ -252,7 +255,7 @@ def exp_se3(xi_theta: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (..., 4, 4)
     """
-    xt = as_array(xi_theta, "xi_theta", (6,))
+    xt = as_array(xi_theta, "xi_theta", (6,), finite=True)
     v, w = xt[..., :3], xt[..., 3:]
     theta = np.sqrt(_sq(w))
     A, B, C = _coefficients(theta)
@@ -287,8 +290,8 @@ def exp_twist(xi: ArrayLike, theta: ArrayLike) -> FloatArray:
     >>> exp_twist(xi, np.pi)[:3, 3].round(12) + 0.0
     array([2., 0., 0.])
     """
-    xi = as_array(xi, "xi", (6,))
-    theta = as_array(theta, "theta")
+    xi = as_array(xi, "xi", (6,), finite=True)
+    theta = as_array(theta, "theta", finite=True)
     return exp_se3(xi * theta[..., None])
 
 
@@ -325,9 +328,15 @@ def log_se3(g: ArrayLike, *, check: bool = True) -> FloatArray:
     return np.concatenate([v, w], axis=-1)
 
 
-def inv_se3(g: ArrayLike) -> FloatArray:
-    r""":math:`g^{-1} = \begin{bmatrix}R^T & -R^T p\\0 & 1\end{bmatrix}` without a matrix inverse (MLS (2.23))."""
+def inv_se3(g: ArrayLike, *, check: bool = True) -> FloatArray:
+    r""":math:`g^{-1} = \begin{bmatrix}R^T & -R^T p\\0 & 1\end{bmatrix}` without a matrix inverse (MLS (2.23)).
+
+    ``g`` (..., 4, 4) is checked to be in SE(3) (see :func:`handdyn._validation.check_se3`); ``check=False`` skips
+    that check: the caller promises a rigid motion (a non-rigid g gives a wrong matrix, not an error).
+    """
     g = as_array(g, "g", (4, 4))
+    if check:
+        check_se3(g, "g")
     Rt = np.swapaxes(g[..., :3, :3], -1, -2)
     out = np.zeros(g.shape)
     out[..., :3, :3] = Rt
@@ -336,7 +345,7 @@ def inv_se3(g: ArrayLike) -> FloatArray:
     return out
 
 
-def adjoint(g: ArrayLike) -> FloatArray:
+def adjoint(g: ArrayLike, *, check: bool = True) -> FloatArray:
     r"""The adjoint :math:`\mathrm{Ad}_g = \begin{bmatrix}R & \hat pR\\0 & R\end{bmatrix}` (MLS (2.58)).
 
     Maps body twists to spatial ones, :math:`V^s = \mathrm{Ad}_g V^b`; its transpose maps wrenches back,
@@ -345,12 +354,17 @@ def adjoint(g: ArrayLike) -> FloatArray:
     Parameters
     ----------
     g : array-like, shape (..., 4, 4)
+        Checked to be in SE(3) (rotation orthonormal to 1e-9 with det +1, last row exactly [0, 0, 0, 1]).
+    check : bool
+        ``False`` skips the SE(3) check: the caller promises a rigid motion.
 
     Returns
     -------
     ndarray, shape (..., 6, 6)
     """
     g = as_array(g, "g", (4, 4))
+    if check:
+        check_se3(g, "g")
     R = g[..., :3, :3]
     out = np.zeros(g.shape[:-2] + (6, 6))
     out[..., :3, :3] = R
@@ -359,11 +373,15 @@ def adjoint(g: ArrayLike) -> FloatArray:
     return out
 
 
-def adjoint_inv(g: ArrayLike) -> FloatArray:
+def adjoint_inv(g: ArrayLike, *, check: bool = True) -> FloatArray:
     r""":math:`\mathrm{Ad}_g^{-1} = \mathrm{Ad}_{g^{-1}} = \begin{bmatrix}R^T & -R^T\hat p\\0 & R^T\end{bmatrix}`
     without a matrix inverse (MLS (2.59)).
+
+    ``g`` is checked to be in SE(3) as in :func:`adjoint`; ``check=False`` is the caller's promise that it is.
     """
     g = as_array(g, "g", (4, 4))
+    if check:
+        check_se3(g, "g")
     Rt = np.swapaxes(g[..., :3, :3], -1, -2)
     out = np.zeros(g.shape[:-2] + (6, 6))
     out[..., :3, :3] = Rt
@@ -385,7 +403,7 @@ def ad(xi: ArrayLike) -> FloatArray:
     -------
     ndarray, shape (..., 6, 6)
     """
-    xi = as_array(xi, "xi", (6,))
+    xi = as_array(xi, "xi", (6,), finite=True)
     out = np.zeros(xi.shape[:-1] + (6, 6))
     W = hat_so3(xi[..., 3:])
     out[..., :3, :3] = W
@@ -433,9 +451,13 @@ def prismatic_twist(axis: ArrayLike) -> FloatArray:
     return np.concatenate([v, np.zeros_like(v)], axis=-1)
 
 
-def lift_se2(g: ArrayLike) -> FloatArray:
-    """The SE(3) pose of a planar SE(2) pose ``(..., 3, 3)``: rotation about z, translation in the xy plane."""
-    g2 = np.asarray(g, dtype=np.float64)
+def lift_se2(g: ArrayLike, *, check: bool = True) -> FloatArray:
+    """The SE(3) pose of a planar SE(2) pose ``(..., 3, 3)``: rotation about z, translation in the xy plane.
+
+    ``g`` is checked to be in SE(2); ``check=False`` skips that (the caller's promise that it is)."""
+    g2 = as_array(g, "g", (3, 3))
+    if check:
+        check_se2(g2, "g")
     out = np.zeros(g2.shape[:-2] + (4, 4))
     out[..., :2, :2] = g2[..., :2, :2]
     out[..., :2, 3] = g2[..., :2, 2]
@@ -446,15 +468,19 @@ def lift_se2(g: ArrayLike) -> FloatArray:
 
 def lift_se2_twist(V: ArrayLike) -> FloatArray:
     """The spatial twist ``(..., 6)`` of a planar twist ``(..., 3)`` = (v_x, v_y, ω_z): the other components zero."""
-    V3 = np.asarray(V, dtype=np.float64)
+    V3 = as_array(V, "V", (3,))
     out = np.zeros(V3.shape[:-1] + (6,))
     out[..., [0, 1, 5]] = V3
     return out
 
 
-def unlift_se2(g: ArrayLike) -> FloatArray:
-    """The SE(2) pose ``(..., 3, 3)`` of a lifted planar pose ``(..., 4, 4)``: the inverse of :func:`lift_se2`."""
-    g4 = np.asarray(g, dtype=np.float64)
+def unlift_se2(g: ArrayLike, *, check: bool = True) -> FloatArray:
+    """The SE(2) pose ``(..., 3, 3)`` of a lifted planar pose ``(..., 4, 4)``: the inverse of :func:`lift_se2`.
+
+    ``g`` is checked to be in SE(3); ``check=False`` skips that (the caller's promise)."""
+    g4 = as_array(g, "g", (4, 4))
+    if check:
+        check_se3(g4, "g")
     out = np.zeros(g4.shape[:-2] + (3, 3))
     out[..., :2, :2] = g4[..., :2, :2]
     out[..., :2, 2] = g4[..., :2, 3]

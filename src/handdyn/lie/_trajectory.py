@@ -29,8 +29,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se3
-from ..errors import InputError, ShapeError
+from .._validation import FloatArray, as_array, as_scalar, check_finite, check_se3
+from ..errors import InputError, ShapeError, SingularConfigurationError
 from ._screw import ad, adjoint_inv, exp_se3, exp_so3, inv_se3, log_se3, log_so3
 
 __all__ = [
@@ -48,8 +48,15 @@ __all__ = [
 Scaling = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
 
 
+def _same_length(a0: FloatArray, q1: ArrayLike) -> FloatArray:
+    a1 = as_array(q1, "q1", (None,), batch=False, finite=True)
+    if a1.shape != a0.shape:
+        raise ShapeError(f"q1: expected shape ({a0.shape[0]},), got {a1.shape} (the length of q0)")
+    return a1
+
+
 def _duration(T: float) -> float:
-    T = float(T)
+    T = as_scalar(T, "T", finite=False)
     if not np.isfinite(T) or T <= 0:
         raise InputError(f"T: expected a positive duration, got {T!r}")
     return T
@@ -129,10 +136,11 @@ def quintic(
     """
     T = _duration(T)
     tt = _times(t)
-    a0 = as_array(q0, "q0", (None,), batch=False)
+    a0 = as_array(q0, "q0", (None,), batch=False, finite=True)
     n = a0.shape[0]
     b = {name: np.broadcast_to(as_array(x, name, ()), (n,)) if np.ndim(x) == 0 else as_array(x, name, (n,), batch=False)
-         for name, x in (("q1", q1), ("dq0", dq0), ("dq1", dq1), ("ddq0", ddq0), ("ddq1", ddq1))}
+         for name, x in (("dq0", dq0), ("dq1", dq1), ("ddq0", ddq0), ("ddq1", ddq1))}
+    b["q1"] = _same_length(a0, q1)
     for name, x in b.items():
         check_finite(x, name)
     check_finite(a0, "q0")
@@ -168,8 +176,8 @@ def min_jerk(t: ArrayLike, T: float, q0: ArrayLike, q1: ArrayLike) -> tuple[Floa
     -------
     q, dq, ddq : ndarray, shape (..., n)
     """
-    a0 = as_array(q0, "q0", (None,), batch=False)
-    a1 = as_array(q1, "q1", (a0.shape[0],), batch=False)
+    a0 = as_array(q0, "q0", (None,), batch=False, finite=True)
+    a1 = _same_length(a0, q1)
     check_finite(a0, "q0")
     check_finite(a1, "q1")
     s, ds, dds = min_jerk_scaling(t, T)
@@ -199,8 +207,10 @@ def via_points(
     -------
     q, dq, ddq : ndarray, shape (..., n)
     """
-    tk = as_array(times, "times", (None,), batch=False)
-    P = as_array(points, "points", (tk.shape[0], None), batch=False)
+    tk = as_array(times, "times", (None,), batch=False, finite=True)
+    P = as_array(points, "points", (None, None), batch=False, finite=True)
+    if P.shape[0] != tk.shape[0]:
+        raise ShapeError(f"points: expected shape ({tk.shape[0]}, n), got {P.shape} (one point per entry of times)")
     check_finite(tk, "times")
     check_finite(P, "points")
     if tk.shape[0] < 2:
@@ -385,9 +395,9 @@ def se3_tracking_errors(
     Vd = as_array(Vb_d, "Vb_d", (6,))
     check_finite(V, "Vb")
     check_finite(Vd, "Vb_d")
-    ge = inv_se3(Gd) @ G_
+    ge = inv_se3(Gd, check=False) @ G_
     e_g = log_se3(ge, check=False)
-    Ad = adjoint_inv(ge)
+    Ad = adjoint_inv(ge, check=False)
     Vd_t = np.einsum("...ij,...j->...i", Ad, Vd)
     e_V = V - Vd_t
     if dVb_d is None:
@@ -420,6 +430,13 @@ def dlog_se3(xi: ArrayLike) -> FloatArray:
     """
     x = as_array(xi, "xi", (6,))
     check_finite(x, "xi")
+    turns = np.linalg.norm(x[..., 3:], axis=-1) / (2 * np.pi)
+    k = np.rint(turns)
+    if np.any((k >= 1) & (np.abs(turns - k) < 1e-6)):  # J_r has eigenvalues (1 - e^{±i|ω|})/(∓i|ω|), zero at 2πk
+        raise SingularConfigurationError(
+            "xi: dlog_se3 is singular at a rotation angle |ω| = 2πk (k >= 1), got |ω| = "
+            f"{float(np.max(turns)) * 2 * np.pi:.9g}; use log_se3's angles in [0, π]"
+        )
     A = np.zeros(x.shape[:-1] + (12, 12))
     A[..., :6, :6] = -ad(x)
     A[..., :6, 6:] = np.eye(6)

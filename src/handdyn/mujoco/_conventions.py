@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se2, check_se3
+from .._validation import FloatArray, as_array, check_finite, check_rotation, check_se2, check_se3
 from ..errors import InputError
 
 __all__ = [
@@ -48,7 +48,7 @@ def quat_to_rotation(q: ArrayLike) -> FloatArray:
 
     The quaternion is normalised first (MuJoCo normalises ``qpos`` quaternions the same way).
     """
-    q = as_array(q, "q", (4,))
+    q = as_array(q, "q", (4,), finite=True)
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(n < 1e-12):
         raise InputError("q: a zero quaternion has no rotation")
@@ -73,6 +73,7 @@ def rotation_to_quat(R: ArrayLike) -> FloatArray:
     square root, so the result has full precision for every rotation.
     """
     R = as_array(R, "R", (3, 3))
+    check_rotation(R, "R")
     batch = R.shape[:-2]
     Rf = R.reshape(-1, 3, 3)
     out = np.empty((Rf.shape[0], 4))
@@ -121,7 +122,7 @@ def free_joint_from_pose(g_wo: ArrayLike, Vb: ArrayLike | None = None) -> tuple[
     """
     g = as_array(g_wo, "g_wo", (4, 4))
     check_se3(g, "g_wo")
-    V = np.zeros(g.shape[:-2] + (6,)) if Vb is None else as_array(Vb, "Vb", (6,))
+    V = np.zeros(g.shape[:-2] + (6,)) if Vb is None else as_array(Vb, "Vb", (6,), finite=True)
     batch = np.broadcast_shapes(g.shape[:-2], V.shape[:-1])
     g = np.broadcast_to(g, batch + (4, 4))
     V = np.broadcast_to(V, batch + (6,))
@@ -135,7 +136,7 @@ def pose_from_free_joint(qpos: ArrayLike, qvel: ArrayLike | None = None) -> tupl
 
     The inverse of :func:`free_joint_from_pose`.
     """
-    qp = as_array(qpos, "qpos", (7,))
+    qp = as_array(qpos, "qpos", (7,), finite=True)
     g = np.zeros(qp.shape[:-1] + (4, 4))
     R = quat_to_rotation(qp[..., 3:])
     g[..., :3, :3] = R
@@ -143,7 +144,7 @@ def pose_from_free_joint(qpos: ArrayLike, qvel: ArrayLike | None = None) -> tupl
     g[..., 3, 3] = 1.0
     if qvel is None:
         return g, np.zeros(qp.shape[:-1] + (6,))
-    qv = as_array(qvel, "qvel", (6,))
+    qv = as_array(qvel, "qvel", (6,), finite=True)
     V = np.concatenate([np.einsum("...ji,...j->...i", R, qv[..., :3]), qv[..., 3:]], axis=-1)
     return g, V
 
@@ -153,9 +154,9 @@ def body_acceleration_from_qacc(qpos: ArrayLike, qvel: ArrayLike, qacc: ArrayLik
 
     .. math:: \dot v^b = R^T\ddot p - \omega^b\times v^b,\quad v^b = R^T\dot p;\qquad \dot\omega^b = \dot\omega^b.
     """
-    qp = as_array(qpos, "qpos", (7,))
-    qv = as_array(qvel, "qvel", (6,))
-    qa = as_array(qacc, "qacc", (6,))
+    qp = as_array(qpos, "qpos", (7,), finite=True)
+    qv = as_array(qvel, "qvel", (6,), finite=True)
+    qa = as_array(qacc, "qacc", (6,), finite=True)
     R = quat_to_rotation(qp[..., 3:])
     vb = np.einsum("...ji,...j->...i", R, qv[..., :3])
     lin = np.einsum("...ji,...j->...i", R, qa[..., :3]) - np.cross(qv[..., 3:], vb)
@@ -165,9 +166,9 @@ def body_acceleration_from_qacc(qpos: ArrayLike, qvel: ArrayLike, qacc: ArrayLik
 def qacc_from_body_acceleration(qpos: ArrayLike, Vb: ArrayLike, dVb: ArrayLike) -> FloatArray:
     r"""The free joint's ``qacc`` (..., 6) of a body twist V^b and body acceleration V̇^b:
     :math:`\ddot p = R(\dot v^b + \omega^b\times v^b)`, ω̇ unchanged (inverse of :func:`body_acceleration_from_qacc`)."""
-    qp = as_array(qpos, "qpos", (7,))
-    V = as_array(Vb, "Vb", (6,))
-    dV = as_array(dVb, "dVb", (6,))
+    qp = as_array(qpos, "qpos", (7,), finite=True)
+    V = as_array(Vb, "Vb", (6,), finite=True)
+    dV = as_array(dVb, "dVb", (6,), finite=True)
     R = quat_to_rotation(qp[..., 3:])
     lin = np.einsum("...ij,...j->...i", R, dV[..., :3] + np.cross(V[..., 3:], V[..., :3]))
     return np.concatenate([lin, np.broadcast_to(dV[..., 3:], lin.shape)], axis=-1)
@@ -175,7 +176,7 @@ def qacc_from_body_acceleration(qpos: ArrayLike, Vb: ArrayLike, dVb: ArrayLike) 
 
 def _planar_pose(g: ArrayLike, name: str) -> FloatArray:
     """A planar object pose as (4, 4): an SE(2) pose (3, 3), or an SE(3) pose turning about z only."""
-    a = np.asarray(g, dtype=float)
+    a = as_array(g, name)
     if a.shape == (3, 3):
         check_finite(a, name)
         check_se2(a, name)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, as_scalar, check_finite, check_pose
 from ..chains import ChainSet, forward_kinematics
 from ..errors import InputError, ShapeError, SingularConfigurationError
 from ..lie import inv_se3
@@ -75,7 +75,7 @@ class BoxFingertips:
 
     def __init__(self, half_extents: ArrayLike, faces: Sequence[str], radii: ArrayLike,
                  tip_offsets: ArrayLike | None = None) -> None:
-        h = np.asarray(half_extents, dtype=float)
+        h = as_array(half_extents, "half_extents")
         if h.shape not in ((2,), (3,)) or not np.all(np.isfinite(h)) or np.any(h <= 0):
             raise InputError(f"half_extents: expected 2 or 3 positive half side lengths, got {half_extents!r}")
         planar = h.shape == (2,)
@@ -83,7 +83,10 @@ class BoxFingertips:
         k = len(fs)
         if k == 0:
             raise InputError("faces: expected one face per finger, got none")
-        r = np.broadcast_to(np.asarray(radii, dtype=float), (k,)).copy()
+        r_in = as_array(radii, "radii")
+        if r_in.shape not in ((), (k,)):
+            raise ShapeError(f"radii: expected a number or shape ({k},) (one per face), got shape {r_in.shape}")
+        r = np.broadcast_to(r_in, (k,)).copy()
         if not np.all(np.isfinite(r)) or np.any(r <= 0):
             raise InputError(f"radii: expected positive sphere radii, got {r}")
         off = np.zeros((k, 3)) if tip_offsets is None else as_array(tip_offsets, "tip_offsets", (k, 3), batch=False)
@@ -123,7 +126,7 @@ class BoxFingertips:
 
     def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
-        g_pt = forward_kinematics(fingers, np.asarray(theta, dtype=float)).reshape(-1, 4, 4)
+        g_pt = forward_kinematics(fingers, as_array(theta, "theta")).reshape(-1, 4, 4)
         c = np.einsum("kij,kj->ki", g_pt[:, :3, :3], self.tip_offsets) + g_pt[:, :3, 3]
         return g_pt, c
 
@@ -147,7 +150,7 @@ class BoxFingertips:
             Signed distance between each sphere and its face (m).
         """
         g_pt, c = self.centres(fingers, theta)
-        g = np.asarray(g_po, dtype=float)
+        g = _pose(g_po, self.planar)
         if self.planar:
             g4 = np.eye(4)
             g4[:2, :2], g4[:2, 3] = g[:2, :2], g[:2, 2]
@@ -175,7 +178,7 @@ class BoxFingertips:
 
     def contact_rotations(self, g_po: ArrayLike) -> FloatArray:
         """The contact frames' axes in the palm frame, R_po R_oc (k, 3, 3) (lifted for planar)."""
-        g = np.asarray(g_po, dtype=float)
+        g = _pose(g_po, self.planar)
         if self.planar:
             R = np.eye(3)
             R[:2, :2] = g[:2, :2]
@@ -246,10 +249,10 @@ class SphereFingertips:
 
     def __init__(self, radius: float, radii: ArrayLike, *, k: int | None = None, tip_offsets: ArrayLike | None = None,
                  planar: bool = False, tangents: ArrayLike | None = None) -> None:
-        R = float(radius) if np.ndim(radius) == 0 else np.nan
+        R = as_scalar(radius, "radius", finite=False) if np.ndim(radius) == 0 else np.nan
         if not (np.isfinite(R) and R > 0):
             raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
-        r_in = np.asarray(radii, dtype=float)
+        r_in = as_array(radii, "radii")
         if k is None:
             k = r_in.size if r_in.ndim == 1 else (len(np.asarray(tip_offsets)) if tip_offsets is not None else 0)
         if not isinstance(k, (int, np.integer)) or k < 1:
@@ -289,7 +292,7 @@ class SphereFingertips:
 
     def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
-        g_pt = forward_kinematics(fingers, np.asarray(theta, dtype=float)).reshape(-1, 4, 4)
+        g_pt = forward_kinematics(fingers, as_array(theta, "theta")).reshape(-1, 4, 4)
         c = np.einsum("kij,kj->ki", g_pt[:, :3, :3], self.tip_offsets) + g_pt[:, :3, 3]
         return g_pt, c
 
@@ -305,7 +308,7 @@ class SphereFingertips:
             Signed distance between each fingertip sphere and the ball (m).
         """
         g_pt, c = self.centres(fingers, theta)
-        g4 = _lift(np.asarray(g_po, dtype=float), self.planar)
+        g4 = _lift(_pose(g_po, self.planar), self.planar)
         c_o = (c - g4[:3, 3]) @ g4[:3, :3]  # R^T (c - p) for each centre
         if self.planar:
             c_o[:, 2] = 0.0  # the line of centres in the plane of motion
@@ -344,6 +347,13 @@ def _lift_frames(g: FloatArray) -> FloatArray:
     out = np.tile(np.eye(4), (len(g), 1, 1))
     out[:, :2, :2], out[:, :2, 3] = g[:, :2, :2], g[:, :2, 2]
     return out
+
+
+def _pose(g_po: ArrayLike, planar: bool) -> FloatArray:
+    """The object pose argument of the fingertip models, checked: (3, 3) in SE(2) if planar, else (4, 4) in SE(3)."""
+    g = as_array(g_po, "g_po", (3, 3) if planar else (4, 4), batch=False)
+    check_pose(g, "g_po", planar)
+    return g
 
 
 def _lift(g: FloatArray, planar: bool) -> FloatArray:

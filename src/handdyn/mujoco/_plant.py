@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se3
+from .._validation import FloatArray, as_array, as_int, check_finite, check_se3
 from ..chains import Chain, ChainSet, RigidBody
 from ..errors import InputError, ShapeError, SingularConfigurationError, UnknownFrameError
 from ..lie import adjoint, inv_se3
@@ -199,7 +199,7 @@ class MujocoPlant:
 
     def step(self, nstep: int = 1) -> None:
         """``mj_step`` ``nstep`` times with the torques and wrenches currently applied."""
-        _mujoco().mj_step(self.model, self.data, nstep)
+        _mujoco().mj_step(self.model, self.data, as_int(nstep, "nstep", minimum=1))
 
     # ---------------------------------------------------------------- state
     def set_state(
@@ -216,8 +216,9 @@ class MujocoPlant:
         A planar object takes g_po (3, 3) (or (4, 4) turning about z) and V^b_po = (v_x, v_y, ω) (3,).
         """
         d = self.data
-        d.qpos[self.finger_qpos] = as_array(theta, "theta", (self.n,), batch=False)
-        d.qvel[self.finger_dof] = 0.0 if dtheta is None else as_array(dtheta, "dtheta", (self.n,), batch=False)
+        d.qpos[self.finger_qpos] = as_array(theta, "theta", (self.n,), batch=False, finite=True)
+        d.qvel[self.finger_dof] = 0.0 if dtheta is None else as_array(dtheta, "dtheta", (self.n,), batch=False,
+                                                                       finite=True)
         if g_po is not None or Vb_po is not None:
             if self.object_body < 0:
                 raise InputError("g_po: this plant has no object")
@@ -225,7 +226,7 @@ class MujocoPlant:
                 g_po = self.object_state()[0]
             if self.planar_object:
                 x, y, phi = _planar_coordinates(_planar_pose(g_po, "g_po"))
-                V = np.zeros(3) if Vb_po is None else as_array(Vb_po, "Vb_po", (3,), batch=False)
+                V = np.zeros(3) if Vb_po is None else as_array(Vb_po, "Vb_po", (3,), batch=False, finite=True)
                 c, s = np.cos(phi), np.sin(phi)
                 d.qpos[self.object_qpos] = (x, y, phi)
                 d.qvel[self.object_dof] = (c * V[0] - s * V[1], s * V[0] + c * V[1], V[2])
@@ -265,7 +266,7 @@ class MujocoPlant:
     # ---------------------------------------------------------------- inputs
     def set_torques(self, tau: ArrayLike) -> None:
         """Joint torques τ (N,) of the fingers, as ``qfrc_applied`` (no actuator dynamics)."""
-        self.data.qfrc_applied[self.finger_dof] = as_array(tau, "tau", (self.n,), batch=False)
+        self.data.qfrc_applied[self.finger_dof] = as_array(tau, "tau", (self.n,), batch=False, finite=True)
 
     def set_object_wrench(self, F: ArrayLike) -> None:
         """An external wrench on the object, F = (f, τ) in its body frame about its centre of mass (planar object:
@@ -273,12 +274,12 @@ class MujocoPlant:
         if self.object_body < 0:
             raise InputError("F: this plant has no object")
         if self.planar_object:
-            Fp = as_array(F, "F", (3,), batch=False)
+            Fp = as_array(F, "F", (3,), batch=False, finite=True)
             phi = float(self.data.qpos[self.object_qpos[2]])
             c, s = np.cos(phi), np.sin(phi)
             self.data.qfrc_applied[self.object_dof] = (c * Fp[0] - s * Fp[1], s * Fp[0] + c * Fp[1], Fp[2])
             return
-        Fb = as_array(F, "F", (6,), batch=False)
+        Fb = as_array(F, "F", (6,), batch=False, finite=True)
         R = quat_to_rotation(self.data.qpos[self.object_qpos[3:]])
         self.data.qfrc_applied[self.object_dof] = np.concatenate([R @ Fb[:3], Fb[3:]])
 

@@ -62,7 +62,7 @@ def elastic_tensions(
     """
     net = _as_net(net)
     k = _stiffness(net, stiffness)
-    ee = as_array(e, "e", (net.n_tendons,))
+    ee = as_array(e, "e", (net.n_tendons,), finite=True)
     return k * (ee + _h0(net) - tendon_extensions(net, theta))
 
 

@@ -91,14 +91,14 @@ def _hessians(net: TendonNetwork, t: FloatArray) -> FloatArray:
 def tendon_velocities(net: TendonNetwork, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
     r"""Tendon velocities :math:`\dot e = P^T(\theta)\dot\theta`, shape (..., p)."""
     P = coupling_matrix(net, theta)
-    dt = as_array(dtheta, "dtheta", (net.n_joints,))
+    dt = as_array(dtheta, "dtheta", (net.n_joints,), finite=True)
     return np.einsum("...ji,...j->...i", P, dt)
 
 
 def tendon_torques(net: TendonNetwork, theta: ArrayLike | None, f: ArrayLike) -> FloatArray:
     r"""Joint torques :math:`\tau = P(\theta) f` of tendon tensions *f* (N, pulls), shape (..., n), N·m."""
     P = coupling_matrix(net, theta)
-    ff = as_array(f, "f", (net.n_tendons,))
+    ff = as_array(f, "f", (net.n_tendons,), finite=True)
     return np.einsum("...ji,...i->...j", P, ff)
 
 

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array
+from .._validation import FloatArray, as_array, as_int
 from ..errors import InfeasibleError, InputError, NotForceClosureError, ShapeError, SolverError
 from ._blocks import _KKT, _TINY, _batch_index, _pinv_apply, _where
 from ._kinematics import _P
@@ -69,6 +69,7 @@ def tension_bounds(f_min: ArrayLike, f_max: ArrayLike | None, p: int) -> tuple[F
     >>> hd.tendons.tension_bounds(1.0, [5.0, 5.0, 8.0], 3)
     (array([1., 1., 1.]), array([5., 5., 8.]))
     """
+    p = as_int(p, "p", minimum=1)
     if f_max is None and isinstance(f_min, float | int) and not isinstance(f_min, bool):
         if not math.isfinite(f_min) or f_min < 0:
             raise InputError(f"f_min: expected finite minimum tensions >= 0 (tendons only pull), got {f_min!r}")

@@ -11,8 +11,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import sympy as sp
+from sympy.matrices.exceptions import NonInvertibleMatrixError
 
-from ...errors import InputError, ShapeError
+from ...errors import InputError, RankDeficientError, ShapeError, SingularConfigurationError
 from ._expressions import _column, _coords, _expr, _maybe, _symbols, is_zero
 from ._lagrange import lagrange_equations
 
@@ -186,18 +187,30 @@ def constrained_equations(
     Ad = constraint_dot(Am, qs, dqs)
     n, dqv = len(qs), sp.Matrix(dqs)
     r = _forces(F, n) - C * dqv - N
-    Minv_r = M.LUsolve(r)
+    try:
+        Minv_r = M.LUsolve(r)
+    except NonInvertibleMatrixError:
+        raise SingularConfigurationError("L: its mass matrix M = ∂²L/∂q̇² is singular") from None
     if Am.shape[0] == 0:
         lam, ddq = sp.zeros(0, 1), Minv_r
     else:
+        if len(_numeric_rows(Am, qs)) < Am.shape[0]:
+            raise RankDeficientError(_DEPENDENT.format(k=Am.shape[0]))
         Minv_At = M.LUsolve(Am.T)
         S = Am * Minv_At
-        lam = S.LUsolve(Am * Minv_r + Ad * dqv)
+        try:
+            lam = S.LUsolve(Am * Minv_r + Ad * dqv)
+        except NonInvertibleMatrixError:
+            raise RankDeficientError(_DEPENDENT.format(k=Am.shape[0])) from None
         ddq = Minv_r - Minv_At * lam
     if simplify:
         lam = lam.applyfunc(sp.simplify)
         ddq = ddq.applyfunc(sp.simplify)
     return ConstrainedEquations(M, C, N, Am, Ad, lam, ddq)
+
+
+_DEPENDENT = ("A: its {k} constraint row(s) are dependent or zero at a generic point (A M^-1 A^T is singular), so "
+              "the multipliers are not unique; drop the dependent rows")
 
 
 def multipliers(

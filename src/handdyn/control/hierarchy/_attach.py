@@ -13,7 +13,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._validation import FloatArray, as_array, check_finite
+from ..._validation import FloatArray, as_array, check_finite, renamed
 from ...chains import Chain, ChainSet
 from ...errors import InputError, ShapeError, SingularConfigurationError
 from ._base import Entry, NodeForces, NodeTerms, Robot, RobotState, _Context, _state_of, _with_law
@@ -53,15 +53,15 @@ def constraint_map(
     SingularConfigurationError
         If J is singular.
     """
-    Jm = as_array(J, "J", (None, None), batch=False)
+    Jm = as_array(J, "J", (None, None), batch=False, finite=True)
     m = Jm.shape[1]
     if Jm.shape[0] != m:
         raise ShapeError(f"J: expected a square matrix, got shape {Jm.shape}")
-    Gm = as_array(G, "G", (None, m), batch=False)
+    Gm = as_array(G, "G", (None, m), batch=False, finite=True)
     Ji = _inverse(Jm, "J")
     X = Ji @ Gm.T
-    dGm = None if dG is None else as_array(dG, "dG", Gm.shape, batch=False)
-    dJm = None if dJ is None else as_array(dJ, "dJ", Jm.shape, batch=False)
+    dGm = None if dG is None else as_array(dG, "dG", Gm.shape, batch=False, finite=True)
+    dJm = None if dJ is None else as_array(dJ, "dJ", Jm.shape, batch=False, finite=True)
     return X, _map_dot(Ji, X, dJm, dGm)
 
 
@@ -112,8 +112,8 @@ def attach_terms(
     """
     Mf, Cf, Nf = (np.asarray(a, dtype=np.float64) for a in fingers)
     Mp, Cp, Np_ = (np.asarray(a, dtype=np.float64) for a in payload)
-    Xm = np.asarray(X, dtype=np.float64)
-    dXm = np.asarray(dX, dtype=np.float64)
+    Xm = as_array(X, "X", (Mf.shape[-1], Mp.shape[-1]), batch=False, finite=True)
+    dXm = as_array(dX, "dX", Xm.shape, batch=False, finite=True)
     XT = Xm.T
     return NodeTerms(Mp + XT @ Mf @ Xm, Cp + XT @ (Cf @ Xm + Mf @ dXm), Np_ + XT @ Nf)
 
@@ -397,8 +397,9 @@ def attach(
     if rs is None or len(rs) < 2:
         raise InputError("robots: expected the fingers followed by the payload, at least two robots")
     grav = _fingers_gravity(rs[:-1])
-    fingers_list = [as_robot(r, grav) for r in rs[:-1]]
-    payload = as_robot(rs[-1], grav)
+    with renamed(obj="robots"):
+        fingers_list = [as_robot(r, grav) for r in rs[:-1]]
+        payload = as_robot(rs[-1], grav)
     fingers = fingers_list[0] if len(fingers_list) == 1 else Stack(fingers_list, name=f"{name} fingers")
     _check_unique([fingers, payload])
     nf, d = fingers.dim, payload.dim

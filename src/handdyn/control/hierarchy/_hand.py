@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..._validation import FloatArray
+from ..._validation import FloatArray, renamed
 from ...chains import Chain
 from ...errors import InputError, ShapeError, SingularConfigurationError
 from ...hand import HandObjectSystem, contact_frames_finger, grasp_dynamics, hand_jacobian, hand_jacobian_dot
@@ -125,7 +125,8 @@ def hand_robot(hand: HandObjectSystem, fingers: Sequence[Any] | None = None, *, 
 
 def _finger_robots(hand: HandObjectSystem, fingers: Sequence[Any]) -> list[Robot]:
     """One robot per finger, each a ChainRobot (or TendonRobot) of the hand's finger chain under its gravity."""
-    frobots = [as_robot(f) for f in fingers]
+    with renamed(obj="fingers"):
+        frobots = [as_robot(f) for f in fingers]
     if len(frobots) != hand.k:
         raise ShapeError(f"fingers: expected one robot per finger ({hand.k}), got {len(frobots)}")
     for i, (r, c) in enumerate(zip(frobots, hand.fingers.chains)):

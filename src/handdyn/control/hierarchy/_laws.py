@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._validation import FloatArray
+from ..._validation import FloatArray, check_instance, renamed
 from ...errors import InputError
 from .._joint import gain_matrix
 from ._attach import Attached
@@ -46,7 +46,9 @@ def node_computed_torque(
     -------
     ndarray, shape (dim,)
     """
-    return _computed_torque(state, x_d, v_d, a_d, *_gain_pair(Kp, Kv, state.robot.dim))
+    check_instance(state, RobotState, "state")
+    with renamed(g_d="x_d", theta_d="x_d", Vb_d="v_d", dVb_d="a_d"):
+        return _computed_torque(state, x_d, v_d, a_d, *_gain_pair(Kp, Kv, state.robot.dim))
 
 
 def _computed_torque(state: RobotState, x_d: Any, v_d: ArrayLike, a_d: ArrayLike | None, P: FloatArray,
@@ -62,7 +64,9 @@ def node_pd_gravity(
     r"""PD with gravity compensation at a node (MLS §4.5 in the node's coordinates):
     :math:`F = -K_pe - K_ve_v + N(q, 0)`, with the node's errors (see :func:`node_computed_torque`) and
     :math:`N(q, 0)` its gravity terms (:attr:`RobotState.gravity`); ``v_d`` defaults to zero (a set point)."""
-    return _pd_gravity(state, x_d, v_d, *_gain_pair(Kp, Kv, state.robot.dim))
+    check_instance(state, RobotState, "state")
+    with renamed(g_d="x_d", theta_d="x_d", Vb_d="v_d"):
+        return _pd_gravity(state, x_d, v_d, *_gain_pair(Kp, Kv, state.robot.dim))
 
 
 def _pd_gravity(state: RobotState, x_d: Any, v_d: ArrayLike | None, P: FloatArray, D: FloatArray) -> FloatArray:

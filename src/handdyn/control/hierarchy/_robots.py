@@ -11,7 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._validation import FloatArray, as_array, check_finite, check_se2, check_se3
+from ..._validation import FloatArray, as_array, check_finite, check_se2, check_se3, renamed
 from ...chains import AnyChain, Chain, ChainSet, RigidBody, as_chain, body_dynamics, dynamics_terms, gravity_forces
 from ...errors import InputError
 from ...lie import hat_se3, lift_se2, se3_tracking_errors
@@ -312,7 +312,10 @@ class Stack(Robot):
     offsets: tuple[int, ...] = field(repr=False)
 
     def __init__(self, robots: Sequence[Any], name: str = "stack") -> None:
-        rs = tuple(as_robot(r) for r in robots)
+        if not isinstance(robots, Sequence) or isinstance(robots, str):
+            raise InputError(f"robots: expected a sequence of robots, got {type(robots).__name__}")
+        with renamed(obj="robots"):
+            rs = tuple(as_robot(r) for r in robots)
         if not rs:
             raise InputError("robots: expected at least one robot")
         _check_unique(rs)
@@ -399,7 +402,7 @@ def as_robot(obj: Any, gravity: ArrayLike | None = None) -> Robot:
         return TendonRobot(obj)
     if isinstance(obj, RigidBody):
         return BodyRobot(obj, (0.0, 0.0, -9.81) if gravity is None else gravity)
-    raise InputError(f"robots: expected a handdyn robot, Chain, ChainSet, TendonFinger or RigidBody, got "
+    raise InputError(f"obj: expected a handdyn robot, Chain, ChainSet, TendonFinger or RigidBody, got "
                      f"{type(obj).__name__}")
 
 
