@@ -58,7 +58,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, as_state, check_finite
+from .._validation import FloatArray, as_array, as_state, check_finite, check_pose
 from ..errors import ConstraintViolationError, InfeasibleError, InputError, SingularConfigurationError
 from ..grasp import WarmConeQP as _WarmConeQP
 from ..hand import GraspState, HandObjectSystem, grasp_dynamics, grasp_residual, hand_jacobian
@@ -403,6 +403,7 @@ class GraspController:
             raise InputError("theta, dtheta: expected finite values, got NaN or inf")
         if not (_k.all_finite(g) and _k.all_finite(V)):
             raise InputError("g_po, Vb_po: expected finite values, got NaN or inf")
+        check_pose(as_state(g_d, "g_d", hand.pose_shape), "g_d", hand.planar)  # the target is a rigid motion too
         if not self._structure_checked:
             self._check_structure(th, g)
         if hand.n > hand.m:
