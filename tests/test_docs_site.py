@@ -203,3 +203,47 @@ def test_index_in_chromium_renders_the_equations(site: tuple[Path, bool]) -> Non
                 ctx.close()
     finally:
         shutil.rmtree(profile, ignore_errors=True)
+
+
+BAD_PAGES = {
+    "a broken cross-reference": ("See :func:`handdyn.no_such_function`.\n", "reference target not found"),
+    "a docstring that does not parse": (".. automodule:: baddoc\n   :members:\n", "Undefined substitution"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_PAGES))
+def test_the_strict_build_fails_on(case: str, tmp_path: Path) -> None:
+    """The site's configuration with -W (what ``make test`` runs) rejects the page: the checks have teeth."""
+    page, message = BAD_PAGES[case]
+    (tmp_path / "conf.py").write_text(
+        f"import runpy\nsite = runpy.run_path({str(DOCS / 'conf.py')!r})\n"
+        "globals().update({k: v for k, v in site.items() if not k.startswith('__')})\n"
+        "handdyn_api_pages = False\nhanddyn_exec_pages = []\nhtml_static_path = []\nhtml_css_files = []\n",
+        encoding="utf-8")
+    (tmp_path / "baddoc.py").write_text('"""A module."""\n\n\ndef f():\n    """The bound |f| <= 1."""\n',
+                                        encoding="utf-8")
+    (tmp_path / "index.rst").write_text(f"Title\n=====\n\n{page}", encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    done = subprocess.run([sys.executable, "-m", "sphinx", "-b", "html", "-q", "-W", str(tmp_path),
+                           str(tmp_path / "_build")], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode != 0, f"{case}: the -W build passed"
+    assert message in done.stderr, done.stderr[-3000:]
+
+
+def test_an_undocumented_public_name_is_reported() -> None:
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        import handdyn_apigen
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+    mod = types.ModuleType("handdyn_fake")
+    mod.__all__ = ["documented", "undocumented", "LIMIT"]  # type: ignore[attr-defined]
+    mod.documented = lambda: None  # type: ignore[attr-defined]
+    mod.documented.__doc__ = "Has a docstring."
+    mod.undocumented = lambda: None  # type: ignore[attr-defined]
+    mod.LIMIT = 3  # type: ignore[attr-defined]
+    pages = handdyn_apigen._Pages()
+    text = pages.section(mod, "=")
+    assert ".. autofunction:: documented" in text and ".. py:data:: LIMIT" in text
+    assert pages.problems == ["undocumented public name handdyn_fake.undocumented",
+                              "undocumented public name handdyn_fake.LIMIT (add a #: comment above its assignment)"]

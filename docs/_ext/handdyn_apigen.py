@@ -186,6 +186,8 @@ def _write(path: Path, text: str) -> None:
 
 
 def generate(app: Sphinx) -> None:
+    if not app.config.handdyn_api_pages:
+        return
     out = Path(app.srcdir) / OUT
     out.mkdir(exist_ok=True)
     pages = _Pages()
@@ -242,6 +244,7 @@ def public_bases(app: Sphinx, name: str, obj: Any, options: Any, bases: list[Any
 
 
 def setup(app: Sphinx) -> dict[str, Any]:
+    app.add_config_value("handdyn_api_pages", True, "env", bool)
     app.connect("builder-inited", generate)
     app.connect("missing-reference", resolve_short_names)
     app.connect("autodoc-process-bases", public_bases)
