@@ -11,6 +11,7 @@ subpackage                            MLS
 :mod:`handdyn.constrained`            §6.1: Pfaffian constraints, multipliers, Lagrange–d'Alembert, simulation
 :mod:`handdyn.constrained.symbolic`   §6.1 in SymPy (imported on first use; also ``hd.symbolic``)
 :mod:`handdyn.grasp`                  ch. 5: contacts, friction cones, grasp map, force closure, contact forces
+:mod:`handdyn.shapes`                 objects with geometry: sphere, box, cylinder, capsule, meshes (trimesh)
 :mod:`handdyn.hand`                   §6.2–6.3: the hand–object system, object-space dynamics, simulation,
                                       redundant and nonmanipulable hands, lifting, tools, hybrid control
 :mod:`handdyn.tendons`                §6.4: tendon networks, coupling matrix, elastic tendons, tensions
@@ -82,6 +83,7 @@ from .grasp import (
     Contact,
     FrictionCone,
     cone_margins,
+    contact_frame,
     controllable_internal_forces,
     ferrari_canny,
     force_closure,
@@ -154,7 +156,7 @@ from .errors import (
     ShapeError,
     SingularConfigurationError,
 )
-from . import lie, chains, constrained, grasp, hand, tendons, control, mujoco
+from . import lie, chains, constrained, grasp, shapes, hand, tendons, control, mujoco
 from . import systems
 
 
@@ -171,6 +173,11 @@ def __getattr__(name: str) -> Any:
         return importlib.import_module(f".{name}", __name__)
     if name in ("load_scene", "Scene"):
         return getattr(importlib.import_module(".scene", __name__), name)
+    # Grasp synthesis (issue 14) imports pyarrow and, for validation, MuJoCo: loaded on first use.
+    if name == "synthesis":
+        return importlib.import_module(".synthesis", __name__)
+    if name in ("synthesize_grasps", "validate_grasps", "GraspSet"):
+        return getattr(importlib.import_module(".synthesis", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -188,6 +195,7 @@ __all__ = [
     "FrictionCone",
     "FrictionConeViolation",
     "GraspController",
+    "GraspSet",
     "HandObjectSystem",
     "HanddynError",
     "HierarchicalController",
@@ -220,6 +228,7 @@ __all__ = [
     "constrained_dynamics",
     "constraint_forces",
     "contact_forces",
+    "contact_frame",
     "control",
     "controllable_internal_forces",
     "coriolis_matrix",
@@ -280,6 +289,7 @@ __all__ = [
     "se3_decoupled_trajectory",
     "se3_tracking_errors",
     "se3_trajectory",
+    "shapes",
     "simulate",
     "simulate_grasp",
     "simulate_redundant",
@@ -288,11 +298,14 @@ __all__ = [
     "squeeze_forces",
     "step_grasp",
     "symbolic",
+    "synthesis",
+    "synthesize_grasps",
     "systems",
     "tendon_force_closure",
     "tendon_tensions",
     "tendon_torques",
     "tendons",
+    "validate_grasps",
     "wrench_basis",
 ]
 
