@@ -29,8 +29,8 @@ logger = logging.getLogger(__name__)
 
 PACKAGE = "handdyn"
 #: The subpackages in the order of the book (MLS ch. 2 to 6), then the layers above; ``errors`` last.
-BOOK_ORDER = ["lie", "chains", "constrained", "grasp", "hand", "tendons", "control", "mujoco", "systems", "report",
-              "scene", "errors"]
+BOOK_ORDER = ["lie", "chains", "constrained", "grasp", "shapes", "hand", "tendons", "control", "mujoco", "systems",
+              "synthesis", "report", "scene", "errors"]
 #: The product layer (what ``handdyn demo`` runs, the command line): not part of the library's API.
 PRODUCT = {"demos", "cli", "__main__"}
 OUT = "api"

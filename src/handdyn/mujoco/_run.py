@@ -139,7 +139,7 @@ class GraspRun:
 
     @property
     def failed(self) -> bool:
-        """The run ended early, as failed (see :attr:`failure`)."""
+        """The run ended early, as failed (see ``failure``)."""
         return self.failure is not None
 
     @property

@@ -23,7 +23,7 @@ program, lost contact, ill-conditioned or singular J_h), in a :class:`GraspRun`.
 A run never fails silently: every tick checks that the measured state is finite, that cond J_h (of the
 controller's current contacts) is below ``cond_limit`` (an ``"ill-conditioned"`` event is logged when it first
 passes ``cond_warning``), that every finger still touches the object, that MuJoCo's step is stable and that the
-controller did not raise; the first check that fails ends the run as *failed* (:attr:`GraspRun.failure`: the
+controller did not raise; the first check that fails ends the run as *failed* (``GraspRun.failure``: the
 reason, the time and the last good state).
 
 The ready-made scenes (a plant, the matching handdyn model and the contact geometry) are in :mod:`handdyn.systems`:
@@ -431,7 +431,7 @@ def run_grasp(
     Returns
     -------
     GraspRun
-        :attr:`GraspRun.failure` says why and when a run ended early (with the last good state).
+        ``GraspRun.failure`` says why and when a run ended early (with the last good state).
     """
     import time as _time
 

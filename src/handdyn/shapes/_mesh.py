@@ -90,7 +90,7 @@ class Mesh(Shape):
     Notes
     -----
     Queries go to trimesh (its R-tree for the candidate faces, ``Trimesh.contains`` for the sign; the closest point
-    of each candidate face is computed exactly, see :func:`closest_on_triangles`); the outward
+    of each candidate face is computed exactly, see ``closest_on_triangles``); the outward
     normal at a query point off the surface is the unit vector from the closest point to it (inside: from it to the
     closest point), which is the gradient of the signed distance; on the surface it is the normal of the nearest
     face.

@@ -31,7 +31,7 @@ __all__ = ["DescentOptions", "StepTimes", "SurfaceProxy", "descend", "surface_qu
 
 @dataclass(frozen=True)
 class DescentOptions:
-    """Options of :func:`descend`: iterations, the force-closure weight, damping, trust region, annealing."""
+    """Options of ``descend``: iterations, the force-closure weight, damping, trust region, annealing."""
 
     iterations: int = 25
     w_fc: float = 0.02

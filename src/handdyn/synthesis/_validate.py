@@ -42,6 +42,7 @@ __all__ = ["DIRECTIONS", "ValidationResult", "validate_grasps"]
 
 _BADQACC = 5  # int(mujoco.mjtWarning.mjWARN_BADQACC), checked in the tests
 
+#: The six directions of gravity :func:`validate_grasps` applies in turn, in this order.
 DIRECTIONS = ("+x", "-x", "+y", "-y", "+z", "-z")
 
 
