@@ -29,8 +29,8 @@ logger = logging.getLogger(__name__)
 
 PACKAGE = "handdyn"
 #: The subpackages in the order of the book (MLS ch. 2 to 6), then the layers above; ``errors`` last.
-BOOK_ORDER = ["lie", "chains", "constrained", "grasp", "hand", "tendons", "control", "mujoco", "systems", "report",
-              "scene", "errors"]
+BOOK_ORDER = ["lie", "chains", "constrained", "grasp", "shapes", "hand", "tendons", "control", "mujoco", "systems",
+              "synthesis", "report", "scene", "errors"]
 #: The product layer (what ``handdyn demo`` runs, the command line): not part of the library's API.
 PRODUCT = {"demos", "cli", "__main__"}
 OUT = "api"
@@ -186,6 +186,8 @@ def _write(path: Path, text: str) -> None:
 
 
 def generate(app: Sphinx) -> None:
+    if not app.config.handdyn_api_pages:
+        return
     out = Path(app.srcdir) / OUT
     out.mkdir(exist_ok=True)
     pages = _Pages()
@@ -242,6 +244,7 @@ def public_bases(app: Sphinx, name: str, obj: Any, options: Any, bases: list[Any
 
 
 def setup(app: Sphinx) -> dict[str, Any]:
+    app.add_config_value("handdyn_api_pages", True, "env", bool)
     app.connect("builder-inited", generate)
     app.connect("missing-reference", resolve_short_names)
     app.connect("autodoc-process-bases", public_bases)
