@@ -148,3 +148,54 @@ def test_static_grasp_page(browser: Any, tmp_path: Path) -> None:
     assert not page.locator("#hd-controls").is_visible() and not page.locator("#hd-right").is_visible()
     assert not errors, errors
     page.close()
+
+
+def test_planar_run_report(browser: Any, tmp_path: Path) -> None:
+    """A planar scene (the two-finger box, SE(2) poses lifted to 3D in the run folder): the report opens without
+    errors, the view is drawn and play moves the box in its plane (z stays 0: nothing leaves the plane)."""
+    from handdyn.scene import load_scene, simulate_scene
+
+    run = simulate_scene(load_scene("planar-two-finger-box"), duration=0.3, out=tmp_path / "planar")
+    assert run.geometry["planar"] and not run.failed
+    page, errors = _open(browser, report.write_report(tmp_path / "planar"))
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    drawn, colours = _drawn_fraction(page.locator("#hd-scene").screenshot(path=str(SHOTS / "report_planar.png")))
+    assert drawn > 0.05 and colours > 50, (drawn, colours)
+    obj = "document.getElementById('hd-scene').data[0]"
+    before = page.evaluate(f"[{obj}.x.slice(), {obj}.y.slice(), {obj}.z.slice()]")
+    page.evaluate("window.handdyn.setFrame(window.handdyn.frames - 1)")
+    page.wait_for_timeout(500)
+    after = page.evaluate(f"[{obj}.x.slice(), {obj}.y.slice(), {obj}.z.slice()]")
+    moved = np.abs(np.array(after[:2]) - np.array(before[:2])).max()
+    assert moved > 1e-4, moved  # the trajectory moves the box (m)
+    # the box's vertices are ±half its thickness about the plane z = 0 at every frame: no out-of-plane motion
+    np.testing.assert_allclose(np.abs(after[2]), np.abs(before[2]), atol=1e-6)  # same numbers: only x, y move
+    assert not errors, errors
+    page.close()
+
+
+def test_cylinder_object(browser: Any, tmp_path: Path) -> None:
+    """A cylinder object in the 3D view (the static grasp page): drawn as a 32-sided prism, 66 vertices (32 on each
+    rim and the two cap centres), with its axis along the object frame's z."""
+    scene = hd.systems.trifinger_box_scene()
+    hand = scene.hand
+    frame = report.grasp_frame(hand, scene.theta0, scene.g_po0)
+    r, h = 0.03, 0.08
+    geom = report.geometry_from_hand(hand, {"shape": "cylinder", "radius": r, "height": h}, 0.01)
+    path = report.write_grasp_html(tmp_path / "cylinder.html", geom, frame, title="a cylinder")
+    page, errors = _open(browser, path)
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    drawn, _ = _drawn_fraction(page.locator("#hd-scene").screenshot(path=str(SHOTS / "grasp_cylinder.png")))
+    assert drawn > 0.05
+    obj = "document.getElementById('hd-scene').data[0]"
+    assert page.evaluate(f"{obj}.type") == "mesh3d"
+    pts = np.array(page.evaluate(f"[{obj}.x, {obj}.y, {obj}.z]")).T  # in the palm frame
+    assert pts.shape == (66, 3)
+    g = np.asarray(scene.g_po0)
+    local = (pts - g[:3, 3]) @ g[:3, :3]  # back to the object frame
+    rim = local[:64]
+    tol = 2e-4  # the page rounds positions to 1e-4 m
+    np.testing.assert_allclose(np.hypot(rim[:, 0], rim[:, 1]), r, atol=tol)
+    np.testing.assert_allclose(np.abs(local[:, 2]), np.r_[np.full(64, h / 2), h / 2, h / 2], atol=tol)
+    assert not errors, errors
+    page.close()

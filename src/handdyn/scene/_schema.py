@@ -321,7 +321,10 @@ class Trajectory(_Model):
     """The desired object (or joint) motion: rest-to-rest segments between waypoints, held after the last."""
 
     time_scaling: Literal["minimum-jerk", "quintic"] = Field(
-        default="minimum-jerk", description="rest-to-rest quintic 10s³ − 15s⁴ + 6s⁵ (the two names are one law)"
+        default="minimum-jerk",
+        description="one law under two names: the rest-to-rest quintic s = 10τ³ − 15τ⁴ + 6τ⁵ (minimum jerk) on each "
+        "segment, so the motion stops at every waypoint; a quintic through the waypoints without stopping, or with "
+        "other boundary rates, is hd.lie.via_points / hd.lie.quintic in Python",
     )
     path: Literal["decoupled", "screw"] = Field(
         default="decoupled", description="decoupled: straight line and geodesic rotation; screw: one screw motion"
