@@ -5,6 +5,7 @@ quality of 10,000 grasps vs a Python loop of single calls."""
 from __future__ import annotations
 
 import math
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -127,11 +128,18 @@ def run() -> str:
     G = hd.grasp_map(cs)
     st = _settings()
     F_o = np.array([0.3, -0.2, 1.5, 0.01, -0.02, 0.005])
-    out: list[str] = []
+    out: list[str] = [f"Load average at the start (2 cores, a shared machine): {os.getloadavg()[0]:.1f}.\n"]
 
     # ---------------------------------------------------------------- force closure, 4 point contacts
     r = hd.force_closure(cs)
     t_hd, t_bare = _side_by_side(lambda: hd.force_closure(cs), lambda: _bare_margin(G, mu, st))
+    from handdyn import _compiled
+    from handdyn.grasp._conic._structure import structure_of
+    from handdyn.grasp._map import RANK_RTOL
+
+    cst = structure_of(cs)
+    fbuf = np.empty(cst.layout.m)
+    t_kernel = per_call(lambda: _compiled.fc_margin(G, cst.Phi_b, cst.e, cst.n_soc, cst.layout.k, RANK_RTOL, fbuf))
     Gp = cp.Parameter((6, 12))
     f = cp.Variable(12)
     t = cp.Variable()
@@ -154,7 +162,18 @@ def run() -> str:
         table(
             ["method", "time per grasp", "margin t*", "note"],
             [
-                ["`hd.force_closure` (SVD + Clarabel + checked certificate)", fmt_time(t_hd), f"{r.margin:.9f}", ""],
+                [
+                    "`hd.force_closure` (QR + compiled cone QP + checked certificate)",
+                    fmt_time(t_hd),
+                    f"{r.margin:.9f}",
+                    "validation, G, rank, certificate included",
+                ],
+                [
+                    "  the compiled margin program alone (`_compiled.fc_margin`)",
+                    fmt_time(t_kernel),
+                    "",
+                    "",
+                ],
                 [
                     "bare Clarabel, same program (f, t; G f = 0, Σ f₃ = 1)",
                     fmt_time(t_bare),
@@ -172,14 +191,17 @@ def run() -> str:
         )
     )
     out.append(
-        f"\nhanddyn / bare Clarabel = **{ratio:.2f}×** (target ≤ 1.5×: {'met' if ratio <= 1.5 else 'NOT met'}).\n"
+        f"\nhanddyn / bare Clarabel = **{ratio:.2f}×** (target ≤ 0.5×: {'met' if ratio <= 0.5 else 'NOT met'}). "
+        "The compiled kernel is a small part of the call; the rest is Python: validating the contacts, the grasp "
+        "map, the cached cone structure, the cone margins of the certificate and the result object.\n"
     )
 
     # ---------------------------------------------------------------- optimal contact forces
     f_ref = hd.optimal_contact_forces(cs, F_o)
-    t_once = per_call(lambda: hd.optimal_contact_forces(cs, F_o))
-    t_once_np, t_bare_f = _side_by_side(
-        lambda: hd.optimal_contact_forces(cs, F_o, polish=False), lambda: _bare_forces(G, F_o, mu, st)
+    t_once, t_once_np, t_bare_f = _side_by_side(
+        lambda: hd.optimal_contact_forces(cs, F_o),
+        lambda: hd.optimal_contact_forces(cs, F_o, polish=False),
+        lambda: _bare_forces(G, F_o, mu, st),
     )
     solver = hd.grasp.ContactForceSolver(cs)
     solver_p = hd.grasp.ContactForceSolver(cs, polish=True)
@@ -223,10 +245,10 @@ def run() -> str:
         bare.solve()
 
     t_warm, t_bare_warm = _side_by_side(warm, bare_warm2)
-    n_it = []
+    n_warm = []
     for _ in range(64):
         warm()
-        n_it.append(solver.info["iterations"])
+        n_warm.append(solver.info["solver"] == "active set (warm)")
     Gq = cp.Parameter((6, 12))
     Fq = cp.Parameter(6)
     x = cp.Variable(12)
@@ -246,13 +268,14 @@ def run() -> str:
         warnings.simplefilter("ignore")
         pf.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
     t_lp_f = per_call(lambda: _pyramid_lp_forces(G, F_o, mu))
-    ratio_f = t_once_np / t_bare_f
+    ratio_f = t_once / t_bare_f
     out.append("### Optimal contact forces, 4 point contacts: min ½‖f‖² s.t. G f = F_o, f ∈ FC\n")
     out.append(
         table(
             ["method", "time per solve", "max abs. difference to handdyn"],
             [
-                ["`hd.optimal_contact_forces` (one-shot, polished to the exact optimum)", fmt_time(t_once), "0"],
+                ["`hd.optimal_contact_forces` (one-shot, exact optimum: compiled IPM + active-set Newton)",
+                 fmt_time(t_once), "0"],
                 [
                     "`hd.optimal_contact_forces(..., polish=False)` (one-shot)",
                     fmt_time(t_once_np),
@@ -263,7 +286,8 @@ def run() -> str:
                     fmt_time(t_bare_f),
                     f"{np.abs(_bare_forces(G, F_o, mu, st) - f_ref).max():.1e}",
                 ],
-                ["`ContactForceSolver.solve(F_o, G)` warm re-solve, new G each tick", fmt_time(t_warm), ""],
+                ["`ContactForceSolver.solve(F_o, G, check=False)` warm re-solve, new G each tick (exact)",
+                 fmt_time(t_warm), ""],
                 ["same, `polish=True`", fmt_time(t_warm_p), ""],
                 ["bare Clarabel warm re-solve (`DefaultSolver.update(A=, b=)`)", fmt_time(t_bare_warm), ""],
                 ["cvxpy + Clarabel (parametrised G, F_o)", fmt_time(t_cvx_f), f"{np.abs(x.value - f_ref).max():.1e}"],
@@ -271,16 +295,18 @@ def run() -> str:
             ],
         )
     )
+    warm_share = np.mean(n_warm)
     out.append(
-        f"\none-shot handdyn (no polish) / bare Clarabel = **{ratio_f:.2f}×** (target ≤ 1.5×: "
-        f"{'met' if ratio_f <= 1.5 else 'NOT met'}); warm re-solve **{fmt_time(t_warm)}** (target ≤ 100 µs: "
-        f"{'met' if t_warm <= 100e-6 else 'NOT met'}), against {fmt_time(t_bare_warm)} for bare Clarabel's own "
-        f"data update and solve, measured in turn with it ({(t_warm / t_bare_warm - 1) * 100:+.0f} %). Clarabel 0.11 "
-        "has no warm start of its interior-point iterates: the reusable solver saves the setup (symbolic "
-        "factorisation, allocations) through Clarabel's data-update API, so a re-solve runs as many iterations as a "
-        f"cold solve ({np.mean(n_it):.1f} on average here), and the re-solve time is Clarabel's: its data update "
-        "(≈ 7 µs) and its iterations; handdyn's own part is ≈ 3 µs of Python. Pairs of the targets are measured "
-        "side by side, the best of 3 rounds each.\n"
+        f"\none-shot handdyn (exact optimum) / bare Clarabel = **{ratio_f:.2f}×** (target ≤ 0.5×: "
+        f"{'met' if ratio_f <= 0.5 else 'NOT met'}); warm re-solve **{fmt_time(t_warm)}** (target ≤ 25 µs: "
+        f"{'met' if t_warm <= 25e-6 else 'NOT met'}), against {fmt_time(t_bare_warm)} for bare Clarabel's own "
+        f"data update and solve, measured in turn with it ({t_warm / t_bare_warm:.2f}×). The warm re-solve is "
+        "Newton's method on the KKT equations of the last active set (compiled, `cone_qp_active_set`; "
+        f"{warm_share * 100:.0f} % of these ticks needed no cold solve), exact to a KKT residual of 1e-11 "
+        "relative; a cold solve is the compiled interior-point method (`_compiled.coneqp`, the Boyd–Wegbreit "
+        "reduction) refined by the same Newton method. Clarabel 0.11 has no warm start of its iterates: its "
+        "re-solve runs as many iterations as a cold solve. Pairs of the targets are measured side by side, the "
+        "best of 3 rounds each.\n"
     )
 
     # ---------------------------------------------------------------- batched quality

@@ -16,7 +16,7 @@ and returns a status code (0 ok). Modules:
 - :mod:`.options` — the compile options every kernel shares.
 """
 
-from .cone import cone_qp_active_set
+from .cone import cone_active_set_of, cone_margins_min, cone_qp_active_set
 from .dynamics import rnea_batch, terms_batch
 from .hand import hand_accelerations, hand_kkt, hand_terms
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
@@ -30,6 +30,8 @@ __all__ = [
     "GraspPack",
     "all_finite",
     "chain_pack",
+    "cone_active_set_of",
+    "cone_margins_min",
     "cone_qp_active_set",
     "coneqp",
     "fc_margin",

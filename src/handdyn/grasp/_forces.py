@@ -46,6 +46,7 @@ from ._conic import _clarabel
 from ._conic._certificate import infeasible_error as _infeasible_error
 from ._conic._polish import polish as _polish
 from ._conic._qp import CompiledQP as _CompiledQP
+from ._conic._qp import compiled_qp as _compiled_qp
 from ._conic._structure import structure_of as _structure_of
 from ._contacts import Contact, as_contacts
 from ._map import RANK_RTOL, _intersection, _svd_spaces, grasp_map
@@ -294,21 +295,19 @@ class ContactForceSolver:
             if weights is not None:
                 raise InputError("weights: only used by the 'min_norm' objective")
             P_dense, key_w = np.zeros((m, m)), None
-        fs = _force_structure(st, objective, key_w, P_dense, self.max_normal)
-        self._fs = fs
+        self._key_w = key_w
         self._P_dense = P_dense
         self.polish = bool(polish) and objective == "min_norm"
         self._f_ref = np.zeros(m)
-        self._prog = _clarabel.UpdatableProgram(fs.P, fs.q.copy(), fs.A_data.copy(), fs.indices, fs.indptr, fs.shape,
-                                                fs.b.copy(), fs.cones, _clarabel.updatable_settings(tol))
-        self._A_data, self._b, self._q = self._prog.A_data, self._prog.b, self._prog.q  # edited in place
+        self._q = np.zeros(m)  # −P f_ref
+        self._Fo = np.zeros(self.p)
+        self._prog: Any = None  # the Clarabel program, built when first needed
         self._q_changed = False
-        self._g_pos = fs.g_pos
         self.tol = float(tol)
         self._qp: _CompiledQP | None = None
         if objective == "min_norm":
             offsets = list(layout.offsets) + [m]
-            self._qp = _CompiledQP(cs, offsets, self.max_normal, P_dense, st)
+            self._qp = _compiled_qp(cs, offsets, self.max_normal, P_dense, st)
         self.G0 = grasp_map(cs, check=False)
         self.info: dict[str, Any] = {}
         self._set_G(self.G0)
@@ -320,6 +319,21 @@ class ContactForceSolver:
 
     def _G(self) -> FloatArray:
         return self._Gd
+
+    def _clarabel(self) -> Any:
+        """The Clarabel program (built on first use) with the current G, F_o and f_ref written into its data."""
+        if self._prog is None:
+            fs = _force_structure(self._st, self.objective, self._key_w, self._P_dense, self.max_normal)
+            self._g_pos = fs.g_pos
+            self._prog = _clarabel.UpdatableProgram(fs.P, fs.q.copy(), fs.A_data.copy(), fs.indices, fs.indptr,
+                                                    fs.shape, fs.b.copy(), fs.cones,
+                                                    _clarabel.updatable_settings(self.tol))
+        prog = self._prog
+        prog.A_data[self._g_pos] = self._Gd.ravel(order="F")
+        prog.b[: self.p] = self._Fo
+        if self.objective == "min_norm":
+            prog.q[: self.m] = self._q
+        return prog
 
     def _set_data(self, F_o: ArrayLike, G: ArrayLike | None, f_ref: ArrayLike | None, check: bool) -> FloatArray:
         """Write F_o, G and f_ref into the program's data (validated if ``check``; sets ``_q_changed``); returns
@@ -336,15 +350,13 @@ class ContactForceSolver:
             Fo = np.asarray(F_o, dtype=np.float64)
             if G is not None:
                 self._set_G(np.asarray(G, dtype=np.float64))
-        self._b[:p] = Fo
-        self._q_changed = False
+        self._Fo = Fo
         if f_ref is not None:
             if self.objective != "min_norm":
                 raise InputError("f_ref: only used by the 'min_norm' objective")
             fr = as_array(f_ref, "f_ref", (m,), batch=False) if check else np.asarray(f_ref, dtype=np.float64)
             self._f_ref = fr.copy()
-            self._q[:m] = -(self._P_dense @ fr)
-            self._q_changed = True
+            self._q = -(self._P_dense @ fr)
         return Fo
 
     def _verify(self, f: FloatArray, Fo: FloatArray) -> None:
@@ -353,7 +365,7 @@ class ContactForceSolver:
         res = math.sqrt(float(r @ r))  # = np.linalg.norm, without its dispatch
         if not res <= 1e-6 * (1.0 + math.sqrt(float(Fo @ Fo))):
             raise SolverError(f"contact forces: G f = F_o holds only to {res:.3g}")
-        worst = float(self._st.margins(f).min())
+        worst = self._st.min_margin(f)
         if not worst >= -1e-7 * (1.0 + float(np.abs(f).max())):
             raise FrictionConeViolation(f"contact forces: a force leaves its friction cone by {-worst:.3g} N")
 
@@ -393,15 +405,12 @@ class ContactForceSolver:
         m = self.m
         Fo = self._set_data(F_o, G, f_ref, check)
         if self._qp is not None:
-            fc = self._qp.solve(self._Gd, Fo, self._f_ref, self._q[:m], self.tol, self.polish, self.info)
+            fc = self._qp.solve(self._Gd, Fo, self._f_ref, self._q, self.tol, self.polish, self.info)
             if fc is not None:
                 if check:
                     self._verify(fc, Fo)
                 return fc
-        if self._g_dirty:
-            self._A_data[self._g_pos] = self._Gd.ravel(order="F")
-            self._g_dirty = False
-        sol = self._prog.solve(q_changed=True)
+        sol = self._clarabel().solve(q_changed=True)
         self.info = {"status": sol.status, "iterations": sol.iterations, "solver": "clarabel"}
         bounds = " and normal-force bounds" if self.max_normal is not None else ""
         what = f"contact forces: no forces inside the friction cones{bounds} produce the wanted wrench F_o"

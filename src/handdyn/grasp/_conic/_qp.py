@@ -15,6 +15,7 @@ infeasible program, a rank-deficient *G*): the caller then asks Clarabel, which 
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
@@ -26,6 +27,20 @@ from .._contacts import Contact
 from ._polish import polish as _polish
 from ._structure import ConeStructure
 from ._warm_qp import ActiveSetQP
+
+_CACHE: dict[tuple[Any, ...], CompiledQP] = {}
+
+
+def compiled_qp(contacts: Sequence[Contact], row_offsets: Sequence[int], max_normal: FloatArray | None,
+                P: FloatArray, st: ConeStructure) -> CompiledQP:
+    """A fresh :class:`CompiledQP` (no warm state), its fixed data shared through a cache per structure."""
+    key = (id(st), None if max_normal is None else max_normal.tobytes(), P.tobytes())
+    tpl = _CACHE.get(key)
+    if tpl is None or tpl.st is not st:
+        tpl = CompiledQP(contacts, row_offsets, max_normal, P, st)
+        if len(_CACHE) < 256:
+            _CACHE[key] = tpl
+    return tpl.fresh()
 
 
 class CompiledQP:
@@ -49,8 +64,13 @@ class CompiledQP:
         self.h = np.concatenate(h)
         self.nq = st.n_soc
         self.aset = ActiveSetQP(contacts, row_offsets, max_normal, P=self.P, bounded=list(bounded))
-        m, R = st.layout.m, self.Gc.shape[0]
-        self._x, self._z, self._s = np.zeros(m), np.zeros(R), np.zeros(R)
+
+    def fresh(self) -> CompiledQP:
+        """A copy sharing the fixed data, with its own iterates and no warm state."""
+        out = copy.copy(self)
+        out.aset = copy.copy(self.aset)
+        out.aset.warm = False
+        return out
 
     def solve(self, G: FloatArray, F_o: FloatArray, f_ref: FloatArray, q: FloatArray, tol: float, polish: bool,
               info: dict[str, Any]) -> FloatArray | None:
@@ -60,9 +80,19 @@ class CompiledQP:
         if f is not None:
             info.update(status="Solved", iterations=0, solver="active set (warm)", polished=True)
             return f
-        x, y = self._x, np.zeros(G.shape[0])
-        status, its = _k.coneqp(self.P, np.ascontiguousarray(q), G, F_o, self.Gc, self.h, self.nq, tol, tol, 50,
-                                x, y, self._z, self._s)
+        R = self.Gc.shape[0]
+        x, y, z, s = np.zeros(self.P.shape[0]), np.zeros(G.shape[0]), np.zeros(R), np.zeros(R)
+        qc = np.ascontiguousarray(q)
+        # to 1e-7 first: enough to read the active set, which Newton's method then solves exactly
+        status, its = _k.coneqp(self.P, qc, G, F_o, self.Gc, self.h, self.nq, max(tol, 1e-7), max(tol, 1e-7), 50,
+                                x, y, z, s)
+        if status == 0:
+            f = self.aset.solve_from(x, G, F_o, f_ref)
+            if f is not None:
+                info.update(status="Solved", iterations=int(its), solver="interior point (compiled)", polished=True)
+                return f
+        if tol < 1e-7 or status != 0:
+            status, its = _k.coneqp(self.P, qc, G, F_o, self.Gc, self.h, self.nq, tol, tol, 50, x, y, z, s)
         if status != 0:
             return None
         info.update(status="Solved", iterations=int(its), solver="interior point (compiled)")

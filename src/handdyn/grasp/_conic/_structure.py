@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ... import _compiled as _k
 from ..._validation import FloatArray
 from .._contacts import Contact
 from . import _clarabel
@@ -56,6 +57,11 @@ class ConeStructure:
             return float(y[1] - mu * abs(y[0]))
         out = float(y[2] - mu * np.hypot(y[0], y[1]))
         return out - gamma * abs(float(y[3])) if model == "soft" else out
+
+    def min_margin(self, f: FloatArray) -> float:
+        """The smallest cone margin of f (compiled; the same definitions as :meth:`margins`)."""
+        return float(_k.cone_margins_min(f, self.t1, self.t2, self.f4, self.normal, self.rolled, self.inv_mu,
+                                         self.inv_gamma, self.rigid))
 
     def margins(self, f: FloatArray) -> FloatArray:
         """Cone margins (k,) of the stacked contact forces f (m,), from the cone definitions."""

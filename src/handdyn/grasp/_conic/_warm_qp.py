@@ -33,9 +33,13 @@ class ActiveSetQP:
 
     def __init__(self, contacts: Sequence[Contact], row_offsets: Sequence[int], max_normal: Any,
                  P: FloatArray | None = None, bounded: Sequence[bool] | None = None) -> None:
-        nidx, nlen, ncoef, nnorm, ln, lsign, lb = [], [], [], [], [], [], []
+        nidx, nlen, ncoef, nnorm, ln, lsign, lb, ncon, lcon = [], [], [], [], [], [], [], [], []
         k = len(contacts)
         fmax = None if max_normal is None else np.broadcast_to(np.asarray(max_normal, dtype=float), (k,))
+        kinds = {"point": 0, "soft": 1, "frictionless": 2, "rigid": 4}
+        self.cinfo = np.array([[row_offsets[i], c.m, 3 if (c.planar and c.model == "point") else kinds[c.model]]
+                               for i, c in enumerate(contacts)], dtype=np.int64).reshape(-1, 3)
+        self.ccoef = np.array([[c.mu, c.gamma] for c in contacts], dtype=float).reshape(-1, 2)
         for i, c in enumerate(contacts):
             o = row_offsets[i]
             ni = o + c.cone.normal_index
@@ -45,19 +49,25 @@ class ActiveSetQP:
                 nlen.append(len(tang))
                 ncoef.append(c.mu)
                 nnorm.append(ni)
+                ncon.append(i)
             if c.model == "soft":
                 nidx.append([o + 3, -1])
                 nlen.append(1)
                 ncoef.append(c.gamma)
                 nnorm.append(ni)
+                ncon.append(i)
             if c.model == "frictionless":
                 ln.append(ni)
                 lsign.append(-1.0)
                 lb.append(0.0)
+                lcon.append(-1)  # never at an apex
             if fmax is not None and (bounded is None or bounded[i]):
                 ln.append(ni)
                 lsign.append(1.0)
                 lb.append(float(fmax[i]))
+                lcon.append(i)
+        self.ncon = np.array(ncon, dtype=np.int64)
+        self.lcon = np.array(lcon, dtype=np.int64)
         self.nidx = np.array(nidx, dtype=np.int64).reshape(-1, 2)
         self.nlen = np.array(nlen, dtype=np.int64)
         self.ncoef = np.array(ncoef, dtype=float)
@@ -73,22 +83,27 @@ class ActiveSetQP:
         self.nu_l: FloatArray = np.zeros(len(self.ln))
         self.act_n: np.ndarray = np.zeros(len(self.nlen), dtype=bool)
         self.act_l: np.ndarray = np.zeros(len(self.ln), dtype=bool)
+        self.act_a: np.ndarray = np.zeros(k, dtype=bool)
+        self.nu_a: FloatArray = np.zeros((k, 4))
         self.warm = False
 
     def constraints(self, f: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The constraint values (≤ 0 when satisfied): norm constraints ‖f_t‖ − μ f_n, then the linear ones."""
-        cn = np.array([np.linalg.norm(f[self.nidx[j, : self.nlen[j]]]) - self.ncoef[j] * f[self.nnorm[j]]
-                       for j in range(len(self.nlen))])
-        cl = self.lsign * f[self.ln] - self.lb if len(self.ln) else np.zeros(0)
+        fe = np.append(f, 0.0)  # the padding index −1 of nidx reads the appended zero
+        cn = np.sqrt(np.sum(fe[self.nidx] ** 2, axis=1)) - self.ncoef * f[self.nnorm]
+        cl = self.lsign * f[self.ln] - self.lb
         return cn, cl
 
     def _newton(self, G: FloatArray, W: FloatArray, r: FloatArray, f: FloatArray, lam: FloatArray,
-                nu_n: FloatArray, nu_l: FloatArray, act_n: np.ndarray, act_l: np.ndarray) -> bool:
+                nu_n: FloatArray, nu_l: FloatArray, act_n: np.ndarray, act_l: np.ndarray, act_a: np.ndarray,
+                nu_a: FloatArray) -> bool:
         scale = 1.0 + float(np.abs(W).max()) + float(np.abs(r).max())
         ok = _k.cone_qp_active_set(self.P, G, W, r, self.nidx, self.nlen, self.ncoef, self.nnorm, self.ln,
-                                   self.lsign, self.lb, act_n, act_l, f, lam, nu_n, nu_l, 1e-11 * scale, 8, 4) == 0
+                                   self.lsign, self.lb, self.cinfo, self.ccoef, self.ncon, self.lcon, act_n, act_l,
+                                   act_a, f, lam, nu_n, nu_l, nu_a, 1e-11 * scale, 8, 4) == 0
         if ok:
             self.f, self.lam, self.nu_n, self.nu_l, self.act_n, self.act_l = f, lam, nu_n, nu_l, act_n, act_l
+            self.act_a, self.nu_a = act_a, nu_a
             self.warm = True
         return ok
 
@@ -97,17 +112,20 @@ class ActiveSetQP:
         if not self.warm:
             return None
         if self._newton(G, W, r, self.f.copy(), self.lam.copy(), self.nu_n.copy(), self.nu_l.copy(),
-                        self.act_n.copy(), self.act_l.copy()):
+                        self.act_n.copy(), self.act_l.copy(), self.act_a.copy(), self.nu_a.copy()):
             return self.f.copy()
         return None
 
     def solve_from(self, f0: FloatArray, G: FloatArray, W: FloatArray, r: FloatArray) -> FloatArray | None:
         """The exact optimum from an approximate solution ``f0`` (its active set: the constraints within 1e-6
         relative of equality), or None; on failure the warm state is dropped."""
-        cn, cl = self.constraints(f0)
         tol = 1e-6 * (1.0 + float(np.abs(f0).max()))
-        if self._newton(G, W, r, f0.copy(), np.zeros(W.shape[0]), np.zeros(len(cn)), np.zeros(len(cl)),
-                        cn > -tol, cl > -tol):
+        act_n, act_l = np.empty(len(self.nlen), dtype=bool), np.empty(len(self.ln), dtype=bool)
+        act_a = np.empty(len(self.cinfo), dtype=bool)
+        _k.cone_active_set_of(f0, self.nidx, self.nlen, self.ncoef, self.nnorm, self.ln, self.lsign, self.lb,
+                              self.cinfo, tol, act_n, act_l, act_a)
+        if self._newton(G, W, r, f0.copy(), np.zeros(W.shape[0]), np.zeros(len(act_n)), np.zeros(len(act_l)),
+                        act_n, act_l, act_a, np.zeros((len(act_a), 4))):
             return self.f.copy()
         self.warm = False
         return None
