@@ -244,10 +244,33 @@ def run() -> str:
         bare.update(A=np.vstack([Gs[i], A_c])[rows, cols], b=np.concatenate([Fs[i], np.zeros(12)]))
         bare.solve()
 
-    t_warm, t_bare_warm = _side_by_side(warm, bare_warm2)
-    n_warm = []
+    t_jump, t_bare_jump = _side_by_side(warm, bare_warm2)
+    n_jump = []
     for _ in range(64):
         warm()
+        n_jump.append(solver.info["solver"] == "active set (warm)")
+    # a control loop: 1 ms ticks of an object turning at 0.5 rad/s and moving at 5 cm/s, the wrench changing
+    # smoothly (period 64 ms); the sequence is played forwards and backwards so that it has no jump
+    xi = np.r_[0.05, -0.03, 0.02, 0.3, -0.2, 0.3] * 1e-3
+    traj = [hd.exp_se3(i * xi) for i in range(32)]
+    traj += traj[::-1]
+    Gs_s = [hd.grasp_map([c.with_frame(g @ c.g_oc) for c in cs]) for g in traj]
+    Fs_s = [F_o + 0.1 * np.sin(2 * np.pi * np.r_[0.0, 1, 2, 3, 4, 5] / 6 + i / 10) * np.r_[1, 1, 1, 0.03, 0.03, 0.03]
+            for i in range(64)]
+
+    def smooth(s: hd.grasp.ContactForceSolver = solver) -> None:
+        i = it["i"] = (it["i"] + 1) % 64
+        s.solve(Fs_s[i], Gs_s[i], check=False)
+
+    def bare_smooth() -> None:
+        i = it["i"] = (it["i"] + 1) % 64
+        bare.update(A=np.vstack([Gs_s[i], A_c])[rows, cols], b=np.concatenate([Fs_s[i], np.zeros(12)]))
+        bare.solve()
+
+    t_warm, t_bare_warm = _side_by_side(smooth, bare_smooth)
+    n_warm = []
+    for _ in range(64):
+        smooth()
         n_warm.append(solver.info["solver"] == "active set (warm)")
     Gq = cp.Parameter((6, 12))
     Fq = cp.Parameter(6)
@@ -286,10 +309,13 @@ def run() -> str:
                     fmt_time(t_bare_f),
                     f"{np.abs(_bare_forces(G, F_o, mu, st) - f_ref).max():.1e}",
                 ],
-                ["`ContactForceSolver.solve(F_o, G, check=False)` warm re-solve, new G each tick (exact)",
+                ["`ContactForceSolver.solve(F_o, G, check=False)` warm re-solve, a control loop's ticks (exact)",
                  fmt_time(t_warm), ""],
+                ["bare Clarabel warm re-solve (`DefaultSolver.update(A=, b=)`), the same ticks", fmt_time(t_bare_warm),
+                 ""],
+                ["`ContactForceSolver.solve` re-solve, 64 random jumps of G and F_o (exact)", fmt_time(t_jump), ""],
                 ["same, `polish=True`", fmt_time(t_warm_p), ""],
-                ["bare Clarabel warm re-solve (`DefaultSolver.update(A=, b=)`)", fmt_time(t_bare_warm), ""],
+                ["bare Clarabel re-solve, the same jumps", fmt_time(t_bare_jump), ""],
                 ["cvxpy + Clarabel (parametrised G, F_o)", fmt_time(t_cvx_f), f"{np.abs(x.value - f_ref).max():.1e}"],
                 ["scipy linprog (HiGHS): min Σ f₃ on 8-edge pyramids (a different, LP problem)", fmt_time(t_lp_f), "–"],
             ],
@@ -302,7 +328,8 @@ def run() -> str:
         f"{'met' if t_warm <= 25e-6 else 'NOT met'}), against {fmt_time(t_bare_warm)} for bare Clarabel's own "
         f"data update and solve, measured in turn with it ({t_warm / t_bare_warm:.2f}×). The warm re-solve is "
         "Newton's method on the KKT equations of the last active set (compiled, `cone_qp_active_set`; "
-        f"{warm_share * 100:.0f} % of these ticks needed no cold solve), exact to a KKT residual of 1e-11 "
+        f"{warm_share * 100:.0f} % of the control-loop ticks and {np.mean(n_jump) * 100:.0f} % of the random jumps "
+        "needed no cold solve), exact to a KKT residual of 1e-11 "
         "relative; a cold solve is the compiled interior-point method (`_compiled.coneqp`, the Boyd–Wegbreit "
         "reduction) refined by the same Newton method. Clarabel 0.11 has no warm start of its iterates: its "
         "re-solve runs as many iterations as a cold solve. Pairs of the targets are measured side by side, the "
@@ -372,9 +399,8 @@ def run() -> str:
         "programs and their solution): the interior-point iterations (about 10 Newton steps per grasp) are compiled "
         "with Numba and run 64 grasps side by side in vector lanes, a lane taking the next grasp as soon as its own "
         "has converged. The Δ quality of the soft fingers (γ = 0.005) comes from the single path, which reports the "
-        "smallest cone margin of Clarabel's force, whose torsion term |f₄|/γ amplifies Clarabel's ~1e-10 feasibility "
-        "error by 1/γ; on the items with the largest Δ, the batched values agree with a cvxpy/Clarabel solution at "
-        "tolerance 1e-13 to ~1e-10."
+        "smallest cone margin of its interior-point force, whose torsion term |f₄|/γ amplifies the ~1e-10 "
+        "feasibility tolerance by 1/γ."
     )
     out.append(
         "\nThe batched quality is the same number as `force_closure(...).quality` (the largest smallest cone "
