@@ -12,6 +12,7 @@ and returns a status code (0 ok). Modules:
 - :mod:`.dynamics` — M, ∂M/∂θ, C, gravity, recursive Newton–Euler (MLS ch. 4).
 - :mod:`.hand` — the hand–object system: object-space dynamics, accelerations, full KKT (MLS §6.2–6.3).
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
+- :mod:`.kkt` — the constrained equations of motion of one state (MLS (6.5)–(6.6)).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
 - :mod:`.options` — the compile options every kernel shares.
 """
@@ -19,6 +20,7 @@ and returns a status code (0 ok). Modules:
 from .cone import cone_active_set_of, cone_margins_min, cone_qp_active_set
 from .dynamics import rnea_batch, terms_batch
 from .hand import hand_accelerations, hand_kkt, hand_terms
+from .kkt import kkt_solve_one
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
@@ -41,6 +43,7 @@ __all__ = [
     "hand_terms",
     "jacobian_batch",
     "jacobian_dot_batch",
+    "kkt_solve_one",
     "link_poses_batch",
     "lu_factor_checked",
     "lu_solve_vec",

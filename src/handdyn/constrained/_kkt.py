@@ -49,6 +49,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array, check_finite
 from ..errors import InputError, RankDeficientError, ShapeError, SingularConfigurationError
 from ._system import (
@@ -120,9 +121,16 @@ def _rank_problem(s: FloatArray, rank: Any, k: int, dependent: str, rcond: float
 
 
 def _solve_one(M: FloatArray, A: FloatArray, r: FloatArray, c: FloatArray, dependent: str, rcond: float) -> KKTSolution:
-    """One state: the same algorithm with plain matrix products (a third of the NumPy calls of the batched one)."""
-    Li = np.linalg.inv(_cholesky(M))  # L^-1, triangular
+    """One state: compiled (``_compiled.kkt_solve_one``: the same equations with a QR of Y, whose R has the
+    singular values of Y) when the constraints are independent for certain; else the SVD with plain matrix
+    products."""
     k = A.shape[0]
+    ddq, lam = np.empty(M.shape[0]), np.empty(k)
+    if _k.kkt_solve_one(np.ascontiguousarray(M, dtype=np.float64), np.ascontiguousarray(A, dtype=np.float64),
+                        np.ascontiguousarray(r, dtype=np.float64), np.ascontiguousarray(c, dtype=np.float64),
+                        rcond, ddq, lam) == 0:
+        return KKTSolution(ddq, lam, np.array(k))
+    Li = np.linalg.inv(_cholesky(M))  # L^-1, triangular
     z = Li @ r
     if k == 0:
         return KKTSolution(Li.T @ z, np.zeros(0), np.array(0))
