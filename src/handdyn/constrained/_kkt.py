@@ -148,6 +148,24 @@ def _solve_one(M: FloatArray, A: FloatArray, r: FloatArray, c: FloatArray, depen
     return KKTSolution(Li.T @ (z - Y @ lam), lam, np.array(rank))
 
 
+def _one_state(M: Any, A: Any, r: Any, c: Any, rcond: float) -> KKTSolution | None:
+    """solve_constrained of one state given as float64 arrays of matching shapes, by the compiled kernel, with
+    no other check (the kernel returns a status unless every entry is finite, M positive definite and the
+    constraints independent for certain); None otherwise: the checked path then decides or raises."""
+    if not (type(M) is np.ndarray and type(A) is np.ndarray and type(r) is np.ndarray and type(c) is np.ndarray):
+        return None
+    if M.ndim != 2 or A.ndim != 2 or r.ndim != 1 or c.ndim != 1 or M.dtype != np.float64 or A.dtype != np.float64:
+        return None
+    n, k = M.shape[0], A.shape[0]
+    if M.shape[1] != n or A.shape[1] != n or r.shape[0] != n or c.shape[0] != k or r.dtype != np.float64 or (
+            c.dtype != np.float64):
+        return None
+    ddq, lam = np.empty(n), np.empty(k)
+    if _k.kkt_solve_one(M, A, r, c, rcond, ddq, lam) != 0 or not (_k.all_finite(ddq) and _k.all_finite(lam)):
+        return None
+    return KKTSolution(ddq, lam, np.array(k))
+
+
 def _solve_core(
     M: FloatArray, A: FloatArray, rhs: FloatArray, c: FloatArray, dependent: str, rcond: float
 ) -> KKTSolution:
@@ -243,6 +261,9 @@ def solve_constrained(
         raise InputError(f"dependent: expected one of {_DEPENDENT}, got {dependent!r}")
     if not rcond >= 0:
         raise InputError(f"rcond: expected a non-negative number, got {rcond!r}")
+    fast = _one_state(M, A, rhs, Adot_dq, float(rcond))  # one state of float64 arrays: the compiled kernel
+    if fast is not None:
+        return fast if full_output else (fast.ddq, fast.lam)
     Ma = as_array(M, "M", (None, None))
     n = Ma.shape[-1]
     if Ma.shape[-2] != n:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array, check_finite
 from ..errors import InputError, ShapeError
 
@@ -152,9 +153,22 @@ class ConstrainedSystem:
         return f"{type(self).__name__}({self.name!r}, {dims})"
 
 
+def _finite(a: np.ndarray, name: str) -> None:
+    """check_finite, compiled for C-contiguous float64 arrays (the usual callable output)."""
+    if a.dtype == np.float64 and a.flags.c_contiguous:
+        if not _k.all_finite(a):
+            raise InputError(f"{name}: expected finite values, got NaN or inf")
+    else:
+        check_finite(a, name)
+
+
 def _out(value: Any, name: str, tail: Sequence[int | None], batch: tuple[int, ...]) -> FloatArray:
-    a = as_array(value, name, tail)
-    check_finite(a, name)
+    if (type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == len(tail) + len(batch)
+            and all(t is None or t == s for t, s in zip(tail, value.shape[len(batch):]))):
+        a = value  # already what as_array would return
+    else:
+        a = as_array(value, name, tail)
+    _finite(a, name)
     full = batch + a.shape[a.ndim - len(tail) :]
     if a.shape == full:
         return a
@@ -171,8 +185,10 @@ def _states(system: Any, q: ArrayLike, dq: ArrayLike, dq_name: str = "dq") -> tu
     if n == 0:
         raise ShapeError("q: expected at least one coordinate, got shape " + str(qa.shape))
     dqa = as_array(dq, dq_name, (n,))
-    check_finite(qa, "q")
-    check_finite(dqa, dq_name)
+    _finite(qa, "q")
+    _finite(dqa, dq_name)
+    if qa.shape == dqa.shape:
+        return qa, dqa
     try:
         batch = np.broadcast_shapes(qa.shape[:-1], dqa.shape[:-1])
     except ValueError as exc:
