@@ -14,13 +14,15 @@ and returns a status code (0 ok). Modules:
 - :mod:`.redundant` — redundant hands: the terms of a control tick with a J_h of full row rank (J_h⁺, θ̇ made
   consistent, J̇_hθ̇, the fingers' manipulability gradient) and the exact singular values of J_h by finger block.
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
+- :mod:`.kkt` — the constrained equations of motion of one state (MLS (6.5)–(6.6)).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
 - :mod:`.options` — the compile options every kernel shares.
 """
 
-from .cone import cone_qp_active_set
+from .cone import cone_active_set_of, cone_margins_min, cone_qp_active_set
 from .dynamics import rnea_batch, terms_batch
 from .hand import hand_accelerations, hand_kkt, hand_terms
+from .kkt import kkt_solve_one
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
@@ -33,6 +35,8 @@ __all__ = [
     "GraspPack",
     "all_finite",
     "chain_pack",
+    "cone_active_set_of",
+    "cone_margins_min",
     "cone_qp_active_set",
     "coneqp",
     "fc_margin",
@@ -43,6 +47,7 @@ __all__ = [
     "jacobian_batch",
     "jacobian_dot_batch",
     "jh_block_singular_values",
+    "kkt_solve_one",
     "link_poses_batch",
     "lu_factor_checked",
     "lu_solve_vec",

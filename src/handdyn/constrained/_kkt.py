@@ -49,6 +49,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array, check_finite, check_symmetric
 from ..errors import InputError, RankDeficientError, ShapeError, SingularConfigurationError
 from ._system import (
@@ -120,9 +121,16 @@ def _rank_problem(s: FloatArray, rank: Any, k: int, dependent: str, rcond: float
 
 
 def _solve_one(M: FloatArray, A: FloatArray, r: FloatArray, c: FloatArray, dependent: str, rcond: float) -> KKTSolution:
-    """One state: the same algorithm with plain matrix products (a third of the NumPy calls of the batched one)."""
-    Li = np.linalg.inv(_cholesky(M))  # L^-1, triangular
+    """One state: compiled (``_compiled.kkt_solve_one``: the same equations with a QR of Y, whose R has the
+    singular values of Y) when the constraints are independent for certain; else the SVD with plain matrix
+    products."""
     k = A.shape[0]
+    ddq, lam = np.empty(M.shape[0]), np.empty(k)
+    if _k.kkt_solve_one(np.ascontiguousarray(M, dtype=np.float64), np.ascontiguousarray(A, dtype=np.float64),
+                        np.ascontiguousarray(r, dtype=np.float64), np.ascontiguousarray(c, dtype=np.float64),
+                        rcond, ddq, lam) == 0:
+        return KKTSolution(ddq, lam, np.array(k))
+    Li = np.linalg.inv(_cholesky(M))  # L^-1, triangular
     z = Li @ r
     if k == 0:
         return KKTSolution(Li.T @ z, np.zeros(0), np.array(0))
@@ -138,6 +146,24 @@ def _solve_one(M: FloatArray, A: FloatArray, r: FloatArray, c: FloatArray, depen
         w = (U.T @ z) / s + (Vt @ c) / s**2
     lam = Vt.T @ w
     return KKTSolution(Li.T @ (z - Y @ lam), lam, np.array(rank))
+
+
+def _one_state(M: Any, A: Any, r: Any, c: Any, rcond: float) -> KKTSolution | None:
+    """solve_constrained of one state given as float64 arrays of matching shapes, by the compiled kernel, with
+    no other check (the kernel returns a status unless every entry is finite, M positive definite and the
+    constraints independent for certain); None otherwise: the checked path then decides or raises."""
+    if not (type(M) is np.ndarray and type(A) is np.ndarray and type(r) is np.ndarray and type(c) is np.ndarray):
+        return None
+    if M.ndim != 2 or A.ndim != 2 or r.ndim != 1 or c.ndim != 1 or M.dtype != np.float64 or A.dtype != np.float64:
+        return None
+    n, k = M.shape[0], A.shape[0]
+    if M.shape[1] != n or A.shape[1] != n or r.shape[0] != n or c.shape[0] != k or r.dtype != np.float64 or (
+            c.dtype != np.float64):
+        return None
+    ddq, lam = np.empty(n), np.empty(k)
+    if _k.kkt_solve_one(M, A, r, c, rcond, ddq, lam) != 0 or not (_k.all_finite(ddq) and _k.all_finite(lam)):
+        return None
+    return KKTSolution(ddq, lam, np.array(k))
 
 
 def _solve_core(
@@ -235,6 +261,9 @@ def solve_constrained(
         raise InputError(f"dependent: expected one of {_DEPENDENT}, got {dependent!r}")
     if not rcond >= 0:
         raise InputError(f"rcond: expected a non-negative number, got {rcond!r}")
+    fast = _one_state(M, A, rhs, Adot_dq, float(rcond))  # one state of float64 arrays: the compiled kernel
+    if fast is not None:
+        return fast if full_output else (fast.ddq, fast.lam)
     Ma = as_array(M, "M", (None, None))
     n = Ma.shape[-1]
     if Ma.shape[-2] != n:
