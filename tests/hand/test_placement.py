@@ -42,7 +42,9 @@ def _recheck(pl: hd.hand.FingertipPlacement, fingers: list[hd.Chain], shape: hd.
     # the contact frames: on the surface, z the inward normal (the closed form's), right-handed
     z = hand.g_oc[:, :3, 2]
     np.testing.assert_allclose(shape.signed_distance(hand.g_oc[:, :3, 3]), 0.0, atol=1e-12)
-    np.testing.assert_allclose(-z, shape.normal(c_o), atol=1e-9)
+    # the IK stops within 1e-9 m of the target centre: the normal seen from the centre turns by at most
+    # 1e-9 m / r = 1e-7 rad (a fingertip of radius r on an edge) from the contact's
+    np.testing.assert_allclose(-z, shape.normal(c_o), atol=1e-6)
     np.testing.assert_allclose(np.linalg.det(hand.g_oc[:, :3, :3]), 1.0, atol=1e-12)
     fc = hd.force_closure(hand.contacts)
     assert fc.is_force_closure == pl.closure.is_force_closure
@@ -139,13 +141,15 @@ def test_joint_limits_come_from_the_urdf() -> None:
 @settings(max_examples=15)
 @given(st.integers(0, 2**31))
 def test_ik_reaches_postures_the_fingers_can_take(seed: int) -> None:
-    """Targets made by forward kinematics at a random posture within the limits are reached within 1e-9 m."""
+    """Targets made by forward kinematics at a random posture within the limits are reached within 1e-9 m. The
+    TriFinger's limits cut its joint space into pieces, and postures near them need more random starts than the
+    default 8 (1 in 150 missed with 8; none of 300 with 24)."""
     fingers = hd.systems.trifinger_fingers()
     lim = joint_limits(fingers)
     rng = np.random.default_rng(seed)
     theta = rng.uniform(lim[:, 0], lim[:, 1])
     targets = hd.forward_kinematics(hd.ChainSet(fingers), theta)[:, :3, 3]
-    th, dist = fingertip_ik(fingers, targets, joint_limits=lim, tol=1e-10)
+    th, dist = fingertip_ik(fingers, targets, joint_limits=lim, tol=1e-10, n_starts=24)
     assert dist.max() < 1e-9
     np.testing.assert_allclose(hd.forward_kinematics(hd.ChainSet(fingers), th)[:, :3, 3], targets, atol=1e-9)
     assert np.all(th >= lim[:, 0]) and np.all(th <= lim[:, 1])

@@ -81,7 +81,7 @@ def check_contact_normals(contacts: Sequence[Any], shape: Shape, *, angle_tol_de
         if cos[i] <= 0:
             raise InputError(
                 f"contacts[{i}] ({names[i]}): expected a contact normal (z axis) pointing into the object, got one "
-                f"{angle[i]:.1f}° from the inward surface normal {np.round(-n[i], 6).tolist()} at "
+                f"{angle[i]:.1f}° from the inward surface normal {(np.round(-n[i], 6) + 0.0).tolist()} at "
                 f"{np.round(q[i], 6).tolist()}: it points out of the {shape.kind}; negate it (hd.contact_frame takes "
                 "the inward normal, or outward=True with the shapes' outward normal)")
         if angle[i] > angle_tol_deg:
@@ -149,16 +149,50 @@ def _tip(chain: Chain, th: FloatArray, offset: FloatArray) -> tuple[FloatArray, 
     return p, Js[:3] + np.cross(Js[3:].T, p).T
 
 
-def _solve(chain: Chain, residual: Any, th0: FloatArray, lim: FloatArray) -> FloatArray:
-    """Bounded nonlinear least squares (SciPy's trust-region reflective method) from th0."""
+def _dls(residual: Any, th0: FloatArray, lo: FloatArray, hi: FloatArray, tol: float,
+         iterations: int = 200) -> FloatArray:
+    """Damped least squares with joint clamping: minimum-norm steps Δθ = −Jᵀ(J Jᵀ + λI)⁻¹e (λ = 1e-6 m², steps
+    capped at 0.3 rad), joints that a step would push past a limit held there; so a redundant finger stays near
+    the posture it starts from."""
+    th = np.clip(th0, lo, hi)
+    for _ in range(iterations):
+        e, J = residual(th)
+        if float(np.linalg.norm(e)) <= tol:
+            break
+        free = np.ones(th.size, dtype=bool)
+        step = np.zeros(th.size)
+        for _ in range(th.size):
+            Jf = J[:, free]
+            step = np.zeros(th.size)
+            step[free] = -Jf.T @ np.linalg.solve(Jf @ Jf.T + 1e-6 * np.eye(len(e)), e)
+            size = float(np.linalg.norm(step))
+            if size > 0.3:
+                step *= 0.3 / size
+            out = free & ((th + step < lo) | (th + step > hi))
+            if not out.any():
+                break
+            free &= ~out
+            if not free.any():
+                break
+        th = np.clip(th + step, lo, hi)
+    return th
+
+
+def _solve(chain: Chain, residual: Any, th0: FloatArray, lim: FloatArray, tol: float) -> FloatArray:
+    """Damped least squares from th0 (:func:`_dls`); if that stalls (clamped against a limit), bounded nonlinear
+    least squares (SciPy's trust-region reflective method) from th0, the better of the two."""
     from scipy.optimize import least_squares
 
     lo, hi = lim[:, 0], lim[:, 1]
+    th = _dls(residual, th0, lo, hi, tol)
+    if float(np.linalg.norm(residual(th)[0])) <= tol:
+        return th
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     x0 = np.clip(th0, lo + 1e-9 * span, hi - 1e-9 * span)
     r = least_squares(lambda t: residual(t)[0], x0, jac=lambda t: residual(t)[1], bounds=(lo, hi), method="trf",
                       xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
-    return np.asarray(r.x, dtype=float)
+    x = np.asarray(r.x, dtype=float)
+    return x if np.linalg.norm(residual(x)[0]) < np.linalg.norm(residual(th)[0]) else th
 
 
 def _starts(th0: FloatArray, lim: FloatArray, n_starts: int, rng: np.random.Generator) -> list[FloatArray]:
@@ -169,13 +203,14 @@ def _starts(th0: FloatArray, lim: FloatArray, n_starts: int, rng: np.random.Gene
 
 def fingertip_ik(fingers: Sequence[Chain] | ChainSet, targets: ArrayLike, theta0: ArrayLike | None = None, *,
                  joint_limits: ArrayLike | None = None, tip_offset: ArrayLike | None = None, tol: float = 1e-9,
-                 n_starts: int = 4, seed: int = 0) -> tuple[FloatArray, FloatArray]:
+                 n_starts: int = 8, seed: int = 0) -> tuple[FloatArray, FloatArray]:
     r"""Joint angles that put each fingertip centre at its target (palm frame), within the joint limits.
 
-    Per finger, bounded least squares on :math:`\min_{\theta_i} \lVert p_i(\theta_i) - p_i^*\rVert^2`,
-    :math:`\theta_{lo} \le \theta_i \le \theta_{hi}`, with the chain's own Jacobian (SciPy's trust-region
-    reflective method), from ``theta0``, then the middle of the limits, then random postures within them (seeded)
-    until one reaches within ``tol``; the closest is returned otherwise.
+    Per finger, :math:`\min_{\theta_i} \lVert p_i(\theta_i) - p_i^*\rVert^2` subject to
+    :math:`\theta_{lo} \le \theta_i \le \theta_{hi}`, with the chain's own Jacobian: damped least squares with
+    joint clamping (minimum-norm steps, so a redundant finger stays near its start), then, if that stalls,
+    SciPy's bounded trust-region reflective least squares; from ``theta0``, then the middle of the limits, then
+    random postures within them (seeded) until one reaches within ``tol``; the closest is returned otherwise.
 
     Parameters
     ----------
@@ -217,7 +252,7 @@ def fingertip_ik(fingers: Sequence[Chain] | ChainSet, targets: ArrayLike, theta0
 
         best = (np.inf, th_init[sl])
         for start in _starts(th_init[sl], lim[sl], n_starts, rng):
-            th = _solve(c, res, start, lim[sl])
+            th = _solve(c, res, start, lim[sl], tol)
             d = float(np.linalg.norm(res(th)[0]))
             if d < best[0]:
                 best = (d, th)
@@ -308,7 +343,7 @@ def _close_onto(chains: tuple[Chain, ...], shape: Shape, g_po: FloatArray, radii
 
         best = (np.inf, th_init[sl])
         for start in _starts(th_init[sl], lim[sl], n_starts, rng):
-            th = _solve(c, res, start, lim[sl])
+            th = _solve(c, res, start, lim[sl], tol)
             d = abs(float(res(th)[0][0]))
             if d < best[0]:
                 best = (d, th)
@@ -354,7 +389,7 @@ def place_fingertips(fingers: Sequence[Chain] | ChainSet, shape: Shape, g_po: Ar
                      theta0: ArrayLike | None = None, joint_limits: ArrayLike | None = None,
                      tip_offset: ArrayLike | None = None, gravity: ArrayLike = (0.0, 0.0, -9.81),
                      require_force_closure: bool = True, tol: float = 1e-6, raise_on_failure: bool = True,
-                     n_starts: int = 4, seed: int = 0, name: str = "") -> FingertipPlacement:
+                     n_starts: int = 8, seed: int = 0, name: str = "") -> FingertipPlacement:
     r"""Put the fingertips on the object's surface and build the consistent hand–object system (MLS §6.2).
 
     Finger *i*'s fingertip sphere (radius :math:`r_i`) touches the surface at :math:`q_i` with outward normal

@@ -11,10 +11,10 @@ from .. import chains as hc
 from .._validation import FloatArray
 from ..errors import HanddynError
 from ..grasp import Contact
-from ..hand import HandObjectSystem, grasp_residual
+from ..hand import HandObjectSystem, check_contact_normals, fingertip_ik, grasp_residual
 from ._errors import SceneError
 from ._geometry import Shape, contact_frame, pose_matrix
-from ._hand import check_inertia, reach
+from ._hand import check_inertia
 
 __all__ = ["ObjectModel", "build_contacts", "build_hand", "build_object", "lift", "planar_pose"]
 
@@ -32,15 +32,8 @@ class ObjectModel:
     g_po: FloatArray
 
     def geometry(self) -> dict[str, Any]:
-        """The shape as the run folder's ``geometry.json`` describes it."""
-        s = self.shape
-        if s.kind == "box":
-            return {"shape": "box", "size": s.size.tolist()}
-        if s.kind == "sphere":
-            return {"shape": "sphere", "radius": s.radius}
-        if s.kind == "cylinder":
-            return {"shape": "cylinder", "radius": s.radius, "height": s.height}
-        return {"shape": "mesh", "vertices": s.vertices.tolist(), "faces": s.faces.tolist()}
+        """The shape as the run folder's ``geometry.json`` describes it (:meth:`handdyn.shapes.Shape.geometry`)."""
+        return self.shape.solid.geometry()
 
 
 def lift(g: FloatArray) -> FloatArray:
@@ -61,10 +54,8 @@ def planar_pose(g4: FloatArray) -> FloatArray:
 
 def build_object(spec: Any, planar: bool, base: Any, file: str, centre: FloatArray | None) -> ObjectModel:
     """Shape, mass (given, or density × volume), inertia (given, or the solid shape's) and pose."""
-    shape = Shape(spec, planar, base, file)
+    shape = Shape(spec, planar, base, file)  # a mesh is checked closed, outward and recentred by handdyn.shapes
     vol = shape.volume()
-    if vol <= 0:
-        raise SceneError(file, "object.file", "a closed mesh with outward faces (positive volume)", f"{vol:.3g} m³")
     mass = float(spec.mass) if spec.mass is not None else float(spec.density) * vol
     if spec.inertia is None:
         I = mass * shape.unit_inertia()
@@ -195,12 +186,18 @@ def build_contacts(specs: Any, obj: ObjectModel, fingers: list[Any] | None, thet
             p, n, x = _surface_point(c, obj.shape, file, field)
             if fingers is not None:
                 target = (obj.g_po @ np.append(p - (tips[i] - depth) * n, 1.0))[:3]
-                th_i, d = reach(fingers[i], target, theta[offs[i]:offs[i + 1]])
+                # the joint limits of URDF fingers are not imposed here: the built-in allegro-sphere scene's thumb
+                # needs joint_12 slightly past its URDF range (hd.hand.place_fingertips imposes them)
+                free = np.tile([-np.inf, np.inf], (fingers[i].n, 1))
+                th_i, left = fingertip_ik([fingers[i]], target[None], theta[offs[i]:offs[i + 1]], joint_limits=free,
+                                          tol=1e-12)
+                d = float(left[0])
                 if d > REACH_TOL:
                     raise SceneError(file, field, f"a contact finger {i} can reach (unreachable grasp)",
                                      f"its fingertip gets no closer than {d * 1e3:.4g} mm")
                 theta[offs[i]:offs[i + 1]] = th_i
         frames.append(contact_frame(p, n, c.x_axis, x, file, field))
+    _check_normals(frames, obj, file)
     contacts = tuple(_contact(c, g, planar, i, file) for i, (c, g) in enumerate(zip(specs, frames)))
     g_tc = np.tile(np.eye(4), (k, 1, 1))
     if fingers is not None:
@@ -208,6 +205,17 @@ def build_contacts(specs: Any, obj: ObjectModel, fingers: list[Any] | None, thet
             g_pt = hc.forward_kinematics(ch, theta[offs[i]:offs[i + 1]])
             g_tc[i] = np.linalg.inv(g_pt) @ obj.g_po @ frames[i]
     return contacts, theta, g_tc
+
+
+def _check_normals(frames: list[FloatArray], obj: ObjectModel, file: str) -> None:
+    """A contact normal pointing out of the object is refused (see :func:`handdyn.hand.check_contact_normals`)."""
+    try:
+        check_contact_normals(list(frames), obj.shape.query)
+    except HanddynError as exc:
+        msg = str(exc)
+        i = int(msg.split("]")[0].split("[")[1]) if msg.startswith("contacts[") else 0
+        raise SceneError(file, f"contacts[{i}].normal", "a normal pointing into the object (the inward normal)",
+                         msg.split(": ", 1)[-1]) from None
 
 
 def build_hand(fingers: list[Any], contacts: tuple[Contact, ...], obj: ObjectModel, g_tc: FloatArray,
