@@ -139,3 +139,14 @@ def test_frozen() -> None:
     with pytest.raises(ValueError):
         m.vertices[0, 0] = 1.0
     assert "l_block" in repr(m) and m.geometry()["shape"] == "mesh"
+
+
+def test_signs_agree_with_trimesh_on_a_non_convex_mesh(rng: np.random.Generator) -> None:
+    """The sign from the nearest face (or trimesh's ray test on edges and vertices) is trimesh's own inside test,
+    and the distance its (trimesh's triangle routine snaps within ~1e-6 m here: tolerance 1e-5 m)."""
+    trimesh = pytest.importorskip("trimesh")
+    m = Mesh.from_file(L_BLOCK, scale=0.01)
+    p = rng.uniform(-0.02, 0.02, size=(400, 3))
+    d = m.signed_distance(p)
+    np.testing.assert_array_equal(d < 0, m.to_trimesh().contains(p))
+    np.testing.assert_allclose(d, -trimesh.proximity.signed_distance(m.to_trimesh(), p), atol=1e-5)

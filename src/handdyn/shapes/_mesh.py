@@ -66,6 +66,18 @@ def closest_on_triangles(p: FloatArray, a: FloatArray, b: FloatArray, c: FloatAr
     return np.select([k[:, None] for k in cond], choice, default=a + v_in * ab + w_in * ac)
 
 
+def _interior(p: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray) -> np.ndarray:
+    """Whether the nearest point of each triangle to p lies strictly inside it (not on an edge or a vertex): the
+    barycentric coordinates of p's projection are all positive."""
+    ab, ac, ap = b - a, c - a, p - a
+    dot = lambda u, v: np.einsum("ij,ij->i", u, v)  # noqa: E731
+    d00, d01, d11, d20, d21 = dot(ab, ab), dot(ab, ac), dot(ac, ac), dot(ap, ab), dot(ap, ac)
+    den = d00 * d11 - d01 * d01
+    v = _safe_div(d11 * d20 - d01 * d21, den)
+    w = _safe_div(d00 * d21 - d01 * d20, den)
+    return (den > 0) & (v > 0) & (w > 0) & (v + w < 1)
+
+
 @dataclass(frozen=True, eq=False, init=False)
 class Mesh(Shape):
     r"""A solid bounded by a closed (watertight) triangle mesh, its object frame at the centre of mass.
@@ -89,8 +101,9 @@ class Mesh(Shape):
 
     Notes
     -----
-    Queries go to trimesh (its R-tree for the candidate faces, ``Trimesh.contains`` for the sign; the closest point
-    of each candidate face is computed exactly, see :func:`closest_on_triangles`); the outward
+    Queries go to trimesh (its R-tree for the candidate faces; the closest point of each candidate face is computed
+    exactly, see :func:`closest_on_triangles`; the sign from the nearest face where the nearest point is inside
+    one, else ``Trimesh.contains``); the outward
     normal at a query point off the surface is the unit vector from the closest point to it (inside: from it to the
     closest point), which is the gradient of the signed distance; on the surface it is the normal of the nearest
     face.
@@ -160,9 +173,14 @@ class Mesh(Shape):
         q, dist, tri = self._closest(flat)
         tol = 1e-12 * max(1.0, self.bounding_radius)  # m: closer than this, a point is on the surface
         off = dist > tol
-        inside = np.zeros(len(flat), dtype=bool)
-        if np.any(off):
-            inside[off] = self._tm.contains(flat[off])
+        # the sign: a point whose nearest point is inside a face is on that face's side (exact for a closed mesh);
+        # only nearest points on edges and vertices go to trimesh's ray test
+        t = self._tm.triangles[tri]
+        face = _interior(flat, t[:, 0], t[:, 1], t[:, 2])
+        inside = face & (np.einsum("ij,ij->i", flat - q, self._tm.face_normals[tri]) < 0)
+        ray = off & ~face
+        if np.any(ray):
+            inside[ray] = self._tm.contains(flat[ray])
         sd = np.where(inside, -dist, dist)
         d = flat - q
         n = np.where(off[:, None], d / np.where(off, sd, 1.0)[:, None], self._tm.face_normals[tri])
