@@ -159,6 +159,7 @@ def _four_bar() -> str:
 
     import handdyn as hd
 
+    load = os.getloadavg()[0]
     fb = hd.systems.four_bar()
     gen = hd.systems.four_bar_symbolic(fb.lengths, fb.masses, fb.g).numeric()
     model, data = _pinocchio_chain(list(fb.lengths), list(fb.masses), fb.g)
@@ -174,35 +175,49 @@ def _four_bar() -> str:
     A, gamma = t.A, c
     a_pin = pin.forwardDynamics(model, data, q, dq, tau, A, gamma)
     err = float(np.abs(a_pin - hd.constrained_accelerations(fb, q, dq)).max())
+    t_fb, t_gen, t_kkt, t_pin = _side_by_side(
+        lambda: hd.constrained_accelerations(fb, q, dq),
+        lambda: hd.constrained_accelerations(gen, q, dq),
+        lambda: hd.solve_constrained(t.M, A, rhs, c),
+        lambda: pin.forwardDynamics(model, data, q, dq, tau, A, gamma),
+    )
+    t_terms = per_call(lambda: fb.terms(q, dq))
     rows = [
-        [
-            "`hd.constrained_accelerations(four_bar, q, dq)`",
-            fmt_time(per_call(lambda: hd.constrained_accelerations(fb, q, dq))),
-        ],
+        ["`hd.constrained_accelerations(four_bar, q, dq)`", fmt_time(t_fb)],
+        ["  of which the four-bar's own NumPy callables (`four_bar.terms(q, dq)`: M, C, N, A, Ȧ)", fmt_time(t_terms)],
         [
             "  the same, per state in a batch of 1000",
             fmt_time(per_call(lambda: hd.constrained_accelerations(fb, Qb, dQb)) / 1000),
         ],
-        [
-            "  with the generated four-bar (`four_bar_symbolic().numeric()`)",
-            fmt_time(per_call(lambda: hd.constrained_accelerations(gen, q, dq))),
-        ],
+        ["  with the generated four-bar (`four_bar_symbolic().numeric()`)", fmt_time(t_gen)],
         [
             "  generated, per state in a batch of 1000",
             fmt_time(per_call(lambda: hd.constrained_accelerations(gen, Qb, dQb)) / 1000),
         ],
-        [
-            "  of which the KKT core `hd.solve_constrained(M, A, rhs, Ȧq̇)`",
-            fmt_time(per_call(lambda: hd.solve_constrained(t.M, A, rhs, c))),
-        ],
-        [
-            "Pinocchio `forwardDynamics(model, data, q, v, tau, J, gamma)` (its own M, nle; KKT)",
-            fmt_time(per_call(lambda: pin.forwardDynamics(model, data, q, dq, tau, A, gamma))),
-        ],
+        ["  the KKT core `hd.solve_constrained(M, A, rhs, Ȧq̇)` (compiled for one state)", fmt_time(t_kkt)],
+        ["Pinocchio `forwardDynamics(model, data, q, v, tau, J, gamma)` (its own M, nle; KKT)", fmt_time(t_pin)],
     ]
+    r_gen = t_gen / t_pin
     return table(["four-bar linkage (n = 4, k = 3), one call", "time"], rows) + (
-        f"\n\nPinocchio's constrained accelerations equal handdyn's to {err:.0e} (its `lambda_c` is −λ)."
+        f"\n\nPinocchio's constrained accelerations equal handdyn's to {err:.0e} (its `lambda_c` is −λ). "
+        f"Load average at the start of this section (2 cores, shared): {load:.1f}; the four rows of the targets are "
+        "measured side by side, the best of 3 rounds.\n\n"
+        f"Targets: generated system ≤ 5× `forwardDynamics`: **{r_gen:.1f}×, {'met' if r_gen <= 5 else 'NOT met'}**; "
+        f"the four-bar with plain NumPy callables ≤ 20 µs: **{fmt_time(t_fb)}, "
+        f"{'met' if t_fb <= 20e-6 else 'NOT met'}** (bounded by the system's own callables, "
+        f"{fmt_time(t_terms)} of it, which handdyn calls but does not write); the KKT core ≤ 5 µs: "
+        f"**{fmt_time(t_kkt)}, {'met' if t_kkt <= 5e-6 else 'NOT met'}** (`handdyn._compiled.kkt_solve_one`: "
+        "Cholesky of M, a Householder QR of L⁻¹Aᵀ, one Python call)."
     )
+
+
+def _side_by_side(*fns, rounds: int = 3) -> list[float]:  # type: ignore[no-untyped-def]
+    """per_call of each function in turn, ``rounds`` times; the best of each."""
+    best = [float("inf")] * len(fns)
+    for _ in range(rounds):
+        for i, fn in enumerate(fns):
+            best[i] = min(best[i], per_call(fn))
+    return best
 
 
 def run() -> str:

@@ -162,3 +162,16 @@ def test_infeasible_contact_forces_report_a_certificate(rng: np.random.Generator
         with pytest.raises(hd.InfeasibleError, match="along the wrench direction") as err2:
             qp.solve(F_o, G, np.zeros(offsets[-1]))
         _check_certificate(cs, G, F_o, err2.value.direction, fmax)
+
+
+# ------------------------------------------------------------------------------------------- threads
+@pytest.mark.parametrize("model, k, kw", [("point", 4, {"mu": 0.5}), ("soft", 3, {"mu": 0.5, "gamma": 0.005})])
+def test_threaded_quality_equals_single_threaded_bit_for_bit(model: str, k: int, kw: dict,
+                                                             rng: np.random.Generator) -> None:
+    """threads=2 and 3 give the same bits as one thread: each grasp's arithmetic does not depend on its chunk."""
+    frames = hd.systems.random_grasp_frames(rng, 700, k)
+    q1 = hd.grasp.force_closure_quality(frames, model, **kw)
+    for threads in (2, 3):
+        np.testing.assert_array_equal(hd.grasp.force_closure_quality(frames, model, threads=threads, **kw), q1)
+    with pytest.raises(hd.InputError, match="threads: expected a positive int or None, got 0"):
+        hd.grasp.force_closure_quality(frames, model, threads=0, **kw)

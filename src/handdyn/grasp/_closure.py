@@ -49,8 +49,9 @@ method (Numba, many grasps side by side in vector lanes); items with a rank-defi
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -467,6 +468,7 @@ def force_closure_quality(
     gamma: ArrayLike | None = None,
     *,
     check: bool = True,
+    threads: int | None = None,
 ) -> FloatArray | float:
     r"""The force-closure quality of many grasps at once: ``force_closure(contacts).quality`` for each.
 
@@ -480,6 +482,10 @@ def force_closure_quality(
         Friction coefficients (``gamma`` for soft fingers only).
     check : bool
         Validate the frames.
+    threads : int, optional
+        Solve the batch in this many threads (chunks of grasps, the compiled kernels release the GIL); default
+        one (no threads). The results are the same bit for bit: every grasp is solved by the same arithmetic
+        whatever lane or chunk it lands in.
 
     Returns
     -------
@@ -517,18 +523,34 @@ def force_closure_quality(
     if batch == ():
         rank, _, t, _ = _max_margin(Gf[0], structure(models, planar, tuple(muf[0]), tuple(gaf[0])))
         return _verdict(rank, p, t)[0]
+    if threads is not None and (not isinstance(threads, int) or threads < 1):
+        raise InputError(f"threads: expected a positive int or None, got {threads!r}")
     out = np.empty(B)
     todo = np.ones(B, dtype=bool)
     if m > p and B > 0 and not layout.n_rigid:  # rigid contacts (dual cone {0}) take the primal path below
         idx = np.flatnonzero(full_row_rank(Gf, RANK_RTOL))
         if idx.size:
-            tb, ok = _dual_margin_batch(Gf[idx], layout, muf[idx], gaf[idx])
+            tb, ok = _in_threads(lambda sl: _dual_margin_batch(Gf[idx[sl]], layout, muf[idx[sl]], gaf[idx[sl]]),
+                                 idx.size, threads)
             out[idx[ok]] = tb[ok]
             todo[idx[ok]] = False
     for b in np.flatnonzero(todo):
         rank, _, t1, _ = _max_margin(Gf[b], structure(models, planar, tuple(muf[b]), tuple(gaf[b])))
         out[b] = _verdict(rank, p, t1)[0]
     return out.reshape(batch)
+
+
+def _in_threads(fn: Callable[[slice], tuple[FloatArray, np.ndarray]], n: int, threads: int | None
+                ) -> tuple[FloatArray, np.ndarray]:
+    """fn over n items, in ``threads`` contiguous chunks run by a thread pool (one call without threads)."""
+    if threads is None or threads == 1 or n < 2 * threads:
+        return fn(slice(0, n))
+    from concurrent.futures import ThreadPoolExecutor
+
+    bounds = np.linspace(0, n, threads + 1).astype(int)
+    with ThreadPoolExecutor(threads) as pool:
+        parts = list(pool.map(fn, [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]))
+    return np.concatenate([t for t, _ in parts]), np.concatenate([c for _, c in parts])
 
 
 def _dual_margin_batch(
