@@ -23,7 +23,10 @@ from .options import OPTS
 @nb.njit(**OPTS)
 def kkt_solve_one(M, A, r, c, rcond, ddq, lam):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """Writes ddq (n,) and lam (k,); returns 0 (solved, rank k), 1 (M not positive definite) or 2 (the rank is
-    not certainly k: use the singular values)."""
+    not certainly k: use the singular values).
+
+    A compiled kernel whose length is its algorithm (Cholesky, forward substitutions, Householder QR with the
+    rank bound, the two triangular solves for λ, the back substitution for q̈), one loop nest without calls."""
     n = M.shape[0]
     k = A.shape[0]
     if k > n:
