@@ -199,3 +199,44 @@ def test_cylinder_object(browser: Any, tmp_path: Path) -> None:
     np.testing.assert_allclose(np.abs(local[:, 2]), np.r_[np.full(64, h / 2), h / 2, h / 2], atol=tol)
     assert not errors, errors
     page.close()
+
+
+def test_soft_finger_torsion_is_drawn(browser: Any, tmp_path: Path) -> None:
+    """Soft-finger contacts (the Allegro hand on a sphere): each nonzero torsion τ is an arc about its contact
+    normal, in the contact's tangent plane at the drawn radius, turning the right-hand way of τ; zero torsion draws
+    nothing."""
+    from handdyn.scene import load_scene
+
+    scene = load_scene("allegro-sphere")
+    hand = scene.hand
+    assert all(c.model == "soft" for c in hand.contacts)
+    frame = report.grasp_frame(hand, scene.theta0, scene.g_po0)
+    geom = report.geometry_from_hand(hand, scene.obj.geometry(), 0.012)
+    f = np.zeros(hand.m)
+    f[2::4] = 1.0  # 1 N along each normal
+    tau = np.array([0.004, -0.002] + [0.0] * (hand.k - 2))
+    f[3::4] = tau
+    page, errors = _open(browser, report.write_grasp_html(tmp_path / "soft.html", geom, frame, f=f, title="soft"))
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.locator("#hd-scene").screenshot(path=str(SHOTS / "grasp_torsion.png"))
+    trace = page.evaluate("document.getElementById('hd-scene').data"
+                          ".findIndex(t => (t.name || '').includes('torsion'))")
+    assert trace >= 0
+    xyz = page.evaluate("(i) => { const t = document.getElementById('hd-scene').data[i]; return [t.x, t.y, t.z]; }",
+                        trace)
+    pts = np.array([[np.nan if v is None else v for v in c] for c in xyz], dtype=float).T
+    runs = np.split(pts, np.flatnonzero(np.isnan(pts[:, 0])))
+    arcs = [r[~np.isnan(r[:, 0])] for r in runs]
+    arcs = [a for a in arcs if len(a) > 3]  # the arcs (25 points), not the barbs (3)
+    assert len(arcs) == 2, [len(a) for a in arcs]  # two contacts carry torsion
+    g_pc = np.asarray(frame["g_pc"])
+    for arc, i in zip(arcs, (0, 1)):
+        p, n = g_pc[i, :3, 3], g_pc[i, :3, 2]
+        d = arc - p
+        r = np.linalg.norm(d, axis=1)
+        np.testing.assert_allclose(r, r[0], atol=2e-4)  # a circle about the contact point (page rounding 1e-4 m)
+        np.testing.assert_allclose(d @ n, 0.0, atol=2e-4)  # in the tangent plane
+        turn = np.cross(d[0], d[len(d) // 4]) @ n  # the sense of the first quarter of the arc about n
+        assert np.sign(turn) == np.sign(tau[i]), (i, turn)
+    assert not errors, errors
+    page.close()

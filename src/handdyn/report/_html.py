@@ -78,7 +78,8 @@ def _dumps(x: Any) -> str:
 # ------------------------------------------------------------------------------------------ geometry
 def force_vectors(f: ArrayLike, g_pc: ArrayLike, models: list[str], planar: bool = False) -> np.ndarray:
     """Contact forces as vectors in the palm frame, shape (..., k, 3): the linear part of each contact's force
-    (contact-frame components, MLS §5.2) turned by the contact frame's rotation; torsion is not drawn.
+    (contact-frame components, MLS §5.2) turned by the contact frame's rotation; the torsion of soft fingers is
+    drawn apart (an arc about the normal in the 3D view).
 
     Parameters
     ----------
@@ -104,6 +105,22 @@ def force_vectors(f: ArrayLike, g_pc: ArrayLike, models: list[str], planar: bool
             n = 2 if planar else 3
             local[..., i, :n] = seg[..., :n]
     return np.einsum("...kij,...kj->...ki", g[..., :3, :3], local)
+
+
+def _torsion_moments(f: ArrayLike, models: list[str], planar: bool = False) -> np.ndarray | None:
+    """The torsional moments about the contact normals of soft-finger contacts, shape (..., k) (N·m; 0 for the
+    other contacts), from stacked contact forces (..., m) (MLS §5.2: the fourth component of a soft contact);
+    None when no contact is a spatial soft finger (planar soft contacts have no moment about their normal)."""
+    if planar or "soft" not in models:
+        return None
+    fa = np.asarray(f, dtype=float)
+    dims = contact_dimensions(models, planar)
+    offs = np.concatenate([[0], np.cumsum(dims)]).astype(int)
+    out = np.zeros(fa.shape[:-1] + (len(dims),))
+    for i, model in enumerate(models):
+        if model == "soft":
+            out[..., i] = fa[..., offs[i] + 3]
+    return out
 
 
 def grasp_frame(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, *,
@@ -173,6 +190,9 @@ def _geom(geometry: dict[str, Any], anim: dict[str, Any], force_label: str) -> d
     P = P[np.isfinite(P).all(1)]
     lo, hi = P.min(0), P.max(0)
     pad = 0.08 * float((hi - lo).max()) + 0.01
+    tmag = np.abs(np.asarray(anim["torsion"], dtype=float)) if anim.get("torsion") is not None else np.zeros(0)
+    tmag = tmag[np.isfinite(tmag) & (tmag > 1e-12)]
+    tref = _nice(float(np.percentile(tmag, 95)) / 0.75) if tmag.size else 1.0  # a full turn, N·m
     planar = bool(geometry.get("planar", False))
     mu = [float(m) for m in geometry.get("mu", [1.0] * k)]
     return {
@@ -182,6 +202,8 @@ def _geom(geometry: dict[str, Any], anim: dict[str, Any], force_label: str) -> d
         "finger_names": geometry.get("finger_names", [f"finger {i}" for i in range(k)]),
         "colors": [PALETTE[i % len(PALETTE)] for i in range(k)], "planar": planar, "force_scale": scale,
         "head_length": 0.12 * Lc, "cone_height": 0.45 * Lc, "frame_length": 0.3 * Lc,
+        "torsion_ref": tref, "torsion_radius": 0.2 * Lc,
+        "torsion_label": f"soft-finger torsion: arc about the normal, a full turn = {tref:.3g} N·m",
         "force_label": f"{force_label}, 1 N = {1e3 * scale:.3g} mm", "bounds": [(lo - pad).tolist(),
                                                                                (hi + pad).tolist()],
         "camera": [0.25, 0.15, 1.5] if planar else [0.8, -1.1, 0.38], "up": [0, 1, 0] if planar else [0, 0, 1],
@@ -226,6 +248,9 @@ def _anim(run: Run, idx: np.ndarray) -> tuple[dict[str, Any], str]:
     label = "contact forces"
     if f is not None and "contact_models" in g:
         anim["force"] = _r(force_vectors(f[idx], s["g_pc"][idx], g["contact_models"], planar), 4)
+        tors = _torsion_moments(f[idx], g["contact_models"], planar)
+        if tors is not None:
+            anim["torsion"] = _r(tors, 6)
         label = f"contact forces ({which})"
         if which == "MuJoCo" and "f_model" in s:
             anim["force_model"] = _r(force_vectors(s["f_model"][idx], s["g_pc"][idx], g["contact_models"], planar), 4)
@@ -334,6 +359,10 @@ def grasp_html(geometry: dict[str, Any], frame: dict[str, Any], *, title: str = 
         vec = force_vectors(np.asarray(f, dtype=float)[None], g_pc, geometry["contact_models"],
                             bool(geometry.get("planar", False)))
         anim["force"] = _r(vec, 6)
+        tors = _torsion_moments(np.asarray(f, dtype=float)[None], geometry["contact_models"],
+                               bool(geometry.get("planar", False)))
+        if tors is not None:
+            anim["torsion"] = _r(tors, 6)
     tabs = [{"title": html.escape(str(t["title"])), "header": [html.escape(str(h)) for h in t.get("header", [])]
              or None, "rows": [[c if isinstance(c, int | float) and not isinstance(c, bool) else html.escape(str(c))
                                 for c in row] for row in t["rows"]]} for t in (tables or [])]

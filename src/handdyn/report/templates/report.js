@@ -122,6 +122,7 @@
     addTrace(key, line(color, key === "force" ? 7 : 3, name, { showlegend: true, legendgroup: key }));
     addTrace(key + "_head", mesh({ i: [], j: [], k: [] }, color, 1.0, name, { legendgroup: key }));
   }
+  if (A.torsion) addTrace("torsion", line("#e84393", 5, G.torsion_label, { showlegend: true, legendgroup: "torsion" }));
   const frameColors = ["#e74c3c", "#27ae60", "#2980b9"];
   for (let a = 0; a < 3; a++) addTrace("axis" + a, line(frameColors[a], 4, "contact frames (x red, y green, " +
     "z blue; normal: " + "xyz"[NAX] + ")", { legendgroup: "frames", showlegend: a === 0 }));
@@ -155,6 +156,22 @@
     out.line = [x, y, z]; out.head = [hx, hy, hz, I, J, Kk];
   }
 
+  function torsionArcs(f) {     // soft-finger torsion: an arc about the contact normal, its angle ∝ |τ|, a barb
+    const out = [[], [], []], rho = G.torsion_radius, NSEG = 24;   // at its end turning the right-hand way of τ
+    const push = (q) => { for (let d = 0; d < 3; d++) out[d].push(q === null ? null : q[d]); };
+    for (let i = 0; i < K; i++) {
+      const tau = A.torsion[f][i];
+      if (!(Math.abs(tau) > 1e-12)) continue;
+      const g = A.g_pc[f][i], p = origin(g), t1 = axis(g, TAN[0]), t2 = axis(g, TAN[1]), sg = tau < 0 ? -1 : 1;
+      const ext = sg * 2 * Math.PI * Math.min(Math.abs(tau) / G.torsion_ref, 0.97);
+      const at = (a, r) => add(add(p, t1, r * Math.cos(a)), t2, r * Math.sin(a));
+      for (let b = 0; b <= NSEG; b++) push(at(ext * b / NSEG, rho));
+      const back = ext - sg * 0.35;   // the barb: two short strokes back from the end
+      push(null); push(at(back, 0.8 * rho)); push(at(ext, rho)); push(at(back, 1.2 * rho)); push(null);
+    }
+    return out;
+  }
+
   function frameData(f) {
     const X = [], Y = [], Z = [], ids = [], topo = {};
     const put = (key, xyz) => { ids.push(idx[key]); X.push(xyz[0]); Y.push(xyz[1]); Z.push(xyz[2]); };
@@ -179,6 +196,7 @@
         for (let d = 0; d < 3; d++) ax[a][d].push(p[d], e[d], null);
       }
     }
+    if (A.torsion) put("torsion", torsionArcs(f));
     for (let a = 0; a < 3; a++) put("axis" + a, ax[a]);
     put("cpts", cp);
     for (const [key] of forceKinds) {
