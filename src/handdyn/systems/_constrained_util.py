@@ -34,6 +34,7 @@ def _q(x: ArrayLike) -> FloatArray:
 
 def _zeros_nn(n: int) -> Any:
     z = np.zeros((n, n))
+    z.setflags(write=False)  # one array for every call: read-only, so no caller can change the next call's value
     return lambda q, dq: z
 
 
@@ -43,7 +44,10 @@ def _constant_inertia(Mm: FloatArray, potential: Any = None, forces: FloatArray 
     :math:`\tfrac12\dot q^TM\dot q + V(q)` with the potential ``potential(q)`` (default none). The systems give the
     rest (constraints, coordinates, name, their own parameters)."""
     n = Mm.shape[0]
-    Nv = np.zeros(n) if forces is None else forces
+    Mm = np.array(Mm, dtype=np.float64)
+    Nv = np.zeros(n) if forces is None else np.array(forces, dtype=np.float64)
+    for arr in (Mm, Nv):  # returned by every call: read-only, so no caller can change the next call's value
+        arr.setflags(write=False)
 
     def energy(q: ArrayLike, dq: ArrayLike) -> FloatArray:
         d = _q(dq)
