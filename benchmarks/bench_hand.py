@@ -2,7 +2,9 @@
 object with four soft-finger contacts, against Pinocchio's computeAllTerms on the same 16-joint hand and MuJoCo's
 mj_forward on the same hand and object (the contacts as four `connect` equalities: MuJoCo has no soft-finger
 constraint); and one step of the full constrained simulation against mj_step. Targets: M~, C~, N~ in <= 40 us and
-<= 7x computeAllTerms; a simulation step <= 5x mj_step.
+<= 7x computeAllTerms; a simulation step <= 5x mj_step. Issue 15: the reduced dynamics of the same hand with four
+point contacts (J_h 12x16, redundant: four internal motions), hd.redundant_dynamics, <= 3x grasp_dynamics, side by
+side.
 """
 
 from __future__ import annotations
@@ -61,6 +63,14 @@ def run() -> str:
         d.qvel[:] = qvel0
 
     t_mjstep = per_call(mj_step)
+    # the redundant hand: the same fingers with point contacts, coordinates built once (as along a trajectory)
+    hp, gp = hd.HandObjectSystem.from_fingertips(fingers, THETA, 0.2, np.diag([1e-4, 1.2e-4, 0.8e-4]),
+                                                 model="point", mu=1.0)
+    cs = hd.grasp_coordinates(hp, THETA, gp)
+    w, vN = rng.normal(size=cs.p) * 0.05, rng.normal(size=cs.r) * 0.3
+    t_red = per_call(lambda: hd.redundant_dynamics(hp, THETA, gp, w, vN, coords=cs))
+    t_mls = per_call(lambda: hd.redundant_dynamics(hp, THETA, gp, w, vN, coords=cs, method="mls"), min_time=0.05,
+                     repeats=3)
     r1, r2 = t_ours / t_pin, t_step / t_mjstep
     rows = [
         ["hd.object_dynamics (M~, C~, N~, consistency checks)", fmt_time(t_ours), f"{r1:.1f}x",
@@ -74,6 +84,13 @@ def run() -> str:
         ["hd.step_grasp (full constrained system, semi-implicit Euler, Baumgarte)", fmt_time(t_step), f"{r2:.1f}x"],
         ["MuJoCo mj_step (Euler, 1 ms)", fmt_time(t_mjstep), "1x"],
     ]
+    rows3 = [
+        ["hd.redundant_dynamics (compiled, J_h of full row rank)", fmt_time(t_red), f"{t_red / t_ours:.1f}x"],
+        ["hd.redundant_dynamics(method='mls') (NumPy: SVDs, the extended Jacobian)", fmt_time(t_mls),
+         f"{t_mls / t_ours:.1f}x"],
+        ["hd.object_dynamics, the soft-contact hand above (J_h 16x16)", fmt_time(t_ours), "1x"],
+    ]
+    r3 = t_red / t_ours
     ok1 = t_ours <= 40e-6 and r1 <= 7.0
     ok2 = r2 <= 5.0
     return "\n".join([
@@ -82,6 +99,15 @@ def run() -> str:
         table(["evaluation", "time", "/ computeAllTerms", "/ mj_forward"], rows),
         "",
         table(["one simulation step", "time", "/ mj_step"], rows2),
+        "",
+        "The same hand with four point contacts (J_h 12x16, redundant), reduced dynamics of MLS 6.3 in (w, v_N):",
+        "",
+        table(["evaluation", "time", "/ object_dynamics"], rows3),
+        "",
+        f"Target (issue 15): redundant_dynamics <= 3x grasp_dynamics on the same hand — "
+        f"{'met' if r3 <= 3.0 else 'NOT met'} ({r3:.1f}x). One compiled call (J_h⁺ from the fingers' Cholesky "
+        "blocks, the projected null-space basis and its exact derivative, X̄, dX̄, the finger and object terms, "
+        "M̃, C̃, Ñ); a nonmanipulable grasp or a rank change takes the NumPy path (SVDs).",
         "",
         f"Targets: M~, C~, N~ <= 40 us and <= 7x computeAllTerms — {'met' if ok1 else 'NOT met'} "
         f"({fmt_time(t_ours)}, {r1:.1f}x); a step <= 5x mj_step — {'met' if ok2 else 'NOT met'} ({r2:.1f}x).",

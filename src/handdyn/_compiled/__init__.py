@@ -23,7 +23,7 @@ from .hand import hand_accelerations, hand_kkt, hand_terms
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
-from .redundant import jh_block_singular_values, redundant_tick_terms
+from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
 
 __all__ = [
@@ -44,6 +44,7 @@ __all__ = [
     "lu_solve_vec",
     "pack_rows",
     "pose_step",
+    "redundant_dynamics_terms",
     "redundant_tick_terms",
     "rnea_batch",
     "se3_errors",

@@ -223,3 +223,96 @@ def redundant_tick_terms(chains, grasp, theta, dtheta, g4, g_obj, V, check, out
     for i in range(N):
         Nf[i] += cp.damping[i] * dth[i]
     return 0
+
+
+@nb.njit(**OPTS)
+def redundant_dynamics_terms(chains, grasp, theta, g4, g_obj, w, vN, K0, H0, check, out
+                             ):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    r"""The reduced dynamics of a redundant, manipulable grasp (handdyn.hand, MLS §6.3, method "general") at one
+    state, for J_h of full row rank: then :math:`B = (I - J_hJ_h^+)G^T = 0` near the state, H = H₀ and Ḣ = 0, and
+
+    .. math::
+        K = (I - P)K_0,\ P = J^+J,\quad \bar K = K(K^TK)^{-1},\quad \bar X = [J^+G^TH_0,\ \bar K],\quad
+        \dot\theta = \bar X\nu,\\
+        \dot K = -(S + S^T)K_0,\ S = J^+\dot J(I - P),\quad
+        \dot J^+ = -J^+\dot JJ^+ + (I - P)\dot J^TJ^{+T}J^+,\quad
+        \dot{\bar K} = \dot KW - \bar K(\dot K^TK + K^T\dot K)W,
+
+    :math:`\dot{\bar X} = [\dot J^+G^TH_0,\ \dot{\bar K}]` and M̃, C̃, Ñ as in :mod:`handdyn.hand`.
+    ``out`` = (M̃, C̃, Ñ, X̄, dX̄, J_h, J̇_h, K_h, K̇_h, θ̇, V, M_f, C_f, N_f, M_o, C_o, N_o). Status: 0 ok, 1 non-finite
+    input, 2 J_h not of full row rank to 1e-9 (use the general NumPy path), 3 pose not in SE(3), 4 contact points
+    apart (both with ``check``), 5 the projected basis (I − P)K₀ lost rank.
+    """
+    cp = ChainPack(*chains)
+    gp = GraspPack(*grasp)
+    Mt, Ct, Nt, X, dX, Jh, dJh, K, dK, dth, V, Mf, Cf, Nf, Mo, Co, No = out
+    N = cp.rows.shape[0]
+    m = Jh.shape[0]
+    d = H0.shape[0]
+    p = H0.shape[1]
+    r = K0.shape[1]
+    k = cp.offsets.shape[0] - 1
+    if not all_finite(theta) or not all_finite(w) or not all_finite(vN) or not all_finite(g_obj):
+        return 1
+    if check and not pose_in_se3(g4):
+        return 3
+    for a in range(d):
+        s = 0.0
+        for b in range(p):
+            s += H0[a, b] * w[b]
+        V[a] = s
+    scratch, Vs = hand_prelude(cp, gp, theta, g4, g_obj, V, Mo, Co, No)
+    prefix, xi = scratch[0], scratch[1]
+    status = hand_jacobian(cp, gp, g4, prefix, xi, check, Jh)
+    if status:
+        return status
+    smin = np.empty(k)
+    smax = np.empty(k)
+    jh_block_singular_values(Jh, gp.row_offsets, cp.offsets, smin, smax)
+    if not smin.min() > 1e-9 * smax.max():
+        return 2
+    L = np.empty((m, m))
+    Jp = np.empty((N, m))
+    if not block_cholesky_pinv(Jh, gp.row_offsets, cp.offsets, L, Jp):
+        return 2
+    Q = np.eye(N) - Jp @ Jh  # I − P
+    K[:, :] = Q @ K0
+    KtK = K.T @ K
+    ev = np.empty(r)
+    A = KtK.copy()
+    sym_eigenvalues(A, ev)
+    if r and not ev.min() > 1e-8 * ev.max():
+        return 5
+    W = np.ascontiguousarray(np.linalg.inv(KtK)) if r else np.zeros((0, 0))
+    Kbar = K @ W
+    X1 = Jp @ (gp.G.T @ H0)
+    X[:, :p] = X1
+    X[:, p:] = Kbar
+    nu = np.empty(p + r)
+    nu[:p] = w
+    nu[p:] = vN
+    dth[:] = X @ nu
+    hand_jacobian_dot(cp, gp, g4, xi, Vs, dth, dJh)
+    S = Jp @ (dJh @ Q)
+    dK[:, :] = -((S + S.T) @ K0)
+    dJp = -(Jp @ (dJh @ Jp)) + Q @ (dJh.T @ (Jp.T @ Jp))
+    dX[:, :p] = dJp @ (gp.G.T @ H0)
+    if r:
+        dX[:, p:] = dK @ W - Kbar @ ((dK.T @ K + K.T @ dK) @ W)
+    for i in range(N):
+        for j in range(N):
+            Mf[i, j] = 0.0
+            Cf[i, j] = 0.0
+    dummy3 = np.empty((1, 1, 1))
+    for c in range(k):
+        chain_terms(cp.rows, cp.offsets[c], cp.offsets[c + 1], theta, dth, cp.gravity, True, False, True, True,
+                    Mf, dummy3, Cf, Nf, scratch)
+    for i in range(N):
+        Nf[i] += cp.damping[i] * dth[i]
+    Mt[:, :] = X.T @ (Mf @ X)
+    Ct[:, :] = X.T @ (Cf @ X + Mf @ dX)
+    Nt[:] = X.T @ Nf
+    Mt[:p, :p] += H0.T @ (Mo @ H0)
+    Ct[:p, :p] += H0.T @ (Co @ H0)
+    Nt[:p] += H0.T @ No
+    return 0

@@ -8,10 +8,12 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .. import _compiled as _k
+from .._validation import FloatArray, as_state, check_finite
 from ..chains import dynamics_terms, spatial_jacobian_dot
 from ..errors import InputError, SingularConfigurationError
 from ..lie import adjoint, lift_se2_twist
+from ._dynamics import _grasp_pack
 from ._redundant import (
     _RANK_RATE,
     GraspCoordinates,
@@ -24,7 +26,7 @@ from ._redundant import (
     _row_projector_dot,
     grasp_coordinates,
 )
-from ._system import HandObjectSystem, _jh_dot, _joints, _twist
+from ._system import HandObjectSystem, _check_grasp, _jh_dot, _joints, _pose, _twist
 
 __all__ = [
     "RedundantContactForces",
@@ -94,10 +96,11 @@ def _rank_change(what: str, here: int, ref: int) -> SingularConfigurationError:
 
 
 def _split_nu(cs: GraspCoordinates, nu_w: ArrayLike, v_N: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    w = as_array(nu_w, "w", (cs.p,), batch=False)
-    vN = as_array(v_N, "v_N", (cs.r,), batch=False)
-    check_finite(w, "w")
-    check_finite(vN, "v_N")
+    w = as_state(nu_w, "w", (cs.p,))
+    vN = as_state(v_N, "v_N", (cs.r,))
+    if not (_k.all_finite(w) and _k.all_finite(vN)):
+        check_finite(w, "w")
+        check_finite(vN, "v_N")
     return w, vN
 
 
@@ -217,6 +220,10 @@ def _dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, w: Floa
               cs: GraspCoordinates, method: str, check: bool) -> RedundantDynamics:
     if method not in _METHODS:
         raise InputError(f"method: expected one of {_METHODS}, got {method!r}")
+    if method == "general" and cs.rank_J == hand.m and cs.rank_B == 0 and not hand.planar:
+        rd = _dynamics_compiled(hand, theta, g_po, w, vN, cs, check)
+        if rd is not None:
+            return rd
     kin = _kinematics(hand, theta, g_po, cs, check)
     if method == "mls":
         Jb = np.vstack([kin.J, kin.K.T])
@@ -250,6 +257,41 @@ def _dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, w: Floa
     dT[n:, :p] = dH
     return RedundantDynamics(M_t, C_t, N_t, X, dX, T, dT, kin.H, dH, kin.K, dK, kin.J, dJ, dtheta, V,
                              M_f, C_f, N_f, M_o, C_o, N_o, kin.pj.rank)
+
+
+def _dynamics_compiled(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, w: FloatArray, vN: FloatArray,
+                       cs: GraspCoordinates, check: bool) -> RedundantDynamics | None:
+    """The compiled reduced dynamics of a redundant, manipulable grasp (J_h of full row rank, so H = H₀ and Ḣ = 0:
+    :func:`handdyn._compiled.redundant_dynamics_terms`); None where the NumPy path must decide (a rank change or a
+    lost projected basis: it raises with the reason)."""
+    t = as_state(theta, "theta", (hand.n,))
+    g4 = as_state(g_po, "g_po", (4, 4))  # spatial hands only; the kernel checks SE(3) (with check) and finiteness
+    if check and hand._has_rigid:
+        _check_grasp(hand, t, _pose(hand, g4))
+    N, m, d, p, r = hand.n, hand.m, hand.dim, cs.p, cs.r
+    q = p + r
+    out = (np.empty((q, q)), np.empty((q, q)), np.empty(q), np.empty((N, q)), np.empty((N, q)), np.empty((m, N)),
+           np.empty((m, N)), np.empty((N, r)), np.empty((N, r)), np.empty(N), np.empty(d), np.empty((N, N)),
+           np.empty((N, N)), np.empty(N), np.empty((d, d)), np.empty((d, d)), np.empty(d))
+    status = _k.redundant_dynamics_terms(tuple(hand.fingers.packed), _grasp_pack(hand, hand.nominal), t, g4, g4,
+                                         np.ascontiguousarray(w), np.ascontiguousarray(vN), cs.K0, cs.H0, check, out)
+    if status == 1:
+        check_finite(t, "theta")
+        check_finite(g4, "g_po")
+    if status in (3, 4):
+        _check_grasp(hand, t, _pose(hand, g4))  # raises: not in SE(3), or the contacts apart
+    if status:
+        return None
+    M_t, C_t, N_t, X, dX, J, dJ, K, dK, dth, V, M_f, C_f, N_f, M_o, C_o, N_o = out
+    H = np.array(cs.H0, dtype=float)
+    dH = np.zeros_like(H)
+    T = np.zeros((N + d, q))
+    T[:N] = X
+    T[N:, :p] = H
+    dT = np.zeros_like(T)
+    dT[:N] = dX
+    return RedundantDynamics(M_t, C_t, N_t, X, dX, T, dT, H, dH, K, dK, J, dJ, dth, V, M_f, C_f, N_f, M_o, C_o, N_o,
+                             m)
 
 
 def redundant_dynamics(
