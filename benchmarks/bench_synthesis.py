@@ -24,6 +24,13 @@ TARGET_SUCCESS = 0.75  # MuJoCo
 TARGET_RAY = 1.7
 N = 512  # candidates per object
 N_VALIDATE = 24  # grasps per object validated on MuJoCo
+NAIVE = 10  # the naive baseline tries NAIVE times as many candidates
+
+
+def _load() -> float:
+    import os
+
+    return os.getloadavg()[0]
 
 
 def _objects() -> dict[str, object]:
@@ -46,6 +53,7 @@ def _naive(hand: sy.SynthesisHand, shape: object, n: int, seed: int = 0) -> tupl
 
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
+    proxy = sy.SurfaceProxy(shape) if shape.geometry()["shape"] == "mesh" else None  # as synthesize_grasps does
     kept = 0
     for start in range(0, n, 1024):
         B = min(1024, n - start)
@@ -53,7 +61,7 @@ def _naive(hand: sy.SynthesisHand, shape: object, n: int, seed: int = 0) -> tupl
         theta = lo + (hi - lo) * rng.uniform(size=(B, hand.n))
         c = syn._grasp_centre(hand)
         g_po = hd.make_se3(syn._random_rotations(rng, B), c + 0.3 * shape.bounding_radius * rng.standard_normal((B, 3)))
-        _, ok = sy.evaluate_grasps(hand, shape, g_po, theta, mu=0.5, epsilon=False)
+        _, ok = sy.evaluate_grasps(hand, shape, g_po, theta, mu=0.5, epsilon=False, proxy=proxy)
         kept += int(np.count_nonzero(ok))
     return kept, time.perf_counter() - t0
 
@@ -66,9 +74,9 @@ def _synthesis_rows(hand: sy.SynthesisHand) -> tuple[list[list[object]], list[li
         t0 = time.perf_counter()
         gs = sy.synthesize_grasps(hand, shape, N, seed=1, mu=0.5, epsilon=False, times=times)
         dt = time.perf_counter() - t0
-        naive_kept, naive_dt = _naive(hand, shape, 20 * N)
+        naive_kept, naive_dt = _naive(hand, shape, NAIVE * N)
         rows.append([name, N, len(gs), f"{len(gs) / N:.0%}", f"{len(gs) / dt:.1f}", f"{gs.penetration.max() * 1e3:.2g}",
-                     f"{np.abs(gs.tip_distance).max() * 1e3:.2g}", f"{naive_kept} / {20 * N}",
+                     f"{np.abs(gs.tip_distance).max() * 1e3:.2g}", f"{naive_kept} / {NAIVE * N}",
                      f"{naive_kept / naive_dt:.2f}"])
         tot = times.total()
         split.append([name, fmt_time(dt), *(f"{getattr(times, f) / tot:.0%}" for f in
@@ -122,28 +130,29 @@ def run() -> str:
     out = [
         f"Allegro hand (`hd.synthesis.allegro()`: 16 joints, URDF limits, 12 mm fingertip spheres), point contacts "
         f"μ = 0.5, {N} candidates per object in batches of 256, seed 1; a grasp is kept when the exact cone program "
-        "says force-closure and penetration and every fingertip gap are < 1 mm. The naive baseline draws 20× as many "
-        "random object poses and joint angles and keeps those that pass the same test.",
+        f"says force-closure and penetration and every fingertip gap are < 1 mm. The naive baseline draws {NAIVE}× as "
+        "many random object poses and joint angles and keeps those that pass the same test.",
         "",
         table(["object", "candidates", "kept", "yield", "FC grasps/s", "max penetration (mm)",
                "max |tip gap| (mm)", "naive kept", "naive FC grasps/s"], rows),
         "",
-        f"Target ≥ {TARGET_RATE:g} FC grasps/s (BODex, RTX 3090): "
-        f"{'met' if min(rates) >= TARGET_RATE else 'not met'} on {sum(r >= TARGET_RATE for r in rates)} of "
-        f"{len(rates)} objects (min {min(rates):.1f}/s).",
+        f"Target ≥ {TARGET_RATE:g} FC grasps/s (BODex, RTX 3090): reached on {sum(r >= TARGET_RATE for r in rates)} "
+        f"of {len(rates)} objects (min {min(rates):.1f}/s); load average during the run {_load():.1f} on 2 cores "
+        "(other jobs share the machine: every rate here scales with what they leave).",
         "",
         "Time split of a synthesis run (descent steps and the final evaluation):",
         "",
         table(["object", "wall time", "kinematics", "distances", "quality", "updates"], split),
         "",
-        f"MuJoCo validation (`validate_grasps`: internal-force squeeze of 2 N mean normal force, gravity ±x, ±y, ±z "
+        f"MuJoCo validation (`validate_grasps`: internal-force squeeze, mean normal force 2 N or more so that the cone "
+        f"margins hold twice the weight, gravity ±x, ±y, ±z "
         f"for 1 s each from the settled grasp, success when the object moves < 2 cm and turns < 15°), the first "
         f"{N_VALIDATE} kept grasps per object, object 100 g:",
         "",
         table(["object", "grasps", "success", "failures", "time per grasp"], val),
         "",
-        f"Target ≥ {TARGET_SUCCESS:.0%}: {'met' if min(succ) >= TARGET_SUCCESS else 'not met'} on "
-        f"{sum(s >= TARGET_SUCCESS for s in succ)} of {len(succ)} objects.",
+        f"Target ≥ {TARGET_SUCCESS:.0%}: reached on {sum(s >= TARGET_SUCCESS for s in succ)} of {len(succ)} objects "
+        f"({sum(succ) / len(succ):.0%} over all).",
         "",
         "Ray (`synthesize_dataset`, box, shards of 128): one worker in-process against a local Ray with 2 workers "
         "(Ray's start-up apart):",

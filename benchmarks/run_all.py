@@ -18,7 +18,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-ORDER = ("foundation", "constrained", "grasp", "tendon", "hand", "control", "report", "cli")
+ORDER = ("foundation", "constrained", "grasp", "tendon", "hand", "control", "report", "cli", "synthesis")
 
 
 def _machine() -> str:

@@ -11,7 +11,7 @@ on MuJoCo (:func:`validate_grasps`), and sharded datasets, on Ray when there are
 from ._dataset import DatasetResult, read_dataset, shard_seeds, synthesize_dataset
 from ._graspset import GraspSet, read_parquet
 from ._hands import SynthesisHand, allegro, hand_from_urdf_tips, planar_two_finger, trifinger
-from ._optimize import DescentOptions, StepTimes
+from ._optimize import DescentOptions, StepTimes, SurfaceProxy
 from ._system import grasp_system
 from ._synthesize import as_synthesis_hand, contact_frames_from_normals, evaluate_grasps, synthesize_grasps
 from ._validate import DIRECTIONS, ValidationResult, validate_grasps
@@ -22,6 +22,7 @@ __all__ = [
     "DescentOptions",
     "GraspSet",
     "StepTimes",
+    "SurfaceProxy",
     "SynthesisHand",
     "ValidationResult",
     "allegro",

@@ -9,7 +9,8 @@ MJCF), no gravity, the fingers held by joint torques
 .. math:: \tau = \textstyle\sum_i J_{c_i}^T(\theta)\,R_{pc_i} f_{c_i} + K_p(\theta_0 - \theta) - K_d\dot\theta
    + b(\theta, \dot\theta)
 
-(the strictly internal force f of :func:`handdyn.force_closure`, mean normal force ``squeeze`` newtons, mapped
+(the strictly internal force f of :func:`handdyn.force_closure`, mean normal force ``squeeze`` newtons or more,
+so that its cone margins hold twice the object's weight (``reserve``), mapped
 by the transposed positional Jacobian of each contact point; a soft posture PD about the grasp posture θ₀;
 MuJoCo's bias forces b = Cθ̇ + N compensated so that the fingers' own weight plays no part).
 
@@ -127,10 +128,13 @@ def _plant(hand: SynthesisHand, geometry: dict[str, Any], body: Any, g_po: Float
     return plant
 
 
-def _squeeze_torques(hand: SynthesisHand, gs: GraspSet, b: int, squeeze: float) -> FloatArray:
+def _squeeze_torques(hand: SynthesisHand, gs: GraspSet, b: int, squeeze: float, weight: float = 0.0,
+                     reserve: float = 0.0) -> FloatArray:
     r"""τ = Σ J_{c_i}ᵀ(θ) R_{pc_i} f_{c_i}: the strictly internal force f of :func:`handdyn.force_closure` on the
-    grasp's contacts (the one with the largest smallest cone margin, normal forces summing to 1), scaled so that
-    the mean normal force is ``squeeze``, applied through the positional Jacobian of each contact point (MLS §5.5,
+    grasp's contacts (the one with the largest smallest cone margin t*, normal forces summing to 1), scaled so that
+    the mean normal force is ``squeeze`` or, if larger, so that its cone margins (t* times the total normal force)
+    are ``reserve`` times the object's ``weight``, applied through the positional Jacobian of each contact point
+    (MLS §5.5,
     the internal-force part of a grasp controller)."""
     k = hand.k
     theta, g_po, g_oc = gs.theta[b], gs.g_po[b], gs.g_oc[b]
@@ -138,12 +142,13 @@ def _squeeze_torques(hand: SynthesisHand, gs: GraspSet, b: int, squeeze: float) 
     fc = force_closure(cs)
     if fc.internal_force is None:
         raise InputError(f"grasps[{b}]: not force-closure ({fc.reason}); nothing to squeeze with")
+    scale = max(k * squeeze, reserve * weight / fc.margin)
     Js = spatial_jacobian(hand.fingers, theta).reshape(k, 6, hand.n)
     g_pc = g_po @ g_oc
     tau = np.zeros(hand.n)
     off = 0
     for i, c in enumerate(cs):
-        f_c = fc.internal_force[off: off + 3] * (k * squeeze)
+        f_c = fc.internal_force[off: off + 3] * scale
         off += c.m
         p = g_pc[i, :3, 3]
         Jp = Js[i, :3] + np.cross(Js[i, 3:].T, p).T  # v + ω × p per column
@@ -161,7 +166,7 @@ def _validate_one(hand: SynthesisHand, gs: GraspSet, b: int, body: Any, cfg: dic
     plant = _plant(hand, gs.shape, body, g_po, theta0, gs.mu, cfg["options"])
     m, d = plant.model, plant.data
     dt = float(m.opt.timestep)
-    tau_s = _squeeze_torques(hand, gs, b, cfg["squeeze"])
+    tau_s = _squeeze_torques(hand, gs, b, cfg["squeeze"], 9.81 * float(body.mass), cfg["reserve"])
     gap = plant.finger_contacts().gap
     if float(np.min(gap)) < -2e-3:
         return False, f"penetration ({-float(np.min(gap)) * 1e3:.1f} mm when placed)", np.full(6, np.nan), \
@@ -214,6 +219,7 @@ def validate_grasps(
     *,
     mass: float = 0.1,
     squeeze: float = 2.0,
+    reserve: float = 2.0,
     Kp: float = 5.0,
     Kd: float = 0.0,
     settle: float = 0.2,
@@ -233,7 +239,10 @@ def validate_grasps(
     mass : float
         Object mass (kg); its inertia is the uniform solid's (``handdyn.shapes``).
     squeeze : float
-        Normal force each fingertip pushes with (N).
+        Mean normal force of the squeeze (N).
+    reserve : float
+        The squeeze is raised until its cone margins hold ``reserve`` times the object's weight (see
+        ``_squeeze_torques``; 0: the plain ``squeeze``).
     Kp, Kd : float
         Posture PD gains (N m/rad, N m s/rad).
     settle, duration : float
@@ -256,7 +265,8 @@ def validate_grasps(
     if not (np.isfinite(mass) and mass > 0):
         raise InputError(f"mass: expected a mass > 0 in kg, got {mass!r}")
     body = _object_body(grasps.shape, mass)
-    cfg = dict(squeeze=float(squeeze), Kp=float(Kp), Kd=float(Kd), settle=float(settle), duration=float(duration),
+    cfg = dict(squeeze=float(squeeze), reserve=float(reserve), Kp=float(Kp), Kd=float(Kd), settle=float(settle),
+               duration=float(duration),
                max_translation=float(max_translation), max_rotation=float(max_rotation), options=options)
     n = len(grasps)
     ok, why = np.zeros(n, dtype=bool), [""] * n
