@@ -82,7 +82,9 @@ def test_soft_fingers_hold_with_forces_in_their_cones(obj: str, fingers: tuple[s
 
 @pytest.mark.xfail(strict=True, reason="issue 11 target not reached: under the 1 cm / 10° motion the thumb drifts "
                    "(0.15 rad in 0.2 s, object error < 0.01 mm), cond J_h rises from 400 to 1e3-4e4 and the "
-                   "contacts are lost ~0.22 s into the motion (ball and box, soft fingers)")
+                   "contacts are lost ~0.22 s into the motion (ball and box, soft fingers); the drift is along the "
+                   "thumb's weakest direction of J_h, which MuJoCo's soft friction lets creep (< 1 mm of slip) and "
+                   "nothing in the square-J_h law restores")
 def test_four_soft_fingers_move_the_ball() -> None:
     """The issue's target: 1 cm up and 10° about x over 1 s, RMS position < 0.5 mm, orientation < 0.5°, held."""
     scene = _scene("ball", FOUR, "soft")
