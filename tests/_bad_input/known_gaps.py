@@ -399,18 +399,6 @@ KNOWN_GAPS: dict[tuple[str, str, str], str] = {
         "raw builtins.TypeError: '<=' not supported between instances of 'complex' and 'int'",
     ('systems.elastic_tendon_finger', 'r11', 'text'):
         "raw builtins.TypeError: ufunc 'isfinite' not supported for the input types, and the inputs could not",
-    ('systems.four_bar', 'g', 'complex'):
-        "raw builtins.TypeError: float() argument must be a string or a real number, not 'complex'",
-    ('systems.four_bar', 'g', 'text'):
-        'accepted silently',
-    ('systems.knife_edge', 'inertia', 'complex'):
-        "raw builtins.TypeError: float() argument must be a string or a real number, not 'complex'",
-    ('systems.knife_edge', 'inertia', 'text'):
-        'accepted silently',
-    ('systems.knife_edge', 'm', 'complex'):
-        "raw builtins.TypeError: float() argument must be a string or a real number, not 'complex'",
-    ('systems.knife_edge', 'm', 'text'):
-        'accepted silently',
     ('systems.off_axis_extension', 'a', 'complex'):
         'accepted silently',
     ('systems.off_axis_extension', 'a', 'inf'):
@@ -453,18 +441,6 @@ KNOWN_GAPS: dict[tuple[str, str, str], str] = {
         'raw builtins.RuntimeWarning: invalid value encountered in multiply',
     ('systems.planar_box_scene', 'mass', 'text'):
         "raw builtins.TypeError: unsupported operand type(s) for /: 'str' and 'float'",
-    ('systems.planar_pendulum', 'g', 'complex'):
-        "raw builtins.TypeError: float() argument must be a string or a real number, not 'complex'",
-    ('systems.planar_pendulum', 'g', 'text'):
-        'accepted silently',
-    ('systems.planar_pendulum', 'l', 'complex'):
-        "raw builtins.TypeError: float() argument must be a string or a real number, not 'complex'",
-    ('systems.planar_pendulum', 'l', 'text'):
-        'accepted silently',
-    ('systems.planar_pendulum', 'm', 'complex'):
-        "raw builtins.TypeError: float() argument must be a string or a real number, not 'complex'",
-    ('systems.planar_pendulum', 'm', 'text'):
-        'accepted silently',
     ('systems.planar_tendon_finger', 'R1', 'complex'):
         "raw builtins.TypeError: '<=' not supported between instances of 'complex' and 'int'",
     ('systems.planar_tendon_finger', 'R1', 'text'):
@@ -513,14 +489,6 @@ KNOWN_GAPS: dict[tuple[str, str, str], str] = {
         "raw builtins.AttributeError: 'NoneType' object has no attribute 'normal'",
     ('systems.random_grasp_frames', 'rng', 'wrong_object'):
         "raw builtins.AttributeError: 'Opaque' object has no attribute 'normal'",
-    ('systems.rolling_disk', 'm', 'complex'):
-        "raw builtins.TypeError: float() argument must be a string or a real number, not 'complex'",
-    ('systems.rolling_disk', 'm', 'text'):
-        'accepted silently',
-    ('systems.rolling_disk', 'radius', 'complex'):
-        "raw builtins.TypeError: float() argument must be a string or a real number, not 'complex'",
-    ('systems.rolling_disk', 'radius', 'text'):
-        'accepted silently',
     ('systems.rs_example', 'masses', 'inf'):
         'accepted silently',
     ('systems.rs_example', 'masses', 'nan'):

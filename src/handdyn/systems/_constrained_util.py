@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_scalar
 from ..errors import InputError
 
 #: The named constraints of MLS's (r, s) example (:func:`handdyn.systems.rs_example`).
@@ -15,14 +15,14 @@ _RS_PRESETS = ("nonintegrable", "integrable")
 
 
 def _positive(x: float, name: str) -> float:
-    v = float(x)
+    v = as_scalar(x, name, finite=False)  # refuses text, complex and bool (float() would take "1.0")
     if not (np.isfinite(v) and v > 0):
         raise InputError(f"{name}: expected a positive number, got {x!r}")
     return v
 
 
 def _nonneg(x: float, name: str) -> float:
-    v = float(x)
+    v = as_scalar(x, name, finite=False)
     if not (np.isfinite(v) and v >= 0):
         raise InputError(f"{name}: expected a non-negative number, got {x!r}")
     return v
