@@ -55,7 +55,11 @@ EXCEPTIONS: dict[str, str] = {
         "mujoco.EqualityError", "mujoco.FingerContacts", "mujoco.GraspRun", "mujoco.PlantState", "mujoco.RunEvent",
         "report.Run", "scene.RunResult", "scene.Scene", "systems.GraspScene", "systems.CooperativeSystem",
         "systems.WritingArm", "systems.BoxGrasp", "chains.PinocchioBinding", "mujoco.MujocoPlant",
+        "hand.FingertipPlacement", "hand.JacobianCondition", "shapes.ClosestPoint", "shapes.SurfaceSample",
+        "synthesis.DatasetResult", "synthesis.GraspSet", "synthesis.StepTimes", "synthesis.SynthesisHand",
+        "synthesis.ValidationResult",
     )},
+    "shapes.Shape": "abstract base class",
     # no input
     **{n: NO_INPUT for n in (
         "chains.example_robot_data_dir", "chains.finger_edu_urdf", "chains.ur5_urdf", "systems.trifinger_fingers",
@@ -444,6 +448,17 @@ E("constrained.symbolic.multipliers",
   kinds={"A": "sym_A", "L": None, "q": None, "dq": None},
   allow={("A", "dependent_rows"): _RANK, ("A", "zero_rows"): _RANK})
 
+# ---------------------------------------------------------------------------------------------------- shapes
+SH = hd.shapes
+E("shapes.Sphere", lambda w: _w(SH.Sphere, radius=0.03), kinds={"radius": "scalar"})
+E("shapes.Box", lambda w: _w(SH.Box, size=np.array([0.04, 0.05, 0.06])))
+E("shapes.Cylinder", lambda w: _w(SH.Cylinder, radius=0.03, height=0.1), kinds={"radius": "scalar",
+                                                                               "height": "scalar"})
+E("shapes.Capsule", lambda w: _w(SH.Capsule, radius=0.03, height=0.1), kinds={"radius": "scalar",
+                                                                             "height": "scalar"})
+E("grasp.contact_frame", lambda w: _w(G.contact_frame, point=np.array([0.0, 0.0, 0.03]),
+                                      normal=np.array([0.0, 0.0, -1.0])))
+
 # ---------------------------------------------------------------------------------------------------- not yet written
 #: public callables whose valid call is not written yet: each fails the harness's coverage test once removed from here.
 #: The list is the work left for issue 13 (owners of new subpackages add their entries in this file).
@@ -460,6 +475,13 @@ PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" 
         "energy_function", "generate", "holonomic_constraint", "is_holonomic", "is_zero", "lagrange_dalembert",
         "lagrange_equations", "numeric_system", "pfaffian", "planar_chain_equations", "rigid_body_equations",
         "spurious_terms", "system_from_terms")),
+    # landed with issues 11 and 14 after the harness was written
+    "hand.check_contact_normals", "hand.fingertip_ik", "hand.hand_jacobian_condition", "hand.joint_limits",
+    "hand.place_fingertips", "shapes.Mesh", "systems.allegro_ball_scene", "systems.allegro_box_scene",
+    *(f"synthesis.{n}" for n in (
+        "DescentOptions", "SurfaceProxy", "allegro", "as_synthesis_hand", "contact_frames_from_normals",
+        "evaluate_grasps", "grasp_system", "hand_from_urdf_tips", "planar_two_finger", "read_dataset", "read_parquet",
+        "shard_seeds", "synthesize_dataset", "synthesize_grasps", "trifinger", "validate_grasps")),
 )}
 
 #: modules walked for ``__all__`` that are not library API

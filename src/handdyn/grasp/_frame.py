@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array
+from .._validation import FloatArray, as_array, check_finite
 from ..errors import InputError
 
 __all__ = ["contact_frame"]
@@ -74,6 +74,7 @@ def contact_frame(point: ArrayLike, normal: ArrayLike, x_axis: ArrayLike | None 
     [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
     """
     p = as_array(point, "point", (3,))
+    check_finite(p, "point")
     n = as_array(normal, "normal", (3,))
     z = _unit(-n if outward else n, "normal")
     if x_axis is None:

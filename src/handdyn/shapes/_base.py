@@ -32,7 +32,10 @@ class SurfaceSample(NamedTuple):
 
 
 def positive(value: Any, name: str) -> float:
-    """A finite float > 0, or an InputError naming ``name``."""
+    """A finite float > 0, or an InputError naming ``name`` (text such as ``"0.03"``, bool and complex refused:
+    ``float()`` alone would take the text)."""
+    if isinstance(value, (str, bytes, bool, np.bool_)) or np.iscomplexobj(value):
+        raise InputError(f"{name}: expected a positive number (m), got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
