@@ -225,7 +225,7 @@ def log_so3(R: ArrayLike, *, check: bool = True) -> FloatArray:
 def make_se3(R: ArrayLike, p: ArrayLike) -> FloatArray:
     """The 4×4 homogeneous matrix of rotation ``R`` (..., 3, 3) and translation ``p`` (..., 3).
 
-    ``R`` must be a rotation to 1e-6 (max |RᵀR − I|): looser than the 1e-9 of the SE(3) checks, because a rotation
+    ``R`` must be a rotation to 1e-6 (max ``|RᵀR − I|``): looser than the 1e-9 of the SE(3) checks, because a rotation
     matrix integrated entry by entry by a generic ODE solver (RK4 over a simulation) drifts by ~1e-8 and is meant to
     be assembled here; a scaled, sheared or reflected R is refused."""
     R = as_array(R, "R", (3, 3))
@@ -331,7 +331,7 @@ def log_se3(g: ArrayLike, *, check: bool = True) -> FloatArray:
 def inv_se3(g: ArrayLike, *, check: bool = True) -> FloatArray:
     r""":math:`g^{-1} = \begin{bmatrix}R^T & -R^T p\\0 & 1\end{bmatrix}` without a matrix inverse (MLS (2.23)).
 
-    ``g`` (..., 4, 4) is checked to be in SE(3) (see :func:`handdyn._validation.check_se3`); ``check=False`` skips
+    ``g`` (..., 4, 4) is checked to be in SE(3) (det +1, orthonormal to 1e-9, last row exact); ``check=False`` skips
     that check: the caller promises a rigid motion (a non-rigid g gives a wrong matrix, not an error).
     """
     g = as_array(g, "g", (4, 4))
