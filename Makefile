@@ -58,8 +58,11 @@ docs: $(STAMP)
 docs-strict: $(STAMP)
 	$(SPHINX) -W --keep-going -E
 
+# Both cores: pytest-xdist with one test file per worker at a time (a file's tests keep their order and share their
+# module-level fixtures); TEST_WORKERS=0 runs in one process.
+TEST_WORKERS ?= 2
 pytest: $(STAMP) browser docs-strict
-	HANDDYN_DOCS_SITE=$(DOCS_OUT)/html MPLBACKEND=Agg $(PY) -m pytest -q
+	HANDDYN_DOCS_SITE=$(DOCS_OUT)/html MPLBACKEND=Agg $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 test: lint typecheck pytest
 

@@ -149,10 +149,6 @@ KNOWN_GAPS: dict[tuple[str, str, str], str] = {
         'returned NaN',
     ('hand.hybrid_torques', 'force', 'text'):
         'accepted silently',
-    ('hand.simulate_grasp', 'dt', 'complex'):
-        "raw builtins.TypeError: '>' not supported between instances of 'complex' and 'int'",
-    ('hand.simulate_grasp', 'dt', 'text'):
-        "raw builtins.TypeError: '>' not supported between instances of 'str' and 'int'",
     ('hand.simulate_grasp', 'torques', 'inf'):
         "InputError does not name 'torques': theta, dtheta, Vb_po, tau: expected finite values, got NaN or in",
     ('hand.simulate_grasp', 'torques', 'nan'):

@@ -23,7 +23,7 @@ from .options import OPTS
 @nb.njit(**OPTS)
 def kkt_solve_one(M, A, r, c, rcond, ddq, lam):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """Writes ddq (n,) and lam (k,); returns 0 (solved, rank k), 1 (M not positive definite), 2 (the rank is
-    not certainly k: use the singular values) or 3 (M not symmetric to 1e-9 of its largest entry, the tolerance of
+    not certainly k: use the singular values) or 3 (M not finite, or not symmetric to 1e-9 of its largest entry, the tolerance of
     ``_validation.check_symmetric``: the Cholesky factorisation reads only the lower triangle).
 
     A compiled kernel whose length is its algorithm (symmetry test, Cholesky, forward substitutions, Householder QR
@@ -36,6 +36,8 @@ def kkt_solve_one(M, A, r, c, rcond, ddq, lam):  # type: ignore[no-untyped-def] 
     scale = 1.0
     for i in range(n):
         for j in range(n):
+            if not math.isfinite(M[i, j]):
+                return 3  # the checked path names the non-finite entry
             scale = max(scale, abs(M[i, j]))
     for i in range(n):
         for j in range(i):

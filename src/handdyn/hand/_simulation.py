@@ -299,8 +299,10 @@ def simulate_grasp(
         events_fn.append(slip)
     if integrator != "rk4" and dt is not None:
         raise InputError("dt: only used by the fixed-step 'rk4' integrator")
-    if integrator == "rk4" and (dt is None or not dt > 0):
-        raise InputError("dt: the fixed-step 'rk4' integrator needs a positive step")
+    if integrator == "rk4":
+        if dt is None:
+            raise InputError("dt: the fixed-step 'rk4' integrator needs a positive step, got None")
+        dt = as_scalar(dt, "dt", positive=True)  # finite: text, NaN and inf refused by name
     run = _integrate_or_fail(rhs, y0, times, integrator, dt, rtol, atol, events_fn)
     T, Y = run[0], run[1]
     status = "stopped: a contact left its friction cone" if T.shape[0] < times.shape[0] else "ok"
