@@ -23,8 +23,8 @@ from .options import OPTS
 @nb.njit(**OPTS)
 def kkt_solve_one(M, A, r, c, rcond, ddq, lam):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """Writes ddq (n,) and lam (k,); returns 0 (solved, rank k), 1 (M not positive definite), 2 (the rank is
-    not certainly k: use the singular values) or 3 (M not finite, or not symmetric to 1e-9 of its largest entry, the tolerance of
-    ``_validation.check_symmetric``: the Cholesky factorisation reads only the lower triangle).
+    not certainly k: use the singular values) or 3 (M not finite, or not symmetric to 1e-9 of its largest entry,
+    the tolerance of ``_validation.check_symmetric``: the Cholesky factorisation reads only the lower triangle).
 
     A compiled kernel whose length is its algorithm (symmetry test, Cholesky, forward substitutions, Householder QR
     with the rank bound, the two triangular solves for λ, the back substitution for q̈), one loop nest without
