@@ -114,7 +114,10 @@ def test_play_advances_the_animation(report_page: tuple[Any, list[str]]) -> None
               page.evaluate("document.getElementById('hd-scene').data[0].x[0]"))
     page.locator("#hd-play").click()
     page.wait_for_function("window.handdyn.frame() >= 5", timeout=LOAD_MS, polling=200)
-    page.locator("#hd-play").click()  # pause
+    # pause with the button; on a loaded machine playback (time-based) may already have reached the last frame and
+    # stopped by itself, and a click then would start it again
+    if page.evaluate("window.handdyn.playing()"):
+        page.locator("#hd-play").click()
     page.wait_for_timeout(500)
     after = (page.locator("#hd-slider").input_value(), page.locator("#hd-time").inner_text(),
              page.evaluate("document.getElementById('hd-cursor').style.left"),
