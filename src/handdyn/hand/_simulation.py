@@ -540,8 +540,9 @@ def step_grasp(
         g1 = np.empty((4, 4))
         _k.pose_step(g, V1, float(dt), g1)
     th1 = t + dt * dth1
-    bad = _nonfinite_names(theta=th1, dtheta=dth1, g_po=g1, Vb_po=V1, contact_forces=f)
-    if bad:
+    ok = _k.all_finite(th1) and _k.all_finite(dth1) and _k.all_finite(g1) and _k.all_finite(V1)
+    if not (ok and _k.all_finite(np.ascontiguousarray(f))):  # compiled tests (new arrays); the names only if needed
+        bad = _nonfinite_names(theta=th1, dtheta=dth1, g_po=g1, Vb_po=V1, contact_forces=f)
         raise SingularConfigurationError(_singular_message(hand, t, g, cs, f"step_grasp: the step produced a "
                                                            f"non-finite state ({bad})"))
     return th1, dth1, g1, V1, f
