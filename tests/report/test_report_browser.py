@@ -118,6 +118,7 @@ def test_play_advances_the_animation(report_page: tuple[Any, list[str]]) -> None
     # stopped by itself, and a click then would start it again
     if page.evaluate("window.handdyn.playing()"):
         page.locator("#hd-play").click()
+        page.wait_for_function("!window.handdyn.playing()", timeout=LOAD_MS, polling=100)
     page.wait_for_timeout(500)
     after = (page.locator("#hd-slider").input_value(), page.locator("#hd-time").inner_text(),
              page.evaluate("document.getElementById('hd-cursor').style.left"),
