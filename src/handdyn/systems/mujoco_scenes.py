@@ -135,6 +135,21 @@ def _tip_ik(chain: Chain, target: FloatArray, theta0: FloatArray, iterations: in
     raise SingularConfigurationError(f"_tip_ik: the fingertip of {chain.name!r} cannot reach {target} from {theta0}")
 
 
+def _planar_fingers(half_width: float, tip_radius: float, depth: float, lengths: Any, link_masses: Any
+                    ) -> tuple[FloatArray, ChainSet, FloatArray]:
+    """The two planar 2R fingers of the planar scenes (bases at x = ∓6 cm, y = −2 cm, gravity −y), their tips
+    ``depth`` into an object of half-width ``half_width`` centred at (0, 5 cm): the object pose, the fingers, θ."""
+    g_po = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.05], [0.0, 0.0, 1.0]])
+    fingers, thetas = [], []
+    for side, base_x, elbow, label in ((-1.0, -0.06, 1.0, "left"), (1.0, 0.06, -1.0, "right")):
+        ch = planar_chain(lengths, link_masses, name=f"{label} finger")
+        ch = place_chain(ch, make_se3(np.eye(3), [base_x, -0.02, 0.0]))
+        target = np.array([side * (half_width + tip_radius - depth), 0.05]) - np.array([base_x, -0.02])
+        thetas.append(np.array(_ik_2r(float(target[0]), float(target[1]), lengths[0], lengths[1], elbow)))
+        fingers.append(ch)
+    return g_po, ChainSet(fingers, gravity=np.array([0.0, -9.81, 0.0])), np.concatenate(thetas)
+
+
 def planar_box_scene(
     *,
     mass: float = 0.1,
@@ -167,16 +182,7 @@ def planar_box_scene(
     sz = as_array(size, "size", (3,), batch=False)
     a, b = sz[0] / 2, sz[1] / 2
     body = RigidBody.box(mass, sz)
-    g_po = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.05], [0.0, 0.0, 1.0]])
-    fingers, thetas = [], []
-    for side, base_x, elbow, label in ((-1.0, -0.06, 1.0, "left"), (1.0, 0.06, -1.0, "right")):
-        ch = planar_chain(lengths, link_masses, name=f"{label} finger")
-        ch = place_chain(ch, make_se3(np.eye(3), [base_x, -0.02, 0.0]))
-        target = np.array([side * (a + tip_radius - depth), 0.05]) - np.array([base_x, -0.02])
-        thetas.append(np.array(_ik_2r(float(target[0]), float(target[1]), lengths[0], lengths[1], elbow)))
-        fingers.append(ch)
-    fset = ChainSet(fingers, gravity=np.array([0.0, -9.81, 0.0]))
-    theta = np.concatenate(thetas)
+    g_po, fset, theta = _planar_fingers(a, tip_radius, depth, lengths, link_masses)
     tips = BoxFingertips([a, b], ["-x", "+x"], tip_radius)
     hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "planar two-finger box grasp")
     plant = mujoco_plant(fset, theta=theta, body=body, object_size=sz, g_po=g_po, object_joint="planar",
@@ -209,16 +215,7 @@ def planar_ball_scene(
     if not (np.isfinite(R) and R > 0):
         raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
     body = RigidBody.sphere(mass, R)
-    g_po = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.05], [0.0, 0.0, 1.0]])
-    fingers, thetas = [], []
-    for side, base_x, elbow, label in ((-1.0, -0.06, 1.0, "left"), (1.0, 0.06, -1.0, "right")):
-        ch = planar_chain(lengths, link_masses, name=f"{label} finger")
-        ch = place_chain(ch, make_se3(np.eye(3), [base_x, -0.02, 0.0]))
-        target = np.array([side * (R + tip_radius - depth), 0.05]) - np.array([base_x, -0.02])
-        thetas.append(np.array(_ik_2r(float(target[0]), float(target[1]), lengths[0], lengths[1], elbow)))
-        fingers.append(ch)
-    fset = ChainSet(fingers, gravity=np.array([0.0, -9.81, 0.0]))
-    theta = np.concatenate(thetas)
+    g_po, fset, theta = _planar_fingers(R, tip_radius, depth, lengths, link_masses)
     tips = SphereFingertips(R, tip_radius, k=2, planar=True)
     hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "planar two-finger ball grasp")
     plant = mujoco_plant(fset, theta=theta, body=body, object_shape="sphere", object_size=R, g_po=g_po,
