@@ -57,7 +57,7 @@ EXCEPTIONS: dict[str, str] = {
         "systems.WritingArm", "systems.BoxGrasp", "chains.PinocchioBinding", "mujoco.MujocoPlant",
         "hand.FingertipPlacement", "hand.JacobianCondition", "shapes.ClosestPoint", "shapes.SurfaceSample",
         "synthesis.DatasetResult", "synthesis.GraspSet", "synthesis.StepTimes", "synthesis.SynthesisHand",
-        "synthesis.ValidationResult",
+        "synthesis.ValidationResult", "tendons.TendonRemedy",
     )},
     "shapes.Shape": "abstract base class",
     # no input
@@ -280,6 +280,8 @@ E("tendons.coupling_matrix_derivative",
 E("tendons.classify_tendon_network", lambda w: _w(T.classify_tendon_network, net=w.tfinger.network, theta=_th2))
 E("tendons.tendon_force_closure", lambda w: _w(T.tendon_force_closure, net=w.tfinger.network, theta=_th2))
 E("tendons.tendon_tensions", lambda w: _w(T.tendon_tensions, net=w.tfinger.network, theta=_th2,
+                                          tau=np.array([0.01, 0.02]), f_min=1.0), kinds={"f_min": "nonnegative"})
+E("tendons.tendon_remedies", lambda w: _w(T.tendon_remedies, net=w.tfinger.network, theta=_th2,
                                           tau=np.array([0.01, 0.02]), f_min=1.0), kinds={"f_min": "nonnegative"})
 E("tendons.tendon_forward_dynamics", lambda w: _w(T.tendon_forward_dynamics, chain=w.tfinger.chain,
                                                   net=w.tfinger.network, theta=_th2, dtheta=_th2, f=_f4))

@@ -43,8 +43,9 @@ modules of this package), and raises :class:`~handdyn.errors.InfeasibleError` wi
 direction when no tensions exist.
 
 Modules (private; everything public is re-exported here): ``_network`` (the model), ``_sympy`` (SymPy routings),
-``_kinematics`` (§6.4.1), ``_elastic`` (§6.4.2), ``_closure`` (force closure, N+1 and 2N), ``_tensions`` (tension
-distribution) with its solvers ``_blocks``, ``_min_norm`` and ``_min_max``.
+``_kinematics`` (§6.4.1), ``_elastic`` (§6.4.2), ``_closure`` (force closure, N+1 and 2N), ``_remedies`` (what to
+change when a certificate says no), ``_tensions`` (tension distribution) with its solvers ``_blocks``,
+``_min_norm`` and ``_min_max``.
 """
 
 from ._closure import (
@@ -74,14 +75,17 @@ from ._kinematics import (
     tendon_velocities,
 )
 from ._network import TendonFinger, TendonNetwork
+from ._remedies import REMEDY_KINDS, TendonRemedy, tendon_remedies
 from ._tensions import TENSION_METHODS, tendon_tensions, tension_bounds
 
 __all__ = [
+    "REMEDY_KINDS",
     "TENSION_METHODS",
     "ElasticEquilibrium",
     "TendonFinger",
     "TendonForceClosure",
     "TendonNetwork",
+    "TendonRemedy",
     "classify_tendon_network",
     "coupling_matrix",
     "coupling_matrix_derivative",
@@ -96,6 +100,7 @@ __all__ = [
     "tendon_extensions",
     "tendon_force_closure",
     "tendon_forward_dynamics",
+    "tendon_remedies",
     "tendon_stiffness_torque",
     "tendon_tensions",
     "tendon_torques",
