@@ -189,6 +189,21 @@ def _nonfinite(theta: FloatArray, dtheta: FloatArray, g_po: FloatArray, V: Float
     return ", ".join(bad)
 
 
+def _torsional_friction(plant: MujocoPlant, hand: HandObjectSystem) -> FloatArray:
+    """Per contact, the γ of the cone margins: the model's for a soft finger; for a contact the controller models
+    as a point contact on a fingertip MuJoCo gives torsional friction (condim 4), MuJoCo's γ, so that the margins
+    of MuJoCo's forces include the torsion the plant applies; else 0."""
+    model = plant.model
+    out = np.zeros(hand.k)
+    for i, c in enumerate(hand.contacts):
+        if c.model == "soft":
+            out[i] = c.gamma
+        elif not hand.planar and int(model.geom_condim[plant.tip_geoms[i]]) >= 4:
+            tip = float(model.geom_friction[plant.tip_geoms[i], 1])  # MuJoCo takes the larger of the two geoms'
+            out[i] = max(tip, float(model.geom_friction[plant.object_geom, 1])) if plant.object_geom >= 0 else tip
+    return out
+
+
 class _Loop:
     """The state of one closed-loop run of :func:`run_grasp` between ticks, and its log."""
 
@@ -202,7 +217,7 @@ class _Loop:
         self.k, self.m, self.planar = hand.k, hand.m, hand.planar
         self.fingers = hand.fingers
         self.mu = np.array([c.mu for c in hand.contacts])
-        self.gamma = np.array([c.gamma if c.model == "soft" else 0.0 for c in hand.contacts])
+        self.gamma = _torsional_friction(plant, hand)
         self.rows = hand.rows
         self.offs = hand.row_offsets
         self.log = _new_log(len(t), hand)

@@ -88,9 +88,29 @@ class GraspScene:
         mujoco.mj_resetData(self.plant.model, self.plant.data)
         self.plant.set_state(self.theta0, None, self.g_po0, None)
 
-    def controller(self, Kp: Any, Kv: Any, **options: Any) -> GraspController:
-        """A :class:`GraspController` for this scene's hand (keyword arguments as the controller's)."""
-        return GraspController(self.hand, Kp, Kv, **options)
+    def controller(self, Kp: Any, Kv: Any, *, model: str | None = None, **options: Any) -> GraspController:
+        """A :class:`GraspController` for this scene's hand (keyword arguments as the controller's).
+
+        ``model="point"`` builds it on point contacts at the same frames, whatever MuJoCo's contacts are: on a
+        soft-finger scene (MuJoCo condim 4) the controller then commands no torsion and uses the redundant law
+        (MLS §6.3), whose null-space posture task holds the posture that the square soft-finger law cannot (its
+        J_h has no null space); MuJoCo's torsional friction acts as an unmodelled, passive contact torque. The
+        grasp posture is the controller's ``theta0`` (and nominal posture) unless given.
+        """
+        hand = self.hand
+        if model is not None:
+            if model not in ("point", "soft"):
+                raise InputError(f"model: expected None, 'point' or 'soft', got {model!r}")
+            if model != hand.contacts[0].model:
+                if model == "soft":
+                    raise InputError("model: a point-contact scene has no torsional friction to model as soft "
+                                     "fingers (build the scene with contact='soft')")
+                hand = hand.with_contacts([Contact(c.g_oc, "point", c.mu, name=c.name) for c in hand.contacts],
+                                          g_tc=hand.g_tc)
+        if hand.m < hand.n:
+            options.setdefault("theta0", self.theta0)
+            options.setdefault("g_po0", self.g_po0)
+        return GraspController(hand, Kp, Kv, **options)
 
 
 def _contact_options(mu: float, solref: ArrayLike, solimp: ArrayLike, impratio: float, timestep: float,
@@ -238,6 +258,8 @@ def trifinger_box_scene(
     impratio: float = 10.0,
     timestep: float = 1e-3,
     noslip_iterations: int = 0,
+    contact: str = "point",
+    gamma: float = 0.01,
 ) -> GraspScene:
     r"""Three TriFinger fingers (``finger_edu``, 3 joints, its URDF's link inertias) holding a box, one opposing two.
 
@@ -246,7 +268,8 @@ def trifinger_box_scene(
     mid-height. Each finger hangs from above in the vertical plane just outside its face (bases turned by ±90°
     about z, the knees of fingers 1 and 2 pointing apart) and pushes along the face normal with its first joint.
     Fingertip spheres of radius ``tip_radius`` at the tool points, sunk ``depth`` into the faces; point contacts
-    with friction μ. J_h is 9 × 9. MuJoCo options as :func:`planar_box_scene`.
+    with friction μ. J_h is 9 × 9. MuJoCo options as :func:`planar_box_scene`. ``contact="soft"``: see
+    :func:`trifinger_ball_scene`.
     """
     sz = as_array(size, "size", (3,), batch=False)
     half = sz / 2
@@ -274,7 +297,7 @@ def trifinger_box_scene(
     hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "TriFinger box grasp")
     plant = mujoco_plant(fset, theta=theta, body=body, object_size=sz, g_po=g_po, tip_radius=tip_radius,
                          link_radius=0.008, **_contact_options(mu, solref, solimp, impratio, timestep,
-                                                                noslip_iterations))
+                                                                noslip_iterations, contact, gamma))
     return GraspScene("TriFinger box grasp", plant, hand, tips, theta, g_po)
 
 
@@ -292,6 +315,8 @@ def trifinger_ball_scene(
     impratio: float = 10.0,
     timestep: float = 1e-3,
     noslip_iterations: int = 0,
+    contact: str = "point",
+    gamma: float = 0.01,
 ) -> GraspScene:
     r"""Three TriFinger fingers (``finger_edu``) holding a solid ball (``radius``, ``mass``) on a free joint.
 
@@ -302,6 +327,15 @@ def trifinger_ball_scene(
     :func:`trifinger_box_scene`), its knee pointing along the tangent. Fingertip spheres of radius
     ``tip_radius`` at the tool points, sunk ``depth`` into the ball; point contacts with friction μ, re-estimated by
     :class:`~handdyn.mujoco.SphereFingertips`. MuJoCo options as :func:`planar_box_scene`.
+
+    ``contact="soft"`` gives MuJoCo soft fingers (condim 4, torsional friction γ = ``gamma`` m) while the model
+    ``hand`` keeps point contacts: a soft-finger J_h would be 12 × 9, more constraint rows than joints, and its
+    torsion rows would ask for contact torques about the normals that no joint torque produces (a 3-joint finger
+    with a point tip cannot choose its spin about the normal independently of its tip's velocity). The controller
+    therefore models the contacts the hand can actuate (point contacts, J_h 9 × 9), and MuJoCo's torsional
+    friction is a passive reaction to the relative spin the kinematics impose: an unmodelled contact torque that
+    the object feedback rejects. :func:`handdyn.run_grasp` includes that torsion in the cone margins of MuJoCo's
+    forces (``|τ_n| ≤ γ f_n``).
     """
     R = float(radius)
     if not (np.isfinite(R) and R > 0):
@@ -326,7 +360,8 @@ def trifinger_ball_scene(
     hand = _hand_from_tips(fset, tips, theta, g_po, body, mu, fset.gravity, "TriFinger ball grasp")
     plant = mujoco_plant(fset, theta=theta, body=body, object_shape="sphere", object_size=R, g_po=g_po,
                          tip_radius=tip_radius, link_radius=0.008,
-                         **_contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations))
+                         **_contact_options(mu, solref, solimp, impratio, timestep, noslip_iterations, contact,
+                                            gamma))
     return GraspScene("TriFinger ball grasp", plant, hand, tips, theta, g_po)
 
 
