@@ -259,3 +259,29 @@ def test_scene_file_with_soft_fingers_on_mujoco() -> None:
     r = S.simulate_scene(sc, duration=0.1)
     assert not r.events and not r.summary["dropped"], r.events[:3]
     assert r.summary["min_cone_margin"] > 0.25 and r.summary["max_position_error"] < 0.5e-3
+
+
+@pytest.mark.parametrize("make", [hd.systems.trifinger_box_scene, hd.systems.trifinger_ball_scene])
+def test_trifinger_soft_fingers_are_controlled_as_point_contacts(make: object) -> None:
+    """TriFinger with soft fingers: a soft-finger J_h is 12 × 9 (a 3-joint finger with a point tip cannot command a
+    torsion) and the controller refuses it; the scene's model keeps point contacts (9 × 9) while MuJoCo applies
+    condim 4, and run_grasp holds the object with MuJoCo's torsion inside γ f_n (the cone margins include it:
+    margin > 0.25, the controller's 0.3 less the soft contacts' drift)."""
+    scene = make(contact="soft")  # type: ignore[operator]
+    assert (scene.hand.m, scene.hand.n) == (9, 9) and {c.model for c in scene.hand.contacts} == {"point"}
+    assert scene.plant.model.geom_condim[scene.plant.tip_geoms].tolist() == [4, 4, 4]
+    soft = scene.hand.with_contacts([hd.Contact(c.g_oc, "soft", c.mu, 0.01) for c in scene.hand.contacts],
+                                    g_tc=scene.hand.g_tc)
+    with pytest.raises(hd.SingularConfigurationError, match="J_h is 12x9: more contact constraints than joints"):
+        hd.GraspController(soft, **GAINS)
+    with pytest.raises(hd.InputError, match="a point-contact scene has no torsional friction"):
+        hd.systems.trifinger_box_scene().controller(**GAINS, model="soft")
+    traj = hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.0])
+    run = hd.run_grasp(scene.plant, scene.controller(**GAINS), traj, 0.2, tips=scene.tips, settle=0.1)
+    assert run.held and not run.events, run.events[:3]
+    assert run.rms_position < 0.05e-3 and np.all(run.max_slip < 1e-3)
+    assert run.min_margin > 0.25
+    c = scene.plant.finger_contacts()
+    assert np.all(np.abs(c.torsion) > 1e-7)  # a torsion the model does not command (condim 3: exactly 0; a hold
+    # turns nothing, so it is small, ~1e-5 N m)
+    assert np.all(np.abs(c.torsion) <= 0.01 * c.force_c[:, 2] + 1e-9)
