@@ -81,10 +81,13 @@ def test_soft_fingers_hold_with_forces_in_their_cones(obj: str, fingers: tuple[s
 
 
 # ------------------------------------------------------------------------------------------ moving the object
-#: The issue's motion, 1 cm and 10° over 1 s, along palm −x while turning about palm +z: a direction in which the
-#: rolling fingertips of all four grasps stay far from a singular J_h (cond J_h ≤ 400 all along, see
-#: test_the_rolling_kinematics_decide_which_motions_are_feasible).
-MOVE = dict(displacement=[-0.01, 0.0, 0.0], angle=np.radians(10.0), axis=[0.0, 0.0, 1.0])
+#: The issue's motion, 1 cm and 10° over 1 s, per object in a direction in which the rolling fingertips of both
+#: grasps stay far from a singular J_h (cond J_h ≤ 400 all along, see
+#: test_the_rolling_kinematics_decide_which_motions_are_feasible) and, but for one joint (below), inside the URDF's
+#: joint limits: the ball 1 cm along palm −y while turning −10° about palm x, the box 1 cm along +y while turning
+#: −10° about y.
+MOVE = {"ball": dict(displacement=[0.0, -0.01, 0.0], angle=np.radians(-10.0), axis=[1.0, 0.0, 0.0]),
+        "box": dict(displacement=[0.0, 0.01, 0.0], angle=np.radians(-10.0), axis=[0.0, 1.0, 0.0])}
 MOVES = [("ball", FOUR, "soft"), ("box", FOUR, "soft"), ("ball", THREE, "point"), ("box", THREE, "point")]
 
 
@@ -92,7 +95,8 @@ MOVES = [("ball", FOUR, "soft"), ("box", FOUR, "soft"), ("ball", THREE, "point")
 def _move(obj: str, fingers: tuple[str, ...], contact: str) -> tuple[hd.systems.GraspScene, hd.mujoco.GraspRun]:
     """0.2 s of settling, the 1 s motion, 0.2 s holding its end."""
     scene = _scene(obj, fingers, contact)
-    traj = hd.object_trajectory(scene.g_po0, 1.0, MOVE["displacement"], MOVE["angle"], MOVE["axis"])
+    m = MOVE[obj]
+    traj = hd.object_trajectory(scene.g_po0, 1.0, m["displacement"], m["angle"], m["axis"])
     run = hd.run_grasp(scene.plant, scene.controller(**GAINS), traj, 1.2, tips=scene.tips, settle=0.2)
     return scene, run
 
@@ -128,7 +132,8 @@ def test_the_rolling_kinematics_decide_which_motions_are_feasible() -> None:
     scene = _scene("ball", FOUR, "soft")
     assert _rolling_condition(scene, [0.0, 0.0, 0.01], np.radians(10.0), [1.0, 0.0, 0.0]) > 1e4
     for obj, fingers, contact in MOVES:
-        c = _rolling_condition(_scene(obj, fingers, contact), MOVE["displacement"], MOVE["angle"], MOVE["axis"])
+        m = MOVE[obj]
+        c = _rolling_condition(_scene(obj, fingers, contact), m["displacement"], m["angle"], m["axis"])
         assert c < 500, (obj, contact, c)
 
 
@@ -156,6 +161,13 @@ def test_the_allegro_hand_moves_the_object(obj: str, fingers: tuple[str, ...], c
     assert np.linalg.norm(g1[:3, 3] - g0[:3, 3]) == pytest.approx(0.01, abs=0.5e-3)
     turn = np.degrees(np.arccos(np.clip(0.5 * (np.trace(g0[:3, :3].T @ g1[:3, :3]) - 1.0), -1.0, 1.0)))
     assert turn == pytest.approx(10.0, abs=0.5)
+    # The plant has no joint limits; the URDF's (hd.synthesis.allegro()) hold along the run, except for the soft
+    # 4-finger ball grasp, whose middle finger's distal joint goes 0.11 rad below its limit (-0.227 rad): no
+    # motion that a sweep of 36 found well conditioned for that grasp keeps every joint inside (this one is the best).
+    limits = hd.synthesis.allegro()
+    idx = np.concatenate([np.arange(4 * i, 4 * i + 4) for i in map(hd.chains.ALLEGRO_FINGERS.index, fingers)])
+    excess = float(np.maximum(limits.lower[idx] - run.theta, run.theta - limits.upper[idx]).max())
+    assert excess < (0.12 if (obj, contact) == ("ball", "soft") else 0.0), excess
 
 
 @pytest.mark.slow
