@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import sys
 from collections.abc import Callable, Sequence
@@ -93,7 +94,11 @@ def _new(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
+    from . import _compiled
     from .scene import analyze, format_analysis, has_problems, load_scene
+
+    if "HANDDYN_JIT" not in os.environ:  # a few one-shot calls: plain Python beats loading Numba and its cache
+        _compiled.use_jit(False)
 
     scene = load_scene(args.scene)
     result = analyze(scene)

@@ -16,7 +16,9 @@ and returns a status code (0 ok). Modules:
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
 - :mod:`.kkt` — the constrained equations of motion of one state (MLS (6.5)–(6.6)).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
-- :mod:`.options` — the compile options every kernel shares.
+- :mod:`.options` — the compile options every kernel shares, and ``nb``, the lazy stand-in for Numba: no kernel
+  module imports Numba; the first kernel call does (:func:`materialise`), or, after :func:`use_jit` ``(False)``,
+  never (the kernels then run as plain Python).
 """
 
 from .cone import cone_active_set_of, cone_margins_min, cone_qp_active_set
@@ -25,6 +27,7 @@ from .hand import hand_accelerations, hand_kkt, hand_terms
 from .kkt import kkt_solve_one
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
+from .options import jit_enabled, materialise, nb, use_jit
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
 from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
@@ -47,10 +50,13 @@ __all__ = [
     "jacobian_batch",
     "jacobian_dot_batch",
     "jh_block_singular_values",
+    "jit_enabled",
     "kkt_solve_one",
     "link_poses_batch",
     "lu_factor_checked",
     "lu_solve_vec",
+    "materialise",
+    "nb",
     "pack_rows",
     "pose_step",
     "redundant_dynamics_terms",
@@ -59,4 +65,5 @@ __all__ = [
     "se3_errors",
     "stack_packs",
     "terms_batch",
+    "use_jit",
 ]

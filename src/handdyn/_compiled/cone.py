@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
 from .linalg import lu_factor, lu_solve_mat
-from .options import OPTS
+from .options import OPTS, nb
 
 
 @nb.njit(**OPTS)

@@ -8,12 +8,11 @@ non-finite joint value. Like those of :mod:`.kinematics` they take the pack's fi
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
 from .kinematics import kin, kin_scratch
 from .linalg import row_finite
-from .options import INLINE, OPTS
+from .options import INLINE, OPTS, nb
 from .se3 import ad_transpose_apply, bracket, dot6
 
 

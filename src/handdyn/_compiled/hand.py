@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
 from .dynamics import chain_terms, terms_scratch
 from .kinematics import kin
 from .linalg import all_finite, chol_solve, lu_factor, lu_solve_mat
-from .options import INLINE, OPTS
+from .options import INLINE, OPTS, nb
 from .packs import ChainPack, GraspPack
 from .se3 import adjoint_apply, adjoint_inv_apply, bracket, matmul4
 

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
 from .linalg import row_finite
-from .options import INLINE, OPTS
+from .options import INLINE, OPTS, nb
 from .se3 import adjoint_apply, adjoint_inv_apply, bracket, exp_twist, matmul4
 
 

@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
-from .options import OPTS
+from .options import OPTS, nb
 
 
 @nb.njit(**OPTS)

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
-from .options import INLINE, OPTS
+from .options import INLINE, OPTS, nb
 
 
 @nb.njit(**INLINE)

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
 from .dynamics import chain_terms
 from .hand import hand_jacobian, hand_jacobian_dot, hand_prelude, pose_in_se3
 from .linalg import all_finite
-from .options import INLINE, OPTS
+from .options import INLINE, OPTS, nb
 from .packs import ChainPack, GraspPack
 from .se3 import adjoint_inv_apply, bracket, matmul4
 

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
-from .options import INLINE, OPTS, SERIES
+from .options import INLINE, OPTS, SERIES, nb
 
 
 @nb.njit(**INLINE)

@@ -181,12 +181,11 @@ def _dls(residual: Any, th0: FloatArray, lo: FloatArray, hi: FloatArray, tol: fl
 def _solve(chain: Chain, residual: Any, th0: FloatArray, lim: FloatArray, tol: float) -> FloatArray:
     """Damped least squares from th0 (:func:`_dls`); if that stalls (clamped against a limit), bounded nonlinear
     least squares (SciPy's trust-region reflective method) from th0, the better of the two."""
-    from scipy.optimize import least_squares
-
     lo, hi = lim[:, 0], lim[:, 1]
     th = _dls(residual, th0, lo, hi, tol)
     if float(np.linalg.norm(residual(th)[0])) <= tol:
         return th
+    from scipy.optimize import least_squares  # deferred: scipy.optimize costs ~0.4 s, and DLS usually converges
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     x0 = np.clip(th0, lo + 1e-9 * span, hi - 1e-9 * span)
     r = least_squares(lambda t: residual(t)[0], x0, jac=lambda t: residual(t)[1], bounds=(lo, hi), method="trf",

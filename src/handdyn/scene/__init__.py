@@ -14,8 +14,14 @@ from ._errors import SceneError
 from ._scene import BUILTIN_DIR, Scene, builtin_scenes, load_scene, scene_from_dict, scene_path
 from ._reference import reference_markdown, schema
 from ._analyze import analyze, format_analysis, has_problems
-from ._simulate import RunResult, simulate_scene, write_analysis_html
-from ._derive import derive
+
+import importlib
+from typing import Any
+
+#: Loaded on first use, so that ``handdyn analyze`` does not import the simulation layer (plants, MuJoCo runner,
+#: the report's run folders) or the symbolic one.
+_LAZY = {"RunResult": "._simulate", "simulate_scene": "._simulate", "write_analysis_html": "._simulate",
+         "derive": "._derive"}
 
 __all__ = [
     "BUILTIN_DIR",
@@ -39,3 +45,11 @@ __all__ = [
 
 def __dir__() -> list[str]:  # dir() lists the API, not the imports
     return sorted(__all__)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

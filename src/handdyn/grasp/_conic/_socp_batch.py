@@ -37,9 +37,9 @@ from __future__ import annotations
 import math
 from typing import Any, NamedTuple
 
-import numba as nb
 import numpy as np
 
+from ..._compiled import nb
 from ..._validation import FloatArray
 
 _opts: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
