@@ -1,9 +1,12 @@
 """The command line (issue 12): ``handdyn analyze`` of the Allegro scene, wall time including the interpreter's
-start; ``simulate``'s overhead over the bare library loop it drives, on the handdyn plant (GraspController +
-step_grasp) and on MuJoCo (run_grasp)."""
+start (it runs the kernels as plain Python: no Numba import, no cache load; the compiled path is shown beside it);
+``simulate``'s overhead over the bare library loop it drives, on the handdyn plant (GraspController + step_grasp)
+and on MuJoCo (run_grasp): CPU time of this process, repetitions interleaved in rotating order, the median of the
+paired ratios."""
 
 from __future__ import annotations
 
+import gc
 import os
 import resource
 import subprocess
@@ -24,30 +27,33 @@ TARGET_ANALYZE = 1.5  # s, warm, including interpreter start
 TARGET_OVERHEAD = 0.10
 
 
-def _child(cmd: list[str], repeats: int = 3) -> tuple[float, float]:
-    """Best wall time and best CPU time (user + system of the child) of a command, after one warm-up run."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "OPENBLAS_NUM_THREADS": "1"}
-    subprocess.run(cmd, capture_output=True, env=env, check=False)  # warm: bytecode, numba's cache, the disk
-    wall = cpu = np.inf
+def _child(cmd: list[str], repeats: int = 5, **env: str) -> tuple[float, float]:
+    """Best wall time and median CPU time (user + system of the child) of a command, after one warm-up run."""
+    e = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "OPENBLAS_NUM_THREADS": "1", **env}
+    if "HANDDYN_JIT" not in env:
+        e.pop("HANDDYN_JIT", None)
+    subprocess.run(cmd, capture_output=True, env=e, check=False)  # warm: bytecode, numba's cache, the disk
+    walls, cpus = [], []
     for _ in range(repeats):
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        subprocess.run(cmd, capture_output=True, env=env, check=False)
-        wall = min(wall, time.perf_counter() - t0)
+        subprocess.run(cmd, capture_output=True, env=e, check=False)
+        walls.append(time.perf_counter() - t0)
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = min(cpu, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
-    return wall, cpu
+        cpus.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+    return min(walls), float(np.median(cpus))
 
 
+_NOJIT = "from handdyn import _compiled; _compiled.use_jit(False); "
 _STAGES = (  # what bounds `handdyn analyze`: each a fresh interpreter that stops after one more stage
     ("interpreter start + NumPy", "import numpy"),
-    ("+ Numba", "import numpy, numba"),
-    ("+ `import handdyn` (the kernels' modules, not compiled)", "import handdyn"),
-    ("+ handdyn.scene (pydantic schema, report layer)", "import handdyn.scene"),
-    ("+ load_scene (Pinocchio, the URDF, the first cached kernel: Numba's cache load and LLVM init)",
-     "import handdyn.scene as s; s.load_scene('allegro-sphere')"),
-    ("+ analyze (two more cached kernels, SciPy's hull, Clarabel)",
-     "import handdyn.scene as s; s.analyze(s.load_scene('allegro-sphere'))"),
+    ("+ `import handdyn` (kernels recorded, Numba not imported)", "import handdyn"),
+    ("+ handdyn.scene (pydantic schema)", "import handdyn.scene"),
+    ("+ load_scene (Pinocchio, the URDF, fingertip IK by the kernels as Python)",
+     _NOJIT + "import handdyn.scene as s; s.load_scene('allegro-sphere')"),
+    ("+ analyze (SciPy's hull, Clarabel, the kernels as Python)",
+     _NOJIT + "import handdyn.scene as s; s.analyze(s.load_scene('allegro-sphere'))"),
+    ("for comparison: `import numba`", "import numba"),
 )
 
 
@@ -100,45 +106,62 @@ def _simulate(scene, plant: str, duration: float, write: bool) -> tuple[float, f
         return clock.wall, clock.cpu
 
 
+def _overhead(name: str, plant: str, duration: float, bare, repeats: int) -> list[list[str]]:
+    """Interleaved repetitions of the bare loop, simulate and simulate + run folder on one scene (one seed), in an
+    order that rotates every repetition (so neither a load change nor a warm cache favours one), each after a
+    garbage collection; the overhead is the median over repetitions of the paired CPU-time ratios."""
+    scene = load_scene(name)
+    _simulate(scene, plant, 0.05, True)  # warm-up (kernels, MuJoCo, pyarrow)
+    bare(scene, 0.05)
+    labels = ("bare", "simulate", "simulate + run folder")
+    fns = {"bare": lambda: bare(scene, duration), "simulate": lambda: _simulate(scene, plant, duration, False),
+           "simulate + run folder": lambda: _simulate(scene, plant, duration, True)}
+    runs: dict[str, list[tuple[float, float]]] = {k: [] for k in labels}
+    for r in range(repeats):
+        for k in labels[r % 3:] + labels[:r % 3]:
+            gc.collect()
+            runs[k].append(fns[k]())
+    bw, bc = (float(np.median([x[i] for x in runs["bare"]])) for i in (0, 1))
+    rows = []
+    for label in labels[1:]:
+        w, c = (float(np.median([x[i] for x in runs[label]])) for i in (0, 1))
+        ratio = [s[1] / b[1] - 1 for s, b in zip(runs[label], runs["bare"], strict=True)]
+        med, lo, hi = float(np.median(ratio)), min(ratio), max(ratio)
+        rows.append([f"{name} on {plant}, {duration:g} s: {label}", f"{fmt_time(bw)} / {fmt_time(bc)}",
+                     f"{fmt_time(w)} / {fmt_time(c)}", f"{med:+.1%} ({lo:+.1%} … {hi:+.1%})",
+                     "yes" if med < TARGET_OVERHEAD else "**no**"])
+    return rows
+
+
 def run() -> str:
-    wall, cpu = _child([sys.executable, "-m", "handdyn", "analyze", "allegro-sphere", "--json"])
+    cmd = [sys.executable, "-m", "handdyn", "analyze", "allegro-sphere", "--json"]
+    wall, cpu = _child(cmd)
+    wall_jit, cpu_jit = _child(cmd, HANDDYN_JIT="1")
     rows = [["`handdyn analyze allegro-sphere --json` (interpreter start included, warm)", fmt_time(wall),
-             fmt_time(cpu), f"< {TARGET_ANALYZE} s", "yes" if wall < TARGET_ANALYZE else "**no**"]]
-    out = [table(["command", "wall time", "CPU time", "target (wall)", "met"], rows), ""]
+             fmt_time(cpu), f"< {TARGET_ANALYZE} s", "yes" if wall < TARGET_ANALYZE else "**no**"],
+            ["the same with `HANDDYN_JIT=1` (the kernels compiled: Numba's import and cache load)",
+             fmt_time(wall_jit), fmt_time(cpu_jit), "", ""]]
+    out = [table(["command", "wall time (best of 5)", "CPU time (median of 5)", "target (wall)", "met"], rows), ""]
     rows = []
     for label, code in _STAGES:
         w, c = _child([sys.executable, "-c", code])
         rows.append([label, fmt_time(w), fmt_time(c), f"{c / cpu:.0%}"])
-    out += ["What bounds it: fresh interpreters that stop after each stage (best of 3, warm caches; "
+    out += ["What bounds it: fresh interpreters that stop after each stage (best wall, median CPU of 5, warm caches; "
             "each row includes the ones above it):", "",
             table(["stage", "wall time", "CPU time", "CPU share of analyze"], rows), ""]
-    rows = []
-    for name, plant, duration, bare, repeats in (("trifinger-ball", "handdyn", 1.0, _bare_handdyn, 5),
-                                                 ("trifinger-cube", "mujoco", 2.0, _bare_mujoco, 2)):
-        scene = load_scene(name)
-        _simulate(scene, plant, 0.05, True)  # warm-up (kernels, MuJoCo, pyarrow)
-        runs: dict[str, list[tuple[float, float]]] = {"bare": [], "simulate": [], "simulate + run folder": []}
-        for _ in range(repeats):  # interleaved, so that a load change on the shared machine hits all three
-            runs["bare"].append(bare(scene, duration))
-            runs["simulate"].append(_simulate(scene, plant, duration, False))
-            runs["simulate + run folder"].append(_simulate(scene, plant, duration, True))
-        best = {k: (min(w for w, _ in v), min(c for _, c in v)) for k, v in runs.items()}
-        (bw, bc) = best["bare"]
-        for label in ("simulate", "simulate + run folder"):
-            w, c = best[label]
-            rows.append([f"{name} on {plant}, {duration:g} s: {label}", f"{fmt_time(bw)} / {fmt_time(bc)}",
-                         f"{fmt_time(w)} / {fmt_time(c)}", f"{w / bw - 1:+.1%} / {c / bc - 1:+.1%}",
-                         "yes" if c / bc - 1 < TARGET_OVERHEAD else "**no**"])
-    out.append(table(["run", "bare library loop (wall / CPU)", "simulate_scene (wall / CPU)",
-                      "overhead (wall / CPU)", f"< {TARGET_OVERHEAD:.0%} (CPU)"], rows))
+    rows = _overhead("trifinger-ball", "handdyn", 1.0, _bare_handdyn, 7)
+    rows += _overhead("trifinger-cube", "mujoco", 2.0, _bare_mujoco, 5)
+    out.append(table(["run", "bare library loop (wall / CPU, median)", "simulate_scene (wall / CPU, median)",
+                      "overhead (CPU: median of paired ratios, range)", f"< {TARGET_OVERHEAD:.0%} (CPU)"], rows))
     out.append("")
     out.append("The bare loop is the library's own (GraspController + step_grasp as in docs/tutorial_control.md, "
                "building its controller and evaluating the trajectory inside the timing as simulate does; run_grasp "
-               "for MuJoCo, building the plant on both sides) on the same scene; simulate adds the logging, the "
-               "post-processed series (tracking errors, cone margins, drift, link origins, contact frames, energy) "
-               "and, with a run folder, writing it (NPZ, Parquet, JSON, TOML). Best of interleaved runs. The machine "
-               "is shared with other jobs: the wall times are inflated by their load; the CPU time of this process "
-               "is what the targets are judged on, the wall time is shown beside it.")
+               "for MuJoCo, building the plant on both sides) on the same scene and seed; simulate adds the logging, "
+               "the post-processed series (tracking errors, cone margins, drift, link origins, contact frames, "
+               "energy) and, with a run folder, writing it (NPZ, Parquet, JSON, TOML). The three are interleaved in "
+               "an order rotating every repetition, each after a garbage collection; the overhead is the median of "
+               "the per-repetition CPU-time ratios (this process's CPU time: the other jobs on the shared machine "
+               "inflate the wall times, shown beside it).")
     return "\n".join(out)
 
 

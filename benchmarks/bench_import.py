@@ -1,6 +1,7 @@
-"""`import handdyn` (issue 10: under 1 s warm), side by side with the imports it cannot avoid: NumPy and Numba (the
-compiled kernels' decorators). Each import runs in a fresh interpreter; the best of 7 warm runs (bytecode cached) of
-the importing process's CPU time and wall time. What `import handdyn` must not load (SymPy, MuJoCo, scipy.integrate)
+"""`import handdyn` (issue 10: under 1 s warm), side by side with NumPy (which it cannot avoid) and Numba (which it
+no longer imports: the kernels are recorded at import and compiled, or loaded from Numba's cache, on the first kernel
+call; the last row is that first call). Each runs in a fresh interpreter; the best of 7 warm runs (bytecode cached) of
+the process's CPU time and wall time. What `import handdyn` must not load (SymPy, MuJoCo, scipy.integrate)
 is a property checked by tests/test_architecture.py; its time is measured here, not in a timed test.
 """
 
@@ -18,7 +19,9 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 
 TITLE = "Import: `import handdyn` against NumPy and Numba (issue 10)"
 CODE = ("import sys, time; sys.path.insert(0, {src!r}); t = time.process_time(); w = time.perf_counter(); "
-        "import {mod}; print(time.process_time() - t, time.perf_counter() - w)")
+        "{mod}; print(time.process_time() - t, time.perf_counter() - w)")
+#: The first kernel call after `import handdyn`: Numba's import, the dispatchers, one cached kernel's load.
+FIRST_CALL = "import handdyn as hd; hd.forward_kinematics(hd.chains.planar_chain([1.0], [1.0]), [0.3])"
 
 
 def _best(mod: str, repeats: int = 7) -> tuple[float, float]:
@@ -34,16 +37,21 @@ def _best(mod: str, repeats: int = 7) -> tuple[float, float]:
 def run() -> str:
     rows, res = [], {}
     for mod in ("numpy", "numba", "handdyn"):
-        res[mod] = _best(mod)
+        res[mod] = _best(f"import {mod}")
         rows.append([f"`import {mod}`", f"{res[mod][0]:.3f} s", f"{res[mod][1]:.3f} s"])
+    first = _best(FIRST_CALL)
+    rows.append(["`import handdyn` + the first kernel call (Numba imported, one cached kernel loaded)",
+                 f"{first[0]:.3f} s", f"{first[1]:.3f} s"])
     cpu, wall = res["handdyn"]
-    own = cpu - res["numba"][0]
+    own = cpu - res["numpy"][0]
     ok = wall < 1.0
     return (table(["import (fresh interpreter, best of 7 warm)", "CPU", "wall"], rows)
             + f"\n\nTarget `import handdyn` < 1 s warm (wall): {'met' if ok else 'NOT met'} ({wall:.2f} s). "
-              f"Numba (which imports NumPy) is {res['numba'][0]:.2f} s of it; handdyn's own modules (the eagerly "
-              f"imported subpackages lie … systems, their dataclasses and the kernels' decorators; scene, report, "
-              f"symbolic and synthesis load on first use) are the other {own:.2f} s of CPU.\n")
+              f"NumPy is {res['numpy'][0]:.2f} s of it; handdyn's own modules (the eagerly imported subpackages "
+              f"lie … systems, their dataclasses, the kernels recorded but not compiled; scene, report, symbolic and "
+              f"synthesis load on first use) are the other {own:.2f} s of CPU. Numba is imported by the first kernel "
+              f"call (+{first[0] - cpu:.2f} s CPU with the cache load), never by a process that runs the kernels as "
+              f"Python (`handdyn analyze`, `HANDDYN_JIT=0`).\n")
 
 
 if __name__ == "__main__":

@@ -93,3 +93,14 @@ def test_analyze_without_numba_equals_the_compiled_analysis(name: str) -> None:
     from handdyn.scene import analyze, load_scene
 
     assert _close(json.loads(text), json.loads(json.dumps(analyze(load_scene(name))))) == []
+
+
+def test_interpreted_restores_the_setting_after_the_block() -> None:
+    from handdyn._compiled import interpreted, options
+
+    before = options._STATE["jit"]
+    with pytest.raises(RuntimeError, match="inside"):
+        with interpreted():
+            assert options._STATE["jit"] is False
+            raise RuntimeError("inside")
+    assert options._STATE["jit"] == before  # a test calling `handdyn analyze` in-process keeps its compiled kernels

@@ -10,6 +10,7 @@ infeasible or degenerate analysis, or a run that failed, dropped the object or l
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shutil
@@ -97,17 +98,17 @@ def _analyze(args: argparse.Namespace) -> int:
     from . import _compiled
     from .scene import analyze, format_analysis, has_problems, load_scene
 
-    if "HANDDYN_JIT" not in os.environ:  # a few one-shot calls: plain Python beats loading Numba and its cache
-        _compiled.use_jit(False)
+    # a few one-shot calls: the kernels as plain Python beat loading Numba and its cache (~1.5 s)
+    with contextlib.nullcontext() if "HANDDYN_JIT" in os.environ else _compiled.interpreted():
+        scene = load_scene(args.scene)
+        result = analyze(scene)
+        print(json.dumps(result, indent=1) if args.json else format_analysis(result))
+        if args.html:
+            from .scene import write_analysis_html
 
-    scene = load_scene(args.scene)
-    result = analyze(scene)
-    print(json.dumps(result, indent=1) if args.json else format_analysis(result))
-    if args.html:
-        from .scene import write_analysis_html
-
-        path = write_analysis_html(scene, result, args.html)
-        print(f"grasp drawn in {Path(path).resolve()} (open it in a browser; it needs no network)", file=sys.stderr)
+            path = write_analysis_html(scene, result, args.html)
+            print(f"grasp drawn in {Path(path).resolve()} (open it in a browser; it needs no network)",
+                  file=sys.stderr)
     return EXIT_FINDINGS if has_problems(result) else 0
 
 
@@ -314,7 +315,9 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Grasp map rank, force closure with quality and certificate, Ferrari-Canny "
                        "epsilon, internal forces, J_h and its null spaces, manipulability, the minimum contact forces "
                        "against gravity, M~ eigenvalues, tendon verdicts and tensions, a constrained system's "
-                       "multipliers. Exits with 4 when something is infeasible or degenerate (see findings).")
+                       "multipliers. Exits with 4 when something is infeasible or degenerate (see findings). The "
+                       "compiled kernels run as plain Python here (the same arithmetic, no Numba start-up for a few "
+                       "one-shot calls); HANDDYN_JIT=1 in the environment runs them compiled.")
     p.add_argument("scene", metavar="SCENE", help="scene file or built-in scene name")
     p.add_argument("--json", action="store_true", help="print the analysis as JSON (SI units) instead of text")
     p.add_argument("--html", metavar="FILE", help="also draw the grasp (3D view, minimum forces, cones) into FILE")

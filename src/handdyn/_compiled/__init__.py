@@ -27,7 +27,7 @@ from .hand import hand_accelerations, hand_kkt, hand_terms
 from .kkt import kkt_solve_one
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
-from .options import jit_enabled, materialise, nb, use_jit
+from .options import interpreted, jit_enabled, materialise, nb, use_jit
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
 from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
@@ -47,6 +47,7 @@ __all__ = [
     "hand_accelerations",
     "hand_kkt",
     "hand_terms",
+    "interpreted",
     "jacobian_batch",
     "jacobian_dot_batch",
     "jh_block_singular_values",

@@ -16,10 +16,12 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["INLINE", "OPTS", "SERIES", "Kernel", "jit_enabled", "materialise", "nb", "use_jit"]
+__all__ = ["INLINE", "OPTS", "SERIES", "Kernel", "interpreted", "jit_enabled", "materialise", "nb", "use_jit"]
 
 #: ``@nb.njit(**OPTS)`` for the entry points called from Python: cached on disk, GIL released, strict IEEE
 #: arithmetic (no fastmath), NumPy's error model (a division by zero gives inf/nan instead of raising).
@@ -32,6 +34,7 @@ SERIES = 0.1
 _KERNELS: list[Kernel] = []
 _STATE: dict[str, Any] = {"jit": os.environ.get("HANDDYN_JIT", "1").strip().lower() not in ("0", "false", "no"),
                           "numba": None}
+_LOCK = threading.RLock()  # the first calls may come from several threads at once (force_closure_quality(threads=))
 
 
 class Kernel:
@@ -81,19 +84,20 @@ nb = _LazyNumba()
 def materialise() -> None:
     """Import Numba, make every kernel's dispatcher (compiled or loaded from the cache on its first call) and put
     the dispatchers in place of the kernels in the globals of every loaded ``handdyn`` module."""
-    if _STATE["numba"] is None:
-        import numba
+    with _LOCK:
+        if _STATE["numba"] is None:
+            import numba
 
-        for k in _KERNELS:
-            k.dispatcher = numba.njit(**k.opts)(k.py_func)
-        _STATE["numba"] = numba
-    for name, mod in list(sys.modules.items()):
-        if mod is None or not (name == "handdyn" or name.startswith("handdyn.")):
-            continue
-        g = vars(mod)
-        for key, v in list(g.items()):
-            if isinstance(v, Kernel) and v.dispatcher is not None:
-                g[key] = v.dispatcher
+            for k in _KERNELS:
+                k.dispatcher = numba.njit(**k.opts)(k.py_func)
+            _STATE["numba"] = numba
+        for name, mod in list(sys.modules.items()):
+            if mod is None or not (name == "handdyn" or name.startswith("handdyn.")):
+                continue
+            g = vars(mod)
+            for key, v in list(g.items()):
+                if isinstance(v, Kernel) and v.dispatcher is not None:
+                    g[key] = v.dispatcher
 
 
 def use_jit(on: bool = True) -> None:
@@ -106,3 +110,16 @@ def use_jit(on: bool = True) -> None:
 def jit_enabled() -> bool:
     """Whether the kernels run compiled (Numba loaded, or loaded on the first kernel call)."""
     return bool(_STATE["jit"]) or _STATE["numba"] is not None
+
+
+@contextmanager
+def interpreted() -> Iterator[None]:
+    """Within the block, kernels not yet compiled run as plain Python (:func:`use_jit` ``(False)``); the setting
+    before it is restored after it (so a caller in a long-lived process, such as a test calling the command line,
+    keeps its compiled kernels afterwards)."""
+    before = _STATE["jit"]
+    _STATE["jit"] = False
+    try:
+        yield
+    finally:
+        _STATE["jit"] = before
