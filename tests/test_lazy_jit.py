@@ -104,3 +104,15 @@ def test_interpreted_restores_the_setting_after_the_block() -> None:
             assert options._STATE["jit"] is False
             raise RuntimeError("inside")
     assert options._STATE["jit"] == before  # a test calling `handdyn analyze` in-process keeps its compiled kernels
+
+
+def test_no_module_imports_numba_at_import_time() -> None:
+    """A kernel decorated by the real ``numba.njit`` could not call the lazy kernels (Numba cannot type a
+    :class:`Kernel` global) and would bring Numba back into ``import handdyn``: kernel modules say
+    ``from .options import nb`` (or ``from ..._compiled import nb``)."""
+    import re
+
+    root = Path(SRC) / "handdyn"
+    bad = [str(p.relative_to(root)) for p in root.rglob("*.py")
+           if re.search(r"^(import numba|from numba)", p.read_text(encoding="utf-8"), re.M)]
+    assert bad == []
