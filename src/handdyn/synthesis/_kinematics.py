@@ -139,13 +139,12 @@ def distance_jacobian(layout: PointLayout, hp: HandPoints, n_o: FloatArray) -> F
     N = hp.Js.shape[-1]
     n_p = n_o @ hp.R_op  # R_po n_o, row-wise
     u = np.concatenate([n_p, cross(hp.y, n_p)], axis=2)  # (B, M, 6)
-    U = np.zeros((B, M, 6 * k))
+    out = np.zeros((B, M, 6 + N))
     f = layout.finger
-    for i in range(k):
-        sel = f == i
-        U[:, sel, 6 * i: 6 * i + 6] = u[:, sel]
-    out = np.empty((B, M, 6 + N))
-    out[..., 6:] = (U @ hp.Js) * layout.moved
+    for i in range(k):  # finger i's rows times its own block of the Jacobian (the palm's rows stay zero)
+        rows = np.flatnonzero(f == i)
+        cols = np.flatnonzero(layout.moved[rows].any(axis=0))
+        out[:, rows[:, None], 6 + cols] = (u[:, rows] @ hp.Js[:, 6 * i: 6 * i + 6, cols]) * layout.moved[rows][:, cols]
     out[..., :3] = -n_o
     out[..., 3:6] = cross(n_o, hp.y_o)
     return out

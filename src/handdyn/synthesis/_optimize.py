@@ -72,17 +72,28 @@ class SurfaceProxy:
     outward normals (``shape.sample_surface``) in a k-d tree; a query point *p* takes its nearest sample *s* and the
     tangent plane there, :math:`d \approx (p - s)\cdot n_s`, :math:`q = p - d\,n_s`. Exact on a planar face when
     the nearest sample lies on the face of the true closest point; otherwise within about the sample spacing times
-    the angle between neighbouring faces. Used for meshes, whose exact queries (trimesh) cost ~0.3 ms a point; the
+    the angle between neighbouring faces. Used for meshes, whose exact queries (trimesh) cost ~0.5 ms a point; the
     final evaluation (:func:`evaluate_grasps`) answers with the exact query wherever it matters.
+
+    Most hand points (links, palm) are far from the surface and a k-d tree search is slowest for them; they are
+    answered by :meth:`lookup` from a grid instead, built without a search: the cells holding a sample are marked,
+    a Euclidean distance transform (``scipy.ndimage``) gives every cell its nearest marked cell and so a sample
+    near its closest surface point, and a flood fill from the grid's border through the cells off the (dilated)
+    shell tells the cells outside from those inside. A point takes its cell's sample and tangent plane. The grid
+    covers the samples' bounds plus ``margin``; a point outside it is farther than ``margin`` from the surface.
 
     Attributes
     ----------
     spacing : float
         The covering radius h of the samples, estimated as the largest nearest-neighbour distance between them:
         the true distance of any point differs from its distance to the nearest sample by at most about h.
+    cell, margin : float
+        The grid's cell edge and how far it reaches beyond the samples' bounds (m).
     """
 
-    def __init__(self, shape: Any, samples: int = 20000, seed: int = 0) -> None:
+    def __init__(self, shape: Any, samples: int = 20000, seed: int = 0, cell: float = 0.0025,
+                 margin: float = 0.025) -> None:
+        from scipy import ndimage
         from scipy.spatial import cKDTree
 
         s = shape.sample_surface(samples, seed=seed)
@@ -92,11 +103,31 @@ class SurfaceProxy:
         d, _ = self.tree.query(self.points, k=2)
         self.spacing = float(d[:, 1].max())
         self.bounding_radius = float(shape.bounding_radius)
+        self.cell, self.margin = float(cell), float(margin)
+        lo, hi = self.points.min(axis=0) - margin, self.points.max(axis=0) + margin
+        self.counts = np.maximum(np.ceil((hi - lo) / cell).astype(int), 1)
+        self.origin = lo
+        dims = tuple(int(c) for c in self.counts)
+        home = np.ravel_multi_index(tuple(np.floor((self.points - lo) / cell).astype(np.int64).T), dims)
+        rep = np.full(int(np.prod(dims)), -1, dtype=np.int64)
+        rep[home] = np.arange(self.points.shape[0])
+        marked = (rep >= 0).reshape(dims)
+        dist, ind = ndimage.distance_transform_edt(~marked, sampling=cell, return_indices=True)
+        self.cell_sample = rep[np.ravel_multi_index(tuple(ind), dims).ravel()].astype(np.int32)
+        # lower bound of a cell's points' distance to the surface: its sample may sit half a cell diagonal from
+        # the marked cell's centre, the point another half diagonal from its own, the surface h from the samples
+        self.cell_bound = dist.ravel() - np.sqrt(3.0) * cell - self.spacing
+        shell = ndimage.binary_dilation(marked, iterations=1)
+        lab, _ = ndimage.label(~shell)
+        faces = np.concatenate([lab[0].ravel(), lab[-1].ravel(), lab[:, 0].ravel(), lab[:, -1].ravel(),
+                                lab[:, :, 0].ravel(), lab[:, :, -1].ravel()])
+        border = np.setdiff1d(np.unique(faces), [0])
+        self.cell_inside = ((lab > 0) & ~np.isin(lab, border)).ravel()
 
     def query(self, p: FloatArray, eps: float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Approximate signed distances (...,), closest points, outward normals, and the distance to the chosen
         sample (...,); with ``eps`` > 0 the sample is within (1 + eps) times the nearest one's distance (k-d tree
-        approximate search: much faster for points away from the surface)."""
+        approximate search)."""
         flat = p.reshape(-1, 3)
         dist, i = self.tree.query(flat, eps=eps)
         n = self.normals[i]
@@ -105,12 +136,39 @@ class SurfaceProxy:
         b = p.shape[:-1]
         return sd.reshape(b), q.reshape(p.shape), n.reshape(p.shape), dist.reshape(b)
 
+    def lookup(self, p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Like :meth:`query` from the grid (no search): the tangent plane of the cell's sample, and in place of
+        the sample distance a lower bound of the distance to the surface (see ``__init__``); where the bound is
+        positive the side is the flood fill's and the signed distance at least the bound in size. Outside the
+        grid: signed distance and bound ``margin``, normal zero, closest point the point itself."""
+        flat = p.reshape(-1, 3)
+        c = np.floor((flat - self.origin) / self.cell).astype(np.int64)
+        within = np.all((c >= 0) & (c < self.counts), axis=1)
+        lin = np.ravel_multi_index(tuple(np.where(within[:, None], c, 0).T), tuple(int(m) for m in self.counts))
+        i = self.cell_sample[lin]
+        n = np.where(within[:, None], self.normals[i], 0.0)
+        sd = np.einsum("ij,ij->i", flat - self.points[i], n)
+        bound = self.cell_bound[lin]
+        far = bound > 0
+        side = np.where(self.cell_inside[lin], -1.0, 1.0)
+        sd = np.where(far, side * np.maximum(np.abs(sd), bound), sd)
+        sd = np.where(within, sd, self.margin)
+        bound = np.where(within, bound, self.margin)
+        q = flat - sd[:, None] * n
+        b = p.shape[:-1]
+        return sd.reshape(b), q.reshape(p.shape), n.reshape(p.shape), bound.reshape(b)
 
-def _query(shape: Any, proxy: SurfaceProxy | None, points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+
+def _query(shape: Any, proxy: SurfaceProxy | None, points: FloatArray,
+           layout: PointLayout) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The fingertips (the first k points) searched in the k-d tree, the links and palm from the proxy's grid."""
     if proxy is None:
         return surface_query(shape, points)
-    sd, q, n, _ = proxy.query(points, eps=1.0)  # a sample within twice the nearest one's distance: descent only
-    return sd, q, n
+    k = layout.k
+    # a sample within twice the nearest one's distance: descent only
+    sd, q, n, _ = proxy.query(points[:, :k], eps=1.0)
+    sd2, q2, n2, _ = proxy.lookup(points[:, k:])
+    return (np.concatenate([sd, sd2], axis=1), np.concatenate([q, q2], axis=1), np.concatenate([n, n2], axis=1))
 
 
 def _residuals(hand: SynthesisHand, layout: PointLayout, shape: Any, g_po: FloatArray, theta: FloatArray,
@@ -120,7 +178,7 @@ def _residuals(hand: SynthesisHand, layout: PointLayout, shape: Any, g_po: Float
     t0 = perf_counter()
     hp = hand_points(hand, layout, g_po, theta)
     t1 = perf_counter()
-    sd, q, n = _query(shape, proxy, hp.y_o)
+    sd, q, n = _query(shape, proxy, hp.y_o, layout)
     t2 = perf_counter()
     k = layout.k
     phi = sd - layout.radius  # (B, M)

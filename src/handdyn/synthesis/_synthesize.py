@@ -83,10 +83,11 @@ def _cond_J_h(hand: SynthesisHand, theta: FloatArray, g_pc: FloatArray, contacts
 def _exact_where_it_matters(shape: Any, proxy: SurfaceProxy, y: FloatArray, radius: FloatArray,
                             k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Distances, closest points and normals: exact (the shape's own query) for the fingertips and every point
-    the proxy finds within its clearance + 2 h + 2 mm of the surface; the proxy's elsewhere (those points are
-    clear of the surface by more than the proxy's error, or deep inside, which rejects the grasp either way)."""
-    sd, q, n, dist = proxy.query(y)
-    near = dist - 2.0 * proxy.spacing < radius + 2e-3
+    whose distance to the surface may be below its clearance + 2 mm (the proxy grid's lower bound); the proxy's
+    elsewhere (those points are clear of the surface by more than that, or deep inside, which rejects the grasp
+    either way)."""
+    sd, q, n, bound = proxy.lookup(y)
+    near = bound < radius + 2e-3
     near[:, :k] = True
     if np.any(near):
         sd_e, q_e, n_e = surface_query(shape, y[near])
@@ -187,7 +188,8 @@ def _check_reach(hand: SynthesisHand, shape: Any, g_po: FloatArray | None, rng: 
         return
     surf = shape.sample_surface(512, seed=0).points
     width = 2.0 * float(np.linalg.norm(surf, axis=1).min())  # ≈ the smallest width through the centre of mass
-    span = max(float(np.linalg.norm(tips[:, i, None] - tips[None, :256, j], axis=-1).max())
+    sq = np.einsum("sij,sij->si", tips, tips)  # |a - b|² = |a|² + |b|² - 2 a·b, one product per finger pair
+    span = max(float(np.sqrt(max(0.0, (sq[:, i, None] + sq[None, :256, j] - 2.0 * tips[:, i] @ tips[:256, j].T).max())))
                for i in range(hand.k) for j in range(hand.k) if i != j) if hand.k > 1 else 0.0
     reach = span + 2.0 * float(hand.tip_radius.max())
     if hand.k < 2 or width > reach:
