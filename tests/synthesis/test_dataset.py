@@ -61,7 +61,8 @@ def test_two_ray_workers_give_the_one_worker_dataset(hand: sy.SynthesisHand, one
                                                      tmp_path: Path) -> None:
     res = sy.synthesize_dataset(hand, hd.shapes.Sphere(0.04), 24, tmp_path / "two", shard_size=6, seed=5,
                                 workers=2, progress=False, epsilon=False)
-    assert res.shards_run == 4 and res.ray_start > 0
+    assert res.shards_run == 4 and res.ray_start > 0 and res.worker_start > 0
+    assert 0 < res.work < res.seconds  # the synthesis proper, Ray's and the actors' start-up excluded
     _same(sy.read_dataset(one_worker), sy.read_dataset(tmp_path / "two"))
 
 

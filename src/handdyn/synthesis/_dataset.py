@@ -1,5 +1,6 @@
 """Grasp datasets: :func:`synthesize_dataset` splits n candidates into shards, synthesizes them in-process (one
-worker) or as Ray tasks (a local Ray for several workers, or an existing cluster at an address), and writes one
+worker) or on long-lived Ray actors (a local Ray for several workers, or an existing cluster at an address), each of
+which loads handdyn once and takes many shards, and writes one
 Parquet file per shard and a manifest (hand, object, seeds, versions).
 
 Shard *i* is ``synthesize_grasps(hand, shape, n_i, seed=s_i)`` with ``s_i`` drawn from
@@ -34,7 +35,9 @@ FORMAT = "handdyn-grasp-dataset/1"
 @dataclass(frozen=True)
 class DatasetResult:
     """What :func:`synthesize_dataset` did: the folder, the shards run now and those found done, the grasps kept,
-    and the seconds spent starting Ray and synthesizing."""
+    and the seconds: ``ray_start`` starting (or joining) Ray, ``worker_start`` until every worker had imported
+    handdyn, loaded its compiled kernels and run a warm-up, ``seconds`` the whole call. The synthesis proper took
+    ``seconds - ray_start - worker_start`` (:attr:`work`)."""
 
     path: Path
     shards_run: int
@@ -42,6 +45,12 @@ class DatasetResult:
     grasps: int
     ray_start: float
     seconds: float
+    worker_start: float = 0.0
+
+    @property
+    def work(self) -> float:
+        """Seconds of synthesis, Ray's and the workers' start-up excluded."""
+        return self.seconds - self.ray_start - self.worker_start
 
 
 def shard_seeds(seed: int, count: int) -> list[int]:
@@ -99,9 +108,25 @@ def _write(out: Path, entry: dict[str, Any], gs: GraspSet) -> None:
     os.replace(tmp, out / entry["file"])
 
 
-def _ray_tasks(hand: SynthesisHand, shape: Any, todo: list[dict[str, Any]], options: dict[str, Any],
-               workers: int, address: str | None, out: Path, bar: Any) -> float:
-    """Run the shards as Ray tasks; returns the seconds Ray took to start."""
+class _Worker:
+    """A long-lived Ray actor: imports handdyn, loads the compiled kernels and builds the object's surface proxy
+    once (a warm-up shard of 8 candidates), then takes shard after shard."""
+
+    def __init__(self, hand: SynthesisHand, shape: Any, options: dict[str, Any]) -> None:
+        self.hand, self.shape, self.options = hand, shape, options
+        _shard(hand, shape, 8, 0, options)
+
+    def ready(self) -> bool:
+        return True
+
+    def run(self, n: int, seed: int) -> GraspSet:
+        return _shard(self.hand, self.shape, n, seed, self.options)
+
+
+def _ray_actors(hand: SynthesisHand, shape: Any, todo: list[dict[str, Any]], options: dict[str, Any],
+                workers: int, address: str | None, out: Path, bar: Any) -> tuple[float, float]:
+    """Run the shards on ``workers`` Ray actors, each kept busy with two shards in flight; returns the seconds
+    Ray took to start and the seconds until every actor was warm."""
     import ray
 
     t0 = perf_counter()
@@ -116,19 +141,34 @@ def _ray_tasks(hand: SynthesisHand, shape: Any, todo: list[dict[str, Any]], opti
             ray.init(address=address, log_to_driver=False, runtime_env=env)
     ray_start = perf_counter() - t0
     try:
-        task = ray.remote(num_cpus=1)(_shard)
+        t1 = perf_counter()
+        cls = ray.remote(num_cpus=1)(_Worker)
         h, s = ray.put(hand), ray.put(shape)
-        pending = {task.remote(h, s, e["n"], e["seed"], options): e for e in todo}
+        actors = [cls.remote(h, s, options) for _ in range(min(workers, len(todo)))]  # type: ignore[attr-defined]
+        ray.get([a.ready.remote() for a in actors])  # type: ignore[attr-defined]
+        worker_start = perf_counter() - t1
+        queue = list(todo)
+        pending: dict[Any, tuple[Any, dict[str, Any]]] = {}
+
+        def submit(actor: Any) -> None:
+            if queue:
+                e = queue.pop(0)
+                pending[actor.run.remote(e["n"], e["seed"])] = (actor, e)
+
+        for a in actors:
+            submit(a)
+            submit(a)
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
-                entry = pending.pop(ref)
+                actor, entry = pending.pop(ref)
                 _write(out, entry, ray.get(ref))
                 bar.update(1)
+                submit(actor)
     finally:
         if started:
             ray.shutdown()
-    return ray_start
+    return ray_start, worker_start
 
 
 def synthesize_dataset(
@@ -190,7 +230,7 @@ def synthesize_dataset(
     man.write_text(json.dumps({**plan, "versions": _versions()}, indent=1) + "\n")
     todo = [e for e in plan["shards"] if not (folder / e["file"]).is_file()]
     t0 = perf_counter()
-    ray_start = 0.0
+    ray_start = worker_start = 0.0
     with tqdm(total=len(plan["shards"]), initial=len(plan["shards"]) - len(todo), unit="shard",
               disable=not progress, desc="synthesize") as bar:
         if todo and workers == 1 and address is None:
@@ -198,10 +238,10 @@ def synthesize_dataset(
                 _write(folder, e, _shard(hand, shape, e["n"], e["seed"], options))
                 bar.update(1)
         elif todo:
-            ray_start = _ray_tasks(hand, shape, todo, options, int(workers), address, folder, bar)
+            ray_start, worker_start = _ray_actors(hand, shape, todo, options, int(workers), address, folder, bar)
     grasps = sum(len(read_parquet(folder / e["file"])) for e in plan["shards"])
     return DatasetResult(folder, len(todo), len(plan["shards"]) - len(todo), grasps, ray_start,
-                         perf_counter() - t0)
+                         perf_counter() - t0, worker_start)
 
 
 def read_dataset(path: str | Path) -> GraspSet:

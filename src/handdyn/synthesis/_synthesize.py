@@ -139,6 +139,23 @@ def evaluate_grasps(hand: SynthesisHand, shape: Any, g_po: FloatArray, theta: Fl
     return gs, ok
 
 
+_PROXIES: dict[int, tuple[Any, SurfaceProxy]] = {}
+
+
+def _proxy_for(shape: Any) -> SurfaceProxy:
+    """The mesh's surface proxy, built once per shape object (0.1–0.3 s: a dataset's shards reuse it); the cache
+    holds a weak reference, so an entry dies with its shape."""
+    import weakref
+
+    hit = _PROXIES.get(id(shape))
+    if hit is not None and hit[0]() is shape:
+        return hit[1]
+    proxy = SurfaceProxy(shape)
+    key = id(shape)
+    _PROXIES[key] = (weakref.ref(shape, lambda _: _PROXIES.pop(key, None)), proxy)
+    return proxy
+
+
 def _geometry(shape: Any) -> dict[str, Any]:
     try:
         return dict(shape.geometry())
@@ -281,7 +298,7 @@ def synthesize_grasps(
     opt = DescentOptions() if options is None else options
     times = StepTimes() if times is None else times
     layout = point_layout(hand)
-    proxy = SurfaceProxy(shape) if _geometry(shape).get("shape") == "mesh" else None
+    proxy = _proxy_for(shape) if _geometry(shape).get("shape") == "mesh" else None
     parts = []
     for b, start in enumerate(range(0, N, batch)):
         B = min(batch, N - start)
