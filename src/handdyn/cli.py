@@ -17,8 +17,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from . import demos
 
 EXIT_SCENE = 3
@@ -155,87 +153,15 @@ def _derive(args: argparse.Namespace) -> int:
     return 0
 
 
-# ------------------------------------------------------------------------------------------ synthesize (issue 14)
-def _scene_hand_and_shape(scene: Any) -> tuple[Any, Any, float]:
-    """The synthesis hand, the object's shape and its mass from a loaded grasp scene (its contacts are ignored)."""
-    from . import shapes, synthesis
-    from .errors import InputError
-
-    spec = scene.spec
-    if spec.hand is None or spec.object is None or not scene.fingers:
-        raise InputError(f"SCENE: {scene.file} has no hand and object to synthesize grasps for")
-    radii = scene.tip_radius
-    if radii.size == 0 or float(np.min(radii)) <= 0:
-        raise InputError(f"SCENE: {scene.file}: hand.tip_radius is 0; grasp synthesis needs the fingertip radii (m)")
-    if spec.hand.type == "robot" and spec.hand.robot == "allegro" and spec.hand.bases is None:
-        hand = synthesis.as_synthesis_hand(synthesis.allegro(), radii)
-    elif spec.hand.type == "robot" and spec.hand.robot == "trifinger" and spec.hand.bases is None:
-        hand = synthesis.as_synthesis_hand(synthesis.trifinger(), radii)
-    else:
-        hand = synthesis.SynthesisHand(scene.fingers, radii, name=scene.name)
-    o = spec.object
-    if o.shape == "box":
-        shape: Any = shapes.Box(o.size)
-    elif o.shape == "sphere":
-        shape = shapes.Sphere(o.radius)
-    elif o.shape == "cylinder":
-        shape = shapes.Cylinder(o.radius, o.height)
-    else:
-        shape = shapes.Mesh.from_file(Path(scene.file).parent / o.file, scale=o.scale)
-    mass = float(o.mass) if o.mass is not None else float(o.density) * float(shape.volume)
-    return hand, shape, mass
-
-
-def _rpy(R: Any) -> list[float]:
-    """Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll) (the scene files' convention)."""
-    import math
-
-    pitch = -math.asin(max(-1.0, min(1.0, float(R[2, 0]))))
-    return [math.atan2(float(R[2, 1]), float(R[2, 2])), pitch, math.atan2(float(R[1, 0]), float(R[0, 0]))]
-
-
-def _best_scene(scene: Any, gs: Any, path: Path) -> Path:
-    """Write the best grasp of ``gs`` as a scene file: the input scene with the grasp's posture, object pose and
-    contacts (position, inward normal and x axis of each contact frame)."""
-    import tomli_w
-
-    data = dict(scene.data)
-    best = gs.best(1)
-    g_po, g_oc, theta = best.g_po[0], best.g_oc[0], best.theta[0]
-    data["name"] = f"{scene.name}-synthesized"
-    data["description"] = (f"the best synthesized grasp of {scene.name} (quality {best.quality[0]:.4g}, "
-                           f"{best.contact_model} contacts, mu {best.mu:g})")
-    hand = dict(data["hand"])
-    hand["theta"] = [float(x) for x in theta]
-    hand["tip_depth"] = 0.0
-    data["hand"] = hand
-    obj = dict(data["object"])
-    obj["pose"] = {"xyz": [float(x) for x in g_po[:3, 3]], "rpy": _rpy(g_po[:3, :3])}
-    if obj.get("shape") == "mesh":
-        obj["file"] = str((Path(scene.file).parent / obj["file"]).resolve())
-    data["object"] = obj
-    names = [c.name for c in scene.fingers]
-    contacts = []
-    for i in range(g_oc.shape[0]):
-        c = {"name": names[i] if i < len(names) else f"finger {i}", "model": best.contact_model, "mu": best.mu,
-             "position": [float(x) for x in g_oc[i, :3, 3]], "normal": [float(x) for x in g_oc[i, :3, 2]],
-             "x_axis": [float(x) for x in g_oc[i, :3, 0]]}
-        if best.contact_model == "soft":
-            c["gamma"] = best.gamma
-        contacts.append(c)
-    data["contacts"] = contacts
-    path.write_bytes(tomli_w.dumps(data).encode())
-    return path
-
 
 def _synthesize(args: argparse.Namespace) -> int:
     from .errors import InputError
-    from .scene import load_scene
+    from .scene import load_scene, synthesis_hand_and_shape, write_best_grasp_scene
     from .synthesis import read_dataset, synthesize_dataset
 
     scene = load_scene(args.scene)
     try:
-        hand, shape, _ = _scene_hand_and_shape(scene)
+        hand, shape, _ = synthesis_hand_and_shape(scene)
         options: dict[str, Any] = {"mu": args.mu, "contact_model": args.contact_model, "epsilon": not args.no_epsilon}
         if args.contact_model == "soft":
             options["gamma"] = args.gamma
@@ -246,13 +172,14 @@ def _synthesize(args: argparse.Namespace) -> int:
         return 2
     print(f"{res.grasps} force-closure grasps from {args.n} candidates in {res.path} ({res.shards_run} shards run, "
           f"{res.shards_resumed} found done; {res.seconds:.1f} s" +
-          (f", Ray start {res.ray_start:.1f} s)" if res.ray_start else ")"))
+          (f", Ray start {res.ray_start:.1f} s, workers' start-up {res.worker_start:.1f} s)" if res.ray_start
+           else ")"))
     if args.best:
         gs = read_dataset(res.path)
         if len(gs) == 0:
             print("handdyn synthesize: no grasp found, no --best scene written", file=sys.stderr)
             return EXIT_FINDINGS
-        path = _best_scene(scene, gs, Path(res.path) / "best.toml")
+        path = write_best_grasp_scene(scene, gs, Path(res.path) / "best.toml")
         print(f"best grasp written to {path} (handdyn analyze {path})")
     return 0
 

@@ -482,6 +482,7 @@ PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" 
         "DescentOptions", "SurfaceProxy", "allegro", "as_synthesis_hand", "contact_frames_from_normals",
         "evaluate_grasps", "grasp_system", "hand_from_urdf_tips", "planar_two_finger", "read_dataset", "read_parquet",
         "shard_seeds", "synthesize_dataset", "synthesize_grasps", "trifinger", "validate_grasps")),
+    "scene.synthesis_hand_and_shape", "scene.write_best_grasp_scene",
 )}
 
 #: modules walked for ``__all__`` that are not library API

@@ -16,6 +16,7 @@ from ._reference import reference_markdown, schema
 from ._analyze import analyze, format_analysis, has_problems
 from ._simulate import RunResult, simulate_scene, write_analysis_html
 from ._derive import derive
+from ._synthesis import synthesis_hand_and_shape, write_best_grasp_scene
 
 __all__ = [
     "BUILTIN_DIR",
@@ -33,7 +34,9 @@ __all__ = [
     "scene_path",
     "schema",
     "simulate_scene",
+    "synthesis_hand_and_shape",
     "write_analysis_html",
+    "write_best_grasp_scene",
 ]
 
 
