@@ -23,7 +23,9 @@ TARGET_RATE = 49.0  # FC grasps/s (BODex on an RTX 3090)
 TARGET_SUCCESS = 0.75  # MuJoCo
 TARGET_RAY = 1.7
 N = 512  # candidates per object
-N_VALIDATE = 24  # grasps per object validated on MuJoCo
+N_VALIDATE = 48  # grasps per object validated on MuJoCo
+N_RAY = 3072  # candidates of the Ray job (12 shards of 256: start-up amortised over many shards per worker)
+RAY_SHARD = 256
 NAIVE = 10  # the naive baseline tries NAIVE times as many candidates
 
 
@@ -96,18 +98,30 @@ def _validation_rows(hand: sy.SynthesisHand, sets: dict[str, sy.GraspSet]) -> li
     return rows
 
 
-def _ray_row(hand: sy.SynthesisHand) -> list[object]:
+def _uptime() -> str:
+    import subprocess
+
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return f"load average {_load():.2f}"
+
+
+def _ray_row(hand: sy.SynthesisHand) -> tuple[list[object], str]:
+    """One warm in-process worker against 2 Ray actors on the same job; the actors' time excludes Ray's start and
+    their own (import handdyn, load the kernels, a warm-up shard), both reported apart."""
     shape = hd.shapes.Box([0.06, 0.06, 0.08])
-    n = 1024
     with tempfile.TemporaryDirectory() as tmp:
-        r1 = sy.synthesize_dataset(hand, shape, n, Path(tmp) / "one", shard_size=128, progress=False, epsilon=False)
-        r2 = sy.synthesize_dataset(hand, shape, n, Path(tmp) / "two", shard_size=128, workers=2, progress=False,
+        r1 = sy.synthesize_dataset(hand, shape, N_RAY, Path(tmp) / "one", shard_size=RAY_SHARD, progress=False,
                                    epsilon=False)
-        same = all(np.array_equal(a, b) for a, b in zip(
-            (sy.read_dataset(Path(tmp) / "one").theta,), (sy.read_dataset(Path(tmp) / "two").theta,)))
-    work2 = r2.seconds - r2.ray_start
-    return [n, fmt_time(r1.seconds), fmt_time(work2), f"{r1.seconds / work2:.2f}×", fmt_time(r2.ray_start),
-            "yes" if same else "NO"]
+        load = _uptime()
+        r2 = sy.synthesize_dataset(hand, shape, N_RAY, Path(tmp) / "two", shard_size=RAY_SHARD, workers=2,
+                                   progress=False, epsilon=False)
+        load += "; after the 2-worker run: " + _uptime().split("load average:")[-1].strip()
+        a, b = sy.read_dataset(Path(tmp) / "one"), sy.read_dataset(Path(tmp) / "two")
+        same = len(a) == len(b) and np.array_equal(a.theta, b.theta) and np.array_equal(a.g_po, b.g_po)
+    return [N_RAY, r1.grasps, fmt_time(r1.work), fmt_time(r2.work), f"{r1.work / r2.work:.2f}×",
+            fmt_time(r2.ray_start), fmt_time(r2.worker_start), "yes" if same else "NO"], load
 
 
 def _quality_row() -> list[object]:
@@ -123,7 +137,7 @@ def run() -> str:
     hand = sy.allegro()
     rows, split, sets = _synthesis_rows(hand)
     val = _validation_rows(hand, sets)
-    ray = _ray_row(hand)
+    ray, ray_load = _ray_row(hand)
     q = _quality_row()
     rates = [float(r[4]) for r in rows]
     succ = [float(str(r[2]).rstrip("%")) / 100 for r in val]
@@ -147,20 +161,22 @@ def run() -> str:
         f"MuJoCo validation (`validate_grasps`: internal-force squeeze, mean normal force 2 N or more so that the cone "
         f"margins hold twice the weight, gravity ±x, ±y, ±z "
         f"for 1 s each from the settled grasp, success when the object moves < 2 cm and turns < 15°), the first "
-        f"{N_VALIDATE} kept grasps per object, object 100 g:",
+        f"{N_VALIDATE} kept grasps per object (fewer where fewer were kept), object 100 g:",
         "",
         table(["object", "grasps", "success", "failures", "time per grasp"], val),
         "",
         f"Target ≥ {TARGET_SUCCESS:.0%}: reached on {sum(s >= TARGET_SUCCESS for s in succ)} of {len(succ)} objects "
         f"({sum(succ) / len(succ):.0%} over all).",
         "",
-        "Ray (`synthesize_dataset`, box, shards of 128): one worker in-process against a local Ray with 2 workers "
-        "(Ray's start-up apart):",
+        f"Ray (`synthesize_dataset`, box, shards of {RAY_SHARD}): one warm worker in-process against a local Ray "
+        "with 2 long-lived actors (each loads handdyn, the compiled kernels and a warm-up shard once, then takes "
+        "shard after shard); synthesis time with Ray's start and the actors' start-up excluded, both stated apart:",
         "",
-        table(["candidates", "1 worker", "2 Ray workers", "speed-up", "Ray start", "same grasps"], [ray]),
+        table(["candidates", "kept", "1 worker", "2 Ray actors", "speed-up", "Ray start", "actor start-up",
+               "same grasps"], [ray]),
         "",
         f"Target ≥ {TARGET_RAY}×. The machine has 2 cores shared with other jobs: the speed-up is bounded by what "
-        "the other processes leave.",
+        f"the other processes leave (`uptime` before the 2-worker run: {ray_load}).",
         "",
         "The batched quality kernel against a loop of `force_closure` (Clarabel) on synthesized Allegro contacts:",
         "",
