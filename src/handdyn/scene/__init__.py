@@ -19,9 +19,9 @@ import importlib
 from typing import Any
 
 #: Loaded on first use, so that ``handdyn analyze`` does not import the simulation layer (plants, MuJoCo runner,
-#: the report's run folders) or the symbolic one.
+#: the report's run folders), the symbolic one or the synthesis one.
 _LAZY = {"RunResult": "._simulate", "simulate_scene": "._simulate", "write_analysis_html": "._simulate",
-         "derive": "._derive"}
+         "derive": "._derive", "synthesis_hand_and_shape": "._synthesis", "write_best_grasp_scene": "._synthesis"}
 
 __all__ = [
     "BUILTIN_DIR",
@@ -39,7 +39,9 @@ __all__ = [
     "scene_path",
     "schema",
     "simulate_scene",
+    "synthesis_hand_and_shape",
     "write_analysis_html",
+    "write_best_grasp_scene",
 ]
 
 

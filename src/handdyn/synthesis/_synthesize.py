@@ -83,10 +83,11 @@ def _cond_J_h(hand: SynthesisHand, theta: FloatArray, g_pc: FloatArray, contacts
 def _exact_where_it_matters(shape: Any, proxy: SurfaceProxy, y: FloatArray, radius: FloatArray,
                             k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Distances, closest points and normals: exact (the shape's own query) for the fingertips and every point
-    the proxy finds within its clearance + 2 h + 2 mm of the surface; the proxy's elsewhere (those points are
-    clear of the surface by more than the proxy's error, or deep inside, which rejects the grasp either way)."""
-    sd, q, n, dist = proxy.query(y)
-    near = dist - 2.0 * proxy.spacing < radius + 2e-3
+    whose distance to the surface may be below its clearance + 2 mm (the proxy grid's lower bound); the proxy's
+    elsewhere (those points are clear of the surface by more than that, or deep inside, which rejects the grasp
+    either way)."""
+    sd, q, n, bound = proxy.lookup(y)
+    near = bound < radius + 2e-3
     near[:, :k] = True
     if np.any(near):
         sd_e, q_e, n_e = surface_query(shape, y[near])
@@ -138,6 +139,23 @@ def evaluate_grasps(hand: SynthesisHand, shape: Any, g_po: FloatArray, theta: Fl
     return gs, ok
 
 
+_PROXIES: dict[int, tuple[Any, SurfaceProxy]] = {}
+
+
+def _proxy_for(shape: Any) -> SurfaceProxy:
+    """The mesh's surface proxy, built once per shape object (0.1–0.3 s: a dataset's shards reuse it); the cache
+    holds a weak reference, so an entry dies with its shape."""
+    import weakref
+
+    hit = _PROXIES.get(id(shape))
+    if hit is not None and hit[0]() is shape:
+        return hit[1]
+    proxy = SurfaceProxy(shape)
+    key = id(shape)
+    _PROXIES[key] = (weakref.ref(shape, lambda _: _PROXIES.pop(key, None)), proxy)
+    return proxy
+
+
 def _geometry(shape: Any) -> dict[str, Any]:
     try:
         return dict(shape.geometry())
@@ -187,7 +205,8 @@ def _check_reach(hand: SynthesisHand, shape: Any, g_po: FloatArray | None, rng: 
         return
     surf = shape.sample_surface(512, seed=0).points
     width = 2.0 * float(np.linalg.norm(surf, axis=1).min())  # ≈ the smallest width through the centre of mass
-    span = max(float(np.linalg.norm(tips[:, i, None] - tips[None, :256, j], axis=-1).max())
+    sq = np.einsum("sij,sij->si", tips, tips)  # |a - b|² = |a|² + |b|² - 2 a·b, one product per finger pair
+    span = max(float(np.sqrt(max(0.0, (sq[:, i, None] + sq[None, :256, j] - 2.0 * tips[:, i] @ tips[:256, j].T).max())))
                for i in range(hand.k) for j in range(hand.k) if i != j) if hand.k > 1 else 0.0
     reach = span + 2.0 * float(hand.tip_radius.max())
     if hand.k < 2 or width > reach:
@@ -279,7 +298,7 @@ def synthesize_grasps(
     opt = DescentOptions() if options is None else options
     times = StepTimes() if times is None else times
     layout = point_layout(hand)
-    proxy = SurfaceProxy(shape) if _geometry(shape).get("shape") == "mesh" else None
+    proxy = _proxy_for(shape) if _geometry(shape).get("shape") == "mesh" else None
     parts = []
     for b, start in enumerate(range(0, N, batch)):
         B = min(batch, N - start)
