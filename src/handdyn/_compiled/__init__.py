@@ -15,6 +15,7 @@ and returns a status code (0 ok). Modules:
   consistent, J̇_hθ̇, the fingers' manipulability gradient) and the exact singular values of J_h by finger block.
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
 - :mod:`.kkt` — the constrained equations of motion of one state (MLS (6.5)–(6.6)).
+- :mod:`.planar` — the closed-form terms of a planar chain with its loop closed (the four-bar linkage).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
 - :mod:`.options` — the compile options every kernel shares.
 """
@@ -22,10 +23,11 @@ and returns a status code (0 ok). Modules:
 from .cone import cone_active_set_of, cone_margins_min, cone_qp_active_set
 from .dynamics import rnea_batch, terms_batch
 from .hand import hand_accelerations, hand_kkt, hand_terms
-from .kkt import kkt_solve_one
+from .kkt import kkt_dynamics_one, kkt_solve_one, states_finite
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
+from .planar import loop_terms_batch, loop_terms_one
 from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
 from .socp import coneqp, fc_margin
@@ -47,8 +49,11 @@ __all__ = [
     "jacobian_batch",
     "jacobian_dot_batch",
     "jh_block_singular_values",
+    "kkt_dynamics_one",
     "kkt_solve_one",
     "link_poses_batch",
+    "loop_terms_batch",
+    "loop_terms_one",
     "lu_factor_checked",
     "lu_solve_vec",
     "pack_rows",
@@ -58,5 +63,6 @@ __all__ = [
     "rnea_batch",
     "se3_errors",
     "stack_packs",
+    "states_finite",
     "terms_batch",
 ]

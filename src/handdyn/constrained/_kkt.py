@@ -59,6 +59,7 @@ from ._system import (
     _forces_arg,
     _out,
     _per_state,
+    _raw_terms,
     _states,
     _terms,
 )
@@ -148,22 +149,68 @@ def _solve_one(M: FloatArray, A: FloatArray, r: FloatArray, c: FloatArray, depen
     return KKTSolution(Li.T @ (z - Y @ lam), lam, np.array(rank))
 
 
-def _one_state(M: Any, A: Any, r: Any, c: Any, rcond: float) -> KKTSolution | None:
+_F64 = np.dtype(np.float64)
+_NO_F = np.zeros(0)  # "F = 0" for the compiled kernel
+
+
+def _one_state(M: Any, A: Any, r: Any, c: Any, rcond: float) -> tuple[FloatArray, FloatArray] | None:
     """solve_constrained of one state given as float64 arrays of matching shapes, by the compiled kernel, with
-    no other check (the kernel returns a status unless every entry is finite, M positive definite and the
-    constraints independent for certain); None otherwise: the checked path then decides or raises."""
+    no other check (the kernel returns a status unless every entry is finite, M symmetric positive definite, the
+    constraints independent for certain and the result finite); None otherwise: the checked path then decides or
+    raises."""
     if not (type(M) is np.ndarray and type(A) is np.ndarray and type(r) is np.ndarray and type(c) is np.ndarray):
         return None
-    if M.ndim != 2 or A.ndim != 2 or r.ndim != 1 or c.ndim != 1 or M.dtype != np.float64 or A.dtype != np.float64:
+    sm, sa = M.shape, A.shape
+    if len(sm) != 2 or len(sa) != 2 or M.dtype is not _F64 or A.dtype is not _F64:
         return None
-    n, k = M.shape[0], A.shape[0]
-    if M.shape[1] != n or A.shape[1] != n or r.shape[0] != n or c.shape[0] != k or r.dtype != np.float64 or (
-            c.dtype != np.float64):
+    n, k = sm[0], sa[0]
+    if sm[1] != n or sa[1] != n or r.shape != (n,) or c.shape != (k,) or r.dtype is not _F64 or c.dtype is not _F64:
         return None
     ddq, lam = np.empty(n), np.empty(k)
-    if _k.kkt_solve_one(M, A, r, c, rcond, ddq, lam) != 0 or not (_k.all_finite(ddq) and _k.all_finite(lam)):
+    if _k.kkt_solve_one(M, A, r, c, rcond, ddq, lam) != 0:
         return None
-    return KKTSolution(ddq, lam, np.array(k))
+    return ddq, lam
+
+
+def _fast_forces(system: ConstrainedSystem, q: Any, dq: Any, F: Any) -> FloatArray | None:
+    """F as :func:`_fast_dynamics` takes it when (q, q̇, F) is one state of finite float64 arrays of shape (n,)
+    (F None: zero); None otherwise (the checked path)."""
+    if type(q) is not np.ndarray or type(dq) is not np.ndarray:
+        return None
+    shape = q.shape
+    if len(shape) != 1 or dq.shape != shape or q.dtype is not _F64 or dq.dtype is not _F64 or shape[0] == 0:
+        return None
+    if system.n is not None and shape[0] != system.n:
+        return None
+    if F is None:
+        Fa = _NO_F
+    elif type(F) is np.ndarray and F.shape == shape and F.dtype is _F64:
+        Fa = F
+    else:
+        return None
+    return Fa if _k.states_finite(q, dq, Fa) else None
+
+
+def _fast_dynamics(system: ConstrainedSystem, raw: Any, dq: FloatArray, F: FloatArray) -> FloatArray | None:
+    """(q̈, λ) of one state in one array (n + k,), from the callables' outputs ``raw``, by one compiled call
+    (``_compiled.kkt_dynamics_one``: r, c, the finiteness and symmetry checks and the solve); None unless the
+    outputs are float64 arrays of the right shapes and the kernel solved (the checked path then names the problem
+    or takes the SVD)."""
+    M, C, N, A, Ad = raw
+    if not (type(M) is np.ndarray and type(C) is np.ndarray and type(N) is np.ndarray and type(A) is np.ndarray
+            and type(Ad) is np.ndarray):
+        return None
+    n = dq.shape[0]
+    sa = A.shape
+    if M.shape != (n, n) or C.shape != (n, n) or N.shape != (n,) or len(sa) != 2 or sa[1] != n or Ad.shape != sa:
+        return None
+    if M.dtype is not _F64 or C.dtype is not _F64 or N.dtype is not _F64 or A.dtype is not _F64 or (
+            Ad.dtype is not _F64) or (system.k is not None and sa[0] != system.k):
+        return None
+    out = np.empty(n + sa[0])
+    if _k.kkt_dynamics_one(M, C, N, A, Ad, dq, F, system.rcond, out) != 0:
+        return None
+    return out
 
 
 def _solve_core(
@@ -263,7 +310,7 @@ def solve_constrained(
         raise InputError(f"rcond: expected a non-negative number, got {rcond!r}")
     fast = _one_state(M, A, rhs, Adot_dq, float(rcond))  # one state of float64 arrays: the compiled kernel
     if fast is not None:
-        return fast if full_output else (fast.ddq, fast.lam)
+        return KKTSolution(fast[0], fast[1], np.array(fast[1].shape[0])) if full_output else fast
     Ma = as_array(M, "M", (None, None))
     n = Ma.shape[-1]
     if Ma.shape[-2] != n:
@@ -316,8 +363,16 @@ def constrained_dynamics(
     lam : ndarray, shape (..., k)
     """
     _check_system(system)
+    raw = None
+    Ff = _fast_forces(system, q, dq, F)
+    if Ff is not None:  # one state of float64 arrays: the callables once, then one compiled call
+        raw = _raw_terms(system, q, dq)
+        out = _fast_dynamics(system, raw, dq, Ff)  # type: ignore[arg-type]
+        if out is not None:
+            n = q.shape[0]  # type: ignore[union-attr]
+            return out[:n], out[n:]
     qa, dqa = _states(system, q, dq)
-    t = _terms(system, qa, dqa)
+    t = _terms(system, qa, dqa, raw)
     Fa = _forces_arg(F, qa.shape[:-1], qa.shape[-1])
     batch = Fa.shape[:-1]
     rhs = Fa - np.einsum("...ij,...j->...i", t.C, dqa) - t.N

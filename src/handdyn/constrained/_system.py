@@ -206,11 +206,28 @@ def _per_state(fn: Fn, args: Sequence[FloatArray], batch: tuple[int, ...], vecto
     return stacked.reshape(batch + stacked.shape[1:])
 
 
-def _terms(system: ConstrainedSystem, q: FloatArray, dq: FloatArray) -> ConstrainedTerms:
+def _raw_terms(system: ConstrainedSystem, q: Any, dq: Any) -> tuple[Any, Any, Any, Any, Any]:
+    """The outputs of the callables at one state, unchecked (``terms`` if the system has it)."""
+    if system.terms is not None:
+        out = system.terms(q, dq)
+        try:
+            M, C, N, A, Ad = out
+        except (TypeError, ValueError) as exc:
+            raise ShapeError("terms(q, dq): expected the five arrays (M, C, N, A, Adot)") from exc
+        return M, C, N, A, Ad
+    return system.mass(q), system.coriolis(q, dq), system.forces(q, dq), system.constraint(q), system.constraint_dot(
+        q, dq)
+
+
+def _terms(system: ConstrainedSystem, q: FloatArray, dq: FloatArray, raw: Any = None) -> ConstrainedTerms:
+    """The terms at the states (q, q̇), their shapes and values checked; ``raw``: the callables' outputs at this
+    one state (:func:`_raw_terms`), already evaluated."""
     batch, n = q.shape[:-1], q.shape[-1]
     v = system.vectorized
     if system.terms is not None:
-        if v or batch == ():
+        if raw is not None:
+            out = raw
+        elif v or batch == ():
             out = system.terms(q, dq)
         else:
             parts = [system.terms(q[idx], dq[idx]) for idx in np.ndindex(*batch)]
@@ -229,13 +246,21 @@ def _terms(system: ConstrainedSystem, q: FloatArray, dq: FloatArray) -> Constrai
         A = _out(A, "terms(q, dq)[3] (A)", (system.k, n), batch)
         Ad = _out(Ad, "terms(q, dq)[4] (Adot)", (A.shape[-2], n), batch)
         return ConstrainedTerms(M, C, N, A, Ad)
-    M = _out(_per_state(system.mass, [q], batch, v), "mass(q)", (n, n), batch)
+    if raw is None:
+        raw = (
+            _per_state(system.mass, [q], batch, v),
+            _per_state(system.coriolis, [q, dq], batch, v),
+            _per_state(system.forces, [q, dq], batch, v),
+            _per_state(system.constraint, [q], batch, v),
+            _per_state(system.constraint_dot, [q, dq], batch, v),
+        )
+    M = _out(raw[0], "mass(q)", (n, n), batch)
     check_symmetric(M, "mass(q)")
-    C = _out(_per_state(system.coriolis, [q, dq], batch, v), "coriolis(q, dq)", (n, n), batch)
-    N = _out(_per_state(system.forces, [q, dq], batch, v), "forces(q, dq)", (n,), batch)
-    A = _out(_per_state(system.constraint, [q], batch, v), "constraint(q)", (system.k, n), batch)
+    C = _out(raw[1], "coriolis(q, dq)", (n, n), batch)
+    N = _out(raw[2], "forces(q, dq)", (n,), batch)
+    A = _out(raw[3], "constraint(q)", (system.k, n), batch)
     k = A.shape[-2]
-    Ad = _out(_per_state(system.constraint_dot, [q, dq], batch, v), "constraint_dot(q, dq)", (k, n), batch)
+    Ad = _out(raw[4], "constraint_dot(q, dq)", (k, n), batch)
     return ConstrainedTerms(M, C, N, A, Ad)
 
 

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import _compiled as _k
 from .._validation import FloatArray, as_array
 from ..constrained import ConstrainedSystem
 from ..errors import InputError, SingularConfigurationError
@@ -21,6 +22,7 @@ from ._constrained_util import _nonneg, _q
 __all__ = ["FourBar", "four_bar"]
 
 Fn = Callable[..., Any]
+_ONE = (4,)  # the shape of one state
 
 
 class _PlanarChain:
@@ -244,7 +246,8 @@ def _loop_callables(L: FloatArray) -> tuple[Fn, Fn, Fn]:
 
 
 def _chain_callables(kin: _PlanarChain, L: FloatArray) -> tuple[Fn, Fn, Fn, Fn, Fn]:
-    """M(q), C(q, q̇), N(q, q̇), the energy and ``terms`` (all five of MLS (6.5), trigonometry done once)."""
+    """M(q), C(q, q̇), N(q, q̇), the energy (NumPy, vectorized) and ``terms`` (all five of MLS (6.5) by the
+    compiled ``_compiled.loop_terms_*``: the same closed forms, checked against the NumPy ones in the tests)."""
 
     def mass(q: ArrayLike) -> FloatArray:
         return kin.mass(_q(q))
@@ -259,17 +262,22 @@ def _chain_callables(kin: _PlanarChain, L: FloatArray) -> tuple[Fn, Fn, Fn, Fn, 
         qa, da = np.broadcast_arrays(_q(q), _q(dq))
         return 0.5 * np.einsum("...i,...ij,...j->...", da, kin.mass(qa), da) + kin.potential(qa)
 
-    def terms(q: ArrayLike, dq: ArrayLike) -> tuple[FloatArray, ...]:  # all five, trigonometry done once
+    P = np.concatenate([L, kin.m, kin.r, kin.I, [kin.g]])  # the kernel's parameters, packed once
+
+    def terms(q: ArrayLike, dq: ArrayLike) -> tuple[FloatArray, ...]:  # all five: one compiled call
+        if type(q) is np.ndarray and type(dq) is np.ndarray and q.shape == _ONE and dq.shape == _ONE and (
+                q.dtype == np.float64 and dq.dtype == np.float64):
+            MC, N, AA = np.empty((2, 4, 4)), np.empty(4), np.empty((2, 3, 4))
+            _k.loop_terms_one(P, q, dq, MC, N, AA)
+            return MC[0], MC[1], N, AA[0], AA[1]
         qa, da = np.broadcast_arrays(_q(q), _q(dq))
-        u, _ = kin._u(qa)
-        phi = np.cumsum(qa, axis=-1)
-        c, s = L * np.cos(phi), L * np.sin(phi)
-        return (
-            kin.mass(qa, u),
-            kin.coriolis(qa, da, u),
-            kin.gravity(qa, u),
-            _loop_A(c, s),
-            _loop_Adot(c, s, np.cumsum(da, axis=-1)),
-        )
+        batch = qa.shape[:-1]
+        Q = np.ascontiguousarray(qa.reshape(-1, 4))
+        dQ = np.ascontiguousarray(da.reshape(-1, 4))
+        B = Q.shape[0]
+        M, C, N, A, Ad = np.empty((B, 4, 4)), np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 3, 4)), np.empty(
+            (B, 3, 4))
+        _k.loop_terms_batch(P, Q, dQ, M, C, N, A, Ad)
+        return tuple(x.reshape(batch + x.shape[1:]) for x in (M, C, N, A, Ad))
 
     return mass, coriolis, forces, energy, terms
