@@ -782,3 +782,34 @@ def test_tree_text_and_lookup() -> None:
     s = robot.state_down([planar_ik(BG.g_po), BG.g_po], np.zeros(3))
     assert s.node("object").x is s.x
     assert [n.robot.name for n in s.walk()] == ["hand", "fingers", "object"]
+
+
+@pytest.mark.parametrize("which", ["planar", "trifinger"])
+def test_hand_robot_state_down_is_one_grasp_dynamics_call(which: str) -> None:
+    """Going down (state_down) hand_robot's node takes J, X, Ẋ and every term from one hd.grasp_dynamics call;
+    they equal the generic attach formula's (attach_hand, J⁻¹ by LAPACK) to rounding, and the queries that need
+    J⁻¹ (constraint_forces) or X before the terms (going up) still work."""
+    rng = np.random.default_rng(31)
+    for _ in range(3):
+        hand, th, g, V = any_state(which, rng)
+        robot = hd.hand_robot(hand)
+        s = robot.state_down([th, g], V)
+        ref = attach_hand(hand)
+        generic = ref.state_down([th, g], V)
+        gd = hd.grasp_dynamics(hand, th, g, V)
+        close(s.M, gd.M_t)
+        close(s.C, gd.C_t)
+        close(s.N, gd.N_t)
+        close(s.J, generic.J)
+        close(s.X, generic.X)
+        close(s.dX, generic.dX)
+        close(s.fingers.v, generic.fingers.v)
+        for a, b in zip(s.fingers.terms + s.payload.terms, generic.fingers.terms + generic.payload.terms):
+            close(a, b)
+        tau = rng.normal(size=hand.n) * 0.1
+        close(robot.constraint_forces(s, tau), ref.constraint_forces(generic, tau))
+        dth = hd.hand_state_from_object(hand, th, g, V)
+        up = robot.state_up([(th, dth), g])
+        close(up.X, generic.X)  # before the terms: the kernel's X at rest
+        close(up.dX, generic.dX)
+        close(up.M, gd.M_t)

@@ -299,7 +299,8 @@ class Attached(Robot):
         dv = self.forward_dynamics(s, s.X.T @ Ff)
         ddxf = s.X @ dv + s.dX @ s.v
         Mf, Cf, Nf = fs.terms
-        return s.Jinv.T @ (Ff - Mf @ ddxf - Cf @ fs.v - Nf)
+        Ji = s.Jinv if s.Jinv is not None else np.linalg.inv(s.J)  # hand_robot's state going down keeps X, not J⁻¹
+        return Ji.T @ (Ff - Mf @ ddxf - Cf @ fs.v - Nf)
 
 
 def _complex_step(robot: Attached, which: str, fs: RobotState, ps: RobotState, shape: tuple[int, int]

@@ -6,13 +6,14 @@ down) and :class:`NodeTerms`; the concrete robots are in ``_robots.py`` and ``_a
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ... import _compiled as _k
 from ..._validation import FloatArray, as_array, check_finite
 from ...errors import ConstraintViolationError, InputError, ShapeError
 
@@ -91,7 +92,9 @@ class RobotState:
     def X(self) -> FloatArray:
         """Attached robots: :math:`X = J^{-1}G^T`, shape (n_f, d)."""
         if self.Jinv is None:
-            raise InputError(f"X: {self.robot.name!r} is not an attached robot")
+            if self.J is None:
+                raise InputError(f"X: {self.robot.name!r} is not an attached robot")
+            return np.asarray(np.linalg.solve(self.J, self.G.T))  # a state that keeps J only (hand_robot's)
         return self.Jinv @ self.G.T
 
     @cached_property
@@ -307,7 +310,7 @@ class Robot:
         s = self._configure(it, measured=False)
         _finish(it, self)
         vv = as_array(v, "v", (self.dim,), batch=False)
-        check_finite(vv, "v")
+        _finite(vv, "v")
         return self._fill_down(s, vv)
 
     def forward_dynamics(self, state: RobotState, F: ArrayLike) -> FloatArray:
@@ -359,7 +362,7 @@ class Robot:
         return s
 
     def _fill_down(self, s: RobotState, v: FloatArray) -> RobotState:
-        return replace(s, v=v)
+        return _with_v(s, v)
 
     def _terms(self, s: RobotState) -> NodeTerms:
         raise NotImplementedError
@@ -436,8 +439,19 @@ def _pair(entry: Entry) -> bool:
 
 def _vector(x: Any, name: str, n: int) -> FloatArray:
     a = as_array(x, name, (n,), batch=False)
-    check_finite(a, name)
+    _finite(a, name)
     return a
+
+
+def _finite(a: FloatArray, name: str) -> None:
+    """check_finite, by the compiled all_finite for a float64 vector (the usual case; the message names it)."""
+    if not (a.dtype == np.float64 and a.ndim == 1 and _k.all_finite(a)):
+        check_finite(a, name)
+
+
+def _with_v(s: RobotState, v: Any) -> RobotState:
+    """``replace(s, v=v)`` without dataclasses.replace's field introspection (a tick builds a few of these)."""
+    return RobotState(s.robot, s.x, v, s.children, s.J, s.G, s.Jinv, s.Gp, s.residual)
 
 
 def _with_law(robot: Robot, s: RobotState, F: FloatArray, ctx: _Context) -> FloatArray:

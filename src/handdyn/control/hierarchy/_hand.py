@@ -4,8 +4,8 @@ r"""The hand–object system of MLS §6.2 as a robot tree: :func:`hand_robot` (f
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -14,8 +14,8 @@ from ..._validation import FloatArray, renamed
 from ...chains import Chain
 from ...errors import InputError, ShapeError, SingularConfigurationError
 from ...hand import HandObjectSystem, contact_frames_finger, grasp_dynamics, hand_jacobian, hand_jacobian_dot
-from ._attach import Attached, attach
-from ._base import NodeTerms, Robot, RobotState
+from ._attach import Attached, _inverse, attach
+from ._base import Entry, NodeTerms, Robot, RobotState
 from ._robots import BodyRobot, ChainRobot, as_robot
 
 
@@ -49,17 +49,72 @@ def _contact_points_pose(P: FloatArray, Q: FloatArray, planar: bool) -> FloatArr
 @dataclass(frozen=True, eq=False, init=False, repr=False)
 class _HandAttached(Attached):
     """hand_robot's attached robot with the hand's own chains as its fingers: its terms come from one call of
-    :func:`handdyn.grasp_dynamics` (the same formula; compiled on current main), which also fills in X, Ẋ and the
-    children's terms."""
+    :func:`handdyn.grasp_dynamics` (the same formula, compiled), which also gives J = J_h, X, Ẋ and the children's
+    terms. Going down (``state_down``, the velocity given) that one call is all: J waits in the configured state
+    (None) until the velocity is known. Going up (``state_up``), J_h is needed for the velocity first: one call at
+    rest for J_h, one with the velocity for the terms. J_h's singularity test is the kernel's (LU pivots, as
+    :func:`handdyn.object_dynamics`); a singular J_h takes the generic path, which reports it."""
 
     hand: Any = field(repr=False)
 
+    def _grasp(self, fs: RobotState, ps: RobotState, V: FloatArray, check: bool = True) -> Any:
+        """grasp_dynamics at the children's configurations (it checks the grasp), None if J_h is singular."""
+        try:
+            return grasp_dynamics(self.hand, fs.flat_x, ps.x, V, check=check)
+        except SingularConfigurationError:
+            return None
+
+    def _generic(self, s: RobotState) -> RobotState:
+        """The attach formula's J and J⁻¹ (which reports a singular J)."""
+        fs, ps = s.children
+        J = self._matrix("J", fs, ps)
+        return replace(s, J=J, Jinv=_inverse(J, f"J of {self.name!r}"))
+
+    def _configure(self, it: Iterator[Entry], measured: bool) -> RobotState:
+        fs = self.fingers._configure(it, measured)
+        ps = self.payload._configure(it, measured=False)
+        if ps.x is None:
+            ps = replace(ps, x=self.payload._config(self.pose(fs)))
+        s = RobotState(self, ps.x, None, (fs, ps), None, self.G_, None, self._Gp)
+        if not measured:
+            return s  # J comes with the velocity (_fill_down)
+        gd = self._grasp(fs, ps, np.zeros(self.hand.dim))
+        if gd is None:
+            return self._generic(s)
+        out = replace(s, J=gd.J_h)  # J⁻¹ on demand
+        out.__dict__["X"] = gd.X  # independent of the velocity
+        return out
+
+    def _fill_down(self, s: RobotState, v: FloatArray) -> RobotState:
+        if s.J is not None:  # configured going up (J without J⁻¹)
+            return super()._fill_down(s if s.Jinv is not None else replace(s, Jinv=np.linalg.inv(s.J)), v)
+        fs0, ps0 = s.children
+        gd = self._grasp(fs0, ps0, v)
+        if gd is None:
+            return super()._fill_down(self._generic(s), v)
+        fs = self.fingers._fill_down(fs0, gd.dtheta)  # θ̇ = X V
+        ps = self.payload._fill_down(ps0, v)
+        out = RobotState(self, s.x, v, (fs, ps), gd.J_h, s.G, None, s.Gp)  # J⁻¹ on demand (X is the kernel's)
+        self._keep(out, gd)
+        return out
+
+    @staticmethod
+    def _keep(s: RobotState, gd: Any) -> None:
+        """The terms of one grasp_dynamics call as the states' cached properties."""
+        fs, ps = s.children
+        for st, key, val in ((s, "X", gd.X), (s, "dX", gd.dX), (fs, "terms", NodeTerms(gd.M_f, gd.C_f, gd.N_f)),
+                             (ps, "terms", NodeTerms(gd.M_o, gd.C_o, gd.N_o)), (s, "terms",
+                                                                               NodeTerms(gd.M_t, gd.C_t, gd.N_t))):
+            st.__dict__.setdefault(key, val)
+
+    def _dX(self, s: RobotState) -> FloatArray:
+        s.terms  # noqa: B018 - one grasp_dynamics call keeps Ẋ with the terms
+        return np.asarray(s.__dict__["dX"])
+
     def _terms(self, s: RobotState) -> NodeTerms:
         fs, ps = s.children
-        gd = grasp_dynamics(self.hand, fs.x, ps.x, s.v, check=False)  # consistency checked by J
-        for st, key, val in ((s, "X", gd.X), (s, "dX", gd.dX), (fs, "terms", NodeTerms(gd.M_f, gd.C_f, gd.N_f)),
-                             (ps, "terms", NodeTerms(gd.M_o, gd.C_o, gd.N_o))):
-            st.__dict__.setdefault(key, val)  # the states' cached properties
+        gd = grasp_dynamics(self.hand, fs.x, ps.x, s.v, check=False)  # consistency checked with J
+        self._keep(s, gd)
         return NodeTerms(gd.M_t, gd.C_t, gd.N_t)
 
 
