@@ -158,6 +158,7 @@ def _four_bar() -> str:
     import pinocchio as pin
 
     import handdyn as hd
+    from handdyn import _compiled as _k
 
     load = os.getloadavg()[0]
     fb = hd.systems.four_bar()
@@ -175,39 +176,59 @@ def _four_bar() -> str:
     A, gamma = t.A, c
     a_pin = pin.forwardDynamics(model, data, q, dq, tau, A, gamma)
     err = float(np.abs(a_pin - hd.constrained_accelerations(fb, q, dq)).max())
-    t_fb, t_gen, t_kkt, t_pin = _side_by_side(
+    M, C, N = t.M, t.C, t.N
+    Ad = t.Adot
+    ddq, lam, out, noF = np.empty(4), np.empty(3), np.empty(7), np.zeros(0)
+    t_fb, t_gen, t_kkt, t_kern, t_pin = _side_by_side(
         lambda: hd.constrained_accelerations(fb, q, dq),
         lambda: hd.constrained_accelerations(gen, q, dq),
         lambda: hd.solve_constrained(t.M, A, rhs, c),
+        lambda: _k.kkt_dynamics_one(M, C, N, A, Ad, dq, noF, 1e-10, out),
         lambda: pin.forwardDynamics(model, data, q, dq, tau, A, gamma),
     )
     t_terms = per_call(lambda: fb.terms(q, dq))
+    t_gterms = per_call(lambda: gen.terms(q, dq))
+    t_one = per_call(lambda: _k.kkt_solve_one(M, A, rhs, c, 1e-10, ddq, lam))
     rows = [
-        ["`hd.constrained_accelerations(four_bar, q, dq)`", fmt_time(t_fb)],
-        ["  of which the four-bar's own NumPy callables (`four_bar.terms(q, dq)`: M, C, N, A, Ȧ)", fmt_time(t_terms)],
+        ["`hd.constrained_accelerations(four_bar, q, dq)`", fmt_time(t_fb), f"{t_fb / t_pin:.2f}×"],
+        ["  of which the four-bar's `terms(q, dq)` (M, C, N, A, Ȧ: one compiled call, `_compiled.loop_terms_one`)",
+         fmt_time(t_terms), f"{t_terms / t_pin:.2f}×"],
         [
             "  the same, per state in a batch of 1000",
-            fmt_time(per_call(lambda: hd.constrained_accelerations(fb, Qb, dQb)) / 1000),
+            fmt_time(per_call(lambda: hd.constrained_accelerations(fb, Qb, dQb)) / 1000), "",
         ],
-        ["  with the generated four-bar (`four_bar_symbolic().numeric()`)", fmt_time(t_gen)],
+        ["  with the generated four-bar (`four_bar_symbolic().numeric()`)", fmt_time(t_gen), f"{t_gen / t_pin:.2f}×"],
+        ["  of which the generated `terms(q, dq)` (straight-line Python)", fmt_time(t_gterms),
+         f"{t_gterms / t_pin:.2f}×"],
         [
             "  generated, per state in a batch of 1000",
-            fmt_time(per_call(lambda: hd.constrained_accelerations(gen, Qb, dQb)) / 1000),
+            fmt_time(per_call(lambda: hd.constrained_accelerations(gen, Qb, dQb)) / 1000), "",
         ],
-        ["  the KKT core `hd.solve_constrained(M, A, rhs, Ȧq̇)` (compiled for one state)", fmt_time(t_kkt)],
-        ["Pinocchio `forwardDynamics(model, data, q, v, tau, J, gamma)` (its own M, nle; KKT)", fmt_time(t_pin)],
+        ["  the KKT core `hd.solve_constrained(M, A, rhs, Ȧq̇)` (checks + one compiled call)", fmt_time(t_kkt),
+         f"{t_kkt / t_pin:.2f}×"],
+        ["  the compiled KKT kernel alone, `_compiled.kkt_solve_one` / `kkt_dynamics_one` (with r, c and the checks)",
+         f"{fmt_time(t_one)} / {fmt_time(t_kern)}", f"{t_kern / t_pin:.2f}×"],
+        ["Pinocchio `forwardDynamics(model, data, q, v, tau, J, gamma)` (its own M, nle; KKT)", fmt_time(t_pin), "1×"],
     ]
-    r_gen = t_gen / t_pin
-    return table(["four-bar linkage (n = 4, k = 3), one call", "time"], rows) + (
+    r_gen, r_fb, r_kkt = t_gen / t_pin, t_fb / t_pin, t_kkt / t_pin
+    # the absolute targets were set when forwardDynamics took 2.3 us on this machine (issue 15): 20 us = 8.7x it,
+    # 5 us = 2.2x it; on a loaded machine the side-by-side ratio is what counts
+    return table(["four-bar linkage (n = 4, k = 3), one call", "time", "/ forwardDynamics"], rows) + (
         f"\n\nPinocchio's constrained accelerations equal handdyn's to {err:.0e} (its `lambda_c` is −λ). "
-        f"Load average at the start of this section (2 cores, shared): {load:.1f}; the four rows of the targets are "
-        "measured side by side, the best of 3 rounds.\n\n"
-        f"Targets: generated system ≤ 5× `forwardDynamics`: **{r_gen:.1f}×, {'met' if r_gen <= 5 else 'NOT met'}**; "
-        f"the four-bar with plain NumPy callables ≤ 20 µs: **{fmt_time(t_fb)}, "
-        f"{'met' if t_fb <= 20e-6 else 'NOT met'}** (bounded by the system's own callables, "
-        f"{fmt_time(t_terms)} of it, which handdyn calls but does not write); the KKT core ≤ 5 µs: "
-        f"**{fmt_time(t_kkt)}, {'met' if t_kkt <= 5e-6 else 'NOT met'}** (`handdyn._compiled.kkt_solve_one`: "
-        "Cholesky of M, a Householder QR of L⁻¹Aᵀ, one Python call)."
+        f"Load average at the start of this section (2 cores, shared): {load:.1f}; the five rows of the targets are "
+        "measured side by side, the best of 3 rounds. The absolute targets were set when `forwardDynamics` took "
+        "2.3 µs here (20 µs = 8.7× it, 5 µs = 2.2× it); under this run's load it takes "
+        f"{fmt_time(t_pin)}, so they are also given in units of it.\n\n"
+        f"Targets: generated system ≤ 5× `forwardDynamics`: **{r_gen:.1f}×, {'met' if r_gen <= 5 else 'NOT met'}** "
+        f"(bounded by the generated Python `terms`, {t_gterms / t_pin:.1f}× of it alone); "
+        f"the four-bar with its NumPy-callable interface ≤ 20 µs: **{fmt_time(t_fb)} = {r_fb:.1f}× "
+        f"`forwardDynamics`, {'met' if t_fb <= 20e-6 else 'NOT met'} absolute, "
+        f"{'met' if r_fb <= 8.7 else 'NOT met'} in its units (≤ 8.7×)**; the KKT core ≤ 5 µs: **{fmt_time(t_kkt)} = "
+        f"{r_kkt:.1f}×, {'met' if t_kkt <= 5e-6 else 'NOT met'} absolute, {'met' if r_kkt <= 2.2 else 'NOT met'} in "
+        "its units (≤ 2.2×)**. What bounds them: a call of a compiled kernel costs its dispatch (~0.3 µs an "
+        "argument on a quiet machine) and each NumPy allocation or attribute check ~0.1-1 µs; a four-bar call is "
+        "two kernel calls (the terms, the KKT solve with its checks), four allocations and the type and shape "
+        "tests that let the compiled path run (anything else takes the checked NumPy path)."
     )
 
 

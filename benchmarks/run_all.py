@@ -18,8 +18,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-ORDER = ("import", "foundation", "constrained", "grasp", "tendon", "hand", "control", "report", "cli", "fuzz",
-         "synthesis")
+ORDER = ("import", "foundation", "constrained", "grasp", "tendon", "hand", "control", "hierarchy", "report", "cli",
+         "fuzz", "synthesis")
 
 
 def _machine() -> str:

@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ... import _compiled as _k
 from ..._validation import FloatArray, as_array, check_finite, check_se2, check_se3, renamed
 from ...chains import AnyChain, Chain, ChainSet, RigidBody, as_chain, body_dynamics, dynamics_terms, gravity_forces
 from ...errors import InputError
@@ -176,7 +177,8 @@ class BodyRobot(Robot):
     def _config(self, x: Any) -> FloatArray:
         shape = (3, 3) if self.planar else (4, 4)
         g = as_array(x, "g", shape, batch=False)
-        check_finite(g, "g")
+        if not (g.dtype == np.float64 and g.flags.c_contiguous and _k.all_finite(g)):  # compiled in the usual case
+            check_finite(g, "g")
         if self.planar:
             check_se2(g, "g")
         else:
