@@ -23,7 +23,7 @@ and returns a status code (0 ok). Modules:
 from .cone import cone_active_set_of, cone_margins_min, cone_qp_active_set
 from .dynamics import rnea_batch, terms_batch
 from .hand import hand_accelerations, hand_kkt, hand_terms
-from .kkt import kkt_dynamics_one, kkt_solve_one, states_finite
+from .kkt import kkt_dynamics_one, kkt_solve_batch, kkt_solve_one, states_finite
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
@@ -50,6 +50,7 @@ __all__ = [
     "jacobian_dot_batch",
     "jh_block_singular_values",
     "kkt_dynamics_one",
+    "kkt_solve_batch",
     "kkt_solve_one",
     "link_poses_batch",
     "loop_terms_batch",

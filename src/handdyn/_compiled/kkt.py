@@ -253,3 +253,19 @@ def kkt_dynamics_one(M, C, N, A, Ad, dq, F, rcond, out):  # type: ignore[no-unty
             t += Ad[a, j] * dq[j]
         c[a] = t
     return _kkt(M, A, r, c, rcond, out[:n], out[n:], work[n + k :])
+
+
+@nb.njit(**OPTS)
+def kkt_solve_batch(M, A, r, c, rcond, ddq, lam):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """:func:`kkt_solve_one` for every state of (B, n, n), (B, k, n), (B, n), (B, k) into ddq (B, n), lam (B, k),
+    one scratch array for all; returns the number of states it did not solve (0: all solved; else the caller
+    takes the NumPy path, which decides the rank and names the problem)."""
+    B = M.shape[0]
+    n = M.shape[1]
+    k = A.shape[1]
+    work = np.empty(work_size(n, k))
+    bad = 0
+    for b in range(B):
+        if not _symmetric_finite(M[b]) or _kkt(M[b], A[b], r[b], c[b], rcond, ddq[b], lam[b], work) != 0:
+            bad += 1
+    return bad

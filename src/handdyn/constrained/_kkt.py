@@ -213,12 +213,29 @@ def _fast_dynamics(system: ConstrainedSystem, raw: Any, dq: FloatArray, F: Float
     return out
 
 
+def _solve_batch(M: FloatArray, A: FloatArray, rhs: FloatArray, c: FloatArray, rcond: float) -> KKTSolution | None:
+    """The batch by the compiled ``kkt_solve_batch`` (a loop of the one-state solve); None unless every state
+    solved (then the NumPy path below decides the rank and names the problem)."""
+    batch, n, k = M.shape[:-2], M.shape[-1], A.shape[-2]
+    if not (M.dtype == A.dtype == rhs.dtype == c.dtype == np.float64):
+        return None
+    flat = (int(np.prod(batch)),)
+    ddq, lam = np.empty(flat + (n,)), np.empty(flat + (k,))
+    args = (np.ascontiguousarray(x.reshape(flat + x.shape[len(batch):])) for x in (M, A, rhs, c))
+    if _k.kkt_solve_batch(*args, rcond, ddq, lam) != 0:
+        return None
+    return KKTSolution(ddq.reshape(batch + (n,)), lam.reshape(batch + (k,)), np.full(batch, k))
+
+
 def _solve_core(
     M: FloatArray, A: FloatArray, rhs: FloatArray, c: FloatArray, dependent: str, rcond: float
 ) -> KKTSolution:
     """solve_constrained without argument checks; all arrays already broadcast to one batch shape."""
     if M.ndim == 2:
         return _solve_one(M, A, rhs, c, dependent, rcond)
+    fast = _solve_batch(M, A, rhs, c, rcond)
+    if fast is not None:
+        return fast
     L = _cholesky(M)
     k = A.shape[-2]
     At = np.swapaxes(A, -1, -2)
