@@ -15,6 +15,7 @@ and returns a status code (0 ok). Modules:
   consistent, J̇_hθ̇, the fingers' manipulability gradient) and the exact singular values of J_h by finger block.
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
 - :mod:`.kkt` — the constrained equations of motion of one state (MLS (6.5)–(6.6)).
+- :mod:`.planar` — the closed-form terms of a planar chain with its loop closed (the four-bar linkage).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
 - :mod:`.options` — the compile options every kernel shares, and ``nb``, the lazy stand-in for Numba: no kernel
   module imports Numba; the first kernel call does (:func:`materialise`), or, after :func:`use_jit` ``(False)``,
@@ -24,11 +25,12 @@ and returns a status code (0 ok). Modules:
 from .cone import cone_active_set_of, cone_margins_min, cone_qp_active_set
 from .dynamics import rnea_batch, terms_batch
 from .hand import hand_accelerations, hand_kkt, hand_terms
-from .kkt import kkt_solve_one
+from .kkt import kkt_dynamics_one, kkt_solve_batch, kkt_solve_one, states_finite
 from .kinematics import fk_batch, jacobian_batch, jacobian_dot_batch, link_poses_batch
 from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .options import interpreted, jit_enabled, materialise, nb, use_jit
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
+from .planar import loop_terms_batch, loop_terms_one
 from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
 from .socp import coneqp, fc_margin
@@ -52,8 +54,12 @@ __all__ = [
     "jacobian_dot_batch",
     "jh_block_singular_values",
     "jit_enabled",
+    "kkt_dynamics_one",
+    "kkt_solve_batch",
     "kkt_solve_one",
     "link_poses_batch",
+    "loop_terms_batch",
+    "loop_terms_one",
     "lu_factor_checked",
     "lu_solve_vec",
     "materialise",
@@ -65,6 +71,7 @@ __all__ = [
     "rnea_batch",
     "se3_errors",
     "stack_packs",
+    "states_finite",
     "terms_batch",
     "use_jit",
 ]
