@@ -21,6 +21,27 @@ from _timing import fmt_time, per_call, table
 
 TITLE = "Grasp control: one control tick against mj_step (issue 7)"
 
+_PARTS: dict[str, float] = {}
+
+
+def _breakdown(ctrl: hd.GraspController, theta: np.ndarray, dtheta: np.ndarray, g: np.ndarray, V: np.ndarray,
+               g_d: np.ndarray) -> dict[str, float]:
+    """The parts of one compiled tick, each timed alone: the terms kernel (hand dynamics, cond J_h, errors, law,
+    finger inverse dynamics), the internal-force program (the warm cone QP) and the torques kernel."""
+    from handdyn import _compiled as _k
+
+    b = ctrl._tick_buffers
+    z = np.zeros(6)
+
+    def terms() -> None:
+        _k.grasp_tick_terms(b.chains, b.pack, theta, dtheta, g, g, V, g_d, z, z, b.keep, b.Kp, b.Kv, True, False,
+                            True, 1e-9, b.work, b.piv)
+
+    W = b.W.copy()
+    f = ctrl._internal(W, None, None)
+    return {"terms": per_call(terms), "program": per_call(lambda: ctrl._internal(W, None, None)),
+            "torques": per_call(lambda: _k.grasp_tick_torques(b.work, b.piv, f, b.N, b.d, b.k))}
+
 
 def _case(name: str, hand: hd.HandObjectSystem, g: np.ndarray, theta: np.ndarray) -> tuple[list[str], float, float]:
     import mujoco
@@ -51,6 +72,8 @@ def _case(name: str, hand: hd.HandObjectSystem, g: np.ndarray, theta: np.ndarray
         d.qvel[:] = qvel0
 
     t_step = per_call(step)
+    if ctrl._tick_buffers is not None and name.startswith("Allegro, 4"):
+        _PARTS.update(_breakdown(ctrl, theta, dtheta, g, V, g_d))
     return [name, fmt_time(t_tick), f"{1 / t_tick / 1e3:.1f} kHz", fmt_time(t_step), f"{t_tick / t_step:.1f}x",
             f"{ctrl._qp.cold_solves}/{ctrl._qp.solves}"], t_tick, t_step
 
@@ -76,7 +99,16 @@ def run() -> str:
     r3, t_sq, _ = _case("Allegro 3 fingers, soft contacts (J_h 12x12, square)", h3s, g3s, t3)
     r4, t_red, _ = _case("Allegro 3 fingers, point contacts (J_h 9x12, redundant)", h3p, g3p, t3)
     ok = ta <= 150e-6 and ta / sa <= 15.0
+    ok15 = ta <= 35e-6 and ta / sa <= 4.5
     ratio = t_red / t_sq
+    parts = sum(_PARTS.values()) if _PARTS else float("nan")
+    bound = (f"The Allegro tick's parts, each timed alone: the terms kernel {fmt_time(_PARTS['terms'])}, the "
+             f"internal-force program {fmt_time(_PARTS['program'])}, the torques kernel "
+             f"{fmt_time(_PARTS['torques'])}: {fmt_time(parts)} of the {fmt_time(ta)} tick; the rest "
+             f"({fmt_time(max(ta - parts, 0.0))}) is the interpreter's share (argument checks of the seven inputs, "
+             "the copies of the outputs, the method dispatch). The terms kernel is bounded by the hand dynamics "
+             "(hd.grasp_dynamics' compiled terms) and the program by the warm active-set cone QP "
+             "(hd.grasp.WarmConeQP: its Python wrapper and one compiled Newton solve)." if _PARTS else "")
     return "\n".join([
         table(["hand", "control tick", "rate", "mj_step (same hand and object)", "tick / mj_step",
                "cold cone solves"], [r1, r2, r3, r4]),
@@ -84,16 +116,21 @@ def run() -> str:
         f"Targets (Allegro): <= 150 us per tick and <= 15x mj_step — {'met' if ok else 'NOT met'} "
         f"({fmt_time(ta)}, {ta / sa:.1f}x).",
         "",
+        f"Targets (issue 15, Allegro): <= 35 us per tick and <= 4.5x mj_step — {'met' if ok15 else 'NOT met'} "
+        f"({fmt_time(ta)}, {ta / sa:.1f}x). {bound}",
+        "",
         f"Target (issue 11): the redundant tick (J_h 9x12) <= 1.5x the square tick of the same fingers (J_h 12x12) — "
         f"{'met' if ratio <= 1.5 else 'NOT met'} ({fmt_time(t_red)} / {fmt_time(t_sq)} = {ratio:.2f}x). The redundant "
         "tick is one compiled call (J_h, J_h⁺ from the Cholesky factors of the fingers' blocks of J_hJ_hᵀ, the "
         "consistent θ̇, J̇_hθ̇, the fingers' terms and the manipulability gradient of the posture task) plus the same "
         "object law and cone program; both ticks include the per-tick cond(J_h) check (exact, finger blocks).",
         "",
-        "A tick is GraspController.torques: the compiled hand dynamics (J_h, its LU, X, Ẋ, M~, C~, N~), the SE(3) "
-        "errors, the object-space law, the contact forces from the cone program (warm-started active-set Newton "
-        "steps on its KKT equations, exact to 1e-11; Clarabel only when the active set changes beyond two "
-        "corrections) and the fingers' inverse dynamics. MuJoCo's step includes its constraint solver for the four "
+        "A tick is GraspController.torques; for a square J_h it is two compiled calls around the cone program: "
+        "the hand dynamics (J_h, its LU, X, Ẋ, M~, C~, N~), cond J_h from the fingers' blocks, the rigid-motion "
+        "check of g_d, the SE(3) errors, the object-space law and the fingers' inverse dynamics in one, the "
+        "torques and predicted contact forces in the other; the contact forces from the cone program (warm-started "
+        "active-set Newton steps on its KKT equations, exact to 1e-11; Clarabel only when the active set changes "
+        "beyond two corrections). MuJoCo's step includes its constraint solver for the four "
         "contacts (as connects).",
     ])
 

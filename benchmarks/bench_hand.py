@@ -55,6 +55,7 @@ def run() -> str:
     t_pin = per_call(lambda: pin.computeAllTerms(model, data, q, v))
     t_fwd = per_call(lambda: mujoco.mj_forward(m, d))
     t_step = per_call(lambda: hd.step_grasp(hand, THETA, dtheta, g, V, tau, 1e-3))
+    t_fast = per_call(lambda: hd.step_grasp(hand, THETA, dtheta, g, V, tau, 1e-3, check=False))
     qpos0, qvel0 = d.qpos.copy(), d.qvel.copy()
 
     def mj_step() -> None:
@@ -71,7 +72,7 @@ def run() -> str:
     t_red = per_call(lambda: hd.redundant_dynamics(hp, THETA, gp, w, vN, coords=cs))
     t_mls = per_call(lambda: hd.redundant_dynamics(hp, THETA, gp, w, vN, coords=cs, method="mls"), min_time=0.05,
                      repeats=3)
-    r1, r2 = t_ours / t_pin, t_step / t_mjstep
+    r1, r2, r2f = t_ours / t_pin, t_step / t_mjstep, t_fast / t_mjstep
     rows = [
         ["hd.object_dynamics (M~, C~, N~, consistency checks)", fmt_time(t_ours), f"{r1:.1f}x",
          f"{t_ours / t_fwd:.1f}x"],
@@ -82,6 +83,7 @@ def run() -> str:
     ]
     rows2 = [
         ["hd.step_grasp (full constrained system, semi-implicit Euler, Baumgarte)", fmt_time(t_step), f"{r2:.1f}x"],
+        ["hd.step_grasp(check=False) (an inner loop that validated once)", fmt_time(t_fast), f"{r2f:.1f}x"],
         ["MuJoCo mj_step (Euler, 1 ms)", fmt_time(t_mjstep), "1x"],
     ]
     rows3 = [
@@ -93,6 +95,7 @@ def run() -> str:
     r3 = t_red / t_ours
     ok1 = t_ours <= 40e-6 and r1 <= 7.0
     ok2 = r2 <= 5.0
+    ok2f = r2f <= 5.0
     return "\n".join([
         "Allegro hand (16 joints) holding a 0.2 kg object with four soft-finger contacts (J_h 16x16).",
         "",
@@ -110,7 +113,10 @@ def run() -> str:
         "M̃, C̃, Ñ); a nonmanipulable grasp or a rank change takes the NumPy path (SVDs).",
         "",
         f"Targets: M~, C~, N~ <= 40 us and <= 7x computeAllTerms — {'met' if ok1 else 'NOT met'} "
-        f"({fmt_time(t_ours)}, {r1:.1f}x); a step <= 5x mj_step — {'met' if ok2 else 'NOT met'} ({r2:.1f}x).",
+        f"({fmt_time(t_ours)}, {r1:.1f}x); a step <= 5x mj_step — {'met' if ok2 else 'NOT met'} ({r2:.1f}x; "
+        f"unchecked inner-loop step {'met' if ok2f else 'NOT met'}, {r2f:.1f}x). A step is one compiled call (the "
+        "full KKT system, the semi-implicit Euler update, the pose exponential, the finiteness of the new state); "
+        "the checked step adds the validation of its six arguments (types, shapes, the rigid-motion test of g_po).",
         "",
         "Pinocchio's computeAllTerms evaluates the hand alone (M, C, g, Jacobians; no object, no constraint); "
         "mj_forward and mj_step include the object and the constraint solver (4 connects, 12 rows; MuJoCo has no "

@@ -14,6 +14,8 @@ import pytest
 
 import handdyn as hd
 
+from .test_hand import trifinger_hand
+
 THETA = hd.systems.ALLEGRO_GRASP_THETA
 
 
@@ -77,3 +79,50 @@ def test_simulate_grasp_fails_with_reason_time_and_last_good_state() -> None:
     sim = hd.simulate_grasp(hand, th, g, np.zeros(6), 0.01, np.zeros(9), samples=3, cond_warning=0.5 * c0)
     assert not sim.failed and sim.status == "ok" and sim.events == [(0.0, -1, "ill-conditioned")]
     np.testing.assert_allclose(sim.cond, c0, rtol=1e-2)  # the ball falls for 10 ms: cond J_h changes by 0.5 %
+
+
+def test_step_grasp_unchecked_fast_path() -> None:
+    """check=False (the caller's promise) gives the checked step bit for bit, and both are the semi-implicit Euler
+    step of hd.hand.full_accelerations with the pose by hd.exp_se3 (1e-12: the same accelerations, another exponential);
+    a non-finite state is still refused by name."""
+    hand, g = _allegro()
+    rng = np.random.default_rng(3)
+    V = rng.normal(size=6) * 0.01
+    dth = hd.hand_state_from_object(hand, THETA, g, V)
+    tau = rng.normal(size=16) * 0.02
+    h = 1e-3
+    a = hd.step_grasp(hand, THETA, dth, g, V, tau, h)
+    b = hd.step_grasp(hand, THETA, dth, g, V, tau, h, check=False)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    ddth, dV, f = hd.hand.full_accelerations(hand, THETA, dth, g, V, tau, baumgarte=(10.0, 10.0))
+    dth1, V1 = dth + h * ddth, V + h * dV
+    for x, y in zip(a, (THETA + h * dth1, dth1, g @ hd.exp_se3(V1 * h), V1, f)):
+        np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
+    state = a[:4]
+    for _ in range(3):  # an inner loop feeding the step its own outputs
+        state = hd.step_grasp(hand, *state, tau, h, check=False)[:4]
+    assert np.all(np.isfinite(np.concatenate([s.ravel() for s in state])))
+    bad = dth.copy()
+    bad[0] = np.inf
+    with pytest.raises(hd.InputError, match=r"^dtheta: expected finite values"):
+        hd.step_grasp(hand, THETA, bad, g, V, tau, h, check=False)
+
+
+def test_jacobian_condition_of_a_given_J_h_and_its_causes() -> None:
+    """jacobian_condition(hand, J_h) equals hand_jacobian_condition at the state (the same kernel) and NumPy's
+    condition number (1e-9: the blocks' singular values from the eigenvalues of J_cJ_cᵀ lose ~cond² eps); a
+    straight finger is named with the translational cause, in the object-space dynamics' refusal too."""
+    hand, g = _allegro()
+    J = hd.hand.hand_jacobian(hand, THETA, g)
+    c = hd.hand.jacobian_condition(hand, J)
+    assert c.cond == pytest.approx(np.linalg.cond(J), rel=1e-9)
+    assert c.cond == pytest.approx(hd.hand.hand_jacobian_condition(hand, THETA, g).cond, rel=1e-12)
+    assert c.finger == 3 and c.J_h is not None
+    straight = np.zeros(9)
+    hs, gs = trifinger_hand(straight)
+    cs = hd.hand.hand_jacobian_condition(hs, straight, gs)
+    assert cs.cond > 1e12 and "stretched-out (straight) finger" in cs.describe(hs)
+    with pytest.raises(hd.SingularConfigurationError, match=r"J_h is singular at this configuration \(cond J_h = .*"
+                                                            r"finger \d.*straight"):
+        hd.object_dynamics(hs, straight, gs, np.zeros(6))

@@ -16,6 +16,7 @@ and returns a status code (0 ok). Modules:
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
 - :mod:`.kkt` — the constrained equations of motion of one state (MLS (6.5)–(6.6)).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
+- :mod:`.tick` — one grasp-control tick and one simulation step of a hand in as few calls as possible.
 - :mod:`.options` — the compile options every kernel shares.
 """
 
@@ -28,6 +29,7 @@ from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
 from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
+from .tick import grasp_step, grasp_tick_terms, grasp_tick_torques, hand_jacobian_blocks, tick_views
 from .socp import coneqp, fc_margin
 
 __all__ = [
@@ -41,7 +43,11 @@ __all__ = [
     "coneqp",
     "fc_margin",
     "fk_batch",
+    "grasp_step",
+    "grasp_tick_terms",
+    "grasp_tick_torques",
     "hand_accelerations",
+    "hand_jacobian_blocks",
     "hand_kkt",
     "hand_terms",
     "jacobian_batch",
@@ -59,4 +65,5 @@ __all__ = [
     "se3_errors",
     "stack_packs",
     "terms_batch",
+    "tick_views",
 ]

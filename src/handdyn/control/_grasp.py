@@ -61,10 +61,19 @@ from .. import _compiled as _k
 from .._validation import FloatArray, as_array, as_state, check_finite, check_pose
 from ..errors import ConstraintViolationError, InfeasibleError, InputError, SingularConfigurationError
 from ..grasp import WarmConeQP as _WarmConeQP
-from ..hand import GraspState, HandObjectSystem, grasp_dynamics, grasp_residual, hand_jacobian
+from ..hand import (
+    GraspState,
+    HandObjectSystem,
+    JacobianCondition,
+    grasp_dynamics,
+    grasp_residual,
+    hand_jacobian,
+    jacobian_condition,
+)
 from ..lie import lift_se2, lift_se2_twist, unlift_se2
 from . import _grasp_checks as _chk
 from . import _grasp_redundant as _red
+from . import _grasp_tick as _tk
 from ._joint import gain_matrix
 
 __all__ = ["ControlEvent", "GraspController"]
@@ -205,6 +214,8 @@ class GraspController:
         self._solver = ContactForceSolver(self._shrunk, max_normal=self.max_normal)
         self._qp = _WarmConeQP(self._shrunk, self.hand.row_offsets, self.max_normal, self._solver)
         self._tick = 0
+        self._tick_buffers: Any = None  # the fast path's buffers (handdyn.control._grasp_tick)
+        self._square = self.hand.n == self.hand.m and not self.hand.planar
         self._integral = np.zeros(self.hand.m)
         self._last_internal = self._f_ref.copy()
         self.contact_forces = np.zeros(self.hand.m)
@@ -251,7 +262,7 @@ class GraspController:
         if self.allow_singular:
             return
         J = hand_jacobian(self.hand, theta, g_po, contacts=self.grasp)
-        _chk.check_hand_jacobian(self.hand, J, self.grasp.G, self._structure, float(self.cond_max))
+        _chk.check_hand_jacobian(self.hand, J, self.grasp.G, float(self.cond_max))
 
     def _set_contacts(self, contacts: tuple[Any, ...]) -> None:
         from ..grasp import Contact, max_margin_internal_force
@@ -393,8 +404,12 @@ class GraspController:
         check : bool
             Check that (θ, g_po) is a consistent grasp (turn off on a real plant, whose contacts are compliant).
         """
-        hand = self.hand
         self._tick += 1
+        if self._square and self._structure_checked:  # two compiled calls; None: the checked path below
+            tau_fast = _tk.fast_torques(self, theta, dtheta, g_po, Vb_po, g_d, Vb_d, dVb_d, f_measured, dt, check)
+            if tau_fast is not None:
+                return tau_fast
+        hand = self.hand
         th = as_state(theta, "theta", (hand.n,))
         dth = as_state(dtheta, "dtheta", (hand.n,))
         V = as_state(Vb_po, "Vb_po", (hand.dim,))
@@ -411,10 +426,9 @@ class GraspController:
         try:
             gd = grasp_dynamics(hand, th, g, V, check=check, contacts=self.grasp)
         except SingularConfigurationError:
-            J = hand_jacobian(hand, th, g, contacts=self.grasp)
-            self._monitor(_chk.block_singular_values(J, hand, self._structure), J)
+            self._monitor(jacobian_condition(hand, hand_jacobian(hand, th, g, contacts=self.grasp)))
             raise
-        self._monitor(_chk.block_singular_values(gd.J_h, hand, self._structure), gd.J_h)
+        self._monitor(jacobian_condition(hand, gd.J_h))
         a = self._commanded_acceleration(g, V, g_d, Vb_d, dVb_d)
         W_obj = gd.M_o @ a + gd.C_o @ V + gd.N_o
         f = self._internal(W_obj, f_measured, dt)
@@ -453,7 +467,7 @@ class GraspController:
             res = float(np.max(grasp_residual(hand, th, g, contacts=self.grasp)))
             raise ConstraintViolationError(f"theta, g_po: not a consistent grasp (grasp residual {res:.3g} > "
                                            f"{hand.atol:g}); pass check=False on a compliant plant")
-        self._monitor(rt.sigma, rt.J_h)
+        self._monitor(JacobianCondition.from_blocks(rt.sigma, rt.J_h))
         if rt.status == 2:  # pragma: no cover - the condition check above raises first
             raise SingularConfigurationError("J_h is singular at this configuration (not of full row rank)")
         if self._theta_nom is None:
@@ -474,13 +488,12 @@ class GraspController:
             raise SingularConfigurationError("grasp controller: non-finite torques")
         return tau
 
-    def _monitor(self, sigma: FloatArray, J: FloatArray) -> None:
+    def _monitor(self, c: JacobianCondition) -> None:
         """cond(J_h) against ``cond_warn`` and ``cond_max`` (class docstring)."""
-        lo = float(sigma[0].min())
-        cond = float(sigma[1].max()) / lo if lo > 0 else float("inf")
+        cond = c.cond
         self.condition_number = cond
         if cond > float(self.cond_max) or not np.isfinite(cond):
-            msg = _chk.singular_message(self.hand, J, sigma, cond, float(self.cond_max))
+            msg = _chk.singular_message(self.hand, c, float(self.cond_max))
             self.events.append(ControlEvent(self._tick, "singular", msg))
             raise SingularConfigurationError(msg)
         if cond > float(self.cond_warn) and not self._warned:
@@ -488,7 +501,7 @@ class GraspController:
             self.events.append(ControlEvent(self._tick, "ill-conditioned",
                                             f"cond(J_h) = {cond:.3g} passed cond_warn = {float(self.cond_warn):g} "
                                             f"(the controller fails at cond_max = {float(self.cond_max):g}); "
-                                            + _chk.worst_finger(self.hand, sigma)))
+                                            + _chk.worst_finger(self.hand, c)))
         elif self._warned and cond < 0.5 * float(self.cond_warn):
             self._warned = False
 

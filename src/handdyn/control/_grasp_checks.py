@@ -14,68 +14,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _compiled as _k
 from .._validation import FloatArray
 from ..errors import NotForceClosureError, SingularConfigurationError
-from ..hand import HandObjectSystem
+from ..hand import HandObjectSystem, JacobianCondition, jacobian_condition
 
 __all__: list[str] = []
 
 RANK_RTOL = 1e-9  # singular values below this fraction of the largest count as zero (as in handdyn.hand)
 
 
-def block_singular_values(J: FloatArray, hand: HandObjectSystem, structure: tuple[np.ndarray, np.ndarray]
-                          ) -> FloatArray:
-    """The smallest and largest singular value of every finger block of J_h, shape (2, k) (compiled, exact)."""
-    sig = np.empty((2, hand.k))
-    _k.jh_block_singular_values(np.ascontiguousarray(J), structure[0],
-                                np.asarray(hand.fingers.offsets, dtype=np.int64), sig[0], sig[1])
-    return sig
-
-
-def _label(hand: HandObjectSystem, c: int) -> str:
-    name = hand.fingers.chains[c].name or hand.contacts[c].name
-    return f"finger {c}" + (f" ({name!r})" if name else "")
-
-
-def worst_finger(hand: HandObjectSystem, sigma: FloatArray) -> str:
+def worst_finger(hand: HandObjectSystem, c: JacobianCondition) -> str:
     """Which finger has the smallest singular value, in words."""
-    c = int(np.argmin(sigma[0]))
-    return (f"{_label(hand, c)} has the smallest singular value {sigma[0, c]:.3g} (its block's largest is "
-            f"{sigma[1, c]:.3g}; J_h's largest is {sigma[1].max():.3g})")
+    return (f"{c.who(hand)} has the smallest singular value {c.sigma_min[c.finger]:.3g} (J_h's largest is "
+            f"{c.sigma_max:.3g})")
 
 
-def _finger_cause(hand: HandObjectSystem, J: FloatArray, c: int) -> str:
-    """Why the block of finger c is (nearly) singular: translation or torsion."""
-    sl = hand.fingers.slices()[c]
-    r0, r1 = hand.row_offsets[c], hand.row_offsets[c + 1]
-    Jc = J[r0:r1, sl]
-    comps = np.array(hand.rows[c])
-    s = np.linalg.svd(Jc, compute_uv=False)
-    smin = float(s[-1]) if Jc.shape[0] <= Jc.shape[1] else 0.0
-    trans = comps < 3
-    if Jc.shape[0] > Jc.shape[1]:
-        return (f"its contact has {Jc.shape[0]} constrained directions but the finger only {Jc.shape[1]} joints, so "
-                "some contact motions are produced by no joint (the contact over-constrains the finger)")
-    Jt = Jc[trans]
-    U, st, _ = np.linalg.svd(Jt)
-    if Jt.shape[0] and (Jt.shape[0] > Jt.shape[1] or st[-1] <= 2.0 * smin + 1e-300):
-        u = U[:, Jt.shape[0] - 1] if Jt.shape[0] <= Jt.shape[1] else U[:, -1]
-        return ("its fingertip cannot move along the contact-frame direction "
-                f"({', '.join(f'{x:.3g}' for x in u)}): a stretched-out (straight) finger or another kinematic "
-                f"singularity of the finger (the translational rows of its Jacobian lose rank, smallest singular "
-                f"value {st[-1] if Jt.shape[0] <= Jt.shape[1] else 0.0:.3g})")
-    return ("its fingertip moves freely but cannot turn about the contact normal: its joint axes and this contact "
-            "normal leave the soft-finger torsion unreachable (the torsion row of its Jacobian is nearly a "
-            "combination of the others; move the contact, or use point contacts)")
-
-
-def singular_message(hand: HandObjectSystem, J: FloatArray, sigma: FloatArray, cond: float, cond_max: float) -> str:
-    """The message of a singular / ill-conditioned J_h: the finger with the smallest singular value and the cause."""
-    c = int(np.argmin(sigma[0]))
-    return (f"J_h is singular at this configuration (condition number {cond:.3g} > cond_max = {cond_max:g}): "
-            f"{_label(hand, c)} (contact {c}) limits it, smallest singular value {sigma[0, c]:.3g} against J_h's "
-            f"largest {sigma[1].max():.3g}: {_finger_cause(hand, J, c)}")
+def singular_message(hand: HandObjectSystem, c: JacobianCondition, cond_max: float) -> str:
+    """The message of a singular / ill-conditioned J_h: the finger with the smallest singular value and the cause
+    (:meth:`handdyn.hand.JacobianCondition.cause`)."""
+    return (f"J_h is singular at this configuration (condition number {c.cond:.3g} > cond_max = {cond_max:g}): "
+            f"{c.who(hand)} (contact {c.finger}) limits it, smallest singular value {c.sigma_min[c.finger]:.3g} "
+            f"against J_h's largest {c.sigma_max:.3g}: {c.cause(hand)}")
 
 
 def describe_twist(V: FloatArray, planar: bool) -> str:
@@ -97,12 +56,10 @@ def describe_twist(V: FloatArray, planar: bool) -> str:
 
 
 def check_hand_jacobian(hand: HandObjectSystem, J: FloatArray, G: FloatArray,
-                        structure: tuple[np.ndarray, np.ndarray], cond_max: float) -> None:
+                        cond_max: float) -> None:
     """Refuse a nonmanipulable grasp (naming the object motions it cannot produce) or a singular / ill-conditioned
     J_h (naming the finger and the cause)."""
-    sigma = block_singular_values(J, hand, structure)
-    lo = float(sigma[0].min())
-    cond = float(sigma[1].max()) / lo if lo > 0 else float("inf")
+    c = jacobian_condition(hand, J)
     U, s, _ = np.linalg.svd(J)
     rank = int(np.sum(s > RANK_RTOL * max(float(s[0]) if s.size else 0.0, 1e-300)))
     if rank < hand.m:
@@ -116,11 +73,11 @@ def check_hand_jacobian(hand: HandObjectSystem, J: FloatArray, G: FloatArray,
                 f"J_h is singular at this configuration (rank {rank} of {hand.m}) and the grasp is not "
                 f"manipulable (allowable twists H != I, MLS 6.3): the fingers cannot produce these object motions "
                 f"(body twists (v, w) of the object frame): {motions}. "
-                + singular_message(hand, J, sigma, cond, cond_max).split(": ", 1)[1]
+                + singular_message(hand, c, cond_max).split(": ", 1)[1]
                 + "; controlling such a grasp needs the reduced coordinates of hd.redundant_dynamics"
             )
-    if not cond <= cond_max:
-        raise SingularConfigurationError(singular_message(hand, J, sigma, cond, cond_max)
+    if not c.cond <= cond_max:
+        raise SingularConfigurationError(singular_message(hand, c, cond_max)
                                          + " (pass allow_singular=True to build the controller anyway)")
 
 

@@ -52,6 +52,7 @@ from ._health import (
     IllConditionedWarning,
     JacobianCondition,
     hand_jacobian_condition,
+    jacobian_condition,
 )
 from ._simulation import GraspSimulation, full_accelerations, grasp_constraint_residual, simulate_grasp, step_grasp
 from ._system import (
@@ -112,6 +113,7 @@ __all__ = [
     "hybrid_dynamics",
     "hybrid_torques",
     "internal_wrench_forces",
+    "jacobian_condition",
     "joint_limits",
     "object_acceleration",
     "object_dynamics",

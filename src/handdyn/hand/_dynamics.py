@@ -72,12 +72,19 @@ def _require_square(hand: HandObjectSystem) -> None:
         )
 
 
-def _lu(J: FloatArray) -> Any:
+def _lu(J: FloatArray, hand: HandObjectSystem | None = None) -> Any:
+    """The LU factors of a square J_h (SciPy); a singular one raises naming the condition number and, given the
+    hand, the finger that limits it and the cause (:meth:`handdyn.hand.JacobianCondition.describe`)."""
     s = np.linalg.svd(J, compute_uv=False)
     if s[-1] <= 1e-10 * s[0]:
+        why = (f"condition number {s[0] / max(s[-1], 1e-300):.3g}: the grasp is nonmanipulable or the fingers are "
+               "at a singular posture")
+        if hand is not None:
+            from ._health import jacobian_condition  # deferred: _health imports this module
+
+            why = jacobian_condition(hand, J).describe(hand)
         raise SingularConfigurationError(
-            f"J_h is singular at this configuration (condition number {s[0] / max(s[-1], 1e-300):.3g}): the grasp is "
-            "nonmanipulable or the fingers are at a singular posture. Use the extended forms of MLS 6.3 "
+            f"J_h is singular at this configuration ({why}). Use the extended forms of MLS 6.3 "
             "(handdyn.redundant_dynamics with K_h and H)"
         )
     import scipy.linalg  # deferred: scipy.linalg costs a visible share of import handdyn
@@ -120,7 +127,7 @@ def grasp_dynamics(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, Vb
             status = _k.hand_terms(chains, grasp, t, g4, g_obj, V, _SING_PIVOT, False, out)
     J_h, dJ_h, LU, piv, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t = out
     if status == 2:
-        _lu(J_h)  # raises with the condition number
+        _lu(J_h, hand)  # raises with the condition number, the finger and the cause
     return GraspDynamics(J_h, dJ_h, X, dX, dtheta, M_f, C_f, N_f, M_o, C_o, N_o, M_t, C_t, N_t, (LU, piv))
 
 
@@ -181,16 +188,17 @@ def object_wrench(hand: HandObjectSystem, theta: ArrayLike, tau: ArrayLike, g_po
     tq = _joints(hand, tau, "tau")
     cs = _single(hand, contacts)
     J = hand_jacobian(hand, _joints(hand, theta, "theta"), g_po, contacts=cs)
-    LU, piv = _lu_k(J)
+    LU, piv = _lu_k(J, hand)
     return cs.G @ _k.lu_solve_vec(LU, piv, tq, True)
 
 
-def _lu_k(J: FloatArray) -> tuple[FloatArray, np.ndarray]:
-    """Compiled LU of a square J_h; a (near-)singular one is reported with its condition number."""
+def _lu_k(J: FloatArray, hand: HandObjectSystem | None = None) -> tuple[FloatArray, np.ndarray]:
+    """Compiled LU of a square J_h; a (near-)singular one is reported with its condition number (and, given the
+    hand, the finger and the cause)."""
     LU = np.array(J, dtype=float, order="C")
     piv = np.empty(LU.shape[0], dtype=np.int32)
     if not _k.lu_factor_checked(LU, piv) > _SING_PIVOT:
-        _lu(J)
+        _lu(J, hand)
     return LU, piv
 
 
@@ -251,5 +259,5 @@ def hand_state_from_object(hand: HandObjectSystem, theta: ArrayLike, g_po: Array
     _require_square(hand)
     cs = _single(hand, contacts)
     J = hand_jacobian(hand, _joints(hand, theta, "theta"), g_po, contacts=cs)
-    LU, piv = _lu_k(J)
+    LU, piv = _lu_k(J, hand)
     return _k.lu_solve_vec(LU, piv, np.ascontiguousarray(cs.G.T @ _twist(hand, Vb_po)), False)

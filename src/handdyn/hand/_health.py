@@ -7,8 +7,12 @@ finger (MLS (5.?), §6.2): its singular values are those of the blocks together,
 
 and the finger whose block has the smallest singular value is the one near a singular posture (a straight or
 folded finger whose contact point cannot move in some direction the contact constrains). A full-row-rank redundant
-block (more joints than contact rows) counts its row-space singular values. The simulators and the MuJoCo runner
-check this every tick: :func:`handdyn.step_grasp` raises past ``cond_limit`` and warns
+block (more joints than contact rows) counts its row-space singular values; a block with more contact rows than
+joints has smallest singular value 0 (J_h cannot then have full row rank). One implementation serves every caller:
+the singular values of the blocks come from the eigenvalues of the small blocks :math:`J_{h,i}J_{h,i}^T` in one
+compiled call (:func:`jacobian_condition` for a J_h already computed, :func:`hand_jacobian_condition` from the state,
+a few microseconds for the Allegro hand), which the grasp controller's tick, the simulators and the MuJoCo runner
+use every tick: :func:`handdyn.step_grasp` raises past ``cond_limit`` and warns
 (:class:`IllConditionedWarning`) past ``cond_warning``; :func:`handdyn.simulate_grasp` and
 :func:`handdyn.run_grasp` end the run as failed.
 """
@@ -21,14 +25,23 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .. import _compiled as _k
+from .._validation import FloatArray, as_array, as_state
 from ..constrained import integrate
 from ..errors import HanddynError
-from ._dynamics import grasp_dynamics
+from ..lie import lift_se2
+from ._dynamics import _grasp_pack
 from ._state import GraspState
-from ._system import HandObjectSystem, hand_jacobian
+from ._system import HandObjectSystem, _single, hand_jacobian
 
-__all__ = ["COND_LIMIT", "COND_WARNING", "IllConditionedWarning", "JacobianCondition", "hand_jacobian_condition"]
+__all__ = [
+    "COND_LIMIT",
+    "COND_WARNING",
+    "IllConditionedWarning",
+    "JacobianCondition",
+    "hand_jacobian_condition",
+    "jacobian_condition",
+]
 
 #: Default condition number of J_h past which a run fails as singular: J_h⁻¹ then amplifies a 1e-10 rounding of
 #: the contact velocities to 1e-4, and the computed-torque law's torques by as much.
@@ -56,48 +69,105 @@ class JacobianCondition(NamedTuple):
     finger : int
         The finger whose block of J_h has the smallest singular value.
     sigma_min : ndarray (k,)
-        The smallest singular value of each finger's block.
+        The smallest singular value of each finger's block (0 for a block with more rows than joints: the contact
+        over-constrains the finger, and J_h cannot have full row rank).
     sigma_max : float
         The largest singular value of J_h.
+    J_h : ndarray (Σm, N), optional
+        The hand Jacobian it was computed from (for :meth:`cause`).
     """
 
     cond: float
     finger: int
     sigma_min: FloatArray
     sigma_max: float
+    J_h: FloatArray | None = None
 
     def describe(self, hand: HandObjectSystem, limit: float | None = None) -> str:
         """A sentence naming the condition number, the finger and the cause."""
         i = self.finger
-        name = hand.fingers.chains[i].name or hand.contacts[i].name or ""
-        who = f"finger {i}" + (f" ({name})" if name else "")
         lim = "" if limit is None else f" > {limit:.3g}"
-        return (f"cond J_h = {self.cond:.3g}{lim}: {who} is near a singular posture (its block of J_h has smallest "
-                f"singular value {self.sigma_min[i]:.3g}, the hand's largest is {self.sigma_max:.3g}): its contact "
-                "point cannot move along some constrained direction, as for a straight or fully folded finger")
+        return (f"cond J_h = {self.cond:.3g}{lim}: {self.who(hand)} is near a singular posture (its block of "
+                f"J_h has smallest singular value {self.sigma_min[i]:.3g}, the hand's largest is "
+                f"{self.sigma_max:.3g}): {self.cause(hand)}")
+
+    def who(self, hand: HandObjectSystem) -> str:
+        """The limiting finger in words, with its chain's (or contact's) name: ``finger 3 (thumb)``."""
+        c = self.finger
+        name = hand.fingers.chains[c].name or hand.contacts[c].name or ""
+        return f"finger {c}" + (f" ({name})" if name else "")
+
+    @classmethod
+    def from_blocks(cls, sigma: FloatArray, J_h: FloatArray | None = None) -> JacobianCondition:
+        """From the fingers' smallest and largest singular values ``sigma`` (2, k) (as the compiled kernels give
+        them), and optionally the J_h they came from."""
+        smin = np.array(sigma[0], dtype=float)
+        if not smin.size:
+            return cls(np.inf, 0, smin, 0.0, J_h)
+        smax = float(np.max(sigma[1]))
+        i = int(np.argmin(smin))
+        cond = smax / smin[i] if smin[i] > 0 else np.inf
+        return cls(float(cond), i, smin, smax, J_h)
+
+    def cause(self, hand: HandObjectSystem) -> str:
+        """Why the limiting finger's block of J_h is (nearly) singular: its fingertip cannot translate along some
+        contact direction (a straight finger or another kinematic singularity), it cannot turn about the contact
+        normal (soft finger), or its contact has more constrained directions than the finger has joints."""
+        generic = ("its contact point cannot move along some constrained direction, as for a straight or fully "
+                   "folded finger")
+        if self.J_h is None or not np.all(np.isfinite(self.J_h)):
+            return generic
+        c = self.finger
+        sl = hand.fingers.slices()[c]
+        Jc = self.J_h[hand.row_offsets[c]:hand.row_offsets[c + 1], sl]
+        if Jc.shape[0] > Jc.shape[1]:
+            return (f"its contact has {Jc.shape[0]} constrained directions but the finger only {Jc.shape[1]} "
+                    "joints, so some contact motions are produced by no joint (the contact over-constrains the "
+                    "finger)")
+        smin = float(self.sigma_min[c])
+        Jt = Jc[np.array(hand.rows[c]) < 3]
+        U, st, _ = np.linalg.svd(Jt)
+        if Jt.shape[0] and (Jt.shape[0] > Jt.shape[1] or st[-1] <= 2.0 * smin + 1e-300):
+            u = U[:, Jt.shape[0] - 1] if Jt.shape[0] <= Jt.shape[1] else U[:, -1]
+            return ("its fingertip cannot move along the contact-frame direction "
+                    f"({', '.join(f'{x:.3g}' for x in u)}): a stretched-out (straight) finger or another kinematic "
+                    f"singularity of the finger (the translational rows of its Jacobian lose rank, smallest "
+                    f"singular value {st[-1] if Jt.shape[0] <= Jt.shape[1] else 0.0:.3g})")
+        return ("its fingertip moves freely but cannot turn about the contact normal: its joint axes and this "
+                "contact normal leave the soft-finger torsion unreachable (the torsion row of its Jacobian is nearly "
+                "a combination of the others; move the contact, or use point contacts)")
 
 
-def _blocks_condition(hand: HandObjectSystem, J_h: FloatArray) -> JacobianCondition:
-    """:class:`JacobianCondition` of a J_h (Σm, N) of the hand, block by block."""
-    k = hand.k
-    smin = np.full(k, np.inf)
-    smax = 0.0
-    if not np.all(np.isfinite(J_h)):
-        return JacobianCondition(np.inf, 0, np.zeros(k), np.nan)
-    groups: dict[tuple[int, int], list[int]] = {}
-    blocks = []
-    for i, sl in enumerate(hand.fingers.slices()):
-        blk = J_h[hand.row_offsets[i]:hand.row_offsets[i + 1], sl]
-        blocks.append(blk)
-        if blk.size:
-            groups.setdefault(blk.shape, []).append(i)
-    for shape, idx in groups.items():  # one batched SVD per block shape
-        s = np.linalg.svd(np.stack([blocks[i] for i in idx]), compute_uv=False)
-        smin[idx] = s[:, min(shape) - 1]
-        smax = max(smax, float(s[:, 0].max()))
-    i = int(np.argmin(smin))
-    cond = smax / smin[i] if smin[i] > 0 else np.inf
-    return JacobianCondition(float(cond), i, smin, smax)
+def _block_singular_values(hand: HandObjectSystem, J_h: FloatArray) -> FloatArray:
+    """The smallest and largest singular value of every finger's block of J_h, shape (2, k) (compiled, from the
+    eigenvalues of the blocks J_cJ_cᵀ; a block with more rows than joints has smallest singular value 0)."""
+    sig = np.empty((2, hand.k))
+    _k.jh_block_singular_values(np.ascontiguousarray(J_h, dtype=float), hand._row_offsets,
+                                np.asarray(hand.fingers.offsets, dtype=np.int64), sig[0], sig[1])
+    return sig
+
+
+def jacobian_condition(hand: HandObjectSystem, J_h: ArrayLike) -> JacobianCondition:
+    r"""cond J_h of a hand Jacobian already computed (e.g. :attr:`handdyn.hand.GraspDynamics.J_h`), from the
+    fingers' blocks (module docstring): one compiled call, a few microseconds, cheap enough for every tick.
+
+    Parameters
+    ----------
+    hand : HandObjectSystem
+    J_h : array-like, shape (Σm, N)
+
+    Examples
+    --------
+    >>> import handdyn as hd
+    >>> hand, g_po = hd.systems.allegro_grasp()
+    >>> J_h = hd.hand.hand_jacobian(hand, hd.systems.ALLEGRO_GRASP_THETA, g_po)
+    >>> round(hd.hand.jacobian_condition(hand, J_h).cond)
+    454
+    """
+    J = as_array(J_h, "J_h", (hand.m, hand.n), batch=False)
+    if not np.all(np.isfinite(J)):
+        return JacobianCondition(np.inf, 0, np.zeros(hand.k), np.nan, J)
+    return JacobianCondition.from_blocks(_block_singular_values(hand, J), J)
 
 
 def hand_jacobian_condition(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike | None = None, *,
@@ -120,14 +190,15 @@ def hand_jacobian_condition(hand: HandObjectSystem, theta: ArrayLike, g_po: Arra
     >>> round(c.cond), c.finger
     (454, 3)
     """
-    if g_po is not None and hand.m == hand.n:
-        try:  # the compiled path (a fraction of hand_jacobian's cost); it refuses a singular J_h
-            t = np.asarray(theta, dtype=float)
-            gd = grasp_dynamics(hand, t, g_po, np.zeros(hand.dim), check=False, contacts=contacts)
-            return _blocks_condition(hand, gd.J_h)
-        except HanddynError:
-            pass
-    return _blocks_condition(hand, hand_jacobian(hand, theta, g_po, contacts=contacts))
+    if g_po is not None:  # one compiled call (J_h and its blocks' singular values), a few microseconds
+        cs = _single(hand, contacts)
+        t = as_state(theta, "theta", (hand.n,))
+        g = as_state(g_po, "g_po", hand.pose_shape)
+        g4 = np.ascontiguousarray(lift_se2(g)) if hand.planar else g
+        J, sig = np.empty((hand.m, hand.n)), np.empty((2, hand.k))
+        if _k.hand_jacobian_blocks(tuple(hand.fingers.packed), _grasp_pack(hand, cs), t, g4, J, sig[0], sig[1]) == 0:
+            return JacobianCondition.from_blocks(sig, J)
+    return jacobian_condition(hand, hand_jacobian(hand, theta, g_po, contacts=contacts))
 
 
 def _nonfinite_names(**parts: FloatArray) -> str:

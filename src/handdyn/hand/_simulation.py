@@ -43,11 +43,11 @@ from ._health import (
     COND_LIMIT,
     COND_WARNING,
     IllConditionedWarning,
-    _blocks_condition,
     _integrate_or_fail,
     _nonfinite_names,
     _singular_message,
     hand_jacobian_condition,
+    jacobian_condition,
 )
 from ._state import GraspState
 from ._system import (
@@ -331,7 +331,7 @@ def _samples(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatA
         th, _, g, V = coder.unpack(y)
         g4 = lift_se2(g) if hand.planar else g
         J_h = _jh(hand, spatial_jacobian(hand.fingers, th), g4 @ cs.g_oc)
-        c = _blocks_condition(hand, J_h)
+        c = jacobian_condition(hand, J_h)
         if not c.cond <= cond_limit:
             failure, t_fail = f"singular: {c.describe(hand, cond_limit)}", float(t)
             break
@@ -488,6 +488,7 @@ def step_grasp(
     contacts: GraspState | None = None,
     cond_warning: float | None = None,
     cond_limit: float | None = None,
+    check: bool = True,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     r"""One semi-implicit Euler step of the full constrained system (MuJoCo's scheme): velocities from the
     accelerations, then positions from the new velocities, the object pose by :math:`g\,e^{\hat V h}`, with
@@ -505,47 +506,80 @@ def step_grasp(
         :class:`~handdyn.hand.IllConditionedWarning` is issued, past ``cond_limit`` the step raises
         :class:`~handdyn.SingularConfigurationError` naming the finger (e.g. :data:`handdyn.hand.COND_WARNING`,
         :data:`handdyn.hand.COND_LIMIT`). Default: not checked (the checks above still are).
+    check : bool
+        Validate the arguments (types, shapes, a rigid ``g_po``, a positive ``dt``, one grasp state). An inner loop
+        that has validated its state once may pass ``check=False``, promising C-contiguous float64 arrays of the
+        right shapes (e.g. the previous step's outputs), a rigid motion ``g_po`` and ``dt > 0``: the step is then
+        one compiled call. The finiteness of the state, the singular-KKT test and the cond J_h checks stay on
+        either way.
 
     Returns
     -------
     theta, dtheta, g_po, Vb_po, contact_forces
         The state after the step and the contact forces during it.
     """
-    check_instance(hand, HandObjectSystem, "hand")
-    dt = as_scalar(dt, "dt", positive=True)
-    t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
-    dth = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
-    g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
-    check_pose(g, "g_po", hand.planar)
-    V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
-    tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
-    cs = _single(hand, contacts)
+    if check:
+        check_instance(hand, HandObjectSystem, "hand")
+        dt = as_scalar(dt, "dt", positive=True)
+        t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
+        dth = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
+        g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+        check_pose(g, "g_po", hand.planar)
+        V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
+        tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
+        cs = _single(hand, contacts)
+    else:  # the caller's promise (docstring)
+        t, dth, g, V, tq = theta, dtheta, g_po, Vb_po, tau  # type: ignore[assignment]
+        cs = hand.nominal if contacts is None else contacts
     if cond_warning is not None or cond_limit is not None:
         _check_condition(hand, t, g, cs, cond_warning, cond_limit)
-    ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, *baumgarte, cs)
+    alpha, beta = baumgarte
+    if not hand.planar:
+        return _step_spatial(hand, t, dth, g, V, tq, float(dt), float(alpha), float(beta), cs)
+    ddth, dV, f = _full_acc(hand, t, dth, g, V, tq, alpha, beta, cs)
     dth1 = dth + dt * ddth
     V1 = V + dt * dV
-    if hand.planar:
-        c, s_ = np.cos(V1[2] * dt), np.sin(V1[2] * dt)
-        step = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
-        # planar exponential of (v, ω) dt
-        w = V1[2] * dt
-        if abs(w) > 1e-12:
-            Vm = np.array([[np.sin(w), -(1 - np.cos(w))], [1 - np.cos(w), np.sin(w)]]) / w
-        else:
-            Vm = np.eye(2)
-        step[:2, 2] = Vm @ (V1[:2] * dt)
-        g1 = g @ step
+    c, s_ = np.cos(V1[2] * dt), np.sin(V1[2] * dt)
+    step = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+    # planar exponential of (v, ω) dt
+    w = V1[2] * dt
+    if abs(w) > 1e-12:
+        Vm = np.array([[np.sin(w), -(1 - np.cos(w))], [1 - np.cos(w), np.sin(w)]]) / w
     else:
-        g1 = np.empty((4, 4))
-        _k.pose_step(g, V1, float(dt), g1)
+        Vm = np.eye(2)
+    step[:2, 2] = Vm @ (V1[:2] * dt)
+    g1 = g @ step
     th1 = t + dt * dth1
     ok = _k.all_finite(th1) and _k.all_finite(dth1) and _k.all_finite(g1) and _k.all_finite(V1)
     if not (ok and _k.all_finite(np.ascontiguousarray(f))):  # compiled tests (new arrays); the names only if needed
-        bad = _nonfinite_names(theta=th1, dtheta=dth1, g_po=g1, Vb_po=V1, contact_forces=f)
-        raise SingularConfigurationError(_singular_message(hand, t, g, cs, f"step_grasp: the step produced a "
-                                                           f"non-finite state ({bad})"))
+        _raise_nonfinite_step(hand, t, g, cs, th1, dth1, g1, V1, f)
     return th1, dth1, g1, V1, f
+
+
+def _step_spatial(hand: HandObjectSystem, t: FloatArray, dth: FloatArray, g: FloatArray, V: FloatArray,
+                  tq: FloatArray, dt: float, alpha: float, beta: float, cs: GraspState
+                  ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`step_grasp` of a spatial hand: one compiled call (:func:`handdyn._compiled.grasp_step`)."""
+    n = hand.n
+    th1, dth1, g1, V1, f = np.empty(n), np.empty(n), np.empty((4, 4)), np.empty(6), np.empty(hand.m)
+    status = _k.grasp_step(tuple(hand.fingers.packed), _grasp_pack(hand, cs), t, dth, g, V, tq, dt, alpha, beta,
+                           th1, dth1, g1, V1, f)
+    if status == 1:
+        bad = _nonfinite_names(theta=t, dtheta=dth, g_po=g, Vb_po=V, tau=tq)
+        raise InputError(f"{bad or 'theta, dtheta, Vb_po, tau'}: expected finite values, got NaN or inf")
+    if status == 2:
+        raise SingularConfigurationError(_singular_message(
+            hand, t, g, cs, "the grasp constraints are dependent at this state (singular KKT matrix)"))
+    if status:
+        _raise_nonfinite_step(hand, t, g, cs, th1, dth1, g1, V1, f)
+    return th1, dth1, g1, V1, f
+
+
+def _raise_nonfinite_step(hand: HandObjectSystem, t: FloatArray, g: FloatArray, cs: GraspState, th1: FloatArray,
+                          dth1: FloatArray, g1: FloatArray, V1: FloatArray, f: FloatArray) -> None:
+    bad = _nonfinite_names(theta=th1, dtheta=dth1, g_po=g1, Vb_po=V1, contact_forces=f)
+    raise SingularConfigurationError(_singular_message(hand, t, g, cs, f"step_grasp: the step produced a "
+                                                       f"non-finite state ({bad})"))
 
 
 def _check_condition(hand: HandObjectSystem, theta: FloatArray, g: FloatArray, cs: GraspState,

@@ -53,7 +53,7 @@ from ._slip import SlipMeter
 
 __all__ = ["GraspRun", "RunEvent", "object_trajectory", "run_grasp"]
 
-_COND_EVERY = 10  # ticks between checks of cond J_h (10 ms at 1 ms steps; a singular value decomposition each)
+_COND_EVERY = 1  # ticks between checks of cond J_h (every tick: one compiled call of a few microseconds)
 
 Trajectory = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
 
@@ -422,7 +422,7 @@ def run_grasp(
         End the run at the tick it is dropped, as failed (the arrays are then shorter).
     cond_warning, cond_limit : float
         cond J_h (of the controller's contacts at the measured state, :func:`handdyn.hand.hand_jacobian_condition`,
-        checked every 10 ticks and at the last)
+        checked every tick)
         past which an ``"ill-conditioned"`` event is logged (once per crossing), and past which the run fails as
         singular, naming the finger (defaults :data:`handdyn.hand.COND_WARNING`, :data:`handdyn.hand.COND_LIMIT`).
     lost_contact_time : float or None

@@ -103,7 +103,8 @@ def run_handdyn(scene: Scene, duration: float, dt: float, progress: Progress, st
         th_meas = th + rng.normal(0.0, noise, N) if noise else th
         try:
             tau = ctrl.torques(th_meas, dth, g, V, g_d[j], V_d[j], dV_d[j], check=False)
-            th1, dth1, g1, V1, f = step_grasp(hand, th, dth, g, V, tau, dt)
+            # the first step validates the state; the next ones take its own outputs (step_grasp's check=False)
+            th1, dth1, g1, V1, f = step_grasp(hand, th, dth, g, V, tau, dt, check=j == 0)
         except HanddynError as exc:
             last = j
             kind = "singular" if "singular" in type(exc).__name__.lower() else "failed"
