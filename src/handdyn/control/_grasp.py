@@ -467,7 +467,7 @@ class GraspController:
             res = float(np.max(grasp_residual(hand, th, g, contacts=self.grasp)))
             raise ConstraintViolationError(f"theta, g_po: not a consistent grasp (grasp residual {res:.3g} > "
                                            f"{hand.atol:g}); pass check=False on a compliant plant")
-        self._monitor(JacobianCondition.from_blocks(rt.sigma, rt.J_h))
+        self._monitor_blocks(rt.sigma, rt.J_h)
         if rt.status == 2:  # pragma: no cover - the condition check above raises first
             raise SingularConfigurationError("J_h is singular at this configuration (not of full row rank)")
         if self._theta_nom is None:
@@ -487,6 +487,16 @@ class GraspController:
         if not _k.all_finite(tau):  # pragma: no cover - every step above is checked
             raise SingularConfigurationError("grasp controller: non-finite torques")
         return tau
+
+    def _monitor_blocks(self, sigma: FloatArray, J: FloatArray) -> None:
+        """:meth:`_monitor` from the fingers' singular values (2, k) of the compiled kernels: cond J_h alone while
+        it stays below ``cond_warn`` (no warning to reset), else the full monitor."""
+        lo, hi = min(sigma[0].tolist()), max(sigma[1].tolist())
+        cond = hi / lo if lo > 0 else float("inf")
+        if cond <= self.cond_warn and not self._warned:  # NaN goes to the monitor
+            self.condition_number = cond
+            return
+        self._monitor(JacobianCondition.from_blocks(sigma, J.copy()))
 
     def _monitor(self, c: JacobianCondition) -> None:
         """cond(J_h) against ``cond_warn`` and ``cond_max`` (class docstring)."""

@@ -87,9 +87,8 @@ def fast_torques(ctrl: GraspController, theta: ArrayLike, dtheta: ArrayLike, g_p
         return None
     cond = float(b.cond[0])
     if not cond <= ctrl.cond_warn or ctrl._warned:  # events, warnings and refusals: the controller's monitor
-        v = b.v
-        b.sigma[0], b.sigma[1] = v["sigma_min"], v["sigma_max"]
-        ctrl._monitor(JacobianCondition.from_blocks(b.sigma, v["J_h"].copy()))
+        b.sigma[0], b.sigma[1] = b.v["sigma_min"], b.v["sigma_max"]
+        ctrl._monitor(JacobianCondition.from_blocks(b.sigma, b.v["J_h"].copy()))
     else:
         ctrl.condition_number = cond
     ctrl.last_errors = (b.e_g.copy(), b.e_V.copy())

@@ -191,14 +191,23 @@ def hand_jacobian_condition(hand: HandObjectSystem, theta: ArrayLike, g_po: Arra
     (454, 3)
     """
     if g_po is not None:  # one compiled call (J_h and its blocks' singular values), a few microseconds
-        cs = _single(hand, contacts)
-        t = as_state(theta, "theta", (hand.n,))
         g = as_state(g_po, "g_po", hand.pose_shape)
-        g4 = np.ascontiguousarray(lift_se2(g)) if hand.planar else g
-        J, sig = np.empty((hand.m, hand.n)), np.empty((2, hand.k))
-        if _k.hand_jacobian_blocks(tuple(hand.fingers.packed), _grasp_pack(hand, cs), t, g4, J, sig[0], sig[1]) == 0:
-            return JacobianCondition.from_blocks(sig, J)
+        c = _condition_at(hand, as_state(theta, "theta", (hand.n,)), lift_se2(g) if hand.planar else g,
+                          _single(hand, contacts))
+        if c is not None:
+            return c
     return jacobian_condition(hand, hand_jacobian(hand, theta, g_po, contacts=contacts))
+
+
+def _condition_at(hand: HandObjectSystem, theta: FloatArray, g4: FloatArray, cs: GraspState
+                  ) -> JacobianCondition | None:
+    """cond J_h (with J_h) at a state given as float64 arrays (g4 the pose in SE(3)) in one compiled call; None
+    at a non-finite state."""
+    J, sig = np.empty((hand.m, hand.n)), np.empty((2, hand.k))
+    if _k.hand_jacobian_blocks(tuple(hand.fingers.packed), _grasp_pack(hand, cs), np.ascontiguousarray(theta),
+                               np.ascontiguousarray(g4), J, sig[0], sig[1]):
+        return None
+    return JacobianCondition.from_blocks(sig, J)
 
 
 def _nonfinite_names(**parts: FloatArray) -> str:

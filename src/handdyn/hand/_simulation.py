@@ -43,6 +43,7 @@ from ._health import (
     COND_LIMIT,
     COND_WARNING,
     IllConditionedWarning,
+    _condition_at,
     _integrate_or_fail,
     _nonfinite_names,
     _singular_message,
@@ -330,8 +331,11 @@ def _samples(hand: HandObjectSystem, coder: _Coder, tau_fn: Callable[..., FloatA
     for t, y in zip(T, Y):
         th, _, g, V = coder.unpack(y)
         g4 = lift_se2(g) if hand.planar else g
-        J_h = _jh(hand, spatial_jacobian(hand.fingers, th), g4 @ cs.g_oc)
-        c = jacobian_condition(hand, J_h)
+        c = _condition_at(hand, th, g4, cs)  # one compiled call: J_h and cond J_h
+        if c is None:  # pragma: no cover - the integrator's samples are checked finite
+            c = jacobian_condition(hand, _jh(hand, spatial_jacobian(hand.fingers, th), g4 @ cs.g_oc))
+        J_h = c.J_h
+        assert J_h is not None
         if not c.cond <= cond_limit:
             failure, t_fail = f"singular: {c.describe(hand, cond_limit)}", float(t)
             break
