@@ -232,6 +232,8 @@ for _f in ("contact_forces", "object_acceleration"):
     E(f"hand.{_f}", lambda w, _f=_f: _w(getattr(H, _f), hand=w.hand, theta=w.th, g_po=w.g_po, Vb_po=w.V0, tau=w.tau))
 E("hand.contact_frames_finger", lambda w: _w(H.contact_frames_finger, hand=w.hand, theta=w.th))
 E("hand.contact_frames_object", lambda w: _w(H.contact_frames_object, hand=w.hand, g_po=w.g_po))
+E("hand.jacobian_condition", lambda w: _w(H.jacobian_condition, hand=w.hand,
+                                          J_h=H.hand_jacobian(w.hand, w.th, w.g_po)))
 E("hand.hand_jacobian_dot", lambda w: _w(H.hand_jacobian_dot, hand=w.hand, theta=w.th, dtheta=w.dth, g_po=w.g_po,
                                          Vb_po=w.V0))
 E("hand.full_accelerations", lambda w: _w(H.full_accelerations, hand=w.hand, theta=w.th, dtheta=w.dth, g_po=w.g_po,

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, as_state
+from .._validation import FloatArray, as_array, as_state, check_instance
 from ..constrained import integrate
 from ..errors import HanddynError
 from ..lie import lift_se2
@@ -164,9 +164,8 @@ def jacobian_condition(hand: HandObjectSystem, J_h: ArrayLike) -> JacobianCondit
     >>> round(hd.hand.jacobian_condition(hand, J_h).cond)
     454
     """
-    J = as_array(J_h, "J_h", (hand.m, hand.n), batch=False)
-    if not np.all(np.isfinite(J)):
-        return JacobianCondition(np.inf, 0, np.zeros(hand.k), np.nan, J)
+    check_instance(hand, HandObjectSystem, "hand")
+    J = as_array(J_h, "J_h", (hand.m, hand.n), batch=False, finite=True)
     return JacobianCondition.from_blocks(_block_singular_values(hand, J), J)
 
 

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, as_scalar, check_instance, check_pose
+from .._validation import FloatArray, as_array, as_scalar, as_state, check_instance, check_pose
 from ..chains import dynamics_terms, forward_kinematics, spatial_jacobian, spatial_jacobian_dot
 from ..errors import ConstraintViolationError, InputError, SingularConfigurationError
 from ..lie import adjoint, lift_se2, lift_se2_twist
@@ -525,12 +525,13 @@ def step_grasp(
     if check:
         check_instance(hand, HandObjectSystem, "hand")
         dt = as_scalar(dt, "dt", positive=True)
-        t = np.ascontiguousarray(as_array(theta, "theta", (hand.n,), batch=False))
-        dth = np.ascontiguousarray(as_array(dtheta, "dtheta", (hand.n,), batch=False))
-        g = np.ascontiguousarray(as_array(g_po, "g_po", hand.pose_shape, batch=False))
+        n = (hand.n,)  # as_state: no copy for a C-contiguous float64 array of the shape, else as_array's checks
+        t = as_state(theta, "theta", n)
+        dth = as_state(dtheta, "dtheta", n)
+        g = as_state(g_po, "g_po", hand.pose_shape)
         check_pose(g, "g_po", hand.planar)
-        V = np.ascontiguousarray(as_array(Vb_po, "Vb_po", (hand.dim,), batch=False))
-        tq = np.ascontiguousarray(as_array(tau, "tau", (hand.n,), batch=False))
+        V = as_state(Vb_po, "Vb_po", (hand.dim,))
+        tq = as_state(tau, "tau", n)
         cs = _single(hand, contacts)
     else:  # the caller's promise (docstring)
         t, dth, g, V, tq = theta, dtheta, g_po, Vb_po, tau  # type: ignore[assignment]
