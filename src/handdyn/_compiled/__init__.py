@@ -17,6 +17,7 @@ and returns a status code (0 ok). Modules:
 - :mod:`.kkt` — the constrained equations of motion of one state (MLS (6.5)–(6.6)).
 - :mod:`.planar` — the closed-form terms of a planar chain with its loop closed (the four-bar linkage).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
+- :mod:`.tick` — one grasp-control tick and one simulation step of a hand in as few calls as possible.
 - :mod:`.options` — the compile options every kernel shares, and ``nb``, the lazy stand-in for Numba: no kernel
   module imports Numba; the first kernel call does (:func:`materialise`), or, after :func:`use_jit` ``(False)``,
   never (the kernels then run as plain Python).
@@ -33,6 +34,7 @@ from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
 from .planar import loop_terms_batch, loop_terms_one
 from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
+from .tick import grasp_step, grasp_tick_terms, grasp_tick_torques, hand_jacobian_blocks, tick_views
 from .socp import coneqp, fc_margin
 
 __all__ = [
@@ -46,7 +48,11 @@ __all__ = [
     "coneqp",
     "fc_margin",
     "fk_batch",
+    "grasp_step",
+    "grasp_tick_terms",
+    "grasp_tick_torques",
     "hand_accelerations",
+    "hand_jacobian_blocks",
     "hand_kkt",
     "hand_terms",
     "interpreted",
@@ -73,5 +79,6 @@ __all__ = [
     "stack_packs",
     "states_finite",
     "terms_batch",
+    "tick_views",
     "use_jit",
 ]
