@@ -258,6 +258,11 @@ def test_bad_scene_input() -> None:
         hd.systems.allegro_ball_scene(contact="rigid")
     with pytest.raises(hd.InputError, match="gamma: soft fingers need a torsional friction coefficient > 0"):
         hd.systems.allegro_box_scene(gamma=0.0)
+    for bad in (-0.01, float("nan"), float("inf")):  # point contacts ignore γ but still refuse a bad one
+        for make in (hd.systems.allegro_ball_scene, hd.systems.allegro_box_scene, hd.systems.trifinger_box_scene,
+                     hd.systems.trifinger_ball_scene):
+            with pytest.raises(hd.InputError, match="gamma: expected a torsional friction coefficient >= 0"):
+                make(contact="point", gamma=bad)
 
 
 def test_scene_file_with_soft_fingers_on_mujoco() -> None:

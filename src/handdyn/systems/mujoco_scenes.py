@@ -121,6 +121,9 @@ def _contact_options(mu: float, solref: ArrayLike, solimp: ArrayLike, impratio: 
         raise InputError(f"contact: expected 'point' (condim 3) or 'soft' (condim 4), got {contact!r}")
     if contact == "soft" and not (np.isfinite(gamma) and gamma > 0):
         raise InputError(f"gamma: soft fingers need a torsional friction coefficient > 0 (m), got {gamma!r}")
+    if not (np.isfinite(gamma) and gamma >= 0):  # point contacts do not use it, but a bad value is still an error
+        raise InputError(f"gamma: expected a torsional friction coefficient >= 0 (m; unused by point contacts), "
+                         f"got {gamma!r}")
     soft = contact == "soft"
     return dict(friction=(mu, gamma if soft else 0.0, 0.0), condim=4 if soft else 3, cone="elliptic",
                 impratio=impratio, solref=solref, solimp=solimp, timestep=timestep,
