@@ -102,13 +102,13 @@ def _move(obj: str, fingers: tuple[str, ...], contact: str) -> tuple[hd.systems.
 
 
 def _rolling_condition(scene: hd.systems.GraspScene, displacement: list[float], angle: float, axis: list[float],
-                       stop: float = 1e4, dt: float = 2e-3) -> float:
+                       stop: float = 1e4, dt: float = 2e-3, until: float = 1.0) -> float:
     """The largest cond J_h along the ideal rolling kinematics of a 1 s motion (no MuJoCo): the object follows the
     trajectory exactly, the fingers θ̇ = J_h⁺GᵀV^b_d (minimum norm for a redundant hand) with the contact frames
     re-estimated from the fingertip geometry at every step, as run_grasp's estimator does. Stops past ``stop``."""
     ctrl = scene.controller(**GAINS, allow_singular=True)
     traj = hd.object_trajectory(scene.g_po0, 1.0, displacement, angle, axis)
-    t = np.arange(0.0, 1.0 + dt / 2, dt)
+    t = np.arange(0.0, until + dt / 2, dt)
     g_d, V_d, _ = traj(t)
     theta, worst = scene.theta0.copy(), 0.0
     for g, V in zip(g_d, V_d):
@@ -131,6 +131,12 @@ def test_the_rolling_kinematics_decide_which_motions_are_feasible() -> None:
     thumb at 0.2 s in both: not creep), while along MOVE it stays below 500 for all four grasps."""
     scene = _scene("ball", FOUR, "soft")
     assert _rolling_condition(scene, [0.0, 0.0, 0.01], np.radians(10.0), [1.0, 0.0, 0.0]) > 1e4
+    # Three point contacts (J_h 9 × 12, minimum-norm θ̇): cond 14 at the start, 27 at 0.3 s, then a sharp peak at
+    # ~0.35 s where the thumb passes through a singular posture (its second joint through 0, its 3 × 4 block's
+    # smallest singular value ~4e-5): > 1e3 with 0.5 ms steps (5e3; 9e3 with 0.1 ms steps; coarser steps jump over
+    # the narrow peak, 2 ms steps see only ~150).
+    point = _scene("ball", THREE, "point")
+    assert _rolling_condition(point, [0.0, 0.0, 0.01], np.radians(10.0), [1.0, 0.0, 0.0], dt=5e-4, until=0.4) > 1e3
     for obj, fingers, contact in MOVES:
         m = MOVE[obj]
         c = _rolling_condition(_scene(obj, fingers, contact), m["displacement"], m["angle"], m["axis"])
@@ -181,6 +187,52 @@ def test_four_soft_fingers_move_the_ball_up() -> None:
     ctrl = scene.controller(**GAINS)
     traj = hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.01], np.radians(10), [1.0, 0.0, 0.0])
     run = hd.run_grasp(scene.plant, ctrl, traj, 1.2, tips=scene.tips, settle=0.2)
+    assert run.held and run.rms_position < 0.5e-3 and np.degrees(run.rms_orientation) < 0.5
+
+
+@functools.cache
+def _point_ball_up() -> hd.mujoco.GraspRun:
+    """Three point-contact fingers, the ball 1 cm up while turning 10° about x (0.2 s settling, 1.2 s asked)."""
+    scene = _scene("ball", THREE, "point")
+    traj = hd.object_trajectory(scene.g_po0, 1.0, [0.0, 0.0, 0.01], np.radians(10), [1.0, 0.0, 0.0])
+    return hd.run_grasp(scene.plant, scene.controller(**GAINS), traj, 1.2, tips=scene.tips, settle=0.2)
+
+
+@pytest.mark.slow
+def test_three_point_contacts_lose_the_ball_up_at_the_thumbs_singular_posture() -> None:
+    """Why three point-contact fingers (the redundant law) lose the ball 0.34 s into 1 cm up / 10° about x, although
+    cond J_h is only 27 at 0.3 s: the minimum-norm rolling kinematics drive the thumb into a singular posture at
+    ~0.35 s (test_the_rolling_kinematics_decide_which_motions_are_feasible: cond > 1e3, the thumb's block), and cond
+    J_h rises like 1/(t_s − t) in the last 50 ms, so that the joint rates θ̇ = J_h⁺GᵀV^b blow up (the thumb at
+    > 4 rad/s while the ball moves at < 2 cm/s) and the thumb's contact is lost first, just before the peak.
+    Not friction, torque or a collision: until 0.335 s every MuJoCo force is inside its cone with margin > 0.25
+    (the controller's 0.3), the torques stay below 0.25 N m, the tracking error below 0.05 mm, and only the
+    fingertip spheres collide with the ball (the links' capsules have contype = conaffinity = 0). The null-space
+    posture task cannot steer clear: one internal motion per finger (the tip pivoting about its contact), and a
+    manipulability gain of 20 or 100 (default 1) still loses the ball at 0.35-0.37 s."""
+    run = _point_ball_up()
+    assert run.failed and run.failure is not None and 0.33 < run.failure.time < 0.37, run.failure
+    lost = [e for e in run.events if e.kind == "lost contact"]
+    assert lost and lost[0].message.startswith("finger 2 ") and 0.33 < lost[0].time < 0.345  # the thumb first
+    ok = run.t < 0.335
+    assert np.all(run.active[ok]) and np.nanmin(run.margin_mujoco[ok]) > 0.25
+    assert np.abs(run.tau[ok]).max() < 0.25 and run.position_error[ok].max() < 0.05e-3
+    cond = run.cond[ok & np.isfinite(run.cond)]
+    assert cond[0] < 15 and cond.max() > 40  # 14 at the start, past 40 by 0.33 s (60 at 0.336, 86 at 0.34)
+    assert np.abs(run.dtheta[ok, 8:]).max() > 4.0 and np.linalg.norm(run.Vb_po[ok, :3], axis=1).max() < 0.02
+    scene = _scene("ball", THREE, "point")
+    geoms = scene.plant.model.geom_contype > 0
+    assert sorted(np.flatnonzero(geoms).tolist()) == sorted(scene.plant.tip_geoms.tolist() + [scene.plant.object_geom])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="1 cm up and 10° about x: the minimum-norm rolling kinematics of the 3 "
+                   "point-contact ball grasp drive the thumb through a singular posture at ~0.35 s (cond J_h 27 at "
+                   "0.3 s, > 1e3 at the peak); the thumb's contact is lost at 0.34 s "
+                   "(test_three_point_contacts_lose_the_ball_up_at_the_thumbs_singular_posture)")
+def test_three_point_contacts_move_the_ball_up() -> None:
+    """1 cm up and 10° about x over 1 s with the redundant law, RMS position < 0.5 mm, orientation < 0.5°, held."""
+    run = _point_ball_up()
     assert run.held and run.rms_position < 0.5e-3 and np.degrees(run.rms_orientation) < 0.5
 
 
