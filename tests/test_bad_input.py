@@ -36,7 +36,15 @@ from handdyn.errors import HanddynError
 
 from ._bad_input.corrupt import CORRUPTIONS, Opaque, draw_corruption, infer_kind
 from ._bad_input.known_gaps import KNOWN_GAPS
-from ._bad_input.registry import ENTRIES, EXCEPTIONS, MODULE_EXCLUSIONS, PENDING, Entry
+from ._bad_input.registry import (
+    ENTRIES,
+    EXCEPTIONS,
+    METHOD_EXCEPTIONS,
+    METHOD_PENDING,
+    MODULE_EXCLUSIONS,
+    PENDING,
+    Entry,
+)
 from ._bad_input.world import WORLD
 
 #: hypothesis examples per public callable; each example corrupts every argument in every way of its kind once, with
@@ -100,6 +108,32 @@ def test_every_public_callable_is_registered() -> None:
     for n in ENTRIES:  # methods are registered under their class: the class must be public
         assert n in PUBLIC or n.rsplit(".", 1)[0] in PUBLIC, f"registry entry {n!r} names no public callable"
     assert not set(ENTRIES) & (set(EXCEPTIONS) | set(PENDING)), "a name is both registered and excepted"
+
+
+def public_methods() -> dict[str, Any]:
+    """``{"subpackage.Class.method": function}`` for every public method (class methods and static methods included)
+    that a public class defines itself (inherited ones are registered under the class that defines them); classes
+    excepted as a whole (result records, abstract bases) are skipped."""
+    found: dict[str, Any] = {}
+    for qual, obj in PUBLIC.items():
+        if not inspect.isclass(obj) or qual in EXCEPTIONS or qual in PENDING:
+            continue
+        for n, m in vars(obj).items():
+            f = m.__func__ if isinstance(m, (classmethod, staticmethod)) else m
+            if not n.startswith("_") and inspect.isfunction(f):
+                found[f"{qual}.{n}"] = f
+    return found
+
+
+def test_every_public_method_is_registered() -> None:
+    """A new public method of a public class fails here until it has a registry entry (or a stated exception)."""
+    methods = public_methods()
+    covered = set(ENTRIES) | set(METHOD_EXCEPTIONS) | set(METHOD_PENDING)
+    missing = sorted(set(methods) - covered)
+    assert not missing, "public methods with no bad-input registry entry: " + ", ".join(missing)
+    stale = sorted(n for n in set(METHOD_EXCEPTIONS) | set(METHOD_PENDING) if n not in methods)
+    assert not stale, "method exceptions for names that are not public methods (remove them): " + ", ".join(stale)
+    assert not set(ENTRIES) & (set(METHOD_EXCEPTIONS) | set(METHOD_PENDING)), "a method is registered and excepted"
 
 
 # ------------------------------------------------------------------------------------------------ running one case
@@ -172,6 +206,7 @@ def test_bad_input(name: str) -> None:
     assert cases, f"{name}: no argument the harness can corrupt (state its kinds in the registry)"
     failures: dict[tuple[str, str], str] = {}
     gaps_seen: set[tuple[str, str]] = set()
+    problems: dict[tuple[str, str], str] = {}  # every case that got through, known gaps included (for RECORD)
 
     @settings(max_examples=EXAMPLES, derandomize=True, deadline=None, phases=(Phase.explicit, Phase.generate),
               suppress_health_check=list(HealthCheck), database=None)
@@ -181,6 +216,8 @@ def test_bad_input(name: str) -> None:
             bad = draw_corruption(data, kind, how, kwargs[arg], _other_model(kwargs[arg]))
             problem = run_case(entry, f, {**kwargs, arg: bad}, arg, how)
             RUN["cases"] += 1
+            if problem is not None:
+                problems.setdefault((arg, how), problem)
             if problem is not None and (name, arg, how) in KNOWN_GAPS:
                 gaps_seen.add((arg, how))
             elif problem is not None:
@@ -188,9 +225,9 @@ def test_bad_input(name: str) -> None:
 
     check()
     RUN["names"] += 1
-    if RECORD:  # regenerating tests/_bad_input/known_gaps.py (see its docstring): record instead of failing
+    if RECORD:  # regenerating tests/_bad_input/known_gaps.py (see gaps.py): record every case that got through
         with open(RECORD, "a", encoding="utf-8") as fh:
-            for (arg, how), p in sorted(failures.items()):
+            for (arg, how), p in sorted(problems.items()):
                 fh.write(json.dumps([name, arg, how, p]) + "\n")
         return
     assert not failures, f"{name}: {len(failures)} bad inputs not rejected by name:\n" + "\n".join(
@@ -209,7 +246,8 @@ def _other_model(value: Any) -> Any:
 def test_zz_cases_run(capsys: pytest.CaptureFixture[str]) -> None:
     """Print how many corrupted calls the harness ran (last in the file: pytest runs a file in order)."""
     line = (f"bad-input harness: {RUN['cases']} corrupted calls over {RUN['names']} public callables; "
-            f"{len(KNOWN_GAPS)} known gaps, {len(PENDING)} names pending, {len(EXCEPTIONS)} exceptions")
+            f"{len(KNOWN_GAPS)} known gaps, {len(PENDING)} names and {len(METHOD_PENDING)} methods pending, "
+            f"{len(EXCEPTIONS) + len(METHOD_EXCEPTIONS)} exceptions")
     with capsys.disabled():
         print("\n" + line)
     if RUN["names"]:  # not when this test is selected alone

@@ -7,8 +7,10 @@ shape in its error message. Hot loops may pass ``check=False`` to the functions 
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,7 +24,10 @@ __all__ = [
     "SE3_ATOL",
     "FloatArray",
     "as_array",
+    "as_indices",
     "as_int",
+    "as_path",
+    "as_positive",
     "as_scalar",
     "as_se3",
     "as_state",
@@ -289,6 +294,19 @@ def as_scalar(x: Any, name: str, *, positive: bool = False, nonnegative: bool = 
     return v
 
 
+def as_positive(x: ArrayLike, name: str, tail: Sequence[int | None] = (), *, batch: bool = False,
+                strict: bool = True, what: str = "") -> FloatArray:
+    """A float64 array of physical sizes (lengths, masses, radii, half-extents): shape ``tail`` (exactly, unless
+    ``batch``), finite, every entry > 0 (>= 0 if not ``strict``); ``what`` names the quantity in the message
+    (plural: ``"side lengths"``)."""
+    a = as_array(x, name, tail, batch=batch, finite=True)
+    bad = a <= 0 if strict else a < 0
+    if bad.any():
+        sign = "positive" if strict else "non-negative"
+        raise InputError(f"{name}: expected {sign} {what or 'values'}, got {a.tolist()}")
+    return a
+
+
 def as_int(x: Any, name: str, *, minimum: int | None = None) -> int:
     """An integer argument (a Python or NumPy integer, or a float with an integer value); ``minimum`` bounds it."""
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer, float, np.floating)):
@@ -299,6 +317,36 @@ def as_int(x: Any, name: str, *, minimum: int | None = None) -> int:
     if minimum is not None and v < minimum:
         raise InputError(f"{name}: expected an integer >= {minimum}, got {v}")
     return v
+
+
+def as_indices(x: Any, name: str, n: int, *, minimum: int = 1) -> tuple[int, ...]:
+    """A sequence of distinct indices into ``range(n)`` (Python or NumPy integers; floats, text, bool, NaN and
+    object arrays of non-integers are refused), at least ``minimum`` of them, as a tuple of int."""
+    if isinstance(x, (str, bytes)) or not isinstance(x, (Sequence, np.ndarray)):
+        raise InputError(f"{name}: expected a sequence of integer indices in [0, {n}), got {x!r}")
+    try:
+        vals = (x if isinstance(x, np.ndarray) else np.asarray(x, dtype=object)).tolist()
+    except ValueError:
+        vals = None
+    ints = isinstance(vals, list) and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in vals)
+    if not ints:
+        raise InputError(f"{name}: expected a sequence of integer indices in [0, {n}), got {x!r}")
+    ind = tuple(int(v) for v in vals)
+    if len(ind) < minimum:
+        raise InputError(f"{name}: expected at least {minimum} indices in [0, {n}), got {x!r}")
+    if len(set(ind)) != len(ind) or any(i < 0 or i >= n for i in ind):
+        raise InputError(f"{name}: expected distinct indices in [0, {n}), got {ind}")
+    return ind
+
+
+def as_path(x: Any, name: str, *, exists: bool = False, kind: str = "file or folder") -> Path:
+    """A path argument (str or os.PathLike) as a :class:`pathlib.Path`; ``exists`` also checks that it exists."""
+    if not isinstance(x, (str, os.PathLike)) or isinstance(x, bytes):
+        raise InputError(f"{name}: expected a path (str or os.PathLike), got {type(x).__name__} {x!r}")
+    p = Path(x)
+    if exists and not p.exists():
+        raise InputError(f"{name}: expected an existing {kind}, got {str(p)!r} (no such path)")
+    return p
 
 
 def check_choice(x: Any, name: str, choices: Sequence[Any]) -> None:

@@ -32,6 +32,7 @@ CORRUPTIONS: dict[str, tuple[str, ...]] = {
     "count": ("text", "fractional", "negative", "zero"),
     "choice": ("bogus", "not_text"),
     "model": ("none", "wrong_object"),
+    "any_model": ("none", "opaque"),  # an argument that takes many handdyn model types (as_robot): no other model
     "models": ("wrong_item", "not_sequence"),  # a sequence of models whose length is free
     "counted_models": ("short", "wrong_item", "not_sequence"),  # ... whose length must match another argument
     "matrix": ("nan", "inf", "empty", "text", "complex", "object"),  # a matrix whose trailing size is free
@@ -187,7 +188,7 @@ def draw_corruption(data: st.DataObject, kind: str, how: str, valid: Any, other_
         items = list(valid)
         items[-1] = Opaque()
         return type(valid)(items)
-    if how == "not_sequence":
+    if how in ("not_sequence", "opaque"):
         return Opaque()
     if how == "missing":
         return Path("/nonexistent/handdyn-missing.file")

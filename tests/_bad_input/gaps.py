@@ -3,8 +3,10 @@
     HANDDYN_BAD_INPUT_RECORD=/tmp/gaps.jsonl python -m pytest tests/test_bad_input.py
     python -m tests._bad_input.gaps /tmp/gaps.jsonl
 
-The list can only shrink by fixing the library (a fixed case is then flagged stale by the harness); it must never
-grow to hide a new gap: a new function must reject bad input before it is merged.
+The recording holds every case that got through (known gaps included). The list can only shrink by fixing the
+library (a fixed case is then flagged stale by the harness); it must never grow to hide a new gap: a new function must
+reject bad input before it is merged, and this script refuses to add a case that is not already listed (unless
+``--allow-new``, e.g. for a corruption kind added to the harness itself).
 """
 
 from __future__ import annotations
@@ -23,8 +25,16 @@ KNOWN_GAPS: dict[tuple[str, str, str], str] = {
 '''
 
 
-def main(path: str) -> None:
+def main(path: str, allow_new: bool = False) -> None:
     rows = sorted({tuple(json.loads(line)) for line in Path(path).read_text().splitlines() if line.strip()})
+    from .known_gaps import KNOWN_GAPS
+
+    new = [r for r in rows if tuple(r[:3]) not in KNOWN_GAPS]
+    if new and not allow_new:  # the ratchet only shrinks: a new gap is fixed in the library, not listed here
+        print(f"{len(new)} cases not in known_gaps.py got through (fix them, or pass --allow-new):")
+        for r in new:
+            print("  ", *r)
+        sys.exit(1)
     out = [HEADER]
     for name, arg, how, problem in rows:
         out.append(f"    ({name!r}, {arg!r}, {how!r}):\n        {problem[:100]!r},\n")
@@ -34,4 +44,4 @@ def main(path: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(sys.argv[1], allow_new="--allow-new" in sys.argv[2:])

@@ -154,6 +154,7 @@ E("chains.robot_urdf", lambda w: _w(hd.chains.robot_urdf, relative="ur_descripti
 
 # ---------------------------------------------------------------------------------------------------- constrained
 C = hd.constrained
+_K_FREE = "int"  # k = 0 constraints is valid (an unconstrained system; the KKT and projection code handle k = 0)
 for _f in ("constrained_accelerations", "constrained_dynamics", "constraint_forces", "multipliers"):
     E(f"constrained.{_f}", lambda w, _f=_f: _w(getattr(C, _f), system=w.pendulum, q=w.q, dq=w.dq, F=np.zeros(2)))
 for _f in ("constrained_terms", "constraint_residuals", "mechanical_energy"):
@@ -169,11 +170,13 @@ E("constrained.reduced_accelerations",
 E("constrained.solve_constrained", lambda w: _w(C.solve_constrained, M=np.diag([2.0, 1.0]), A=np.array([[1.0, 1.0]]),
                                                 rhs=np.array([1.0, 0.0]), Adot_dq=np.zeros(1)))
 E("constrained.integrate", lambda w: _w(C.integrate, f=lambda t, y: -y, y0=np.ones(2), t_eval=np.array([0.0, 0.1]),
-                                        method="RK45"), kinds={"f": "callable", "t_eval": "vector"})
+                                        method="RK45"),
+  # y0's length is free (f decides it): a longer or shorter y0 is valid input, so "matrix" (no shape corruption)
+  kinds={"f": "callable", "t_eval": "vector", "y0": "matrix"})
 E("constrained.ConstrainedSystem",
   lambda w: _w(C.ConstrainedSystem, mass=w.pendulum.mass, coriolis=w.pendulum.coriolis, forces=w.pendulum.forces,
                constraint=w.pendulum.constraint, constraint_dot=w.pendulum.constraint_dot, n=2, k=1),
-  kinds={k: "callable" for k in ("mass", "coriolis", "forces", "constraint", "constraint_dot")})
+  kinds={**{k: "callable" for k in ("mass", "coriolis", "forces", "constraint", "constraint_dot")}, "k": _K_FREE})
 E("constrained.ReducedSystem",
   lambda w: _w(C.ReducedSystem, mass=w.reduced.mass, bias=w.reduced.bias, velocity_map=w.reduced.velocity_map,
                independent=(0, 2), n=3),
@@ -267,6 +270,24 @@ E("hand.simulate_grasp", lambda w: _w(H.simulate_grasp, hand=w.hand, theta0=w.th
 E("hand.rigid_grasp", lambda w: _w(H.rigid_grasp, arms=list(w.fingers.chains), theta=np.zeros(8), mass=1.0,
                                    inertia=np.eye(3) * 0.01), kinds={"inertia": "spd", "arms": "counted_models"})
 
+# redundant hands (MLS 6.3): the Allegro hand with four point contacts
+for _f in ("redundant_velocities", "redundant_dynamics"):
+    E(f"hand.{_f}", lambda w, _f=_f: (lambda h, th, g, ww, vn: _w(getattr(H, _f), hand=h, theta=th, g_po=g, w=ww,
+                                                                  v_N=vn))(*w.allegro4))
+for _f in ("redundant_acceleration", "redundant_contact_forces"):
+    E(f"hand.{_f}", lambda w, _f=_f: (lambda h, th, g, ww, vn: _w(getattr(H, _f), hand=h, theta=th, g_po=g, w=ww,
+                                                                  v_N=vn, tau=np.zeros(16)))(*w.allegro4))
+E("hand.redundant_coordinates", lambda w: (lambda h, th, g, ww, vn: _w(
+    H.redundant_coordinates, hand=h, theta=th, g_po=g, dtheta=np.zeros(16), Vb_po=np.zeros(6)))(*w.allegro4))
+E("hand.simulate_redundant", lambda w: (lambda h, th, g, ww, vn: _w(
+    H.simulate_redundant, hand=h, theta0=th, g_po0=g, w0=ww, v_N0=vn, t_final=0.002, dt=1e-3))(*w.allegro4),
+  kinds={"t_final": "positive", "dt": "positive"})
+E("hand.hand_jacobian_condition", lambda w: _w(H.hand_jacobian_condition, hand=w.hand, theta=w.th, g_po=w.g_po))
+E("hand.joint_limits", lambda w: _w(H.joint_limits, fingers=w.fingers))
+E("hand.fingertip_ik", lambda w: _w(
+    H.fingertip_ik, fingers=w.fingers, targets=hd.forward_kinematics(w.fingers, np.full(8, 0.3))[..., :3, 3],
+    theta0=np.full(8, 0.2), n_starts=1), kinds={"n_starts": "count"})
+
 # ---------------------------------------------------------------------------------------------------- tendons
 T = hd.tendons
 _th2 = np.array([0.3, 0.4])
@@ -298,11 +319,15 @@ E("tendons.elastic_forward_dynamics", lambda w: _w(T.elastic_forward_dynamics, c
 E("tendons.fewest_tendons", lambda w: _w(T.fewest_tendons, n_joints=3))
 E("tendons.tension_bounds", lambda w: _w(T.tension_bounds, f_min=1.0, f_max=np.full(4, 50.0), p=4),
   kinds={"f_min": "nonnegative", "p": "count", "f_max": "upper_bound"})
-E("tendons.n_plus_one_network", lambda w: _w(T.n_plus_one_network, radii=np.array([0.01, 0.008])))
-E("tendons.two_n_network", lambda w: _w(T.two_n_network, flexor_radii=np.array([0.01, 0.008])))
+# the number of joints is free (the radii's length sets it): "matrix", no shape corruption
+E("tendons.n_plus_one_network", lambda w: _w(T.n_plus_one_network, radii=np.array([0.01, 0.008])),
+  kinds={"radii": "matrix"})
+E("tendons.two_n_network", lambda w: _w(T.two_n_network, flexor_radii=np.array([0.01, 0.008])),
+  kinds={"flexor_radii": "matrix"})
 E("tendons.TendonFinger", lambda w: _w(T.TendonFinger, chain=w.tfinger.chain, network=w.tfinger.network))
 E("tendons.TendonNetwork.from_pulleys",
-  lambda w: _w(T.TendonNetwork.from_pulleys, radii=np.array([[0.01, 0.0], [-0.01, 0.0], [0.0, 0.01], [0.0, -0.01]])))
+  lambda w: _w(T.TendonNetwork.from_pulleys, radii=np.array([[0.01, 0.0], [-0.01, 0.0], [0.0, 0.01], [0.0, -0.01]])),
+  kinds={"radii": "matrix"})  # (p, n) both free
 
 # ---------------------------------------------------------------------------------------------------- control
 K = hd.control
@@ -341,7 +366,7 @@ E("control.hierarchy.Coordinates", lambda w: _w(Y.Coordinates, dim=3))
 E("control.hierarchy.Stack", lambda w: _w(Y.Stack, robots=[Y.ChainRobot(c) for c in w.fingers.chains]))
 E("control.hierarchy.TendonRobot", lambda w: _w(Y.TendonRobot, finger=w.tfinger, f_min=1.0),
   kinds={"f_min": "nonnegative"})
-E("control.hierarchy.as_robot", lambda w: _w(Y.as_robot, obj=w.finger))
+E("control.hierarchy.as_robot", lambda w: _w(Y.as_robot, obj=w.finger), kinds={"obj": "any_model"})
 E("control.hierarchy.hand_robot", lambda w: _w(Y.hand_robot, hand=w.hand))
 E("control.hierarchy.constraint_map", lambda w: _w(Y.constraint_map, J=np.array([[2.0, 0.0], [0.0, 1.0]]),
                                                   G=np.array([[1.0, 0.5]])))
@@ -358,13 +383,17 @@ E("control.hierarchy.node_pd_gravity",
 E("control.hierarchy.ComputedTorqueLaw",
   lambda w: _w(Y.ComputedTorqueLaw, reference=(w.g_po, w.V0, w.V0), Kp=10.0, Kv=5.0),
   kinds={"reference": None, "Kp": "positive", "Kv": "positive"})
-E("control.hierarchy.PDGravityLaw", lambda w: _w(Y.PDGravityLaw, reference=(w.g_po, w.V0), Kp=10.0, Kv=5.0),
+E("control.hierarchy.PDGravityLaw", lambda w: _w(Y.PDGravityLaw, reference=(w.g_po, w.V0, w.V0), Kp=10.0, Kv=5.0),
   kinds={"reference": None, "Kp": "positive", "Kv": "positive"})
+E("control.hierarchy.attach", lambda w: _w(Y.attach, robots=[Y.BodyRobot(w.body), Y.BodyRobot(w.body)],
+                                           G=hd.adjoint(w.g).T, J=np.eye(6)), kinds={"G": "array", "J": "array"})
 E("control.hierarchy.HierarchicalController", lambda w: _w(Y.HierarchicalController, robot=Y.hand_robot(w.hand)))
 
 # ---------------------------------------------------------------------------------------------------- mujoco
 J = hd.mujoco
-E("mujoco.mujoco_plant", lambda w: _w(J.mujoco_plant, fingers=w.fingers, theta=np.zeros(8)), verify=False)
+# fingers: a Chain, a ChainSet or a list of chains are all valid, so no "other model" corruption
+E("mujoco.mujoco_plant", lambda w: _w(J.mujoco_plant, fingers=w.fingers, theta=np.zeros(8)), verify=False,
+  kinds={"fingers": "any_model"})
 E("mujoco.MujocoPlant.set_state", lambda w: _w(w.scene.plant.set_state, theta=w.scene.theta0,
                                                dtheta=np.zeros(len(w.scene.theta0)), g_po=w.scene.g_po0),
   kinds={"g_po": "se3"})
@@ -373,11 +402,12 @@ E("mujoco.MujocoPlant.set_object_wrench", lambda w: _w(w.scene.plant.set_object_
 E("mujoco.MujocoPlant.step", lambda w: _w(w.scene.plant.step, nstep=1), kinds={"nstep": "count"})
 E("mujoco.SlipMeter", lambda w: _w(J.SlipMeter, plant=w.scene.plant))
 E("mujoco.SphereFingertips", lambda w: _w(J.SphereFingertips, radius=0.03, radii=np.full(2, 0.008), planar=True),
-  kinds={"radius": "positive", "radii": "array"})
+  kinds={"radius": "positive", "radii": "matrix"})  # radii's length is the number of fingers (free)
 E("mujoco.SphereFingertips.frames", lambda w: _w(w.scene.tips.frames, fingers=w.scene.hand.fingers,
                                                  theta=w.scene.theta0, g_po=w.scene.g_po0), kinds={"g_po": "se3"})
 E("mujoco.BoxFingertips", lambda w: _w(J.BoxFingertips, half_extents=np.array([0.03, 0.02, 0.02]),
-                                       faces=["+x", "-x"], radii=np.full(2, 0.01)), kinds={"faces": None})
+                                       faces=["+x", "-x"], radii=np.full(2, 0.01)),
+  kinds={"faces": None, "half_extents": "matrix"})  # (2,) is a valid planar box, (3,) a spatial one
 E("mujoco.body_acceleration_from_qacc",
   lambda w: _w(J.body_acceleration_from_qacc, qpos=np.r_[0.1, 0.2, 0.3, 1.0, 0, 0, 0], qvel=np.ones(6),
                qacc=np.ones(6)))
@@ -389,7 +419,7 @@ E("mujoco.pose_from_free_joint", lambda w: _w(J.pose_from_free_joint, qpos=np.r_
 E("mujoco.quat_to_rotation", lambda w: _w(J.quat_to_rotation, q=np.array([1.0, 0.0, 0.0, 0.0])))
 E("mujoco.rotation_to_quat", lambda w: _w(J.rotation_to_quat, R=w.R), kinds={"R": "se3"})
 E("mujoco.mjcf_chain", lambda w: _w(J.mjcf_chain, chain=w.finger, prefix="f0"), kinds={"prefix": None})
-E("mujoco.mjcf_hand", lambda w: _w(J.mjcf_hand, fingers=w.fingers))
+E("mujoco.mjcf_hand", lambda w: _w(J.mjcf_hand, fingers=w.fingers), kinds={"fingers": "any_model"})
 E("mujoco.object_trajectory", lambda w: _w(J.object_trajectory, g0=w.g, T=1.0, displacement=np.array([0.0, 0, 0.01])))
 
 # ---------------------------------------------------------------------------------------------------- systems
@@ -417,7 +447,8 @@ for _f in ("FourBar", "KnifeEdge", "PlanarPendulum", "RollingDisk"):
     E(f"systems.{_f}", lambda w, _f=_f: _w(getattr(S, _f), mass=w.pendulum.mass, coriolis=w.pendulum.coriolis,
                                            forces=w.pendulum.forces, constraint=w.pendulum.constraint,
                                            constraint_dot=w.pendulum.constraint_dot, n=2, k=1),
-      kinds={k: "callable" for k in ("mass", "coriolis", "forces", "constraint", "constraint_dot")}, verify=False)
+      kinds={**{k: "callable" for k in ("mass", "coriolis", "forces", "constraint", "constraint_dot")}, "k": _K_FREE},
+      verify=False)
 
 # ---------------------------------------------------------------------------------------------------- report, scene
 R = hd.report
@@ -432,6 +463,11 @@ E("report.report_html", lambda w: _w(R.report_html, run=hd.scene.scene_path("pen
   kinds={"run": "path"}, verify=False)
 E("report.write_report", lambda w: _w(R.write_report, run_dir=hd.scene.scene_path("pendulum").parent),
   kinds={"run_dir": "path"}, verify=False)
+E("report.flatten_series", lambda w: _w(R.flatten_series, series={"t": np.arange(3.0), "theta": np.ones((3, 2))}),
+  kinds={"series": "model"})
+E("report.geometry_from_hand", lambda w: _w(R.geometry_from_hand, hand=w.hand,
+                                            object_geometry={"shape": "sphere", "radius": 0.06}, tip_radius=0.01),
+  kinds={"object_geometry": "model", "tip_radius": "nonnegative"})
 SC = hd.scene
 E("scene.load_scene", lambda w: _w(SC.load_scene, path=SC.scene_path("pendulum")), kinds={"path": "path"})
 E("scene.scene_path", lambda w: _w(SC.scene_path, name_or_path="pendulum"), kinds={"name_or_path": "choice"})
@@ -441,12 +477,26 @@ E("scene.analyze", lambda w: _w(SC.analyze, scene=SC.load_scene(SC.scene_path("p
 E("scene.simulate_scene", lambda w: _w(SC.simulate_scene, scene=SC.load_scene(SC.scene_path("pendulum")),
                                        duration=0.01), kinds={"scene": "model", "duration": "positive"}, verify=False)
 
+E("scene.format_analysis", lambda w: _w(SC.format_analysis, result=SC.analyze(SC.load_scene("pendulum"))),
+  kinds={"result": "model"})
+E("scene.has_problems", lambda w: _w(SC.has_problems, result=SC.analyze(SC.load_scene("pendulum"))),
+  kinds={"result": "model"})
+E("scene.scene_from_dict", lambda w: _w(SC.scene_from_dict, raw=__import__("tomllib").loads(
+    SC.scene_path("pendulum").read_text(encoding="utf-8"))), kinds={"raw": "model"})
+
 _RANK = hd.errors.RankDeficientError
 E("constrained.symbolic.multipliers",
   lambda w: (lambda m: _w(hd.constrained.symbolic.multipliers, L=m.L, q=m.q, dq=m.dq, A=m.A))(
       hd.systems.planar_pendulum_symbolic()),
   kinds={"A": "sym_A", "L": None, "q": None, "dq": None},
   allow={("A", "dependent_rows"): _RANK, ("A", "zero_rows"): _RANK})
+
+# any SymPy expression is a valid Lagrangian (a symbol's name too): L is left alone; q and dq are lists of symbols
+_SYM_Q = {"L": None, "q": "counted_models", "dq": "counted_models"}
+for _f in ("energy_function", "lagrange_equations"):
+    E(f"constrained.symbolic.{_f}", lambda w, _f=_f: (lambda m: _w(getattr(hd.constrained.symbolic, _f), L=m.L, q=m.q,
+                                                                   dq=m.dq))(hd.systems.planar_pendulum_symbolic()),
+      kinds=_SYM_Q)
 
 # ---------------------------------------------------------------------------------------------------- shapes
 SH = hd.shapes
@@ -459,25 +509,32 @@ E("shapes.Capsule", lambda w: _w(SH.Capsule, radius=0.03, height=0.1), kinds={"r
 E("grasp.contact_frame", lambda w: _w(G.contact_frame, point=np.array([0.0, 0.0, 0.03]),
                                       normal=np.array([0.0, 0.0, -1.0])))
 
+_TET_V = 0.05 * np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+_TET_F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])  # outward-facing (counter-clockwise from outside)
+E("shapes.Mesh", lambda w: _w(SH.Mesh, vertices=_TET_V, faces=_TET_F), kinds={"faces": "array"})
+E("tendons.TendonNetwork", lambda w: (lambda n: _w(T.TendonNetwork, h=n.h_fn, jacobian=n.jacobian_fn, n_joints=2,
+                                                   n_tendons=3))(T.n_plus_one_network([0.01, 0.008])),
+  kinds={"h": "callable", "jacobian": "callable", "n_joints": "count", "n_tendons": "count"})
+E("report.contact_dimensions", lambda w: _w(R.contact_dimensions, models=["point", "soft"]),
+  kinds={"models": "models"})
+
 # ---------------------------------------------------------------------------------------------------- not yet written
 #: public callables whose valid call is not written yet: each fails the harness's coverage test once removed from here.
 #: The list is the work left for issue 13 (owners of new subpackages add their entries in this file).
 PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
-    "hand.redundant_acceleration", "hand.redundant_contact_forces", "hand.redundant_coordinates",
-    "hand.redundant_dynamics", "hand.redundant_velocities", "hand.simulate_redundant",
-    "control.hierarchy.attach", "mujoco.run_grasp", "report.events_from_grasp_run", "report.save_grasp_run",
+    "mujoco.run_grasp", "report.events_from_grasp_run", "report.save_grasp_run",
     "report.series_from_grasp_run", "report.trifinger_cube_run", "report.contact_force_parts", "report.plots_figure",
-    "report.flatten_series", "report.geometry_from_hand", "report.grasp_html", "report.write_grasp_html",
-    "report.write_run", "scene.format_analysis", "scene.has_problems", "scene.scene_from_dict",
-    "scene.write_analysis_html", "tendons.TendonNetwork", "report.contact_dimensions",
+    "report.grasp_html", "report.write_grasp_html",
+    "report.write_run",
+    "scene.write_analysis_html",
     *(f"constrained.symbolic.{n}" for n in (
         "Body", "LagrangianModel", "christoffel_coriolis", "combine_trig", "constrained_equations", "constraint_dot",
-        "energy_function", "generate", "holonomic_constraint", "is_holonomic", "is_zero", "lagrange_dalembert",
-        "lagrange_equations", "numeric_system", "pfaffian", "planar_chain_equations", "rigid_body_equations",
+        "generate", "holonomic_constraint", "is_holonomic", "is_zero", "lagrange_dalembert",
+        "numeric_system", "pfaffian", "planar_chain_equations", "rigid_body_equations",
         "spurious_terms", "system_from_terms")),
     # landed with issues 11 and 14 after the harness was written
-    "hand.check_contact_normals", "hand.fingertip_ik", "hand.hand_jacobian_condition", "hand.joint_limits",
-    "hand.place_fingertips", "shapes.Mesh", "systems.allegro_ball_scene", "systems.allegro_box_scene",
+    "hand.check_contact_normals",
+    "hand.place_fingertips", "systems.allegro_ball_scene", "systems.allegro_box_scene",
     *(f"synthesis.{n}" for n in (
         "DescentOptions", "SurfaceProxy", "allegro", "as_synthesis_hand", "contact_frames_from_normals",
         "evaluate_grasps", "grasp_system", "hand_from_urdf_tips", "planar_two_finger", "read_dataset", "read_parquet",
@@ -493,3 +550,69 @@ MODULE_EXCLUSIONS: dict[str, str] = {
 for _m in ("constrained", "control", "demos", "foundation", "grasp", "hand", "report", "tendon"):
     MODULE_EXCLUSIONS[f"handdyn.demos.{_m}"] = MODULE_EXCLUSIONS["handdyn.demos"]
 
+
+# ---------------------------------------------------------------------------------------------------- methods
+#: methods of the public classes, registered as "subpackage.Class.method" (test_every_public_method_is_registered)
+_P3 = np.array([0.01, 0.02, 0.5])
+for _cls, _make in (("Sphere", lambda: SH.Sphere(0.03)), ("Box", lambda: SH.Box([0.04, 0.05, 0.06])),
+                    ("Cylinder", lambda: SH.Cylinder(0.03, 0.1)), ("Capsule", lambda: SH.Capsule(0.03, 0.1)),
+                    ("Mesh", lambda: SH.Mesh(_TET_V, _TET_F))):
+    for _m in ("signed_distance", "closest_point"):
+        E(f"shapes.{_cls}.{_m}", lambda w, _make=_make, _m=_m: _w(getattr(_make(), _m), p=_P3))
+_F3 = np.array([0.1, 0.0, 1.0, 0.001])
+for _m in ("margin", "distance", "contains"):
+    E(f"grasp.FrictionCone.{_m}", lambda w, _m=_m: _w(getattr(G.FrictionCone("soft", 0.5, 0.01), _m), f=_F3))
+E("grasp.FrictionCone.edges", lambda w: _w(G.FrictionCone("soft", 0.5, 0.01).edges, k=8), kinds={"k": "count"})
+E("grasp.Contact.with_frame", lambda w: _w(w.contacts[0].with_frame, g_oc=w.g))
+E("grasp.ContactForceSolver.margins",
+  lambda w: _w(G.ContactForceSolver(w.contacts).margins, f=G.max_margin_internal_force(w.contacts)[0]))
+E("chains.Chain.with_gravity", lambda w: _w(w.finger.with_gravity, gravity=np.array([0.0, 0.0, -9.81])))
+E("chains.ChainSet.split", lambda w: _w(w.fingers.split, theta=np.zeros(8)))
+E("chains.RigidBody.box", lambda w: _w(hd.RigidBody.box, mass=0.3, size=np.array([0.04, 0.05, 0.06])))
+E("chains.RigidBody.sphere", lambda w: _w(hd.RigidBody.sphere, mass=0.3, radius=0.03), kinds={"radius": "positive"})
+E("hand.HandObjectSystem.object_terms", lambda w: _w(w.hand.object_terms, g_po=w.g_po, Vb_po=w.V0))
+E("hand.HandObjectSystem.with_contacts", lambda w: _w(w.hand.with_contacts, contacts=list(w.hand.contacts)),
+  kinds={"contacts": "counted_models"})
+E("hand.HandObjectSystem.from_fingertips",
+  lambda w: _w(H.HandObjectSystem.from_fingertips, fingers=hd.systems.trifinger_fingers(), theta=w.th, mass=0.08,
+               inertia=np.eye(3) * 1e-4, model="point", mu=1.0),
+  kinds={"inertia": "spd", "fingers": "counted_models", "model": "choice", "mu": "positive"})
+E("tendons.TendonNetwork.with_stiffness", lambda w: _w(w.tfinger.network.with_stiffness, stiffness=np.full(4, 100.0)))
+E("control.TendonDrive.extensions", lambda w: _w(K.TendonDrive(w.efinger.network, 1.0).extensions, theta=_th2,
+                                                 tau=np.array([0.01, 0.02])))
+E("systems.FourBar.assemble", lambda w: _w(S.four_bar().assemble, theta1=np.array(0.3)),
+  kinds={"theta1": "scalar_array"})
+E("systems.PlanarPendulum.tension", lambda w: _w(w.pendulum.tension, q=w.q, dq=w.dq))
+E("systems.KnifeEdge.generalized_force", lambda w: _w(S.knife_edge().generalized_force, q=np.zeros(3), push=1.0,
+                                                      torque=0.5), kinds={"push": "scalar", "torque": "scalar"})
+E("systems.RollingDisk.generalized_force", lambda w: _w(S.rolling_disk().generalized_force, steer=1.0, drive=0.5),
+  kinds={"steer": "scalar", "drive": "scalar"})
+E("mujoco.SphereFingertips.centres", lambda w: _w(w.scene.tips.centres, fingers=w.scene.hand.fingers,
+                                                  theta=w.scene.theta0))
+E("control.TendonDrive.elastic_tensions", lambda w: _w(K.TendonDrive(w.efinger.network, 1.0).elastic_tensions,
+                                                       theta=_th2, e=np.full(4, 1e-3)))
+E("mujoco.BoxFingertips.contact_rotations",
+  lambda w: _w(J.BoxFingertips(np.array([0.03, 0.02, 0.02]), ["+x", "-x"], 0.01).contact_rotations, g_po=w.g))
+E("mujoco.BoxFingertips.centres",
+  lambda w: _w(J.BoxFingertips(np.array([0.03, 0.02, 0.02]), ["+x", "-x"], 0.01).centres, fingers=w.fingers,
+               theta=np.zeros(8)))
+E("mujoco.BoxFingertips.frames",
+  lambda w: _w(J.BoxFingertips(np.array([0.03, 0.02, 0.02]), ["+x", "-x"], 0.01).frames, fingers=w.fingers,
+               theta=np.zeros(8), g_po=w.g))
+E("mujoco.SlipMeter.update", lambda w: _w(J.SlipMeter(w.scene.plant).update, dt=1e-3), kinds={"dt": "positive"})
+
+#: public methods that take no argument (nothing to corrupt) or whose valid call is not written yet
+NO_ARG_METHODS = ("chains.ChainSet.slices", "control.GraspController.reset", "control.TendonDrive.reset",
+                  "grasp.FrictionCone.dual",
+                  *(f"shapes.{c}.{m}" for c in ("Box", "Capsule", "Cylinder", "Mesh", "Sphere")
+                    for m in ("unit_inertia", "to_trimesh", "geometry")))
+METHOD_EXCEPTIONS: dict[str, str] = {
+    **{n: NO_INPUT for n in NO_ARG_METHODS},
+    "grasp.WarmConeQP.solve": "a control loop's inner call, documented 'no input checks' (its caller validated)",
+}
+METHOD_PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
+    "control.GraspController.update_contacts",
+    "control.hierarchy.HierarchicalController.forces",
+    "shapes.Mesh.from_file", "shapes.Mesh.from_trimesh", "systems.FourBar.velocity",
+    "tendons.TendonNetwork.from_callables", "tendons.TendonNetwork.from_sympy",
+)}

@@ -105,6 +105,17 @@ class World:
     def writer(self) -> Any:
         return hd.systems.planar_writer()
 
+    @cached_property
+    def allegro4(self) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, Any]:
+        """The Allegro hand with four point contacts (J_h 12x16: redundant, manipulable): (hand, θ, g_po, w, v_N,
+        coords) at rest."""
+        th = np.array(hd.systems.ALLEGRO_GRASP_THETA, dtype=float)
+        hand, g = hd.HandObjectSystem.from_fingertips(hd.allegro_hand(), th, 0.2, np.diag([1e-4, 1.2e-4, 0.8e-4]),
+                                                      model="point", mu=1.0)
+        cs = hd.hand.grasp_coordinates(hand, th, g)
+        w, v_N = hd.hand.redundant_coordinates(hand, th, g, np.zeros(16), np.zeros(6), coords=cs)
+        return hand, th, g, w, v_N
+
     # ------------------------------------------------------------------ tendons
     @cached_property
     def tfinger(self) -> Any:

@@ -763,9 +763,9 @@ def test_bad_states() -> None:
         robot.forces_down(s.node("fingers"), np.zeros(3))
     with pytest.raises(hd.InputError, match="expected a positive definite gain"):
         hd.control.hierarchy.node_computed_torque(s, BG.g_po, np.zeros(3), None, -1.0, 1.0)
-    bad_law = hd.ComputedTorqueLaw((BG.g_po, np.zeros(3), np.zeros(3)), np.diag([1.0, -1.0, 1.0]), 1.0)
+    # a law's gains are refused when it is built (issue 13), before any tick
     with pytest.raises(hd.InputError, match=r"Kp: expected a positive definite matrix, got smallest eigenvalue -1"):
-        hd.HierarchicalController(robot, {robot: bad_law})([(th, np.zeros(4)), BG.g_po])
+        hd.ComputedTorqueLaw((BG.g_po, np.zeros(3), np.zeros(3)), np.diag([1.0, -1.0, 1.0]), 1.0)
     with pytest.raises(hd.InputError, match="not in SE\\(2\\)"):
         hd.control.hierarchy.node_computed_torque(s, np.eye(3) * 2, np.zeros(3), None, 1.0, 1.0)
     # a singular finger posture: J_h loses rank

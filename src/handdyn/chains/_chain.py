@@ -244,7 +244,7 @@ class Chain:
 
     def with_gravity(self, gravity: ArrayLike) -> Chain:
         """The same chain under another gravity vector (in its base frame)."""
-        return replace(self, gravity=np.asarray(gravity, dtype=float))
+        return replace(self, gravity=as_array(gravity, "gravity", (3,), batch=False, finite=True))
 
     def __repr__(self) -> str:
         label = f" {self.name!r}" if self.name else ""
@@ -369,7 +369,7 @@ class ChainSet:
 
     def split(self, theta: ArrayLike) -> list[FloatArray]:
         """The stacked joint vector (..., N) split into the chains' (..., n_i)."""
-        t = as_array(theta, "theta", (self.n,))
+        t = as_array(theta, "theta", (self.n,), finite=True)
         return [t[..., sl] for sl in self.slices()]
 
     def __repr__(self) -> str:

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, as_scalar, as_se3, check_finite, check_instance, check_se3
+from .._validation import FloatArray, as_array, as_positive, as_scalar, as_se3, check_finite, check_instance, check_se3
 from ..errors import InputError
 from ..lie import exp_se3, hat_so3
 
@@ -75,17 +75,15 @@ class RigidBody:
     @classmethod
     def box(cls, mass: float, size: ArrayLike, name: str = "box") -> RigidBody:
         """A solid box of side lengths ``size`` = (a, b, c) along the body axes."""
-        a, b, c = as_array(size, "size", (3,), batch=False)
-        if min(a, b, c) <= 0:
-            raise InputError(f"size: expected positive side lengths, got {(a, b, c)}")
+        mass = as_scalar(mass, "mass", positive=True)
+        a, b, c = as_positive(size, "size", (3,), what="side lengths").tolist()
         I = mass / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
         return cls(mass, I, name)
 
     @classmethod
     def sphere(cls, mass: float, radius: float, name: str = "sphere") -> RigidBody:
         """A solid sphere."""
-        if radius <= 0:
-            raise InputError(f"radius: expected a positive number, got {radius!r}")
+        mass, radius = as_scalar(mass, "mass", positive=True), as_scalar(radius, "radius", positive=True)
         return cls(mass, 0.4 * mass * radius**2 * np.eye(3), name)
 
 

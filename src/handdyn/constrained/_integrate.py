@@ -81,6 +81,8 @@ def integrate(
     if not callable(f):
         raise InputError(f"f: expected a callable f(t, y) -> dy, got {type(f).__name__}")
     y = np.array(as_array(y0, "y0", (None,), batch=False, finite=True))
+    if not y.size:
+        raise InputError("y0: expected at least one state component, got an empty array")
     te = as_array(t_eval, "t_eval", (None,), batch=False, finite=True)
     if te.shape[0] < 1 or np.any(np.diff(te) <= 0):
         raise InputError(f"t_eval: expected at least one time, increasing, got {te.shape[0]} times")

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, as_int, as_scalar
+from .._validation import FloatArray, as_array, as_indices, as_int, as_scalar
 from ..errors import ConstraintViolationError, InputError, ShapeError, SingularConfigurationError
 from ._kkt import _cholesky
 from ._system import (
@@ -149,10 +149,11 @@ class ReducedSystem:
     name: str = "reduced system"
 
     def __post_init__(self) -> None:
-        ind = tuple(int(i) for i in self.independent)
-        if len(set(ind)) != len(ind) or any(i < 0 or i >= self.n for i in ind):
-            raise InputError(f"independent: expected distinct indices in [0, {self.n}), got {self.independent}")
-        object.__setattr__(self, "independent", ind)
+        for f in ("mass", "bias", "velocity_map"):
+            if not callable(getattr(self, f)):
+                raise InputError(f"{f}: expected a callable, got {getattr(self, f)!r}")
+        object.__setattr__(self, "n", as_int(self.n, "n", minimum=1))
+        object.__setattr__(self, "independent", as_indices(self.independent, "independent", self.n))
 
     @property
     def m(self) -> int:
@@ -182,8 +183,8 @@ def reduced_accelerations(
     ndarray, shape (..., m)
     """
     _check_system(system, ReducedSystem)
-    qa = as_array(q, "q", (system.n,))
-    d1 = as_array(dq1, "dq1", (system.m,))
+    qa = as_array(q, "q", (system.n,), finite=True)
+    d1 = as_array(dq1, "dq1", (system.m,), finite=True)
     try:
         batch = np.broadcast_shapes(qa.shape[:-1], d1.shape[:-1])
     except ValueError as exc:
@@ -233,9 +234,7 @@ def reduce_system(system: ConstrainedSystem, independent: Sequence[int]) -> Redu
     if system.n is None:
         raise InputError("system: reduce_system needs the dimension n of the system (ConstrainedSystem(n=...))")
     n = system.n
-    ind = tuple(int(i) for i in independent)
-    if len(set(ind)) != len(ind) or any(i < 0 or i >= n for i in ind):
-        raise InputError(f"independent: expected distinct indices in [0, {n}), got {tuple(independent)}")
+    ind = as_indices(independent, "independent", n)
     dep = tuple(i for i in range(n) if i not in ind)
     m = len(ind)
     if system.k is not None and m != n - system.k:

@@ -132,8 +132,8 @@ class ConstrainedSystem:
                 raise InputError(f"{f}: expected a callable or None, got {v!r}")
         for f in ("n", "k"):
             v = getattr(self, f)
-            if v is not None and (not isinstance(v, int | np.integer) or v < 0):
-                raise InputError(f"{f}: expected a non-negative int or None, got {v!r}")
+            if v is not None and (not isinstance(v, int | np.integer) or isinstance(v, bool) or v < (f == "n")):
+                raise InputError(f"{f}: expected a non-negative int{' >= 1' if f == 'n' else ''} or None, got {v!r}")
         if self.dependent not in _DEPENDENT:
             raise InputError(f"dependent: expected one of {_DEPENDENT}, got {self.dependent!r}")
         if self.holonomic_rows is not None:
@@ -268,10 +268,11 @@ def constrained_terms(system: ConstrainedSystem, q: ArrayLike, dq: ArrayLike) ->
     return _terms(system, qa, dqa)
 
 
-def _check_system(system: Any, cls: type | None = None) -> None:
+def _check_system(system: Any, cls: type | tuple[type, ...] | None = None) -> None:
     cls = ConstrainedSystem if cls is None else cls
     if not isinstance(system, cls):
-        raise InputError(f"system: expected a {cls.__name__}, got {type(system).__name__}")
+        want = " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))
+        raise InputError(f"system: expected a {want}, got {type(system).__name__}")
 
 
 def _h_rows(system: ConstrainedSystem, k: int, kh: int) -> tuple[int, ...]:
@@ -321,6 +322,9 @@ def mechanical_energy(system: ConstrainedSystem | ReducedSystem, q: ArrayLike, d
     InputError
         If the system has no ``energy``.
     """
+    from ._reduce import ReducedSystem  # same part; deferred (_reduce imports this module)
+
+    _check_system(system, (ConstrainedSystem, ReducedSystem))
     if system.energy is None:
         raise InputError(f"system: {system!r} has no energy callable (pass energy=... when building it)")
     qa, dqa = _states(system, q, dq)

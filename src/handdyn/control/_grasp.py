@@ -58,7 +58,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, as_state, check_finite, check_pose
+from .._validation import FloatArray, as_array, as_scalar, as_state, check_finite, check_pose
 from ..errors import ConstraintViolationError, InfeasibleError, InputError, SingularConfigurationError
 from ..grasp import WarmConeQP as _WarmConeQP
 from ..hand import GraspState, HandObjectSystem, grasp_dynamics, grasp_residual, hand_jacobian
@@ -194,7 +194,7 @@ class GraspController:
         d = self.hand.dim
         self._Kp = gain_matrix(self.Kp, d, "Kp")
         self._Kv = gain_matrix(self.Kv, d, "Kv")
-        if not (0.0 <= float(self.margin) < 1.0):
+        if not (0.0 <= as_scalar(self.margin, "margin", finite=False) < 1.0):
             raise InputError(f"margin: expected 0 <= margin < 1, got {self.margin!r}")
         if self.method not in ("optimize", "feedback"):
             raise InputError(f"method: expected 'optimize' or 'feedback', got {self.method!r}")

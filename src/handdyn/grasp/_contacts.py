@@ -121,10 +121,7 @@ class Contact:
         name: str = "",
         check: bool = True,
     ) -> None:
-        try:
-            g = np.asarray(g_oc, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"g_oc: expected a 4x4 (or planar 3x3) pose, got {g_oc!r}") from exc
+        g = as_array(g_oc, "g_oc")  # refuses complex, text and object arrays by name
         if g.shape not in ((4, 4), (3, 3)):
             raise ShapeError(f"g_oc: expected shape (4, 4), or (3, 3) for a planar contact, got {g.shape}")
         planar = g.shape == (3, 3)

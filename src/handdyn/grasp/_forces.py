@@ -120,7 +120,10 @@ def controllable_internal_forces(G: ArrayLike, J_h: ArrayLike, *, rtol: float = 
         Equal to :func:`internal_force_basis` (up to a rotation of the basis) when :math:`J_h` is surjective.
     """
     Gm = as_array(G, "G", (None, None), batch=False)
-    J = as_array(J_h, "J_h", (Gm.shape[1], None), batch=False)
+    J = as_array(J_h, "J_h", (None, None), batch=False)
+    if J.shape[0] != Gm.shape[1]:
+        raise ShapeError(f"G, J_h: J_h must have one row per contact force component of G (G is {Gm.shape}, "
+                         f"so J_h is ({Gm.shape[1]}, n)), got J_h of shape {J.shape}")
     check_finite(Gm, "G")
     check_finite(J, "J_h")
     return _intersection(_svd_spaces(Gm, rtol)[4], _svd_spaces(J, rtol)[1])
@@ -439,7 +442,7 @@ class ContactForceSolver:
 
     def margins(self, f: ArrayLike) -> FloatArray:
         """Cone margins (k,) of a solution (see :func:`handdyn.cone_margins`)."""
-        return self._st.margins(np.asarray(f, dtype=np.float64))
+        return self._st.margins(as_array(f, "f", (self.m,), batch=False, finite=True))
 
     def __repr__(self) -> str:
         models = [c.model for c in self.contacts]

@@ -110,7 +110,7 @@ def grasp_map(
         return np.concatenate([c.G for c in cs], axis=1) if len(cs) > 1 else cs[0].G.copy()
     if isinstance(contacts, Sequence) and len(contacts) == 0:
         raise InputError("contacts: expected at least one contact, got an empty list")
-    g = np.asarray(contacts, dtype=np.float64)
+    g = as_array(contacts, "contacts")  # type: ignore[arg-type]
     if g.ndim < 3 or g.shape[-2:] not in ((4, 4), (3, 3)):
         raise ShapeError(
             f"contacts: expected Contacts or frames of shape (..., k, 4, 4) or (..., k, 3, 3), got {g.shape}"
@@ -359,7 +359,10 @@ def grasp_properties(G: ArrayLike, J_h: ArrayLike, *, rtol: float = RANK_RTOL) -
         With :meth:`GraspProperties.describe` for a report in words.
     """
     G = as_array(G, "G", (None, None), batch=False)
-    J = as_array(J_h, "J_h", (G.shape[1], None), batch=False)
+    J = as_array(J_h, "J_h", (None, None), batch=False)
+    if J.shape[0] != G.shape[1]:
+        raise ShapeError(f"G, J_h: J_h must have one row per contact force component of G (G is {G.shape}, "
+                         f"so J_h is ({G.shape[1]}, n)), got J_h of shape {J.shape}")
     check_finite(G, "G")
     check_finite(J, "J_h")
     rG, _, nGt, _, nG = _svd_spaces(G, rtol)

@@ -65,7 +65,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_instance, check_se3
+from .._validation import FloatArray, as_array, as_scalar, check_finite, check_instance, check_se3
 from ..chains import (
     Chain,
     ChainSet,
@@ -217,6 +217,7 @@ def squeeze_forces(hand: HandObjectSystem, squeeze: float = 0.0, twist: float = 
     object (N), ``twist`` is in N·m.
     """
     check_instance(hand, HandObjectSystem, "hand")
+    s, t = as_scalar(squeeze, "squeeze"), as_scalar(twist, "twist")
     i = _weld_index(hand, pair[0], "pair[0]")
     j = _weld_index(hand, pair[1], "pair[1]")
     if i == j:
@@ -227,7 +228,6 @@ def squeeze_forces(hand: HandObjectSystem, squeeze: float = 0.0, twist: float = 
     if L < 1e-12:
         raise InputError(f"pair: the grasp points of contacts {i} and {j} coincide; no line to squeeze along")
     u = d / L
-    s, t = float(squeeze), float(twist)
     W = np.concatenate([s * u, np.cross(p_i, s * u) + t * u])
     return internal_wrench_forces(hand, W, (i, j))
 
@@ -498,6 +498,7 @@ def hybrid_torques(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, surface: P
     tau_null : array-like, shape (n,), optional
         τ₀ of the null-space term.
     """
+    force = as_scalar(force, "force")
     hd_ = hybrid_dynamics(chain, theta, dtheta, surface)
     f, nidx = list(hd_.free), hd_.normal
     a_f = as_array(ddx_free, "ddx_free", (len(f),), batch=False)
@@ -508,6 +509,6 @@ def hybrid_torques(chain: Chain, theta: ArrayLike, dtheta: ArrayLike, surface: P
     F[nidx] = L[nidx, f] @ a_f + hd_.mu[nidx] + hd_.p[nidx] - float(force)
     tau = hd_.J.T @ F
     if tau_null is not None:
-        t0 = as_array(tau_null, "tau_null", (chain.n,), batch=False)
+        t0 = as_array(tau_null, "tau_null", (chain.n,), batch=False, finite=True)
         tau = tau + t0 - hd_.J.T @ (hd_.Jbar.T @ t0)
     return np.asarray(tau, dtype=float)

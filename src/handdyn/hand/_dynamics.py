@@ -237,7 +237,7 @@ def split_contact_forces(hand: HandObjectSystem, f: ArrayLike, *, contacts: Gras
     r"""Split contact forces into the part that produces the object wrench, :math:`G^+Gf`, and the internal part
     :math:`(I - G^+G)f \in \mathcal N(G)` (MLS §5.3)."""
     check_instance(hand, HandObjectSystem, "hand")
-    fc = as_array(f, "f", (hand.m,), batch=False)
+    fc = as_array(f, "f", (hand.m,), batch=False, finite=True)
     G = _single(hand, contacts).G
     moving = np.linalg.pinv(G) @ (G @ fc)
     return moving, fc - moving

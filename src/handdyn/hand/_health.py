@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_array, check_instance, check_pose
 from ..constrained import integrate
 from ..errors import HanddynError
 from ._dynamics import grasp_dynamics
@@ -120,6 +120,10 @@ def hand_jacobian_condition(hand: HandObjectSystem, theta: ArrayLike, g_po: Arra
     >>> round(c.cond), c.finger
     (454, 3)
     """
+    check_instance(hand, HandObjectSystem, "hand")
+    theta = as_array(theta, "theta", (hand.n,), batch=False, finite=True)
+    if g_po is not None:  # the compiled path below does not check the pose
+        check_pose(as_array(g_po, "g_po", (3, 3) if hand.planar else (4, 4), batch=False), "g_po", hand.planar)
     if g_po is not None and hand.m == hand.n:
         try:  # the compiled path (a fraction of hand_jacobian's cost); it refuses a singular J_h
             t = np.asarray(theta, dtype=float)

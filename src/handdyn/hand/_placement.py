@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite, check_se3
+from .._validation import FloatArray, as_array, as_int, as_scalar, check_finite, check_se3
 from ..chains import Chain, ChainSet, forward_kinematics, spatial_jacobian
 from ..errors import InfeasibleError, InputError, NotForceClosureError
 from ..grasp import Contact, ForceClosureResult, contact_frame, force_closure
@@ -115,7 +115,8 @@ def _frames_and_names(contacts: Sequence[Any]) -> tuple[FloatArray, list[str]]:
 
 # ------------------------------------------------------------------------------------------ limits and IK
 def _chains(fingers: Sequence[Chain] | ChainSet) -> tuple[Chain, ...]:
-    chains = fingers.chains if isinstance(fingers, ChainSet) else tuple(fingers)
+    ok = isinstance(fingers, (ChainSet, Sequence)) and not isinstance(fingers, str)
+    chains = fingers.chains if isinstance(fingers, ChainSet) else tuple(fingers) if ok else ()
     if not chains or not all(isinstance(c, Chain) for c in chains):
         raise InputError("fingers: expected a ChainSet or a sequence of Chain (the fingers in the palm frame)")
     return chains
@@ -235,6 +236,7 @@ def fingertip_ik(fingers: Sequence[Chain] | ChainSet, targets: ArrayLike, theta0
         How far each fingertip centre stays from its target (m).
     """
     chains = _chains(fingers)
+    tol, n_starts = as_scalar(tol, "tol", positive=True), as_int(n_starts, "n_starts", minimum=1)
     k, N = len(chains), sum(c.n for c in chains)
     tgt = as_array(targets, "targets", (k, 3), batch=False)
     check_finite(tgt, "targets")

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array
+from .._validation import FloatArray, as_array, as_scalar, renamed
 from ..chains import forward_kinematics
 from ..constrained import integrate
 from ..errors import InputError
@@ -111,14 +111,14 @@ def simulate_redundant(
     SingularConfigurationError
         If the motion changes the ranks of the grasp (see the module docstring).
     """
-    t_final = float(t_final)
-    dt = float(dt)
+    t_final, dt = as_scalar(t_final, "t_final", finite=False), as_scalar(dt, "dt", finite=False)
     if not (np.isfinite(t_final) and t_final > 0 and np.isfinite(dt) and dt > 0):
         raise InputError(f"t_final, dt: expected positive times, got {t_final!r}, {dt!r}")
-    cs = _coords(hand, theta0, g_po0, coords)
-    th = _joints(hand, theta0, "theta0").copy()
-    g = _pose(hand, g_po0).copy()
-    w, vN = _split_nu(cs, w0, v_N0)
+    with renamed(theta="theta0", g_po="g_po0", w="w0", v_N="v_N0"):  # the caller's names in the messages
+        cs = _coords(hand, theta0, g_po0, coords)
+        th = _joints(hand, theta0, "theta0").copy()
+        g = _pose(hand, g_po0).copy()
+        w, vN = _split_nu(cs, w0, v_N0)
     nu = np.concatenate([w, vN])
     planar = hand.planar
     tau_fn = _torque_fn(hand, tau, cs.p)

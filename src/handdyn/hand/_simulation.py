@@ -171,7 +171,7 @@ def _torque_fn(hand: HandObjectSystem, torques: TorqueInput) -> Callable[..., Fl
                 raise InputError(f"torques(t, ...): expected finite values of shape ({hand.n},), got {tau.shape}")
             return tau
         return fn
-    tau0 = as_array(torques, "torques", (hand.n,), batch=False)
+    tau0 = as_array(torques, "torques", (hand.n,), batch=False, finite=True)
     return lambda t, th, dth, g, V: tau0
 
 

@@ -204,9 +204,15 @@ class HandObjectSystem:
         """
         from ..grasp import Contact
 
+        if not isinstance(fingers, (ChainSet, Sequence)) or isinstance(fingers, str):
+            raise InputError(f"fingers: expected a ChainSet or a sequence of Chain, got {type(fingers).__name__}")
         chains = fingers.chains if isinstance(fingers, ChainSet) else tuple(fingers)
+        for i, c in enumerate(chains):
+            check_instance(c, Chain, f"fingers[{i}]")
         fset = ChainSet(chains, gravity=np.asarray(gravity, dtype=float))
-        t = as_array(theta, "theta", (fset.n,), batch=False)
+        t = as_array(theta, "theta", (None,), batch=False)
+        if t.shape != (fset.n,):
+            raise ShapeError(f"fingers, theta: the {fset.k} fingers have {fset.n} joints, theta has shape {t.shape}")
         k = fset.k
         tc0 = np.tile(np.eye(4), (k, 1, 1)) if g_tc is None else as_array(np.asarray(g_tc, float), "g_tc", (k, 4, 4),
                                                                           batch=False)

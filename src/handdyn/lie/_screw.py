@@ -440,7 +440,7 @@ def revolute_twist(axis: ArrayLike, point: ArrayLike) -> FloatArray:
     ndarray, shape (..., 6)
     """
     w = _unit_axis(axis, "axis")
-    q = as_array(point, "point", (3,))
+    q = as_array(point, "point", (3,), finite=True)
     w, q = np.broadcast_arrays(w, q)
     return np.concatenate([-np.cross(w, q), w], axis=-1)
 
@@ -468,7 +468,7 @@ def lift_se2(g: ArrayLike, *, check: bool = True) -> FloatArray:
 
 def lift_se2_twist(V: ArrayLike) -> FloatArray:
     """The spatial twist ``(..., 6)`` of a planar twist ``(..., 3)`` = (v_x, v_y, ω_z): the other components zero."""
-    V3 = as_array(V, "V", (3,))
+    V3 = as_array(V, "V", (3,), finite=True)
     out = np.zeros(V3.shape[:-1] + (6,))
     out[..., [0, 1, 5]] = V3
     return out

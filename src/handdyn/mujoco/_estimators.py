@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, as_scalar, check_finite, check_pose
+from .._validation import FloatArray, as_array, as_scalar, check_finite, check_instance, check_pose
 from ..chains import ChainSet, forward_kinematics
 from ..errors import InputError, ShapeError, SingularConfigurationError
 from ..lie import inv_se3
@@ -126,6 +126,7 @@ class BoxFingertips:
 
     def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
+        check_instance(fingers, ChainSet, "fingers")
         g_pt = forward_kinematics(fingers, as_array(theta, "theta")).reshape(-1, 4, 4)
         c = np.einsum("kij,kj->ki", g_pt[:, :3, :3], self.tip_offsets) + g_pt[:, :3, 3]
         return g_pt, c
@@ -253,6 +254,8 @@ class SphereFingertips:
         if not (np.isfinite(R) and R > 0):
             raise InputError(f"radius: expected a positive ball radius, got {radius!r}")
         r_in = as_array(radii, "radii")
+        if k is None and r_in.shape == (0,):
+            raise InputError("radii: expected one radius per finger, got an empty array")
         if k is None:
             k = r_in.size if r_in.ndim == 1 else (len(np.asarray(tip_offsets)) if tip_offsets is not None else 0)
         if not isinstance(k, (int, np.integer)) or k < 1:
@@ -292,6 +295,7 @@ class SphereFingertips:
 
     def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
+        check_instance(fingers, ChainSet, "fingers")
         g_pt = forward_kinematics(fingers, as_array(theta, "theta")).reshape(-1, 4, 4)
         c = np.einsum("kij,kj->ki", g_pt[:, :3, :3], self.tip_offsets) + g_pt[:, :3, 3]
         return g_pt, c

@@ -241,6 +241,11 @@ def _as_chains(fingers: Chain | ChainSet | Sequence[Chain]) -> ChainSet:
         return fingers
     if isinstance(fingers, Chain):
         return ChainSet([fingers])
+    if isinstance(fingers, (str, bytes)) or not isinstance(fingers, Sequence):
+        raise InputError(f"fingers: expected a Chain, a ChainSet or a sequence of Chain, got {type(fingers).__name__}")
+    bad = [i for i, c in enumerate(fingers) if not isinstance(c, Chain)]
+    if bad or not fingers:
+        raise InputError(f"fingers: expected a non-empty sequence of Chain, got {fingers!r}"[:200])
     return ChainSet(list(fingers))
 
 

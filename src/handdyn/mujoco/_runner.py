@@ -41,7 +41,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, as_scalar, check_finite, check_pose
 from ..control import GraspController
 from ..errors import HanddynError, InputError, SingularConfigurationError
 from ..hand import COND_LIMIT, COND_WARNING, HandObjectSystem, hand_jacobian_condition
@@ -77,8 +77,10 @@ def object_trajectory(g0: ArrayLike, T: float, displacement: ArrayLike, angle: f
     """
     from ..lie import se3_decoupled_trajectory, se3_trajectory
 
-    g = np.asarray(g0, dtype=float)
+    T = as_scalar(T, "T", positive=True)
+    g = as_array(g0, "g0")
     planar = g.shape == (3, 3)
+    check_pose(as_array(g, "g0", (3, 3) if planar else (4, 4), batch=False), "g0", planar)
     if planar:
         g4 = np.eye(4)
         g4[:2, :2], g4[:2, 3] = g[:2, :2], g[:2, 2]
@@ -93,7 +95,7 @@ def object_trajectory(g0: ArrayLike, T: float, displacement: ArrayLike, angle: f
             raise InputError(f"axis: expected a unit vector, got {a}")
     check_finite(dp, "displacement")
     g1 = g4.copy()
-    g1[:3, :3] = exp_so3(float(angle) * a) @ g4[:3, :3]
+    g1[:3, :3] = exp_so3(as_scalar(angle, "angle") * a) @ g4[:3, :3]
     g1[:3, 3] = g4[:3, 3] + dp
     fn = se3_trajectory if screw else se3_decoupled_trajectory
 

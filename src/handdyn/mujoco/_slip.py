@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_scalar, check_instance
 from ._plant import MujocoPlant
 
 __all__ = ["SlipMeter"]
@@ -21,6 +21,7 @@ class SlipMeter:
     """
 
     def __init__(self, plant: MujocoPlant) -> None:
+        check_instance(plant, MujocoPlant, "plant")
         self.plant = plant
         self.displacement = np.zeros((plant.k, 3))
         self.distance = np.zeros(plant.k)
@@ -29,7 +30,7 @@ class SlipMeter:
     def update(self, dt: float | None = None, qvel: ArrayLike | None = None) -> FloatArray:
         """Add the current slip velocities times ``dt``; returns them (k, 3) (``qvel``: see
         :meth:`MujocoPlant.slip_velocities`)."""
-        h = self.plant.timestep if dt is None else float(dt)
+        h = self.plant.timestep if dt is None else as_scalar(dt, "dt", positive=True)
         v = self.plant.slip_velocities(qvel)
         s = np.linalg.norm(v, axis=1)
         self.displacement += v * h

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validation import as_array, as_int, as_path, as_scalar, as_se3, check_instance, check_pose
 from ..errors import InputError
 from ..hand import HandObjectSystem
 from ..lie import lift_se2
@@ -90,8 +91,12 @@ def force_vectors(f: ArrayLike, g_pc: ArrayLike, models: list[str], planar: bool
     models : list of str
         The contact models.
     """
-    fa, g = np.asarray(f, dtype=float), np.asarray(g_pc, dtype=float)
+    if isinstance(models, str) or not isinstance(models, (list, tuple)):
+        raise InputError(f"models: expected a list of contact model names, got {type(models).__name__}")
     dims = contact_dimensions(models, planar)
+    fa, g = as_array(f, "f", (None,), finite=True), as_se3(g_pc, "g_pc")
+    if g.ndim < 3 or g.shape[-3] != len(dims):
+        raise InputError(f"g_pc: expected shape (..., {len(dims)}, 4, 4) (one frame per contact), got {g.shape}")
     if fa.shape[-1] != sum(dims):
         raise InputError(f"f: expected {sum(dims)} components for contacts {models}, got shape {fa.shape}")
     offs = np.concatenate([[0], np.cumsum(dims)]).astype(int)
@@ -130,11 +135,14 @@ def grasp_frame(hand: HandObjectSystem, theta: ArrayLike, g_po: ArrayLike, *,
     ``g_po`` lifted to (4, 4)."""
     from ..chains import forward_kinematics
 
-    th = np.asarray(theta, dtype=float)
-    g = np.asarray(g_po, dtype=float)
+    check_instance(hand, HandObjectSystem, "hand")
+    th = as_array(theta, "theta", (hand.n,), batch=False, finite=True)
+    g = as_array(g_po, "g_po", (3, 3) if hand.planar else (4, 4), batch=False)
+    check_pose(g, "g_po", hand.planar)
     g4 = lift_se2(g) if g.shape == (3, 3) else g
     g_pt = forward_kinematics(hand.fingers, th).reshape(hand.k, 4, 4)
-    off = np.zeros((hand.k, 3)) if tip_offsets is None else np.asarray(tip_offsets, dtype=float)
+    off = np.zeros((hand.k, 3)) if tip_offsets is None else as_array(tip_offsets, "tip_offsets", (hand.k, 3),
+                                                                       batch=False, finite=True)
     tips = np.einsum("kij,kj->ki", g_pt[:, :3, :3], off) + g_pt[:, :3, 3]
     return {"link_origins": finger_points(hand.fingers, th), "tips": tips, "g_pc": g4 @ hand.g_oc, "g_po": g4}
 
@@ -311,7 +319,8 @@ def report_html(run: Run | str | os.PathLike[str], *, title: str | None = None, 
     max_frames, frame_dt : int, float
         The 3D animation's largest number of frames and smallest time between frames (s).
     """
-    r = run if isinstance(run, Run) else read_run(run)
+    max_frames, frame_dt = as_int(max_frames, "max_frames", minimum=1), as_scalar(frame_dt, "frame_dt", positive=True)
+    r = run if isinstance(run, Run) else read_run(as_path(run, "run"))
     name = title or str(r.scene.get("name") or r.meta.get("scene_name") or "handdyn run")
     t = np.asarray(r.series["t"], dtype=float)
     if t.size == 0:
@@ -327,6 +336,8 @@ def report_html(run: Run | str | os.PathLike[str], *, title: str | None = None, 
 
 def write_report(run_dir: str | os.PathLike[str], out: str | os.PathLike[str] | None = None, **options: Any) -> Path:
     """Write the report of a run folder (default ``RUN_DIR/report.html``) and return its path."""
+    run_dir = as_path(run_dir, "run_dir")
+    out = None if out is None else as_path(out, "out")
     html_text = report_html(run_dir, **options)
     path = Path(out) if out is not None else Path(run_dir) / "report.html"
     path.parent.mkdir(parents=True, exist_ok=True)

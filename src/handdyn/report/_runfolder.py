@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import as_path
 from ..errors import InputError, ShapeError
 
 __all__ = ["EVENT_KINDS", "FILES", "SERIES_KEYS", "Run", "flatten_series", "read_run", "versions", "write_run"]
@@ -201,9 +202,13 @@ def _check_series(series: Mapping[str, Any]) -> dict[str, np.ndarray]:
 def flatten_series(series: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """One column per scalar: ``theta`` (T, 9) gives ``theta_0`` … ``theta_8``; ``g_po`` (T, 4, 4) gives
     ``g_po_0_0`` … ``g_po_3_3`` (row-major, index after index); ``t`` stays ``t``."""
+    if not isinstance(series, Mapping):
+        raise InputError(f"series: expected a mapping of names to arrays, got {type(series).__name__}")
     cols: dict[str, np.ndarray] = {}
     for key, a in series.items():
         a = np.asarray(a)
+        if a.dtype.kind in "OcV":  # object, complex, structured: no scalar columns
+            raise InputError(f"series[{key!r}]: expected a real numeric array, got dtype {a.dtype}")
         if a.ndim == 1:
             cols[key] = a
             continue
@@ -296,7 +301,7 @@ def read_run(run_dir: str | os.PathLike[str]) -> Run:
     InputError
         If the folder or one of its files is missing or unreadable (the message names it).
     """
-    path = Path(run_dir)
+    path = as_path(run_dir, "run_dir")
     if not path.is_dir():
         raise InputError(f"run_dir: expected a run folder, {str(path)!r} is not a directory")
     missing = [f for f in ("meta.json", "series.npz", "geometry.json") if not (path / f).is_file()]

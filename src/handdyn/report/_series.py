@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validation import as_array, as_se3, check_instance
 from ..chains import ChainSet, forward_kinematics, kinetic_energy, kinetic_energy_chain, link_poses, potential_energy
 from ..errors import InputError
 from ..hand import HandObjectSystem
@@ -47,10 +48,12 @@ _DIMS = {False: {"frictionless": 1, "point": 3, "soft": 4, "rigid": 6},
 
 def contact_dimensions(models: list[str], planar: bool = False) -> list[int]:
     """Force components m_i of each contact model (spatial: 1, 3, 4, 6; planar: 1, 2, 3, 3)."""
+    if isinstance(models, str) or not isinstance(models, (list, tuple)):
+        raise InputError(f"models: expected a list of contact model names, got {type(models).__name__}")
     try:
         return [_DIMS[bool(planar)][m] for m in models]
-    except KeyError as exc:
-        raise InputError(f"contact_models: expected {sorted(_DIMS[False])}, got {models}") from exc
+    except (KeyError, TypeError) as exc:
+        raise InputError(f"models: expected names in {sorted(_DIMS[False])}, got {models}") from exc
 
 
 def _axis_points(chain: Any) -> np.ndarray:
@@ -79,7 +82,8 @@ def finger_points(fingers: ChainSet, theta: ArrayLike) -> np.ndarray:
     fingers : ChainSet
     theta : array-like, shape (..., N)
     """
-    th = np.asarray(theta, dtype=float)
+    check_instance(fingers, ChainSet, "fingers")
+    th = as_array(theta, "theta", (fingers.n,), finite=True)
     parts = [np.ascontiguousarray(th[..., s]) for s in fingers.slices()]  # contiguous: the kernels' cached types
     L = max(c.n for c in fingers.chains) + 2
     out = np.empty(th.shape[:-1] + (fingers.k, L, 3))
@@ -98,8 +102,9 @@ def finger_points(fingers: ChainSet, theta: ArrayLike) -> np.ndarray:
 def hand_energy(hand: HandObjectSystem, theta: ArrayLike, dtheta: ArrayLike, g_po: ArrayLike,
                 Vb_po: ArrayLike) -> np.ndarray:
     """Mechanical energy of the fingers and the object (module docstring), J, shape (...,); spatial poses."""
-    th, dth = np.asarray(theta, dtype=float), np.asarray(dtheta, dtype=float)
-    g, V = np.asarray(g_po, dtype=float), np.asarray(Vb_po, dtype=float)
+    check_instance(hand, HandObjectSystem, "hand")
+    th, dth = as_array(theta, "theta", (hand.n,), finite=True), as_array(dtheta, "dtheta", (hand.n,), finite=True)
+    g, V = as_se3(g_po, "g_po"), as_array(Vb_po, "Vb_po", (6,), finite=True)
     E = kinetic_energy(hand.body, V) - hand.body.mass * np.einsum("...i,i->...", g[..., :3, 3], hand.gravity)
     for c, s in zip(hand.fingers.chains, hand.fingers.slices()):
         c = c.with_gravity(hand.gravity)
@@ -134,8 +139,14 @@ def geometry_from_hand(hand: HandObjectSystem, object_geometry: dict[str, Any], 
     finger_names : list of str, optional
         Default: the contacts' names.
     """
+    check_instance(hand, HandObjectSystem, "hand")
+    if not isinstance(object_geometry, dict) or not isinstance(object_geometry.get("shape"), str):
+        raise InputError(f"object_geometry: expected a dict with a 'shape' name, got {object_geometry!r}"[:200])
     k = hand.k
-    r = np.broadcast_to(np.asarray(tip_radius, dtype=float), (k,))
+    r_in = as_array(tip_radius, "tip_radius", finite=True)
+    if r_in.shape not in ((), (k,)) or (r_in < 0).any():
+        raise InputError(f"tip_radius: expected a radius >= 0 (m) or {k} of them, got {r_in.tolist()}")
+    r = np.broadcast_to(r_in, (k,))
     models = [c.model for c in hand.contacts]
     names = finger_names or [c.name or f"finger {i}" for i, c in enumerate(hand.contacts)]
     return {"object": dict(object_geometry), "tip_radius": r.tolist(), "mu": [float(c.mu) for c in hand.contacts],

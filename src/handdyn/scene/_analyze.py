@@ -10,9 +10,10 @@ import numpy as np
 from .. import grasp as hg
 from .. import hand as hh
 from .. import tendons as ht
+from .._validation import check_instance
 from ..chains import ChainSet, gravity_forces
 from ..constrained import constrained_accelerations, multipliers
-from ..errors import HanddynError
+from ..errors import HanddynError, InputError
 from ._scene import Scene
 
 __all__ = ["analyze", "format_analysis", "has_problems"]
@@ -146,6 +147,7 @@ def analyze(scene: Scene) -> dict[str, Any]:
     minimum contact forces against gravity; J_h, its null spaces K_h and H, manipulability, M̃'s eigenvalues;
     tendon-network verdicts and the posture's tensions; a constrained system's multipliers. ``findings`` lists
     what is infeasible or degenerate, with the reason."""
+    check_instance(scene, Scene, "scene")
     out: dict[str, Any] = {"scene": {"name": scene.name, "file": scene.file, "kind": scene.kind,
                                      "planar": scene.planar, "description": scene.description},
                            "units": "SI (m, kg, s, N, rad)", "findings": []}
@@ -160,8 +162,14 @@ def analyze(scene: Scene) -> dict[str, Any]:
     return _num(out)
 
 
+def _check_result(result: Any) -> None:
+    if not isinstance(result, dict) or not isinstance(result.get("scene"), dict):
+        raise InputError(f"result: expected the dict that analyze() returns, got {type(result).__name__}")
+
+
 def has_problems(result: dict[str, Any]) -> bool:
     """Whether an analysis found something infeasible or degenerate (``handdyn analyze`` then exits with 4)."""
+    _check_result(result)
     return any(f["kind"] in PROBLEMS for f in result.get("findings", []))
 
 
@@ -184,6 +192,7 @@ def _table(rows: list[tuple[str, Any, str]]) -> list[str]:
 
 def format_analysis(result: dict[str, Any]) -> str:
     """The readable summary of :func:`analyze`'s dict: tables with units, verdicts in words."""
+    _check_result(result)
     s = result["scene"]
     lines = [f"{s['name']} ({s['kind']}{', planar' if s['planar'] else ''}): {s['description']}", ""]
     if "grasp" in result:

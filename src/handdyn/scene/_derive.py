@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from .. import systems
+from .._validation import check_instance
 from ._errors import SceneError
 from ._scene import Scene, load_scene
 
@@ -105,11 +106,12 @@ def derive(scene: Scene | str, fmt: str = "latex") -> str:
     """The symbolic equations of a built-in constrained system as LaTeX (``fmt="latex"``) or Python source
     (``fmt="python"``, functions of NumPy arrays whose keyword defaults are the scene's parameters)."""
     sc = load_scene(scene) if isinstance(scene, str) else scene
+    check_instance(sc, Scene, "scene")
     if sc.kind != "system" or sc.spec.system is None:
         raise SceneError(sc.file, "system", f"a constrained-system scene ({', '.join(_SYMBOLIC)})",
                          f"a {sc.kind} scene")
     if fmt not in ("latex", "python"):
-        raise SceneError(sc.file, "", "format 'latex' or 'python'", repr(fmt))
+        raise SceneError(sc.file, "fmt", "format 'latex' or 'python'", repr(fmt))
     name = sc.spec.system.name
     if fmt == "latex":
         return _latex(name, _equations(name))

@@ -11,8 +11,8 @@ import numpy as np
 from pydantic import ValidationError
 
 from .. import systems
-from .._validation import FloatArray
-from ..errors import HanddynError
+from .._validation import FloatArray, as_path
+from ..errors import HanddynError, InputError
 from ..hand import HandObjectSystem
 from ..tendons import TendonNetwork
 from ._errors import SceneError
@@ -34,13 +34,17 @@ def builtin_scenes() -> dict[str, Path]:
 
 def scene_path(name_or_path: str | Path) -> Path:
     """A scene file's path: an existing file, or the name of a built-in scene."""
-    p = Path(name_or_path)
+    return _scene_path(name_or_path, "name_or_path")
+
+
+def _scene_path(name_or_path: str | Path, arg: str) -> Path:
+    p = as_path(name_or_path, arg)
     if p.is_file():
         return p
     found = builtin_scenes().get(str(name_or_path))
     if found is None:
         names = ", ".join(builtin_scenes())
-        raise SceneError(str(name_or_path), "", f"a scene file or a built-in scene name ({names})",
+        raise SceneError(str(name_or_path), arg, f"a scene file or a built-in scene name ({names})",
                          "no such file or scene")
     return found
 
@@ -166,7 +170,7 @@ def load_scene(path: str | Path) -> Scene:
     SceneError
         One line: the file, the field path, what was expected and what was given.
     """
-    p = scene_path(path)
+    p = _scene_path(path, "path")
     try:
         raw = tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -178,6 +182,8 @@ def load_scene(path: str | Path) -> Scene:
 
 def scene_from_dict(raw: dict[str, Any], *, file: str = "<dict>", base: Path | None = None) -> Scene:
     """A :class:`Scene` from the parsed TOML (relative paths resolved against ``base``)."""
+    if not isinstance(raw, dict):
+        raise InputError(f"raw: expected the dict of a parsed scene file, got {type(raw).__name__}")
     try:
         spec = SceneSpec.model_validate(raw)
     except ValidationError as exc:

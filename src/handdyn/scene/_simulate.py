@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_scalar, check_instance
 from ..chains import ChainSet, forward_kinematics, kinetic_energy, kinetic_energy_chain, link_poses, potential_energy
 from ._errors import SceneError
 from ._grasp import lift
@@ -169,10 +169,11 @@ def simulate_scene(scene: Scene, *, plant: str | None = None, duration: float | 
 
     Ctrl-C during the run ends it at the next tick; the folder is still written, with ``meta["complete"]`` false.
     """
+    check_instance(scene, Scene, "scene")
     sim = scene.spec.simulation
     plant = plant or sim.plant
-    dur = float(duration if duration is not None else sim.duration)
-    dt = float(step if step is not None else sim.step)
+    dur = as_scalar(duration, "duration", positive=True) if duration is not None else float(sim.duration)
+    dt = as_scalar(step, "step", positive=True) if step is not None else float(sim.step)
     if not (np.isfinite(dur) and dur > 0 and np.isfinite(dt) and 0 < dt <= dur):
         raise SceneError(scene.file, "simulation", "0 < step <= duration (s)", f"step {dt}, duration {dur}")
     if scene.kind == "contacts":

@@ -147,7 +147,7 @@ class RollingDisk(ConstrainedSystem):
         -------
         ndarray, shape (..., 4)
         """
-        s, d = np.broadcast_arrays(_q(steer), _q(drive))
+        s, d = np.broadcast_arrays(as_array(steer, "steer", finite=True), as_array(drive, "drive", finite=True))
         z = np.zeros_like(s)
         return np.stack([z, z, s, d], axis=-1)
 
@@ -236,8 +236,8 @@ class KnifeEdge(ConstrainedSystem):
         -------
         ndarray, shape (..., 3)
         """
-        th = _q(q)[..., 2]
-        th, p, t = np.broadcast_arrays(th, _q(push), _q(torque))
+        th = as_array(q, "q", (3,), finite=True)[..., 2]
+        th, p, t = np.broadcast_arrays(th, as_array(push, "push", finite=True), as_array(torque, "torque", finite=True))
         return np.stack([p * np.cos(th), p * np.sin(th), t], axis=-1)
 
 
@@ -307,7 +307,7 @@ def rs_example(a: Any = "nonintegrable", masses: ArrayLike = (1.0, 1.0, 1.0)) ->
     ConstrainedSystem
     """
     ms = as_array(masses, "masses", (3,), batch=False)
-    if np.any(ms <= 0):
+    if not np.all(ms > 0) or not np.all(np.isfinite(ms)):
         raise InputError(f"masses: expected positive masses, got {ms}")
     Mm = np.diag(ms)
     hol = None

@@ -107,7 +107,7 @@ class FourBar(ConstrainedSystem):
         if branch not in (1, -1):
             raise InputError(f"branch: expected +1 or -1, got {branch!r}")
         l1, l2, l3, l4 = self.lengths
-        t1 = _q(theta1)
+        t1 = as_array(theta1, "theta1", finite=True)
         p2 = np.stack([l1 * np.cos(t1), l1 * np.sin(t1)], axis=-1)
         p4 = np.broadcast_to(np.array([-l4, 0.0]), p2.shape)
         d = p4 - p2

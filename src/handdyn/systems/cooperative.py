@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_array, as_positive, as_scalar
 from ..chains import Chain, forward_kinematics, place_chain, planar_chain, spatial_jacobian
 from ..hand import HandObjectSystem, PlaneConstraint, rigid_grasp
 from ..lie import exp_so3, hat_so3, make_se3
@@ -61,6 +61,8 @@ def two_arm_lift(
     The grasp is square (J_h 12 × 12) and invertible; :math:`\mathcal N(G)` (dimension 6) are the internal wrenches,
     all controllable.
     """
+    separation, mass = as_scalar(separation, "separation", positive=True), as_scalar(mass, "mass", positive=True)
+    size = tuple(as_positive(size, "size", (3,), what="side lengths (m)").tolist())
     arm = _ur5()
     b = separation / 2
     arms = [replace(place_chain(arm, make_se3(np.eye(3), [-b, 0.0, 0.0])), name="UR5 left"),
@@ -85,10 +87,12 @@ def robot_with_tool(
 
     The object frame is at the tool's centre of mass, :math:`g_{po} = g_{pt}(\theta)g_{to}`.
     """
+    mass = as_scalar(mass, "mass", positive=True)
+    com_p = as_array(com, "com", (3,), batch=False, finite=True)
     arm = _ur5()
     th = UR5_TOOL_THETA.copy() if theta is None else np.asarray(theta, dtype=float)
     I = np.diag([2.4e-3, 2.0e-3, 0.9e-3]) if inertia is None else np.asarray(inertia, dtype=float)
-    g_to = make_se3(np.eye(3), com)
+    g_to = make_se3(np.eye(3), com_p)
     g_po = forward_kinematics(arm, th) @ g_to
     hand, g = rigid_grasp([arm], th, mass, I, g_po=g_po, name="UR5 holding a drill")
     return CooperativeSystem("robot holding a tool", hand, th, g,
@@ -114,6 +118,7 @@ def planar_writer(
     r"""A planar three-link arm (base at the origin, gravity −y) writing on the table line y = ``table``: the pen
     tip (the end of the last link) must stay on it, pressing along −y. The posture has the tip on the line with
     the elbow up (found by Newton's method on h(θ) = 0 from a fixed guess)."""
+    table = as_scalar(table, "table")
     arm = planar_chain(lengths, masses, name="writer")
     surface = PlaneConstraint([0.0, table, 0.0], [0.0, 1.0, 0.0])
     th = np.array([-0.35, -1.0, -0.9])

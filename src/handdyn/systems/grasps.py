@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_int, as_positive, as_scalar, check_instance
 from ..chains import Chain, forward_kinematics, generalized_inertia, place_chain, planar_chain
 from ..errors import ConstraintViolationError, InputError
 from ..grasp import Contact, contact_frames, grasp_map, hand_jacobian_from_chains
@@ -172,6 +172,8 @@ def planar_two_finger_grasp(
     planar contact frames have their y axis along the inward normal. The grasp is force-closure for any μ > 0
     (the two contact forces can squeeze along the line through the contacts).
     """
+    width, height = as_scalar(width, "width", positive=True), as_scalar(height, "height", positive=True)
+    mu, mass = as_scalar(mu, "mu", positive=True), as_scalar(mass, "mass", positive=True)
     a, b = width / 2, height / 2
     g_po = _se2(0.0, [0.0, 0.05])
     contacts = (
@@ -213,7 +215,9 @@ def three_soft_finger_grasp(
 
     Contact frames: z axis along the inward normal (±x of the box), x axis along the box z axis.
     """
-    half = np.asarray(half_extents, dtype=float)
+    half = as_positive(half_extents, "half_extents", (3,), what="half-extents (m)")
+    mu, mass = as_scalar(mu, "mu", positive=True), as_scalar(mass, "mass", positive=True)
+    gamma, spread = as_scalar(gamma, "gamma", nonnegative=True), as_scalar(spread, "spread")
     a = float(half[0])
     R_left = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])  # x = box z, z = +x
     R_right = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])  # x = box z, z = -x
@@ -256,7 +260,10 @@ def scara_finger(
     Links are aluminium-like rods of radius 6 mm (the last one a vertical 3 cm shaft carrying the fingertip), with
     their inertias about their centres of mass; gravity is −z.
     """
-    l1, l2, l3 = lengths
+    l1, l2, l3 = as_positive(lengths, "lengths", (3,), what="link lengths (m)").tolist()
+    masses = tuple(as_positive(masses, "masses", (4,), what="masses (kg)").tolist())
+    height = as_scalar(height, "height", positive=True)
+    lengths = (l1, l2, l3)
     x0 = [0.0, l1, l1 + l2]
     twists = [revolute_twist([0.0, 0.0, 1.0], [x, 0.0, 0.0]) for x in x0]
     twists.append(np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
@@ -293,7 +300,9 @@ def scara_two_finger_grasp(
     horizontal contact normal, and one joint to spare; :math:`J_h` (8×8) has rank 6, :math:`\mathcal N(J_h)` and
     :math:`\mathcal N(J_h^T)` dimension 2: the grasp is redundant and not manipulable, yet force-closure.
     """
-    half = np.asarray(half_extents, dtype=float)
+    half = as_positive(half_extents, "half_extents", (3,), what="half-extents (m)")
+    mu, mass = as_scalar(mu, "mu", positive=True), as_scalar(mass, "mass", positive=True)
+    gamma = as_scalar(gamma, "gamma", nonnegative=True)
     a = float(half[0])
     g_po = make_se3(np.eye(3), [0.0, 0.0, 0.05])
     R_left = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # x = +y, y = +z, z = +x
@@ -348,6 +357,9 @@ def random_grasp_frames(
     random vector of size ~ ``spread`` (so that some grasps are force-closure and some are not), and the tangent
     axes are random.
     """
+    check_instance(rng, np.random.Generator, "rng")
+    n, k = as_int(n, "n", minimum=1), as_int(k, "k", minimum=1)
+    radius, spread = as_scalar(radius, "radius", positive=True), as_scalar(spread, "spread", nonnegative=True)
     d = 2 if planar else 3
     P = rng.normal(size=(n, k, d))
     P /= np.linalg.norm(P, axis=-1, keepdims=True)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_scalar
 from ..chains import Chain, allegro_hand, chain_from_urdf, finger_edu_urdf, place_chain
 from ..hand import HandObjectSystem
 from ..lie import exp_so3, make_se3
@@ -31,6 +31,8 @@ def trifinger_grasp(
 ) -> tuple[HandObjectSystem, FloatArray]:
     """The TriFinger hand holding a ball (solid sphere of ``radius``, ``mass``) at its fingertips, point contacts
     with friction μ, normals towards the ball's centre; J_h is 9x9. Returns (hand, g_po)."""
+    mass, radius = as_scalar(mass, "mass", positive=True), as_scalar(radius, "radius", positive=True)
+    mu = as_scalar(mu, "mu", positive=True)
     I = 0.4 * mass * radius**2 * np.eye(3)
     return HandObjectSystem.from_fingertips(trifinger_fingers(), np.asarray(theta, dtype=float), mass, I,
                                             model="point", mu=mu, name="TriFinger holding a ball")
@@ -45,6 +47,8 @@ def allegro_grasp(
     parallel flexion axes do poorly: J_h is square but not well conditioned (cond ≈ 450 at this posture), so
     large object motions drive the fingers towards singular postures. Returns (hand, g_po).
     """
+    mass, mu = as_scalar(mass, "mass", positive=True), as_scalar(mu, "mu", positive=True)
+    gamma = as_scalar(gamma, "gamma", nonnegative=True)
     return HandObjectSystem.from_fingertips(allegro_hand(), np.asarray(theta, dtype=float), mass,
                                             np.diag([1e-4, 1.2e-4, 0.8e-4]), model="soft", mu=mu, gamma=gamma,
                                             name="Allegro holding an object")

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import as_array, as_scalar
 from ..chains import planar_chain
 from ..errors import InputError
 from ..tendons import TendonFinger, TendonNetwork
@@ -22,6 +23,7 @@ __all__ = ["elastic_tendon_finger", "off_axis_extension", "planar_tendon_finger"
 
 
 def _pos(name: str, v: float) -> float:
+    v = as_scalar(v, name, finite=False)  # text, complex and bool refused by name
     if not np.isfinite(v) or v <= 0:
         raise InputError(f"{name}: expected a positive length (m), got {v!r}")
     return float(v)
@@ -43,6 +45,11 @@ def off_axis_extension(theta: Any, a: Any, b: Any) -> Any:
     """
     import sympy as sp  # SymPy only when a routing is built (import handdyn stays light)
 
+    # numbers are checked (a, b positive lengths, θ finite); SymPy expressions are taken as they are
+    a = a if isinstance(a, sp.Basic) else _pos("a", a)
+    b = b if isinstance(b, sp.Basic) else _pos("b", b)
+    if not isinstance(theta, sp.Basic):
+        theta = as_array(theta, "theta", finite=True)
     d = sp.sqrt(a**2 + b**2)
     return 2 * d * sp.cos(sp.atan(a / b) + theta / 2) - 2 * b
 
@@ -96,14 +103,13 @@ def planar_tendon_finger(
     -------
     TendonFinger
     """
-    for nm, v in (("R1", R1), ("R2", R2), ("a", a), ("b", b)):
-        _pos(nm, v)
-    if len(lengths) != 4:
+    R1, R2, a, b = (_pos(nm, v) for nm, v in (("R1", R1), ("R2", R2), ("a", a), ("b", b)))
+    if np.ndim(lengths) == 1 and len(lengths) != 4:
         raise InputError(f"lengths: expected 4 nominal extensions, got {len(lengths)}")
     import sympy as sp
 
     t1, t2 = sp.symbols("theta1 theta2", real=True)
-    l1, l2, l3, l4 = (float(x) for x in lengths)
+    l1, l2, l3, l4 = as_array(lengths, "lengths", (4,), batch=False, finite=True).tolist()
     printed = [
         l1 + off_axis_extension(t1, a, b) - R2 * t2,
         l2 - R1 * t1,
@@ -161,8 +167,8 @@ def elastic_tendon_finger(
     -------
     TendonFinger
     """
-    for nm, v in (("r11", r11), ("r12", r12), ("r21", r21), ("r31", r31), ("r41", r41), ("r42", r42)):
-        _pos(nm, v)
+    r11, r12, r21, r31, r41, r42 = (_pos(nm, v) for nm, v in (("r11", r11), ("r12", r12), ("r21", r21),
+                                                               ("r31", r31), ("r41", r41), ("r42", r42)))
     radii = [[r11, -r12], [-r21, 0.0], [r31, 0.0], [-r41, r42]]
     net = TendonNetwork.from_pulleys(
         radii, lengths, stiffness=stiffness, tendon_names=("t1", "t2", "t3", "t4"), name="MLS 6.4 elastic finger"

@@ -312,8 +312,8 @@ class TendonFinger:
     name: str = ""
 
     def __post_init__(self) -> None:
-        as_chain(self.chain)
-        _as_net(self.network)
+        as_chain(self.chain, "chain")
+        _as_net(self.network, "network")
         if self.chain.n != self.network.n_joints:
             raise InputError(
                 f"network: expected a tendon network on the chain's {self.chain.n} joints, got "

@@ -169,7 +169,7 @@ def tendon_tensions(
     t = _need_theta(net, theta)
     tq = as_array(tau, "tau", (n,))
     atq = np.abs(tq)
-    if not (atq <= np.inf).all():
+    if not (atq < np.inf).all():  # NaN and inf both fail
         raise InputError("tau: expected finite values, got NaN or inf")
     if (atq < _TINY).any():
         tq = np.where(atq < _TINY, 0.0, tq)  # subnormal torques are zero (the solvers rescale by them)

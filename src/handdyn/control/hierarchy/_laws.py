@@ -100,6 +100,12 @@ class _NodeLaw:
     Kv: ArrayLike
     _gains: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict, init=False, repr=False)
 
+    def __post_init__(self) -> None:  # bad gains are refused here, by name, not at the first tick
+        if not callable(self.reference):
+            _reference(self.reference, 0.0)
+        for K, nm in ((self.Kp, "Kp"), (self.Kv, "Kv")):
+            gain_matrix(K, max(1, int(np.shape(K)[0])) if np.ndim(K) else 1, nm)
+
     def gains(self, dim: int) -> tuple[FloatArray, FloatArray]:
         """(K_p, K_v) as validated (dim, dim) matrices, checked once per size and kept."""
         if dim not in self._gains:

@@ -20,8 +20,9 @@ from typing import Any
 import numpy as np
 
 from ... import _compiled as _k
-from ..._validation import FloatArray
-from .._contacts import Contact
+from ..._validation import FloatArray, as_array, check_count
+from ...errors import InputError
+from .._contacts import Contact, as_contacts
 
 
 class ActiveSetQP:
@@ -182,6 +183,14 @@ class WarmConeQP:
 
     def __init__(self, contacts: Sequence[Contact], row_offsets: Sequence[int], max_normal: Any, fallback: Any
                  ) -> None:
+        contacts = as_contacts(contacts)
+        off = as_array(row_offsets, "row_offsets", (None,), batch=False, finite=True)
+        check_count("row_offsets", off.size, len(contacts) + 1, "offsets (one per contact, and the total)")
+        want = np.concatenate([[0], np.cumsum([c.m for c in contacts])])
+        if not np.array_equal(off, want):
+            raise InputError(f"row_offsets: expected the force blocks' starts {want.tolist()} of these contacts, "
+                             f"got {off.tolist()}")
+        row_offsets = [int(v) for v in want]
         self._qp = ActiveSetQP(contacts, row_offsets, max_normal)
         self.fallback = fallback
         self.m = row_offsets[-1]
