@@ -533,12 +533,11 @@ PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" 
         "numeric_system", "pfaffian", "planar_chain_equations", "rigid_body_equations",
         "spurious_terms", "system_from_terms")),
     # landed with issues 11 and 14 after the harness was written
-    "hand.check_contact_normals",
     "hand.place_fingertips", "systems.allegro_ball_scene", "systems.allegro_box_scene",
     *(f"synthesis.{n}" for n in (
         "DescentOptions", "SurfaceProxy", "allegro", "as_synthesis_hand", "contact_frames_from_normals",
-        "evaluate_grasps", "grasp_system", "hand_from_urdf_tips", "planar_two_finger", "read_dataset", "read_parquet",
-        "shard_seeds", "synthesize_dataset", "synthesize_grasps", "trifinger", "validate_grasps")),
+        "evaluate_grasps", "grasp_system", "hand_from_urdf_tips", "read_dataset", "read_parquet",
+        "synthesize_dataset", "synthesize_grasps", "validate_grasps")),
 )}
 
 #: modules walked for ``__all__`` that are not library API
@@ -550,6 +549,19 @@ MODULE_EXCLUSIONS: dict[str, str] = {
 for _m in ("constrained", "control", "demos", "foundation", "grasp", "hand", "report", "tendon"):
     MODULE_EXCLUSIONS[f"handdyn.demos.{_m}"] = MODULE_EXCLUSIONS["handdyn.demos"]
 
+
+# ---------------------------------------------------------------------------------------------------- synthesis
+Z = hd.synthesis
+_PTS = np.array([[0.03, 0.0, 0.0], [-0.03, 0.0, 0.0]])
+E("synthesis.shard_seeds", lambda w: _w(Z.shard_seeds, seed=0, count=3), kinds={"seed": "int", "count": "count"})
+E("synthesis.planar_two_finger", lambda w: _w(Z.planar_two_finger, link_lengths=np.array([0.1, 0.08]), spacing=0.12,
+                                               tip_radius=0.01),
+  kinds={"spacing": "positive", "tip_radius": "positive"})
+E("synthesis.trifinger", lambda w: _w(Z.trifinger, tip_radius=0.01), kinds={"tip_radius": "positive"})
+E("hand.check_contact_normals", lambda w: _w(
+    H.check_contact_normals, contacts=[G.Contact(g, "point", mu=0.5) for g in
+                                       Z.contact_frames_from_normals(_PTS, -_PTS / 0.03)], shape=SH.Sphere(0.03),
+    angle_tol_deg=5.0), kinds={"angle_tol_deg": "positive"})
 
 # ---------------------------------------------------------------------------------------------------- methods
 #: methods of the public classes, registered as "subpackage.Class.method" (test_every_public_method_is_registered)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, as_int, as_scalar, check_finite, check_se3
+from .._validation import FloatArray, as_array, as_int, as_scalar, check_finite, check_instance, check_se3
 from ..chains import Chain, ChainSet, forward_kinematics, spatial_jacobian
 from ..errors import InfeasibleError, InputError, NotForceClosureError
 from ..grasp import Contact, ForceClosureResult, contact_frame, force_closure
@@ -68,6 +68,11 @@ def check_contact_normals(contacts: Sequence[Any], shape: Shape, *, angle_tol_de
     InputError
         If a contact's normal points out of the object, naming the contact.
     """
+    check_instance(shape, Shape, "shape")
+    angle_tol_deg = as_scalar(angle_tol_deg, "angle_tol_deg", positive=True)
+    surface_tol = as_scalar(surface_tol, "surface_tol", positive=True)
+    if not isinstance(contacts, (Sequence, np.ndarray)) or isinstance(contacts, str):
+        raise InputError(f"contacts: expected a sequence of Contact or frames (k, 4, 4), got {type(contacts).__name__}")
     frames, names = _frames_and_names(contacts)
     p, z = frames[:, :3, 3], frames[:, :3, 2]
     # the shape's normal as seen from just outside along the contact's own normal: on a smooth surface the normal

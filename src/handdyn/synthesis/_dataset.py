@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import as_int
 from ..errors import InputError
 from ._graspset import GraspSet, read_parquet
 from ._hands import SynthesisHand
@@ -46,6 +47,7 @@ class DatasetResult:
 
 def shard_seeds(seed: int, count: int) -> list[int]:
     """The seed of every shard, from ``SeedSequence([seed, i])``."""
+    seed, count = as_int(seed, "seed", minimum=0), as_int(count, "count", minimum=1)
     return [int(np.random.SeedSequence([seed, i]).generate_state(1, dtype=np.uint32)[0]) for i in range(count)]
 
 

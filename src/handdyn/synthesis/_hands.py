@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array
+from .._validation import FloatArray, as_array, as_scalar
 from ..chains import (
     ALLEGRO_FINGERS,
     ALLEGRO_RIGHT_TIPS,
@@ -221,6 +221,7 @@ def allegro(side: str = "right") -> SynthesisHand:
 def trifinger(tip_radius: float = 0.01) -> SynthesisHand:
     """The TriFinger hand of :func:`handdyn.systems.trifinger_fingers` (fixed bases 120° apart, 9 joints), joint
     limits of ``finger_edu``'s URDF; its tip link has no collision sphere, so ``tip_radius`` (default 10 mm)."""
+    tip_radius = as_scalar(tip_radius, "tip_radius", positive=True)
     path = finger_edu_urdf()
     _, joints = _urdf_tree(path)
     f = chain_from_urdf(path, tip="finger_tip_link")
@@ -233,7 +234,9 @@ def planar_two_finger(link_lengths: ArrayLike = (0.1, 0.08), spacing: float = 0.
                       tip_radius: float = 0.01) -> SynthesisHand:
     """Two planar 2R fingers in the palm's xy plane, bases at x = ±spacing/2, reaching along +y; joint limits
     ±150°."""
-    ls = as_array(link_lengths, "link_lengths", (2,), batch=False)
+    ls = as_array(link_lengths, "link_lengths", (2,), batch=False, finite=True)
+    spacing = as_scalar(spacing, "spacing", positive=True)
+    tip_radius = as_scalar(tip_radius, "tip_radius", positive=True)
     if np.any(ls <= 0):
         raise ShapeError(f"link_lengths: expected two positive lengths, got {ls}")
     chains = []
