@@ -102,6 +102,17 @@ def test_best_grasp_as_a_scene_file(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert np.allclose(scene.theta0, gs.theta[0], atol=1e-6)  # the loader's IK starts at the synthesized posture
     cli.main(["analyze", str(out / "best.toml")])
     assert "force closure          yes" in capsys.readouterr().out
+    # ... and simulate and report take it: a short run on the plant the scene chose (MuJoCo for a redundant point
+    # grasp), whose run folder NumPy reads without handdyn, and its HTML report.
+    run = tmp_path / "run"
+    code = cli.main(["simulate", str(out / "best.toml"), "--duration", "0.02", "--out", str(run), "--quiet"])
+    summary = json.loads((run / "summary.json").read_text())
+    assert code == 0 and not summary["dropped"] and "failed" not in summary["events"], (code, summary)
+    assert summary["rms_position_error"] < 1e-3  # held still to < 1 mm over the 20 ms
+    with np.load(run / "series.npz") as series:
+        assert series["theta"].shape[1] == 16 and np.isfinite(series["theta"]).all()
+    assert cli.main(["report", str(run), "-o", str(tmp_path / "best.html")]) == 0
+    assert (tmp_path / "best.html").stat().st_size > 100_000
 
 
 def test_cli_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
