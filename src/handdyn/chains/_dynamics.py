@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
+from .._compiled.threads import run_chunks
 from .._validation import FloatArray, as_array
 from ..errors import SingularConfigurationError
 from ._chain import AnyChain, ChainSet
@@ -70,6 +71,7 @@ def _terms(
     dM: bool = False,
     C: bool = False,
     G: bool = False,
+    threads: int | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Run the compiled terms kernel over the batch; returns (M, dM, C, G) shaped like the batch (unrequested
     entries are empty arrays)."""
@@ -85,8 +87,12 @@ def _terms(
     flat_t = t.reshape(B, n)
     flat_dt = dt.reshape(B, n) if dt is not None else flat_t
     p = chain.packed
-    _status(_k.terms_batch(p.rows, p.offsets, p.gravity, flat_t, flat_dt, M, dM, C, G, out_M, out_dM, out_C, out_G),
-            "theta, dtheta")
+
+    def part(sl: slice) -> int:
+        return _k.terms_batch(p.rows, p.offsets, p.gravity, flat_t[sl], flat_dt[sl], M, dM, C, G, out_M[sl],
+                              out_dM[sl], out_C[sl], out_G[sl])
+
+    _status(run_chunks(part, B, threads), "theta, dtheta")
     return (
         out_M.reshape(batch + (n, n)) if M else out_M,
         out_dM.reshape(batch + (n, n, n)) if dM else out_dM,
@@ -95,7 +101,8 @@ def _terms(
     )
 
 
-def mass_matrix(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def mass_matrix(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe", threads: int | None = None
+                ) -> FloatArray:
     r"""The inertia matrix :math:`M(\theta) = \sum_i J_i^T\mathcal M_i J_i` (MLS (4.19)).
 
     Equals Pinocchio's ``crba`` (symmetrised).
@@ -105,6 +112,8 @@ def mass_matrix(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> F
     chain : Chain
     theta : array-like, shape (..., n)
     backend : {"poe", "pinocchio"}
+    threads : int, optional
+        Evaluate the batch in this many threads, the same bit for bit (:func:`forward_kinematics`).
 
     Returns
     -------
@@ -113,17 +122,17 @@ def mass_matrix(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> F
     chain, pin, t = _args(chain, backend, theta)
     if pin:
         return _pin(chain, "mass_matrix", t)
-    return _terms(chain, t, None, M=True)[0]
+    return _terms(chain, t, None, M=True, threads=threads)[0]
 
 
-def mass_matrix_derivatives(chain: AnyChain, theta: ArrayLike) -> FloatArray:
+def mass_matrix_derivatives(chain: AnyChain, theta: ArrayLike, *, threads: int | None = None) -> FloatArray:
     r"""The exact partial derivatives :math:`\partial M_{jk}/\partial\theta_l`, shape (..., n, n, n), index [j, k, l].
 
-    See the module docstring for the closed form.
+    See the module docstring for the closed form; ``threads`` as for :func:`mass_matrix`.
     """
     chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
-    return _terms(chain, t, None, dM=True)[1]
+    return _terms(chain, t, None, dM=True, threads=threads)[1]
 
 
 def mass_matrix_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> FloatArray:
@@ -134,7 +143,8 @@ def mass_matrix_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> Flo
     return np.einsum("...jkl,...l->...jk", _terms(chain, t, None, dM=True)[1], dt)
 
 
-def coriolis_matrix(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def coriolis_matrix(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe",
+                    threads: int | None = None) -> FloatArray:
     r"""The Coriolis matrix from the Christoffel symbols of M (MLS (4.22)):
 
     .. math:: C_{ij} = \frac12\sum_k \Big(\frac{\partial M_{ij}}{\partial\theta_k}
@@ -147,6 +157,8 @@ def coriolis_matrix(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, bac
     chain : Chain
     theta, dtheta : array-like, shape (..., n)
     backend : {"poe", "pinocchio"}
+    threads : int, optional
+        As for :func:`mass_matrix`.
 
     Returns
     -------
@@ -156,27 +168,17 @@ def coriolis_matrix(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, bac
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     if pin:
         return _pin(chain, "coriolis_matrix", t, dt)
-    return _terms(chain, t, dt, C=True)[2]
+    return _terms(chain, t, dt, C=True, threads=threads)[2]
 
 
-def gravity_forces(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
-    r"""The gravity part of N: :math:`\partial V/\partial\theta` with V the potential energy (MLS (4.23)).
-
-    Equals Pinocchio's ``computeGeneralizedGravity``.
-
-    Parameters
-    ----------
-    chain : Chain
-    theta : array-like, shape (..., n)
-
-    Returns
-    -------
-    ndarray, shape (..., n)
-    """
+def gravity_forces(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe", threads: int | None = None
+                   ) -> FloatArray:
+    r"""The gravity part of N: :math:`\partial V/\partial\theta` with V the potential energy (MLS (4.23)),
+    shape (..., n); Pinocchio's ``computeGeneralizedGravity``. Arguments as for :func:`mass_matrix`."""
     chain, pin, t = _args(chain, backend, theta)
     if pin:
         return _pin(chain, "gravity_forces", t)
-    return _terms(chain, t, None, G=True)[3]
+    return _terms(chain, t, None, G=True, threads=threads)[3]
 
 
 def damping_forces(chain: AnyChain, dtheta: ArrayLike) -> FloatArray:
@@ -193,7 +195,7 @@ def nonlinear_forces(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike) -> Fl
 
 
 def dynamics_terms(
-    chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe"
+    chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe", threads: int | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     r"""M, C and N of MLS (4.23) in one pass, sharing the kinematics.
 
@@ -201,6 +203,9 @@ def dynamics_terms(
     ----------
     chain : Chain
     theta, dtheta : array-like, shape (..., n)
+    backend : {"poe", "pinocchio"}
+    threads : int, optional
+        As for :func:`mass_matrix`.
 
     Returns
     -------
@@ -214,8 +219,16 @@ def dynamics_terms(
     if pin:
         N = _pin(chain, "gravity_forces", t) + chain.damping * dt
         return _pin(chain, "mass_matrix", t), _pin(chain, "coriolis_matrix", t, dt), N
-    M, _, C, G = _terms(chain, t, dt, M=True, C=True, G=True)
+    M, _, C, G = _terms(chain, t, dt, M=True, C=True, G=True, threads=threads)
     return M, C, G + chain.damping * dt
+
+
+def _tip_torques(chain: AnyChain, theta: ArrayLike, wrench_tip: ArrayLike | None) -> FloatArray | float:
+    """:math:`J^{bT}_{st}F_t` (MLS (3.63)) of the tools' wrenches ``wrench_tip`` (..., 6k), 0 without them."""
+    if wrench_tip is None:
+        return 0.0
+    Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),), finite=True)
+    return np.einsum("...ai,...a->...i", body_jacobian(chain, theta), Ft)
 
 
 def inverse_dynamics(
@@ -226,6 +239,7 @@ def inverse_dynamics(
     *,
     wrench_tip: ArrayLike | None = None,
     backend: str = "poe",
+    threads: int | None = None,
 ) -> FloatArray:
     r"""Joint torques :math:`\tau = M\ddot\theta + C\dot\theta + N` by a spatial recursive Newton–Euler pass.
 
@@ -244,6 +258,9 @@ def inverse_dynamics(
     theta, dtheta, ddtheta : array-like, shape (..., n)
     wrench_tip : array-like, shape (..., 6), optional
         (f, τ) in the tool frame; for a ChainSet, (..., 6k), the tools' wrenches stacked.
+    backend : {"poe", "pinocchio"}
+    threads : int, optional
+        As for :func:`mass_matrix`.
 
     Returns
     -------
@@ -252,17 +269,15 @@ def inverse_dynamics(
     chain, pin, t = _args(chain, backend, theta)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     ddt = _theta(chain, ddtheta, "ddtheta", finite=False)
-    extra = 0.0
-    if wrench_tip is not None:
-        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),), finite=True)
-        extra = np.einsum("...ai,...a->...i", body_jacobian(chain, t), Ft)
+    extra = _tip_torques(chain, t, wrench_tip)
     if pin:
         return _pin(chain, "inverse_dynamics", t, dt, ddt) + chain.damping * dt + extra
     t, dt, ddt = _broadcast(t, dt, ddt)
     out = np.empty(t.shape)
     p = chain.packed
-    _status(_k.rnea_batch(p.rows, p.offsets, p.gravity, _flat(t), _flat(dt), _flat(ddt), out.reshape(-1, chain.n)),
-            "theta, dtheta, ddtheta")
+    ft, fdt, fddt, view = _flat(t), _flat(dt), _flat(ddt), out.reshape(-1, chain.n)
+    _status(run_chunks(lambda sl: _k.rnea_batch(p.rows, p.offsets, p.gravity, ft[sl], fdt[sl], fddt[sl], view[sl]),
+                       len(ft), threads), "theta, dtheta, ddtheta")
     return out + chain.damping * dt + extra
 
 
@@ -299,8 +314,7 @@ def forward_dynamics(
     dt = _theta(chain, dtheta, "dtheta", finite=False)
     rhs = tq - np.einsum("...ij,...j->...i", C, dt) - N
     if wrench_tip is not None:
-        Ft = as_array(wrench_tip, "wrench_tip", (6 * len(chain.packed.g_st0),), finite=True)
-        rhs = rhs - np.einsum("...ai,...a->...i", body_jacobian(chain, theta), Ft)
+        rhs = rhs - _tip_torques(chain, theta, wrench_tip)
     try:
         L = np.linalg.cholesky(M)
     except np.linalg.LinAlgError as exc:

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
+from .._compiled.threads import run_chunks
 from .._validation import FloatArray, as_array
 from ..errors import InputError
 from ._chain import (
@@ -82,7 +83,8 @@ def _args(chain: AnyChain, backend: str, theta: ArrayLike) -> tuple[AnyChain, bo
     return chain, backend != "poe" and _backend(chain, backend), t
 
 
-def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe", threads: int | None = None
+                       ) -> FloatArray:
     r"""The tool pose :math:`g_{st}(\theta) = e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_n\theta_n}g_{st}(0)` (MLS (3.3)).
 
     Parameters
@@ -90,6 +92,10 @@ def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe
     chain : Chain
     theta : array-like, shape (..., n)
     backend : {"poe", "pinocchio"}
+    threads : int, optional
+        Evaluate the batch in this many threads (contiguous chunks; the kernels release the GIL). Default one.
+        The results are the same bit for bit (every state is computed by the same arithmetic); ``backend="poe"``
+        only. The other batched chain functions take the same argument.
 
     Returns
     -------
@@ -101,18 +107,21 @@ def forward_kinematics(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe
     p = chain.packed
     k = len(p.g_st0)
     out = np.empty(t.shape[:-1] + ((k,) if isinstance(chain, ChainSet) else ()) + (4, 4))
-    _status(_k.fk_batch(p.rows, p.offsets, p.g_st0, _flat(t), out.reshape(-1, k, 4, 4)))
+    ft, view = _flat(t), out.reshape(-1, k, 4, 4)
+    _status(run_chunks(lambda sl: _k.fk_batch(p.rows, p.offsets, p.g_st0, ft[sl], view[sl]), len(ft), threads))
     return out
 
 
-def link_poses(chain: AnyChain, theta: ArrayLike) -> FloatArray:
+def link_poses(chain: AnyChain, theta: ArrayLike, *, threads: int | None = None) -> FloatArray:
     r"""The link poses :math:`g_{sl_i}(\theta) = e^{\hat\xi_1\theta_1}\cdots e^{\hat\xi_i\theta_i} g_{sl_i}(0)`
     (MLS (4.14)), shape (..., n, 4, 4)."""
     chain = as_chain(chain)
     t = _theta(chain, theta, finite=False)
     out = np.empty(t.shape + (4, 4))
     p = chain.packed
-    _status(_k.link_poses_batch(p.rows, p.offsets, p.link_frames, _flat(t), out.reshape(-1, chain.n, 4, 4)))
+    ft, view = _flat(t), out.reshape(-1, chain.n, 4, 4)
+    _status(run_chunks(lambda sl: _k.link_poses_batch(p.rows, p.offsets, p.link_frames, ft[sl], view[sl]), len(ft),
+                       threads))
     return out
 
 
@@ -126,18 +135,21 @@ def _jac_out(chain: AnyChain, batch: tuple[int, ...]) -> tuple[FloatArray, Float
     return out, out.reshape(-1, k, 6, chain.n)
 
 
-def _jacobian(chain: AnyChain, theta: ArrayLike, backend: str, body: bool) -> FloatArray:
+def _jacobian(chain: AnyChain, theta: ArrayLike, backend: str, body: bool, threads: int | None) -> FloatArray:
     """The spatial or the body Jacobian (``body``), compiled or through Pinocchio."""
     chain, pin, t = _args(chain, backend, theta)
     if pin:
         return _pin(chain, "body_jacobian" if body else "spatial_jacobian", t)
     out, view = _jac_out(chain, t.shape[:-1])
     p = chain.packed
-    _status(_k.jacobian_batch(p.rows, p.offsets, p.g_st0, _flat(t), body, view))
+    ft = _flat(t)
+    _status(run_chunks(lambda sl: _k.jacobian_batch(p.rows, p.offsets, p.g_st0, ft[sl], body, view[sl]), len(ft),
+                       threads))
     return out
 
 
-def spatial_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def spatial_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe", threads: int | None = None
+                     ) -> FloatArray:
     r"""The spatial manipulator Jacobian :math:`J^s_{st}(\theta) = [\xi_1\ \xi_2'\ \cdots\ \xi_n']` (MLS (3.54)).
 
     :math:`V^s_{st} = J^s_{st}\dot\theta`. Equals Pinocchio's frame Jacobian in ``WORLD`` reference when the base
@@ -148,34 +160,27 @@ def spatial_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe")
     chain : Chain
     theta : array-like, shape (..., n)
     backend : {"poe", "pinocchio"}
+    threads : int, optional
+        As for :func:`forward_kinematics`.
 
     Returns
     -------
     ndarray, shape (..., 6, n)
+        For a ChainSet of k chains, (..., 6k, n), block diagonal.
     """
-    return _jacobian(chain, theta, backend, False)
+    return _jacobian(chain, theta, backend, False, threads)
 
 
-def body_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe") -> FloatArray:
+def body_jacobian(chain: AnyChain, theta: ArrayLike, *, backend: str = "poe", threads: int | None = None
+                  ) -> FloatArray:
     r"""The body manipulator Jacobian :math:`J^b_{st}(\theta) = \mathrm{Ad}^{-1}_{g_{st}(\theta)} J^s_{st}(\theta)`
-    (MLS (3.55)).
-
-    :math:`V^b_{st} = J^b_{st}\dot\theta`. Equals Pinocchio's frame Jacobian in ``LOCAL`` reference.
-
-    Parameters
-    ----------
-    chain : Chain
-    theta : array-like, shape (..., n)
-    backend : {"poe", "pinocchio"}
-
-    Returns
-    -------
-    ndarray, shape (..., 6, n)
-    """
-    return _jacobian(chain, theta, backend, True)
+    (MLS (3.55)): :math:`V^b_{st} = J^b_{st}\dot\theta`, Pinocchio's frame Jacobian in ``LOCAL`` reference.
+    Arguments and result as for :func:`spatial_jacobian`."""
+    return _jacobian(chain, theta, backend, True, threads)
 
 
-def _jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, backend: str, body: bool) -> FloatArray:
+def _jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, backend: str, body: bool,
+                  threads: int | None) -> FloatArray:
     """The time derivative of the spatial or the body Jacobian (``body``), compiled or through Pinocchio."""
     chain, pin, t = _args(chain, backend, theta)
     dt = _theta(chain, dtheta, "dtheta", finite=False)
@@ -184,13 +189,14 @@ def _jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, backend:
     t, dt = _broadcast(t, dt)
     out, view = _jac_out(chain, t.shape[:-1])
     p = chain.packed
-    _status(_k.jacobian_dot_batch(p.rows, p.offsets, p.g_st0, _flat(t), _flat(dt), body, view), "theta, dtheta")
+    ft, fdt = _flat(t), _flat(dt)
+    _status(run_chunks(lambda sl: _k.jacobian_dot_batch(p.rows, p.offsets, p.g_st0, ft[sl], fdt[sl], body, view[sl]),
+                       len(ft), threads), "theta, dtheta")
     return out
 
 
-def spatial_jacobian_dot(
-    chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe"
-) -> FloatArray:
+def spatial_jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe",
+                         threads: int | None = None) -> FloatArray:
     r"""The time derivative of the spatial Jacobian along θ̇, exact.
 
     Column *j* is :math:`\dot\xi_j' = \sum_{l<j}[\xi_l', \xi_j']\dot\theta_l = [V^s_{j-1}, \xi_j']`, with
@@ -201,32 +207,24 @@ def spatial_jacobian_dot(
     ----------
     chain : Chain
     theta, dtheta : array-like, shape (..., n)
+    backend : {"poe", "pinocchio"}
+    threads : int, optional
+        As for :func:`forward_kinematics`.
 
     Returns
     -------
     ndarray, shape (..., 6, n)
     """
-    return _jacobian_dot(chain, theta, dtheta, backend, False)
+    return _jacobian_dot(chain, theta, dtheta, backend, False, threads)
 
 
-def body_jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe") -> FloatArray:
-    r"""The time derivative of the body Jacobian along θ̇, exact.
-
-    From :math:`J^b = \mathrm{Ad}^{-1}_{g_{st}} J^s` and
-    :math:`\tfrac{d}{dt}\mathrm{Ad}^{-1}_{g} = -\mathrm{Ad}^{-1}_{g}\,\mathrm{ad}_{V^s}`:
-    :math:`\dot J^b = \mathrm{Ad}^{-1}_{g_{st}}(\dot J^s - \mathrm{ad}_{V^s_{st}} J^s)`.
-    Equals Pinocchio's ``getFrameJacobianTimeVariation(..., LOCAL)``.
-
-    Parameters
-    ----------
-    chain : Chain
-    theta, dtheta : array-like, shape (..., n)
-
-    Returns
-    -------
-    ndarray, shape (..., 6, n)
-    """
-    return _jacobian_dot(chain, theta, dtheta, backend, True)
+def body_jacobian_dot(chain: AnyChain, theta: ArrayLike, dtheta: ArrayLike, *, backend: str = "poe",
+                      threads: int | None = None) -> FloatArray:
+    r"""The time derivative of the body Jacobian along θ̇, exact: from :math:`J^b = \mathrm{Ad}^{-1}_{g_{st}} J^s`
+    and :math:`\tfrac{d}{dt}\mathrm{Ad}^{-1}_{g} = -\mathrm{Ad}^{-1}_{g}\,\mathrm{ad}_{V^s}`,
+    :math:`\dot J^b = \mathrm{Ad}^{-1}_{g_{st}}(\dot J^s - \mathrm{ad}_{V^s_{st}} J^s)`. Equals Pinocchio's
+    ``getFrameJacobianTimeVariation(..., LOCAL)``. Arguments and result as for :func:`spatial_jacobian_dot`."""
+    return _jacobian_dot(chain, theta, dtheta, backend, True, threads)
 
 
 def as_chain(obj: Any, name: str = "chain") -> AnyChain:
