@@ -25,6 +25,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._compiled.threads import check_threads, map_chunks
 from .._validation import FloatArray, as_array, as_int
 from ..errors import InfeasibleError, InputError, NotForceClosureError, ShapeError, SolverError
 from ._blocks import _KKT, _TINY, _batch_index, _pinv_apply, _where
@@ -99,6 +100,7 @@ def tendon_tensions(
     f_max: ArrayLike | None = None,
     method: str = "min_norm",
     solver: str = "auto",
+    threads: int | None = None,
 ) -> FloatArray:
     r"""Tendon tensions that produce the wanted joint torques with every tendon pulling (MLS §6.4.3).
 
@@ -137,6 +139,10 @@ def tendon_tensions(
         Largest tensions (actuator limits).
     method : {"min_norm", "min_max", "internal"}
     solver : {"auto", "generic"}
+    threads : int, optional
+        Solve the batch of postures in this many threads (contiguous chunks; NumPy's array loops and the solvers
+        release the GIL). Default one. The results are the same bit for bit: every posture is solved by the same
+        arithmetic whatever chunk it lands in.
 
     Returns
     -------
@@ -174,6 +180,7 @@ def tendon_tensions(
     if (atq < _TINY).any():
         tq = np.where(atq < _TINY, 0.0, tq)  # subnormal torques are zero (the solvers rescale by them)
     lo, hi = tension_bounds(f_min, f_max, p)
+    check_threads(threads)
     tbatch = () if t is None else t.shape[:-1]
     try:
         batch = np.broadcast_shapes(tbatch, tq.shape[:-1])
@@ -187,7 +194,9 @@ def tendon_tensions(
         P = _P(net, t)
         Pb = P.reshape(1, n, p) if tbatch == () else np.broadcast_to(P, batch + (n, p)).reshape(B, n, p)
     tb = np.broadcast_to(tq, batch + (n,)).reshape(B, n)
-    f = _distribute(net, Pb, tb, lo, hi, method, solver, batch)
+    parts = map_chunks(lambda sl: _distribute(net, Pb[sl] if Pb.shape[0] > 1 else Pb, tb[sl], lo, hi, method, solver,
+                                              batch, sl.start), B, threads)
+    f = parts[0] if len(parts) == 1 else np.concatenate(parts)
     return f.reshape(batch + (p,))
 
 
@@ -273,9 +282,11 @@ def _distribute(
     method: str,
     solver: str,
     batch: tuple[int, ...],
+    start: int = 0,
 ) -> FloatArray:
     """Tensions (B, p) of every posture: the blockwise solvers of the method, then the generic exact ones
-    (:func:`_one`) wherever those fail (everywhere with ``solver="generic"``)."""
+    (:func:`_one`) wherever those fail (everywhere with ``solver="generic"``). ``start``: the index of the first
+    posture in the whole ``batch`` (for the error messages of a chunk)."""
     B = tb.shape[0]
     p = net.n_tendons
     if solver == "generic":
@@ -293,7 +304,7 @@ def _distribute(
         f = f0 + alpha[:, None] * fN_s
         ok = ok1 & ok2 & np.all(f <= hi + _KKT * np.abs(f).max(axis=-1, keepdims=True), axis=-1)
     for b in np.flatnonzero(~ok):
-        index = _batch_index(int(b), batch)
+        index = _batch_index(start + int(b), batch)
         f[b] = _one(Pb[b if Pb.shape[0] > 1 else 0], tb[b], lo, hi, method, index)
     # The solvers accept bounds violated by rounding (a relative 1e-11 at most); clip, so that f >= f_min exactly.
     return np.clip(f, lo, hi, out=f)
