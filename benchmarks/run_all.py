@@ -19,7 +19,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 ORDER = ("import", "foundation", "constrained", "grasp", "tendon", "hand", "control", "report", "cli", "fuzz",
-         "synthesis")
+         "synthesis", "threads")
 
 
 def _machine() -> str:
