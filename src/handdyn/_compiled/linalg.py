@@ -1,4 +1,5 @@
-"""Small dense linear algebra: LU with partial pivoting and its solves, Cholesky, finiteness checks.
+"""Small dense linear algebra: LU with partial pivoting and its solves, Cholesky and its solves, Householder QR
+steps and the Frobenius norms of the rank bound, finiteness checks.
 
 Hand-written loops instead of LAPACK calls: the matrices are small (≤ ~40) and these run inside the kernels without
 leaving compiled code. The LU layout is LAPACK getrf's (``scipy.linalg.lu_factor``'s).
@@ -127,14 +128,15 @@ def lu_solve_vec(LU, piv, b, trans):  # type: ignore[no-untyped-def]  # pragma: 
 
 
 @nb.njit(**INLINE)
-def chol_solve(A, b, out, L):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """out = A⁻¹ b for a small symmetric positive definite A (Cholesky into L). Returns False if A is not PD."""
+def chol_factor(A, L):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """The lower Cholesky factor of a small symmetric positive definite A (its lower triangle read) into the lower
+    triangle of L. Returns False at the first pivot that is not positive (NaN included)."""
     n = A.shape[0]
     for j in range(n):
         s = A[j, j]
         for k in range(j):
             s -= L[j, k] * L[j, k]
-        if s <= 0.0:
+        if not s > 0.0:
             return False
         L[j, j] = math.sqrt(s)
         for i in range(j + 1, n):
@@ -142,6 +144,13 @@ def chol_solve(A, b, out, L):  # type: ignore[no-untyped-def]  # pragma: no cove
             for k in range(j):
                 t -= L[i, k] * L[j, k]
             L[i, j] = t / L[j, j]
+    return True
+
+
+@nb.njit(**INLINE)
+def chol_solve_factored(L, b, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out = (L Lᵀ)⁻¹ b from :func:`chol_factor`'s L, by the two triangular solves (out may be b)."""
+    n = L.shape[0]
     for i in range(n):
         t = b[i]
         for k in range(i):
@@ -152,4 +161,68 @@ def chol_solve(A, b, out, L):  # type: ignore[no-untyped-def]  # pragma: no cove
         for k in range(i + 1, n):
             t -= L[k, i] * out[k]
         out[i] = t / L[i, i]
+
+
+@nb.njit(**INLINE)
+def chol_solve(A, b, out, L):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out = A⁻¹ b for a small symmetric positive definite A (Cholesky into L). Returns False if A is not PD."""
+    if not chol_factor(A, L):
+        return False
+    chol_solve_factored(L, b, out)
     return True
+
+
+@nb.njit(**INLINE)
+def householder_step(A, j, U, beta):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Step j of the Householder QR of A (m, p) in place: H_j = I − β_j u_j u_jᵀ applied to A[j:, j:], with
+    u_j = A[j:, j] − α e_1 stored in U[:, j] (zero above row j), β_j = 2/u_jᵀu_j in beta[j] and R[j, j] = α =
+    −sign(A[j, j]) ‖A[j:, j]‖ left in A[j, j]. Returns False (A untouched) for a zero column."""
+    m, p = A.shape
+    nrm = 0.0
+    for i in range(j, m):
+        nrm += A[i, j] * A[i, j]
+    nrm = math.sqrt(nrm)
+    if nrm == 0.0:
+        return False
+    alpha = -nrm if A[j, j] >= 0 else nrm
+    for i in range(j, m):
+        U[i, j] = A[i, j]
+    U[j, j] -= alpha
+    uu = 0.0
+    for i in range(j, m):
+        uu += U[i, j] * U[i, j]
+    beta[j] = 2.0 / uu
+    for c in range(j + 1, p):
+        t = 0.0
+        for i in range(j, m):
+            t += U[i, j] * A[i, c]
+        t *= beta[j]
+        for i in range(j, m):
+            A[i, c] -= t * U[i, j]
+    A[j, j] = alpha
+    return True
+
+
+@nb.njit(**INLINE)
+def upper_fro2(R, k):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """‖R‖_F² of the upper triangle of R[:k, :k]."""
+    fro = 0.0
+    for i in range(k):
+        for j in range(i, k):
+            fro += R[i, j] * R[i, j]
+    return fro
+
+
+@nb.njit(**INLINE)
+def upper_inv_fro2(R, k, X):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """‖R⁻¹‖_F² for the upper triangle of R[:k, :k], by back substitution column by column (R X = I into X (k, k)):
+    with ‖R‖_F, the bound σ_min/σ_max ≥ 1/(‖R⁻¹‖_F ‖R‖_F) of the rank tests."""
+    inv = 0.0
+    for c in range(k):
+        for i in range(k - 1, -1, -1):
+            t = 1.0 if i == c else 0.0
+            for j in range(i + 1, k):
+                t -= R[i, j] * X[j, c]
+            X[i, c] = t / R[i, i]
+            inv += X[i, c] * X[i, c]
+    return inv

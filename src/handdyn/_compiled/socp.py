@@ -32,46 +32,19 @@ import math
 import numba as nb
 import numpy as np
 
+from .linalg import chol_factor, chol_solve_factored, householder_step, upper_fro2, upper_inv_fro2
 from .options import INLINE, OPTS
+from .soc import nt_block, soc_step, w_block, winv_block
 
 
-# ------------------------------------------------------------------------------------------ Q³ block algebra
-@nb.njit(**INLINE)
-def _w_block(v0, v1, v2, e, u0, u1, u2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """W u = η (2 v vᵀ − J) u."""
-    t = 2.0 * e * (v0 * u0 + v1 * u1 + v2 * u2)
-    return v0 * t - e * u0, v1 * t + e * u1, v2 * t + e * u2
-
-
-@nb.njit(**INLINE)
-def _winv_block(v0, v1, v2, ie, u0, u1, u2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """W⁻¹ u = (2 a aᵀ − J) u / η with a = J v, given ie = 1/η."""
-    t = 2.0 * ie * (v0 * u0 - v1 * u1 - v2 * u2)
-    return v0 * t - ie * u0, -v1 * t + ie * u1, -v2 * t + ie * u2
-
-
-@nb.njit(**INLINE)
-def _soc_step(u0, u1, u2, d0, d1, d2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """Largest α ≥ 0 with u + α d in Q³ for u in its interior (inf if unbounded); see ``_socp_batch``."""
-    nu = math.sqrt(u1 * u1 + u2 * u2)
-    c = (u0 - nu) * (u0 + nu)
-    a = d0 * d0 - d1 * d1 - d2 * d2
-    b = u0 * d0 - u1 * d1 - u2 * d2
-    sq = math.sqrt(max(b * b - a * c, 0.0))
-    if b < 0:
-        return c / (sq - b)
-    if a < 0:
-        return (b + sq) / (-a)
-    return math.inf
-
-
+# ------------------------------------------------------------------------------------------ Q³ cones (.soc)
 @nb.njit(**INLINE)
 def _step_to_boundary(u, d, nq, R):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """Largest α ≥ 0 with u + α d in K (u interior)."""
     a = math.inf
     for j in range(nq):
         o = 3 * j
-        a = min(a, _soc_step(u[o], u[o + 1], u[o + 2], d[o], d[o + 1], d[o + 2]))
+        a = min(a, soc_step(u[o], u[o + 1], u[o + 2], d[o], d[o + 1], d[o + 2]))
     for r in range(3 * nq, R):
         if d[r] < 0:
             a = min(a, -u[r] / d[r])
@@ -98,41 +71,6 @@ def _interior_shift(u, nq, R):  # type: ignore[no-untyped-def]  # pragma: no cov
 
 
 @nb.njit(**INLINE)
-def _chol(A, L):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """Lower Cholesky factor of the SPD A into L; False if a pivot is not positive."""
-    n = A.shape[0]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            return False
-        L[j, j] = math.sqrt(s)
-        for i in range(j + 1, n):
-            t = A[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / L[j, j]
-    return True
-
-
-@nb.njit(**INLINE)
-def _chol_solve(L, b, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """out = (L Lᵀ)⁻¹ b (out may be b)."""
-    n = L.shape[0]
-    for i in range(n):
-        t = b[i]
-        for k in range(i):
-            t -= L[i, k] * out[k]
-        out[i] = t / L[i, i]
-    for i in range(n - 1, -1, -1):
-        t = out[i]
-        for k in range(i + 1, n):
-            t -= L[k, i] * out[k]
-        out[i] = t / L[i, i]
-
-
-@nb.njit(**INLINE)
 def _kkt_factor(P, A, Mw, H, L, Y, S, Ls):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     """H = P + MᵀM and its factor L; Y = H⁻¹Aᵀ; S = A Y and its factor Ls. False if H or S is not PD."""
     R, n = Mw.shape
@@ -144,13 +82,13 @@ def _kkt_factor(P, A, Mw, H, L, Y, S, Ls):  # type: ignore[no-untyped-def]  # pr
                 t += Mw[r, i] * Mw[r, j]
             H[i, j] = t
             H[j, i] = t
-    if not _chol(H, L):
+    if not chol_factor(H, L):
         return False
     col = np.empty(n)
     for a in range(p):
         for i in range(n):
             col[i] = A[a, i]
-        _chol_solve(L, col, col)
+        chol_solve_factored(L, col, col)
         for i in range(n):
             Y[i, a] = col[i]
     for a in range(p):
@@ -160,7 +98,7 @@ def _kkt_factor(P, A, Mw, H, L, Y, S, Ls):  # type: ignore[no-untyped-def]  # pr
                 t += A[a, i] * Y[i, c]
             S[a, c] = t
             S[c, a] = t
-    return p == 0 or _chol(S, Ls)
+    return p == 0 or chol_factor(S, Ls)
 
 
 @nb.njit(**INLINE)
@@ -168,14 +106,14 @@ def _kkt_solve(A, L, Y, Ls, r1, r2, dx, dy):  # type: ignore[no-untyped-def]  # 
     """H dx + Aᵀ dy = r1, A dx = r2 from the factors: dx = H⁻¹r1 − Y dy, S dy = A H⁻¹ r1 − r2."""
     n = dx.shape[0]
     p = dy.shape[0]
-    _chol_solve(L, r1, dx)
+    chol_solve_factored(L, r1, dx)
     for a in range(p):
         t = -r2[a]
         for i in range(n):
             t += A[a, i] * dx[i]
         dy[a] = t
     if p:
-        _chol_solve(Ls, dy, dy)
+        chol_solve_factored(Ls, dy, dy)
     for i in range(n):
         t = dx[i]
         for a in range(p):
@@ -294,26 +232,12 @@ def coneqp(P, q, A, b, G, h, nq, tol_gap, tol_feas, max_iter, x, y, z, s):  # ty
         # ---- Nesterov–Todd scaling, λ = W z, M = W⁻¹ G
         for j in range(nq):
             o = 3 * j
-            s0, s1, s2 = s[o], s[o + 1], s[o + 2]
-            z0, z1, z2 = z[o], z[o + 1], z[o + 2]
-            ns_ = math.sqrt(s1 * s1 + s2 * s2)
-            nz_ = math.sqrt(z1 * z1 + z2 * z2)
-            sn = math.sqrt((s0 - ns_) * (s0 + ns_))
-            zn = math.sqrt((z0 - nz_) * (z0 + nz_))
-            s0, s1, s2 = s0 / sn, s1 / sn, s2 / sn
-            z0, z1, z2 = z0 / zn, z1 / zn, z2 / zn
-            g2 = 2.0 * math.sqrt(0.5 * (1.0 + s0 * z0 + s1 * z1 + s2 * z2))
-            w0 = (s0 + z0) / g2 + 1.0
-            sq = math.sqrt(2.0 * w0)
-            v0 = w0 / sq
-            v1 = (s1 - z1) / g2 / sq
-            v2 = (s2 - z2) / g2 / sq
-            e = math.sqrt(sn / zn)
+            v0, v1, v2, e = nt_block(s[o], s[o + 1], s[o + 2], z[o], z[o + 1], z[o + 2])
             v[o], v[o + 1], v[o + 2] = v0, v1, v2
             ie[j] = 1.0 / e
-            lam[o], lam[o + 1], lam[o + 2] = _w_block(v0, v1, v2, e, z[o], z[o + 1], z[o + 2])
+            lam[o], lam[o + 1], lam[o + 2] = w_block(v0, v1, v2, e, z[o], z[o + 1], z[o + 2])
             for i in range(n):
-                Mw[o, i], Mw[o + 1, i], Mw[o + 2, i] = _winv_block(v0, v1, v2, 1.0 / e, G[o, i], G[o + 1, i],
+                Mw[o, i], Mw[o + 1, i], Mw[o + 2, i] = winv_block(v0, v1, v2, 1.0 / e, G[o, i], G[o + 1, i],
                                                                    G[o + 2, i])
         for r in range(nq3, R):
             v[r] = math.sqrt(s[r] / z[r])
@@ -351,7 +275,7 @@ def coneqp(P, q, A, b, G, h, nq, tol_gap, tol_feas, max_iter, x, y, z, s):  # ty
             # t1 = W⁻¹ rz + qd;  H dx + Aᵀdy = −rx − Mᵀ t1, A dx = −ry
             for j in range(nq):
                 o = 3 * j
-                a0, a1, a2 = _winv_block(v[o], v[o + 1], v[o + 2], ie[j], rz[o], rz[o + 1], rz[o + 2])
+                a0, a1, a2 = winv_block(v[o], v[o + 1], v[o + 2], ie[j], rz[o], rz[o + 1], rz[o + 2])
                 t1[o], t1[o + 1], t1[o + 2] = a0 + qd[o], a1 + qd[o + 1], a2 + qd[o + 2]
             for r in range(nq3, R):
                 t1[r] = rz[r] / v[r] + qd[r]
@@ -370,12 +294,12 @@ def coneqp(P, q, A, b, G, h, nq, tol_gap, tol_feas, max_iter, x, y, z, s):  # ty
             # W⁻ᵀ ds = qd − W dz; dz = W⁻¹ (W dz); ds = W (W⁻ᵀ ds)
             for j in range(nq):
                 o = 3 * j
-                dz[o], dz[o + 1], dz[o + 2] = _winv_block(v[o], v[o + 1], v[o + 2], ie[j], wdz[o], wdz[o + 1],
+                dz[o], dz[o + 1], dz[o + 2] = winv_block(v[o], v[o + 1], v[o + 2], ie[j], wdz[o], wdz[o + 1],
                                                           wdz[o + 2])
                 u0, u1, u2 = qd[o] - wdz[o], qd[o + 1] - wdz[o + 1], qd[o + 2] - wdz[o + 2]
                 if phase == 0:
                     wds_a[o], wds_a[o + 1], wds_a[o + 2] = u0, u1, u2
-                ds[o], ds[o + 1], ds[o + 2] = _w_block(v[o], v[o + 1], v[o + 2], 1.0 / ie[j], u0, u1, u2)
+                ds[o], ds[o + 1], ds[o + 2] = w_block(v[o], v[o + 1], v[o + 2], 1.0 / ie[j], u0, u1, u2)
             for r in range(nq3, R):
                 dz[r] = wdz[r] / v[r]
                 u0 = qd[r] - wdz[r]
@@ -434,42 +358,10 @@ def _null_space_qr(G, rtol, N):  # type: ignore[no-untyped-def]  # pragma: no co
     U = np.zeros((m, p))  # the reflectors' vectors u_j (zero above row j)
     beta = np.zeros(p)
     for j in range(p):
-        nrm = 0.0
-        for i in range(j, m):
-            nrm += A[i, j] * A[i, j]
-        nrm = math.sqrt(nrm)
-        if nrm == 0.0:
+        if not householder_step(A, j, U, beta):
             return False
-        alpha = -nrm if A[j, j] >= 0 else nrm
-        for i in range(j, m):
-            U[i, j] = A[i, j]
-        U[j, j] -= alpha
-        uu = 0.0
-        for i in range(j, m):
-            uu += U[i, j] * U[i, j]
-        beta[j] = 2.0 / uu
-        for c in range(j + 1, p):
-            t = 0.0
-            for i in range(j, m):
-                t += U[i, j] * A[i, c]
-            t *= beta[j]
-            for i in range(j, m):
-                A[i, c] -= t * U[i, j]
-        A[j, j] = alpha
-    fro = 0.0
-    for i in range(p):
-        for j in range(i, p):
-            fro += A[i, j] * A[i, j]
-    fro = math.sqrt(fro)
-    X = np.empty((p, p))
-    inv = 0.0
-    for c in range(p):
-        for i in range(p - 1, -1, -1):
-            t = 1.0 if i == c else 0.0
-            for j in range(i + 1, p):
-                t -= A[i, j] * X[j, c]
-            X[i, c] = t / A[i, i]
-            inv += X[i, c] * X[i, c]
+    fro = math.sqrt(upper_fro2(A, p))
+    inv = upper_inv_fro2(A, p, np.empty((p, p)))
     if not 1.0 / (math.sqrt(inv) * fro) > 2.0 * rtol:
         return False
     for c in range(m - p):  # N[:, c] = H_0 ... H_{p-1} e_{p+c}

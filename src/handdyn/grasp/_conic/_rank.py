@@ -11,9 +11,11 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from ..._compiled.linalg import householder_step, upper_fro2, upper_inv_fro2
+from ..._compiled.options import OPTS as _OPTS
 from ..._validation import FloatArray
 
-_opts: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+_opts: dict[str, Any] = {**_OPTS}  # the shared compile options (typed for numba's stubs)
 
 
 @nb.njit(**_opts)
@@ -23,37 +25,19 @@ def _rank_kernel(G, rtol, out):  # type: ignore[no-untyped-def]  # pragma: no co
     1/(‖R⁻¹‖_F ‖R‖_F) ≤ σ_min/σ_max ≤ √p min|r_jj| / ‖R‖_F (σ_min ≤ |r_jj| for a triangular R)."""
     B, p, m = G.shape
     A = np.empty((m, p))
+    U = np.empty((m, p))
+    beta = np.empty(p)
     X = np.empty((p, p))
     for b in range(B):
         for i in range(m):
             for j in range(p):
                 A[i, j] = G[b, j, i]
-        for j in range(p):  # A[j:, j:] <- H_j A[j:, j:], H_j = I - 2 u uᵀ/(uᵀu) with H_j A[j:, j] = alpha e_1
-            nrm = 0.0
-            for i in range(j, m):
-                nrm += A[i, j] * A[i, j]
-            nrm = math.sqrt(nrm)
-            if nrm == 0.0:
-                continue
-            alpha = -nrm if A[j, j] >= 0 else nrm
-            A[j, j] -= alpha  # u = A[j:, j] - alpha e_1
-            uu = 0.0
-            for i in range(j, m):
-                uu += A[i, j] * A[i, j]
-            for c in range(j + 1, p):
-                t = 0.0
-                for i in range(j, m):
-                    t += A[i, j] * A[i, c]
-                t *= 2.0 / uu
-                for i in range(j, m):
-                    A[i, c] -= t * A[i, j]
-            A[j, j] = alpha
-        fro = 0.0
+        for j in range(p):  # A[j:, j:] <- H_j A[j:, j:]; a zero column stays (R[j, j] = 0)
+            householder_step(A, j, U, beta)
+        fro = upper_fro2(A, p)
         dmin = math.inf
         for i in range(p):
             dmin = min(dmin, abs(A[i, i]))
-            for j in range(i, p):
-                fro += A[i, j] * A[i, j]
         fro = math.sqrt(fro)
         if not fro > 0.0:
             out[b] = 0 if fro == 0.0 else -1
@@ -61,14 +45,7 @@ def _rank_kernel(G, rtol, out):  # type: ignore[no-untyped-def]  # pragma: no co
         if math.sqrt(p) * dmin / fro < 0.5 * rtol:
             out[b] = 0
             continue
-        inv = 0.0  # ‖R⁻¹‖_F², column by column: R X = I
-        for c in range(p):
-            for i in range(p - 1, -1, -1):
-                t = 1.0 if i == c else 0.0
-                for j in range(i + 1, p):
-                    t -= A[i, j] * X[j, c]
-                X[i, c] = t / A[i, i]
-                inv += X[i, c] * X[i, c]
+        inv = upper_inv_fro2(A, p, X)  # ‖R⁻¹‖_F²
         out[b] = 1 if 1.0 / (math.sqrt(inv) * fro) > 2.0 * rtol else -1
 
 
