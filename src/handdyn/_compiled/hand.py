@@ -103,6 +103,24 @@ def hand_prelude(cp, gp, theta, g4, g_obj, V, Mo, Co, No):  # type: ignore[no-un
 
 
 @nb.njit(**INLINE)
+def finger_terms(cp, theta, dtheta, scratch, damping, Mf, Cf, Nf):  # type: ignore[no-untyped-def]  # pragma: no cover
+    """The fingers' M_f, C_f (block diagonal, off-block entries 0) and N_f (gravity, plus the damping b θ̇ if
+    ``damping``) at (θ, θ̇), with the scratch of :func:`hand_prelude`."""
+    N = cp.rows.shape[0]
+    for i in range(N):
+        for j in range(N):
+            Mf[i, j] = 0.0
+            Cf[i, j] = 0.0
+    dummy3 = np.empty((1, 1, 1))
+    for c in range(cp.offsets.shape[0] - 1):
+        chain_terms(cp.rows, cp.offsets[c], cp.offsets[c + 1], theta, dtheta, cp.gravity, True, False, True, True,
+                    Mf, dummy3, Cf, Nf, scratch)
+    if damping:
+        for i in range(N):
+            Nf[i] += cp.damping[i] * dtheta[i]
+
+
+@nb.njit(**INLINE)
 def hand_jacobian(cp, gp, g4, prefix, xi, check, Jh):  # type: ignore[no-untyped-def]  # pragma: no cover
     """J_h (m, N): row r of contact c keeps component comp[r] of Ad⁻¹_{g_pc} ξ'_j for the joints j of finger c.
     Returns 4 if ``check`` and a finger-side contact point is more than atol from the object's, else 0."""
@@ -243,16 +261,7 @@ def hand_terms(chains, grasp, theta, g4, g_obj, V, sing_tol, check, out):  # typ
             dX[i, a] = -s
     lu_solve_mat(LU, piv, dX, False)
     # --- finger dynamics, then the object-space terms
-    for i in range(N):
-        for j in range(N):
-            Mf[i, j] = 0.0
-            Cf[i, j] = 0.0
-    dummy3 = np.empty((1, 1, 1))
-    for c in range(cp.offsets.shape[0] - 1):
-        chain_terms(cp.rows, cp.offsets[c], cp.offsets[c + 1], theta, dtheta, cp.gravity, True, False, True, True,
-                    Mf, dummy3, Cf, Nf, scratch)
-    for i in range(N):
-        Nf[i] += cp.damping[i] * dtheta[i]
+    finger_terms(cp, theta, dtheta, scratch, True, Mf, Cf, Nf)
     object_space_terms(X, dX, Mf, Cf, Nf, Mo, Co, No, Mt, Ct, Nt)
     return 0
 
@@ -361,13 +370,10 @@ def hand_kkt(chains, grasp, theta, dtheta, g4, g_obj, V, tau, alpha, beta, ddthe
     Co = np.empty((d, d))
     No = np.empty(d)
     scratch, Vs = hand_prelude(cp, gp, theta, g4, g_obj, V, Mo, Co, No)
-    Mf = np.zeros((N, N))
-    Cf = np.zeros((N, N))
+    Mf = np.empty((N, N))
+    Cf = np.empty((N, N))
     Nf = np.empty(N)
-    dummy3 = np.empty((1, 1, 1))
-    for c in range(k):
-        chain_terms(cp.rows, cp.offsets[c], cp.offsets[c + 1], theta, dtheta, cp.gravity, True, False, True, True,
-                    Mf, dummy3, Cf, Nf, scratch)
+    finger_terms(cp, theta, dtheta, scratch, False, Mf, Cf, Nf)
     n = N + d + mrows
     K = np.zeros((n, n))
     rhs = np.zeros((n, 1))

@@ -16,8 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .dynamics import chain_terms
-from .hand import hand_jacobian, hand_jacobian_dot, hand_prelude, pose_in_se3
+from .hand import finger_terms, hand_jacobian, hand_jacobian_dot, hand_prelude, pose_in_se3
 from .linalg import all_finite
 from .options import INLINE, OPTS
 from .packs import ChainPack, GraspPack
@@ -212,16 +211,7 @@ def redundant_tick_terms(chains, grasp, theta, dtheta, g4, g_obj, V, check, out
             s += dJh[r, j] * dth[j]
         Jd_dth[r] = s
     manipulability_gradient(cp, gp, g4, xi, Jp, grad)
-    for i in range(N):
-        for j in range(N):
-            Mf[i, j] = 0.0
-            Cf[i, j] = 0.0
-    dummy3 = np.empty((1, 1, 1))
-    for c in range(cp.offsets.shape[0] - 1):
-        chain_terms(cp.rows, cp.offsets[c], cp.offsets[c + 1], theta, dth, cp.gravity, True, False, True, True,
-                    Mf, dummy3, Cf, Nf, scratch)
-    for i in range(N):
-        Nf[i] += cp.damping[i] * dth[i]
+    finger_terms(cp, theta, dth, scratch, True, Mf, Cf, Nf)
     return 0
 
 
@@ -299,16 +289,7 @@ def redundant_dynamics_terms(chains, grasp, theta, g4, g_obj, w, vN, K0, H0, che
     dX[:, :p] = dJp @ (gp.G.T @ H0)
     if r:
         dX[:, p:] = dK @ W - Kbar @ ((dK.T @ K + K.T @ dK) @ W)
-    for i in range(N):
-        for j in range(N):
-            Mf[i, j] = 0.0
-            Cf[i, j] = 0.0
-    dummy3 = np.empty((1, 1, 1))
-    for c in range(k):
-        chain_terms(cp.rows, cp.offsets[c], cp.offsets[c + 1], theta, dth, cp.gravity, True, False, True, True,
-                    Mf, dummy3, Cf, Nf, scratch)
-    for i in range(N):
-        Nf[i] += cp.damping[i] * dth[i]
+    finger_terms(cp, theta, dth, scratch, True, Mf, Cf, Nf)
     Mt[:, :] = X.T @ (Mf @ X)
     Ct[:, :] = X.T @ (Cf @ X + Mf @ dX)
     Nt[:] = X.T @ Nf
