@@ -49,7 +49,6 @@ method (Numba, many grasps side by side in vector lanes); items with a rank-defi
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -58,6 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
+from .._compiled.threads import map_chunks
 from .._validation import FloatArray, as_array, renamed
 from ..errors import InputError, ShapeError, SolverError
 from ._conic import _clarabel
@@ -545,13 +545,9 @@ def force_closure_quality(
 def _in_threads(fn: Callable[[slice], tuple[FloatArray, np.ndarray]], n: int, threads: int | None
                 ) -> tuple[FloatArray, np.ndarray]:
     """fn over n items, in ``threads`` contiguous chunks run by a thread pool (one call without threads)."""
-    if threads is None or threads == 1 or n < 2 * threads:
-        return fn(slice(0, n))
-    from concurrent.futures import ThreadPoolExecutor
-
-    bounds = np.linspace(0, n, threads + 1).astype(int)
-    with ThreadPoolExecutor(threads) as pool:
-        parts = list(pool.map(fn, [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]))
+    parts = map_chunks(fn, n, threads)
+    if len(parts) == 1:
+        return parts[0]
     return np.concatenate([t for t, _ in parts]), np.concatenate([c for _, c in parts])
 
 
