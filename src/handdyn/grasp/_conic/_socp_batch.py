@@ -40,11 +40,10 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
-from ..._compiled.options import OPTS as _OPTS
-from ..._compiled.soc import jdiv_block, jmul_block, nt_block, soc_step, w_block, winv_block
 from ..._validation import FloatArray
 
-_opts: dict[str, Any] = {**_OPTS}  # the shared compile options (typed for numba's stubs)
+_opts: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+_inline: dict[str, Any] = {**_opts, "inline": "always"}
 
 
 class BatchResult(NamedTuple):
@@ -53,8 +52,62 @@ class BatchResult(NamedTuple):
     iterations: np.ndarray  # (B,) Newton steps taken by every item
 
 
-# The Q³ block algebra (scalars in, scalars out: array arguments of compiled helpers would cost reference-count
-# atomics in the inner loops) is that of the single-problem solver, ``handdyn._compiled.soc``.
+# ------------------------------------------------------------------------------ Q³ block algebra
+# The helpers take and return scalars only: array arguments of compiled helpers cost reference-count atomics in
+# the inner loop. A block u = (u0, u1, u2) ∈ Q³ means ‖(u1, u2)‖ ≤ u0; J = diag(1, −1, −1).
+@nb.njit(**_inline)
+def _jnorm(u0: float, u1: float, u2: float) -> float:  # pragma: no cover - compiled
+    """sqrt(uᵀJu) = sqrt(u₀² − ‖ū‖²), as a product to keep relative accuracy near the boundary."""
+    nu = math.sqrt(u1 * u1 + u2 * u2)
+    return math.sqrt((u0 - nu) * (u0 + nu))
+
+
+@nb.njit(**_inline)
+def _w_block(v0, v1, v2, e, u0, u1, u2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """W u = η (2 v vᵀ − J) u."""
+    t = 2.0 * e * (v0 * u0 + v1 * u1 + v2 * u2)
+    return v0 * t - e * u0, v1 * t + e * u1, v2 * t + e * u2
+
+
+@nb.njit(**_inline)
+def _winv_block(v0, v1, v2, ie, u0, u1, u2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """W⁻¹ u = (2 a aᵀ − J) u / η with a = J v, given ie = 1/η."""
+    t = 2.0 * ie * (v0 * u0 - v1 * u1 - v2 * u2)
+    return v0 * t - ie * u0, -v1 * t + ie * u1, -v2 * t + ie * u2
+
+
+@nb.njit(**_inline)
+def _jmul_block(x0, x1, x2, y0, y1, y2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Jordan product x ∘ y = (xᵀy, x₀ȳ + y₀x̄)."""
+    return x0 * y0 + x1 * y1 + x2 * y2, x0 * y1 + y0 * x1, x0 * y2 + y0 * x2
+
+
+@nb.njit(**_inline)
+def _jdiv_block(l0, l1, l2, idet, il0, d0, d1, d2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """q with λ ∘ q = d, λ in the interior: q0 = (l0 d0 − l1 d1 − l2 d2) / det λ, q_i = (d_i − q0 l_i) / l0,
+    given idet = 1/det λ = 1/(l0² − l1² − l2²) and il0 = 1/l0."""
+    q0 = (l0 * d0 - l1 * d1 - l2 * d2) * idet
+    return q0, (d1 - q0 * l1) * il0, (d2 - q0 * l2) * il0
+
+
+@nb.njit(**_inline)
+def _soc_step(u0, u1, u2, d0, d1, d2):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """Largest α ≥ 0 with u + α d in Q³, for u in its interior (inf if unbounded).
+
+    The smallest positive root of (u + αd)ᵀJ(u + αd) = aα² + 2bα + c (c > 0): c/(√(b² − ac) − b) when b < 0
+    (any a), (b + √(b² − ac))/(−a) when b ≥ 0 and a < 0, none otherwise; both forms without cancellation.
+    Branch-free (both quotients are formed), so that it vectorises across lanes.
+    """
+    nu = math.sqrt(u1 * u1 + u2 * u2)
+    c = (u0 - nu) * (u0 + nu)
+    a = d0 * d0 - d1 * d1 - d2 * d2
+    b = u0 * d0 - u1 * d1 - u2 * d2
+    sq = math.sqrt(max(b * b - a * c, 0.0))
+    r1 = c / (sq - b)
+    r2 = (b + sq) / (-a)
+    return r1 if b < 0 else (r2 if a < 0 else math.inf)
+
+
 # ------------------------------------------------------------------------------ the batch
 LANES = 64  # items solved side by side; every inner loop runs over the lanes, which the compiler vectorises
 
@@ -198,16 +251,27 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
         for j in range(nq):
             o = 3 * j
             for ln in range(LANES):
-                v0, v1, v2, e = nt_block(sz[0, o, ln], sz[0, o + 1, ln], sz[0, o + 2, ln], sz[1, o, ln],
-                                          sz[1, o + 1, ln], sz[1, o + 2, ln])
+                s0, s1, s2 = sz[0, o, ln], sz[0, o + 1, ln], sz[0, o + 2, ln]
+                z0, z1, z2 = sz[1, o, ln], sz[1, o + 1, ln], sz[1, o + 2, ln]
+                sn = _jnorm(s0, s1, s2)
+                zn = _jnorm(z0, z1, z2)
+                s0, s1, s2 = s0 / sn, s1 / sn, s2 / sn
+                z0, z1, z2 = z0 / zn, z1 / zn, z2 / zn
+                g2 = 2.0 * math.sqrt(0.5 * (1.0 + s0 * z0 + s1 * z1 + s2 * z2))
+                w0 = (s0 + z0) / g2 + 1.0  # the normalised NT point w (wᵀJw = 1), plus e ...
+                sq = math.sqrt(2.0 * w0)
+                v0 = w0 / sq  # ... and its square root v = (w + e) / sqrt(2 (w0 + 1))
+                v1 = (s1 - z1) / g2 / sq
+                v2 = (s2 - z2) / g2 / sq
+                e = math.sqrt(sn / zn)
                 v[o, ln], v[o + 1, ln], v[o + 2, ln] = v0, v1, v2
                 ie[j, ln] = 1.0 / e
-                l0, l1, l2 = w_block(v0, v1, v2, e, sz[1, o, ln], sz[1, o + 1, ln], sz[1, o + 2, ln])
+                l0, l1, l2 = _w_block(v0, v1, v2, e, sz[1, o, ln], sz[1, o + 1, ln], sz[1, o + 2, ln])
                 lam[o, ln], lam[o + 1, ln], lam[o + 2, ln] = l0, l1, l2
                 nl = math.sqrt(l1 * l1 + l2 * l2)
                 ilam[o, ln] = 1.0 / ((l0 - nl) * (l0 + nl))
                 ilam[o + 1, ln] = 1.0 / l0
-                ll2[o, ln], ll2[o + 1, ln], ll2[o + 2, ln] = jmul_block(l0, l1, l2, l0, l1, l2)
+                ll2[o, ln], ll2[o + 1, ln], ll2[o + 2, ln] = _jmul_block(l0, l1, l2, l0, l1, l2)
         for r in range(nq3, R):
             for ln in range(LANES):
                 v[r, ln] = math.sqrt(sz[0, r, ln] / sz[1, r, ln])
@@ -221,7 +285,7 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
             o = 3 * j
             for i in range(n):
                 for ln in range(LANES):
-                    Mp[o, i, ln], Mp[o + 1, i, ln], Mp[o + 2, i, ln] = winv_block(
+                    Mp[o, i, ln], Mp[o + 1, i, ln], Mp[o + 2, i, ln] = _winv_block(
                         v[o, ln],
                         v[o + 1, ln],
                         v[o + 2, ln],
@@ -274,7 +338,7 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                 for j in range(nq):
                     o = 3 * j
                     for ln in range(LANES):
-                        c0, c1, c2 = jmul_block(
+                        c0, c1, c2 = _jmul_block(
                             wids_a[o, ln],
                             wids_a[o + 1, ln],
                             wids_a[o + 2, ln],
@@ -292,7 +356,7 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
             for j in range(nq):
                 o = 3 * j
                 for ln in range(LANES):
-                    q0, q1, q2 = jdiv_block(
+                    q0, q1, q2 = _jdiv_block(
                         lam[o, ln],
                         lam[o + 1, ln],
                         lam[o + 2, ln],
@@ -302,7 +366,7 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                         bs[o + 1, ln],
                         bs[o + 2, ln],
                     )
-                    r0, r1, r2 = winv_block(
+                    r0, r1, r2 = _winv_block(
                         v[o, ln], v[o + 1, ln], v[o + 2, ln], ie[j, ln], bz[o, ln], bz[o + 1, ln], bz[o + 2, ln]
                     )
                     q[o, ln], q[o + 1, ln], q[o + 2, ln] = q0, q1, q2
@@ -344,10 +408,10 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                 o = 3 * j
                 for ln in range(LANES):
                     v0, v1, v2, e = v[o, ln], v[o + 1, ln], v[o + 2, ln], ie[j, ln]
-                    w0, w1, w2 = winv_block(v0, v1, v2, e, Fdx[o, ln], Fdx[o + 1, ln], Fdx[o + 2, ln])
+                    w0, w1, w2 = _winv_block(v0, v1, v2, e, Fdx[o, ln], Fdx[o + 1, ln], Fdx[o + 2, ln])
                     w0, w1, w2 = -w0 - rt[o, ln], -w1 - rt[o + 1, ln], -w2 - rt[o + 2, ln]
                     Wdz[o, ln], Wdz[o + 1, ln], Wdz[o + 2, ln] = w0, w1, w2
-                    dsz[1, o, ln], dsz[1, o + 1, ln], dsz[1, o + 2, ln] = winv_block(v0, v1, v2, e, w0, w1, w2)
+                    dsz[1, o, ln], dsz[1, o + 1, ln], dsz[1, o + 2, ln] = _winv_block(v0, v1, v2, e, w0, w1, w2)
             for r in range(nq3, R):
                 for ln in range(LANES):
                     Wdz[r, ln] = -Fdx[r, ln] * iv[r, ln] - rt[r, ln]
@@ -364,7 +428,7 @@ def _solve_kernel(c, F, h, nq, x0, tol_gap, tol_feas, max_iter, x_out, conv_out,
                     for ln in range(LANES):
                         a_max[ln] = min(
                             a_max[ln],
-                            soc_step(
+                            _soc_step(
                                 sz[k, o, ln],
                                 sz[k, o + 1, ln],
                                 sz[k, o + 2, ln],
