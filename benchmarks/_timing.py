@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 
@@ -24,6 +25,26 @@ def per_call(fn: Callable[[], object], *, min_time: float = 0.2, repeats: int = 
         for _ in range(n):
             fn()
         best = min(best, (time.perf_counter() - t0) / n)
+    return best
+
+
+def side_by_side(*fns: Callable[[], object], rounds: int = 3) -> list[float]:
+    """:func:`per_call` of each function, measured in turn ``rounds`` times; the best of each (the ratios of the
+    targets compare functions measured at the same moments of a shared machine)."""
+    best = [math.inf] * len(fns)
+    for _ in range(rounds):
+        for i, fn in enumerate(fns):
+            best[i] = min(best[i], per_call(fn))
+    return best
+
+
+def best_once(fn: Callable[[], object], rounds: int = 3) -> float:
+    """Seconds of one call of ``fn`` (a long one: a whole batch), the best of ``rounds`` calls."""
+    best = math.inf
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
     return best
 
 

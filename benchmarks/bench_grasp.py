@@ -8,14 +8,13 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Callable
 
 import clarabel
 import numpy as np
 from scipy import optimize, sparse
 
 import handdyn as hd
-from _timing import fmt_time, per_call, table
+from _timing import best_once, fmt_time, per_call, side_by_side, table
 
 TITLE = "Contacts and grasps (MLS 5)"
 
@@ -109,14 +108,29 @@ def _pyramid_lp_forces(G: np.ndarray, F_o: np.ndarray, mu: float, edges: int = 8
 
 
 # ------------------------------------------------------------------------------------------- run
-def _side_by_side(*fns: Callable[[], object], rounds: int = 3) -> list[float]:
-    """per_call of each function, measured in turn ``rounds`` times; the best of each (the ratios of the targets
-    compare functions measured at the same moments of a shared machine)."""
-    best = [math.inf] * len(fns)
-    for _ in range(rounds):
-        for i, fn in enumerate(fns):
-            best[i] = min(best[i], per_call(fn))
-    return best
+def _resolves(solver: hd.grasp.ContactForceSolver, bare: clarabel.DefaultSolver, Gs: list[np.ndarray],
+              Fs: list[np.ndarray], A_c: np.ndarray, entries: tuple[np.ndarray, np.ndarray]
+              ) -> tuple[float, float, float]:
+    """A sequence of 64 re-solves (G_i, F_i), cycled: handdyn's warm solver and bare Clarabel's update-and-solve
+    measured side by side, and the share of handdyn's re-solves that needed no cold solve."""
+    rows, cols = entries
+    it = {"i": 0}
+
+    def ours() -> None:
+        i = it["i"] = (it["i"] + 1) % 64
+        solver.solve(Fs[i], Gs[i], check=False)
+
+    def theirs() -> None:
+        i = it["i"] = (it["i"] + 1) % 64
+        bare.update(A=np.vstack([Gs[i], A_c])[rows, cols], b=np.concatenate([Fs[i], np.zeros(12)]))
+        bare.solve()
+
+    t_ours, t_bare = side_by_side(ours, theirs)
+    warm = []
+    for _ in range(64):
+        ours()
+        warm.append(solver.info["solver"] == "active set (warm)")
+    return t_ours, t_bare, float(np.mean(warm))
 
 
 def run() -> str:
@@ -132,7 +146,7 @@ def run() -> str:
 
     # ---------------------------------------------------------------- force closure, 4 point contacts
     r = hd.force_closure(cs)
-    t_hd, t_bare = _side_by_side(lambda: hd.force_closure(cs), lambda: _bare_margin(G, mu, st))
+    t_hd, t_bare = side_by_side(lambda: hd.force_closure(cs), lambda: _bare_margin(G, mu, st))
     from handdyn import _compiled
     from handdyn.grasp._conic._structure import structure_of
     from handdyn.grasp._map import RANK_RTOL
@@ -198,7 +212,7 @@ def run() -> str:
 
     # ---------------------------------------------------------------- optimal contact forces
     f_ref = hd.optimal_contact_forces(cs, F_o)
-    t_once, t_once_np, t_bare_f = _side_by_side(
+    t_once, t_once_np, t_bare_f = side_by_side(
         lambda: hd.optimal_contact_forces(cs, F_o),
         lambda: hd.optimal_contact_forces(cs, F_o, polish=False),
         lambda: _bare_forces(G, F_o, mu, st),
@@ -217,11 +231,11 @@ def run() -> str:
     Fs = [F_o + 0.05 * rng.normal(size=6) for _ in range(64)]
     it = {"i": 0}
 
-    def warm(s: hd.grasp.ContactForceSolver = solver) -> None:
+    def warm_p() -> None:
         i = it["i"] = (it["i"] + 1) % 64
-        s.solve(Fs[i], Gs[i], check=False)
+        solver_p.solve(Fs[i], Gs[i], check=False)
 
-    t_warm_p = per_call(lambda: warm(solver_p))
+    t_warm_p = per_call(warm_p)
     # bare Clarabel with its update API (the floor of a warm re-solve): the G block kept as structural entries
     A_c, cones = _bare_forces_data(G, mu)
     stu = _settings()
@@ -238,17 +252,7 @@ def run() -> str:
     bare = clarabel.DefaultSolver(
         sparse.identity(12, format="csc"), np.zeros(12), csc_of(G), np.concatenate([F_o, np.zeros(12)]), cones, stu
     )
-
-    def bare_warm2() -> None:
-        i = it["i"] = (it["i"] + 1) % 64
-        bare.update(A=np.vstack([Gs[i], A_c])[rows, cols], b=np.concatenate([Fs[i], np.zeros(12)]))
-        bare.solve()
-
-    t_jump, t_bare_jump = _side_by_side(warm, bare_warm2)
-    n_jump = []
-    for _ in range(64):
-        warm()
-        n_jump.append(solver.info["solver"] == "active set (warm)")
+    t_jump, t_bare_jump, jump_share = _resolves(solver, bare, Gs, Fs, A_c, (rows, cols))
     # a control loop: 1 ms ticks of an object turning at 0.5 rad/s and moving at 5 cm/s, the wrench changing
     # smoothly (period 64 ms); the sequence is played forwards and backwards so that it has no jump
     xi = np.r_[0.05, -0.03, 0.02, 0.3, -0.2, 0.3] * 1e-3
@@ -257,21 +261,7 @@ def run() -> str:
     Gs_s = [hd.grasp_map([c.with_frame(g @ c.g_oc) for c in cs]) for g in traj]
     Fs_s = [F_o + 0.1 * np.sin(2 * np.pi * np.r_[0.0, 1, 2, 3, 4, 5] / 6 + i / 10) * np.r_[1, 1, 1, 0.03, 0.03, 0.03]
             for i in range(64)]
-
-    def smooth(s: hd.grasp.ContactForceSolver = solver) -> None:
-        i = it["i"] = (it["i"] + 1) % 64
-        s.solve(Fs_s[i], Gs_s[i], check=False)
-
-    def bare_smooth() -> None:
-        i = it["i"] = (it["i"] + 1) % 64
-        bare.update(A=np.vstack([Gs_s[i], A_c])[rows, cols], b=np.concatenate([Fs_s[i], np.zeros(12)]))
-        bare.solve()
-
-    t_warm, t_bare_warm = _side_by_side(smooth, bare_smooth)
-    n_warm = []
-    for _ in range(64):
-        smooth()
-        n_warm.append(solver.info["solver"] == "active set (warm)")
+    t_warm, t_bare_warm, warm_share = _resolves(solver, bare, Gs_s, Fs_s, A_c, (rows, cols))
     Gq = cp.Parameter((6, 12))
     Fq = cp.Parameter(6)
     x = cp.Variable(12)
@@ -321,14 +311,13 @@ def run() -> str:
             ],
         )
     )
-    warm_share = np.mean(n_warm)
     out.append(
         f"\none-shot handdyn (exact optimum) / bare Clarabel = **{ratio_f:.2f}×** (target ≤ 0.5×: "
         f"{'met' if ratio_f <= 0.5 else 'NOT met'}); warm re-solve **{fmt_time(t_warm)}** (target ≤ 25 µs: "
         f"{'met' if t_warm <= 25e-6 else 'NOT met'}), against {fmt_time(t_bare_warm)} for bare Clarabel's own "
         f"data update and solve, measured in turn with it ({t_warm / t_bare_warm:.2f}×). The warm re-solve is "
         "Newton's method on the KKT equations of the last active set (compiled, `cone_qp_active_set`; "
-        f"{warm_share * 100:.0f} % of the control-loop ticks and {np.mean(n_jump) * 100:.0f} % of the random jumps "
+        f"{warm_share * 100:.0f} % of the control-loop ticks and {jump_share * 100:.0f} % of the random jumps "
         "needed no cold solve), exact to a KKT residual of 1e-11 "
         "relative; a cold solve is the compiled interior-point method (`_compiled.coneqp`, the Boyd–Wegbreit "
         "reduction) refined by the same Newton method. Clarabel 0.11 has no warm start of its iterates: its "
@@ -345,11 +334,11 @@ def run() -> str:
         hd.grasp.force_closure_quality(frames[:100], model, **kw)  # warm up
         # on a shared machine: the best of 3 batched calls, and of the loops over 3 thirds of the grasps (scaled
         # to all of them), so that both sides are best-of-3 measurements over the same work
-        t_batch = math.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            q = hd.grasp.force_closure_quality(frames, model, **kw)
-            t_batch = min(t_batch, time.perf_counter() - t0)
+        def batch(frames: np.ndarray = frames, model: str = model, kw: dict = kw) -> np.ndarray:
+            return hd.grasp.force_closure_quality(frames, model, **kw)
+
+        q = batch()
+        t_batch = best_once(batch)
         per_grasp.append(t_batch / n * 1e6)
         thirds = np.array_split(np.arange(n), 3)
         q_loop = np.empty(n)
