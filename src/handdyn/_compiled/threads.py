@@ -45,5 +45,7 @@ def map_chunks(fn: Callable[[slice], T], n: int, threads: int | None) -> list[T]
 
 def run_chunks(fn: Callable[[slice], int], n: int, threads: int | None) -> int:
     """:func:`map_chunks` for kernels that return a status: the first non-zero status of the chunks, in order
-    (0: every chunk ok)."""
+    (0: every chunk ok). Without threads, one direct call (the single-state calls pay nothing for the option)."""
+    if threads is None:
+        return fn(slice(0, n))
     return next((s for s in map_chunks(fn, n, threads) if s), 0)
