@@ -22,27 +22,8 @@ import math
 
 import numpy as np
 
+from .linalg import chol_factor
 from .options import INLINE, OPTS, nb
-
-
-@nb.njit(**INLINE)
-def cholesky_lower(M, L):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """M = L Lᵀ from the lower triangle of M into L (its upper triangle is not written). False if M is not
-    positive definite."""
-    n = M.shape[0]
-    for j in range(n):
-        s = M[j, j]
-        for i in range(j):
-            s -= L[j, i] * L[j, i]
-        if not s > 0.0:
-            return False
-        L[j, j] = math.sqrt(s)
-        for i in range(j + 1, n):
-            t = M[i, j]
-            for q in range(j):
-                t -= L[i, q] * L[j, q]
-            L[i, j] = t / L[j, j]
-    return True
 
 
 @nb.njit(**INLINE)
@@ -176,7 +157,7 @@ def _kkt(M, A, r, c, rcond, ddq, lam, work):  # type: ignore[no-untyped-def]  # 
     z = work[n * n : n * n + n]
     col = work[n * n + n : n * n + 2 * n]
     Y = work[n * n + 2 * n : n * n + 2 * n + n * k].reshape((n, k))  # Y = L⁻¹ Aᵀ, column by column
-    if not cholesky_lower(M, L):
+    if not chol_factor(M, L):
         return 1
     forward_sub(L, r, z)  # z = L⁻¹ r
     for a in range(k):
