@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _timing import fmt_time, per_call, table
+from _timing import fmt_time, per_call, side_by_side, table
 
 TITLE = "Constrained systems (MLS 6.1): symbolic derivation, generated code, constrained accelerations"
 
@@ -179,7 +179,7 @@ def _four_bar() -> str:
     M, C, N = t.M, t.C, t.N
     Ad = t.Adot
     ddq, lam, out, noF = np.empty(4), np.empty(3), np.empty(7), np.zeros(0)
-    t_fb, t_gen, t_kkt, t_kern, t_pin = _side_by_side(
+    t_fb, t_gen, t_kkt, t_kern, t_pin = side_by_side(
         lambda: hd.constrained_accelerations(fb, q, dq),
         lambda: hd.constrained_accelerations(gen, q, dq),
         lambda: hd.solve_constrained(t.M, A, rhs, c),
@@ -230,15 +230,6 @@ def _four_bar() -> str:
         "two kernel calls (the terms, the KKT solve with its checks), four allocations and the type and shape "
         "tests that let the compiled path run (anything else takes the checked NumPy path)."
     )
-
-
-def _side_by_side(*fns, rounds: int = 3) -> list[float]:  # type: ignore[no-untyped-def]
-    """per_call of each function in turn, ``rounds`` times; the best of each."""
-    best = [float("inf")] * len(fns)
-    for _ in range(rounds):
-        for i, fn in enumerate(fns):
-            best[i] = min(best[i], per_call(fn))
-    return best
 
 
 def run() -> str:
