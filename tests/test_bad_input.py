@@ -158,16 +158,26 @@ def _names(message: str, arg: str) -> bool:
 
 
 def run_case(entry: Entry, f: Callable[..., Any], kwargs: dict[str, Any], arg: str, how: str) -> str | None:
-    """None if the corrupted call was rejected by name, else what went wrong."""
+    """None if the corrupted call was rejected by name, else what went wrong. A call that passes the time limit
+    runs once more with 15 times the limit before it counts as too slow: on a cold Numba cache (a fresh clone, CI)
+    the first call of a path compiles its kernels, which is not the corrupted input's doing."""
+    problem = _run_case(entry, f, kwargs, arg, how, TIMEOUT)
+    if problem is not None and problem.startswith("took more than"):
+        problem = _run_case(entry, f, kwargs, arg, how, 15 * TIMEOUT)
+    return problem
+
+
+def _run_case(entry: Entry, f: Callable[..., Any], kwargs: dict[str, Any], arg: str, how: str, limit: float
+              ) -> str | None:
     old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, TIMEOUT)
+    signal.setitimer(signal.ITIMER_REAL, limit)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", RuntimeWarning)
             warnings.simplefilter("error", np.exceptions.ComplexWarning)
             out = f(**kwargs)
     except _Timeout:
-        return f"took more than {TIMEOUT:g} s"
+        return f"took more than {limit:g} s"
     except HanddynError as exc:
         allowed = entry.allow.get((arg, how))
         if allowed is not None and isinstance(exc, allowed):

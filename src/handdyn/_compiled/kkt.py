@@ -22,30 +22,8 @@ import math
 
 import numpy as np
 
-from .linalg import chol_factor
+from .linalg import backward_sub_t, chol_factor, forward_sub
 from .options import INLINE, OPTS, nb
-
-
-@nb.njit(**INLINE)
-def forward_sub(L, b, x):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """x = L⁻¹ b for a lower-triangular L (x may be b)."""
-    n = L.shape[0]
-    for i in range(n):
-        t = b[i]
-        for q in range(i):
-            t -= L[i, q] * x[q]
-        x[i] = t / L[i, i]
-
-
-@nb.njit(**INLINE)
-def backward_sub_t(L, b, x):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """x = L⁻ᵀ b for a lower-triangular L (x may be b)."""
-    n = L.shape[0]
-    for i in range(n - 1, -1, -1):
-        t = b[i]
-        for q in range(i + 1, n):
-            t -= L[q, i] * x[q]
-        x[i] = t / L[i, i]
 
 
 @nb.njit(**INLINE)

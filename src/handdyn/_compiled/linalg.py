@@ -147,19 +147,32 @@ def chol_factor(A, L):  # type: ignore[no-untyped-def]  # pragma: no cover - com
 
 
 @nb.njit(**INLINE)
-def chol_solve_factored(L, b, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """out = (L Lᵀ)⁻¹ b from :func:`chol_factor`'s L, by the two triangular solves (out may be b)."""
+def forward_sub(L, b, x):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """x = L⁻¹ b for a lower-triangular L (x may be b)."""
     n = L.shape[0]
     for i in range(n):
         t = b[i]
-        for k in range(i):
-            t -= L[i, k] * out[k]
-        out[i] = t / L[i, i]
+        for q in range(i):
+            t -= L[i, q] * x[q]
+        x[i] = t / L[i, i]
+
+
+@nb.njit(**INLINE)
+def backward_sub_t(L, b, x):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """x = L⁻ᵀ b for a lower-triangular L (x may be b)."""
+    n = L.shape[0]
     for i in range(n - 1, -1, -1):
-        t = out[i]
-        for k in range(i + 1, n):
-            t -= L[k, i] * out[k]
-        out[i] = t / L[i, i]
+        t = b[i]
+        for q in range(i + 1, n):
+            t -= L[q, i] * x[q]
+        x[i] = t / L[i, i]
+
+
+@nb.njit(**INLINE)
+def chol_solve_factored(L, b, out):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """out = (L Lᵀ)⁻¹ b from :func:`chol_factor`'s L, by the two triangular solves (out may be b)."""
+    forward_sub(L, b, out)
+    backward_sub_t(L, out, out)
 
 
 @nb.njit(**INLINE)
