@@ -205,6 +205,8 @@ def _ldp_min_norm(
         y = np.linalg.lstsq(Pn.T, w / (float(w.max()) or 1.0), rcond=None)[0]  # u may be huge when barely so
         ny = float(np.linalg.norm(y))
         dvec = -y / ny if ny > 0 else np.zeros(n)
+        dvec = np.where(np.abs(dvec) > 1e-14, dvec, 0.0)  # rounding-level entries (they vary with the batch's
+        # vectorised path) are zero: the certificate and its message are the same whichever chunk solved it
         wn = P.T @ dvec
         wn = np.where(np.abs(wn) > 1e-12 * (float(np.abs(wn).max()) or 1.0), wn, 0.0)
         cmax = float(np.sum(np.where(wn > 0, wn * np.where(fin, hi, 0.0), wn * lo)))
