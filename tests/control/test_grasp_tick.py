@@ -95,3 +95,70 @@ def test_compiled_tick_follows_update_contacts() -> None:
         ctrl.update_contacts(new)
         taus.append(ctrl.torques(THETA, dth, g, V, g_d, z, z, check=False))
     np.testing.assert_allclose(taus[0], taus[1], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("method", ["optimize", "feedback"])
+@pytest.mark.parametrize("posture", [True, False])
+@pytest.mark.parametrize("measured", [True, False])
+def test_compiled_redundant_tick_equals_the_checked_path(method: str, posture: bool, measured: bool) -> None:
+    """The redundant hand (the Allegro hand's index, middle and thumb, point contacts, J_h 9x12): three ticks of the
+    compiled tick (handdyn._compiled.redundant_tick_prepare / _torques) against the checked path (NumPy around
+    redundant_tick_terms) at velocities with an internal part: τ, the predicted contact forces, the null-space
+    torque, the SE(3) errors and cond J_h agree to 1e-12 relative (rounding only), with the posture task (nominal
+    posture, joint-limit barrier, manipulability gradient) and with it off."""
+    from .test_grasp_redundant import THETA as TH3
+    from .test_grasp_redundant import allegro3
+
+    hand, g = allegro3()
+    rng = np.random.default_rng(5)
+    V = rng.normal(size=6) * np.array([0.01, 0.01, 0.01, 0.1, 0.1, 0.1])
+    J = hd.hand_jacobian(hand, TH3, g)
+    dth = np.linalg.pinv(J) @ hand.G.T @ V + hd.hand.hand_null_space(hand, TH3, g) @ (rng.normal(size=3) * 0.3)
+    g_d = g @ hd.exp_se3(np.array([0.001, 0.0, 0.001, 0.0, 0.0, 0.01]))
+    dV_d = np.array([0.01, 0.0, 0.02, 0.1, 0.0, -0.1])
+    kw = ({"joint_limits": np.array([TH3 - 0.5, TH3 + 0.6]), "theta_nominal": TH3 + 0.1, "null_Kp": 30.0,
+           "null_Kv": 8.0, "limit_gain": 2.0, "manipulability_gain": 0.5} if posture
+          else {"null_Kp": 0.0, "null_Kv": 0.0, "limit_gain": 0.0, "manipulability_gain": 0.0})
+    runs = []
+    for fast in (True, False):
+        ctrl = hd.GraspController(hand, Kp=100.0, Kv=20.0, margin=0.1, squeeze=1.0, theta0=TH3, g_po0=g,
+                                  method=method, use_measured_dtheta=measured, **kw)
+        ctrl._square = fast
+        out = []
+        for i in range(3):
+            tau = ctrl.torques(TH3 + 0.01 * i, dth * (1.0 + 0.1 * i), g, V, g_d, 0.5 * V, dV_d, check=False,
+                               f_measured=np.full(9, 0.1) if method == "feedback" else None, dt=1e-3)
+            out.append((tau, ctrl.contact_forces.copy(), ctrl.null_space_torque.copy(), *ctrl.last_errors,
+                        ctrl.condition_number))
+        assert (ctrl._tick_buffers is not None) == fast
+        assert (np.abs(ctrl.null_space_torque).max() > 1e-4) == posture  # the posture task is on or off
+        runs.append(out)
+    for a, b in zip(*runs):
+        for x, y in zip(a, b):
+            np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12 * (1.0 + float(np.max(np.abs(y)))))
+
+
+def test_compiled_redundant_tick_keeps_the_refusals() -> None:
+    """The redundant tick hands a non-finite state, a target that is not a rigid motion and an inconsistent grasp
+    (check=True) to the checked path and its messages."""
+    from .test_grasp_redundant import THETA as TH3
+    from .test_grasp_redundant import allegro3
+
+    hand, g = allegro3()
+    z = np.zeros(6)
+    dth = np.zeros(12)
+    ctrl = hd.GraspController(hand, Kp=1.0, Kv=1.0, theta0=TH3, g_po0=g)
+    ctrl.torques(TH3, dth, g, z, g, z, z)
+    assert ctrl._tick_buffers is not None
+    bad = TH3.copy()
+    bad[3] = np.nan
+    with pytest.raises(hd.InputError, match="theta, dtheta: expected finite values"):
+        ctrl.torques(bad, dth, g, z, g, z, z)
+    skew = g.copy()
+    skew[0, 0] += 1e-6
+    with pytest.raises(hd.InputError, match="g_d: rotation part is not orthonormal"):
+        ctrl.torques(TH3, dth, g, z, skew, z, z)
+    moved = g.copy()
+    moved[0, 3] += 0.01
+    with pytest.raises(hd.ConstraintViolationError):
+        ctrl.torques(TH3, dth, moved, z, g, z, z, check=True)

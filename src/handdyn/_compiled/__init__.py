@@ -18,6 +18,7 @@ and returns a status code (0 ok). Modules:
 - :mod:`.planar` — the closed-form terms of a planar chain with its loop closed (the four-bar linkage).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
 - :mod:`.tick` — one grasp-control tick and one simulation step of a hand in as few calls as possible.
+- :mod:`.redtick` — the redundant hand's control tick (null-space posture task included) in two calls.
 - :mod:`.options` — the compile options every kernel shares, and ``nb``, the lazy stand-in for Numba: no kernel
   module imports Numba; the first kernel call does (:func:`materialise`), or, after :func:`use_jit` ``(False)``,
   never (the kernels then run as plain Python).
@@ -32,6 +33,7 @@ from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .options import interpreted, jit_enabled, materialise, nb, use_jit
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
 from .planar import loop_terms_batch, loop_terms_one
+from .redtick import redundant_tick_prepare, redundant_tick_torques, redundant_tick_views
 from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
 from .tick import grasp_step, grasp_tick_terms, grasp_tick_torques, hand_jacobian_blocks, tick_views
@@ -73,7 +75,10 @@ __all__ = [
     "pack_rows",
     "pose_step",
     "redundant_dynamics_terms",
+    "redundant_tick_prepare",
     "redundant_tick_terms",
+    "redundant_tick_torques",
+    "redundant_tick_views",
     "rnea_batch",
     "se3_errors",
     "stack_packs",

@@ -215,7 +215,7 @@ class GraspController:
         self._qp = _WarmConeQP(self._shrunk, self.hand.row_offsets, self.max_normal, self._solver)
         self._tick = 0
         self._tick_buffers: Any = None  # the fast path's buffers (handdyn.control._grasp_tick)
-        self._square = self.hand.n == self.hand.m and not self.hand.planar
+        self._square = not self.hand.planar  # the compiled tick (square or redundant J_h: _grasp_tick)
         self._integral = np.zeros(self.hand.m)
         self._last_internal = self._f_ref.copy()
         self.contact_forces = np.zeros(self.hand.m)
