@@ -121,9 +121,11 @@ def run() -> str:
         "",
         f"Target (issue 11): the redundant tick (J_h 9x12) <= 1.5x the square tick of the same fingers (J_h 12x12) — "
         f"{'met' if ratio <= 1.5 else 'NOT met'} ({fmt_time(t_red)} / {fmt_time(t_sq)} = {ratio:.2f}x). The redundant "
-        "tick is one compiled call (J_h, J_h⁺ from the Cholesky factors of the fingers' blocks of J_hJ_hᵀ, the "
-        "consistent θ̇, J̇_hθ̇, the fingers' terms and the manipulability gradient of the posture task) plus the same "
-        "object law and cone program; both ticks include the per-tick cond(J_h) check (exact, finger blocks).",
+        "tick is two compiled calls around the same cone program, as the square one: the first has J_h, J_h⁺ from "
+        "the Cholesky factors of the fingers' blocks of J_hJ_hᵀ, the consistent θ̇, J̇_hθ̇, the fingers' terms, "
+        "cond J_h, the SE(3) errors, the object law, the null-space posture task (nominal posture, manipulability "
+        "gradient) and the fingers' inverse dynamics, the second τ = J_hᵀf + ... and the predicted contact forces; "
+        "both ticks include the per-tick cond(J_h) check (exact, finger blocks).",
         "",
         "A tick is GraspController.torques; for a square J_h it is two compiled calls around the cone program: "
         "the hand dynamics (J_h, its LU, X, Ẋ, M~, C~, N~), cond J_h from the fingers' blocks, the rigid-motion "
