@@ -16,6 +16,10 @@ and returns a status code (0 ok). Modules:
 - :mod:`.cone` — the warm-started active-set cone QP of grasp force optimisation.
 - :mod:`.kkt` — the constrained equations of motion of one state (MLS (6.5)–(6.6)).
 - :mod:`.planar` — the closed-form terms of a planar chain with its loop closed (the four-bar linkage).
+- :mod:`.soc` — the second-order cone algebra (Nesterov–Todd scaling blocks, the step to the cone boundary) the
+  cone solvers share.
+- :mod:`.threads` — ``threads=N`` for the batched entry points: N contiguous chunks run by a thread pool on the
+  GIL-free kernels (the default runs the kernel directly).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
 - :mod:`.tick` — one grasp-control tick and one simulation step of a hand in as few calls as possible.
 - :mod:`.redtick` — the redundant hand's control tick (null-space posture task included) in two calls.

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _compiled as _k
-from .._validation import FloatArray, as_array, as_state, check_instance
+from .._validation import FloatArray, as_array, as_state, check_instance, check_pose
 from ..constrained import integrate
 from ..errors import HanddynError
 from ..lie import lift_se2
@@ -189,10 +189,12 @@ def hand_jacobian_condition(hand: HandObjectSystem, theta: ArrayLike, g_po: Arra
     >>> round(c.cond), c.finger
     (454, 3)
     """
+    check_instance(hand, HandObjectSystem, "hand")
+    theta = as_array(theta, "theta", (hand.n,), batch=False, finite=True)
     if g_po is not None:  # one compiled call (J_h and its blocks' singular values), a few microseconds
         g = as_state(g_po, "g_po", hand.pose_shape)
-        c = _condition_at(hand, as_state(theta, "theta", (hand.n,)), lift_se2(g) if hand.planar else g,
-                          _single(hand, contacts))
+        check_pose(g, "g_po", hand.planar)  # the compiled path does not check the pose
+        c = _condition_at(hand, theta, lift_se2(g) if hand.planar else g, _single(hand, contacts))
         if c is not None:
             return c
     return jacobian_condition(hand, hand_jacobian(hand, theta, g_po, contacts=contacts))
