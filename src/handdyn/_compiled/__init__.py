@@ -22,6 +22,7 @@ and returns a status code (0 ok). Modules:
   GIL-free kernels (the default runs the kernel directly).
 - :mod:`.socp` — one small second-order cone QP by an interior-point method, and the force-closure margin program.
 - :mod:`.tick` — one grasp-control tick and one simulation step of a hand in as few calls as possible.
+- :mod:`.warmqp` — the warm re-solve of the contact-force cone QP in one call.
 - :mod:`.redtick` — the redundant hand's control tick (null-space posture task included) in two calls.
 - :mod:`.options` — the compile options every kernel shares, and ``nb``, the lazy stand-in for Numba: no kernel
   module imports Numba; the first kernel call does (:func:`materialise`), or, after :func:`use_jit` ``(False)``,
@@ -37,6 +38,7 @@ from .linalg import all_finite, lu_factor_checked, lu_solve_vec
 from .options import interpreted, jit_enabled, materialise, nb, use_jit
 from .packs import ChainPack, GraspPack, chain_pack, pack_rows, stack_packs
 from .planar import loop_terms_batch, loop_terms_one
+from .warmqp import cone_qp_warm_step
 from .redtick import redundant_tick_prepare, redundant_tick_torques, redundant_tick_views
 from .redundant import jh_block_singular_values, redundant_dynamics_terms, redundant_tick_terms
 from .se3 import pose_step, se3_errors
@@ -51,6 +53,7 @@ __all__ = [
     "cone_active_set_of",
     "cone_margins_min",
     "cone_qp_active_set",
+    "cone_qp_warm_step",
     "coneqp",
     "fc_margin",
     "fk_batch",

@@ -87,6 +87,7 @@ class ActiveSetQP:
         self.act_a: np.ndarray = np.zeros(k, dtype=bool)
         self.nu_a: FloatArray = np.zeros((k, 4))
         self.warm = False
+        self._spare: tuple[Any, ...] | None = None  # solve_warm's second set of the state arrays
 
     def constraints(self, f: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The constraint values (≤ 0 when satisfied): norm constraints ‖f_t‖ − μ f_n, then the linear ones."""
@@ -112,10 +113,18 @@ class ActiveSetQP:
         """The exact optimum from the last active set and solution, or None (no warm state, or Newton failed)."""
         if not self.warm:
             return None
-        if self._newton(G, W, r, self.f.copy(), self.lam.copy(), self.nu_n.copy(), self.nu_l.copy(),
-                        self.act_n.copy(), self.act_l.copy(), self.act_a.copy(), self.nu_a.copy()):
-            return self.f.copy()
-        return None
+        # one compiled call: the last state copied into the spare arrays, the tolerance, the Newton steps
+        state = (self.f, self.lam, self.nu_n, self.nu_l, self.nu_a, self.act_n, self.act_l, self.act_a)
+        spare = self._spare
+        if spare is None or spare[1].shape != self.lam.shape or spare[0].shape != self.f.shape:
+            spare = tuple(a.copy() for a in state)
+        if _k.cone_qp_warm_step(self.P, G, W, r, self.nidx, self.nlen, self.ncoef, self.nnorm, self.ln, self.lsign,
+                                self.lb, self.cinfo, self.ccoef, self.ncon, self.lcon, state, spare, 8, 4):
+            self._spare = spare
+            return None
+        self.f, self.lam, self.nu_n, self.nu_l, self.nu_a, self.act_n, self.act_l, self.act_a = spare
+        self._spare = state
+        return self.f.copy()
 
     def solve_from(self, f0: FloatArray, G: FloatArray, W: FloatArray, r: FloatArray) -> FloatArray | None:
         """The exact optimum from an approximate solution ``f0`` (its active set: the constraints within 1e-6
