@@ -108,7 +108,8 @@ def run() -> str:
              f"({fmt_time(max(ta - parts, 0.0))}) is the interpreter's share (argument checks of the seven inputs, "
              "the copies of the outputs, the method dispatch). The terms kernel is bounded by the hand dynamics "
              "(hd.grasp_dynamics' compiled terms) and the program by the warm active-set cone QP "
-             "(hd.grasp.WarmConeQP: its Python wrapper and one compiled Newton solve)." if _PARTS else "")
+             "(hd.grasp.WarmConeQP: one compiled call, the warm state's copies, the tolerance and the Newton steps; "
+             "its Python wrapper was as costly as the Newton steps before)." if _PARTS else "")
     return "\n".join([
         table(["hand", "control tick", "rate", "mj_step (same hand and object)", "tick / mj_step",
                "cold cone solves"], [r1, r2, r3, r4]),
