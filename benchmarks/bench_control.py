@@ -108,7 +108,8 @@ def run() -> str:
              f"({fmt_time(max(ta - parts, 0.0))}) is the interpreter's share (argument checks of the seven inputs, "
              "the copies of the outputs, the method dispatch). The terms kernel is bounded by the hand dynamics "
              "(hd.grasp_dynamics' compiled terms) and the program by the warm active-set cone QP "
-             "(hd.grasp.WarmConeQP: its Python wrapper and one compiled Newton solve)." if _PARTS else "")
+             "(hd.grasp.WarmConeQP: one compiled call, the warm state's copies, the tolerance and the Newton steps; "
+             "its Python wrapper was as costly as the Newton steps before)." if _PARTS else "")
     return "\n".join([
         table(["hand", "control tick", "rate", "mj_step (same hand and object)", "tick / mj_step",
                "cold cone solves"], [r1, r2, r3, r4]),
@@ -121,9 +122,11 @@ def run() -> str:
         "",
         f"Target (issue 11): the redundant tick (J_h 9x12) <= 1.5x the square tick of the same fingers (J_h 12x12) — "
         f"{'met' if ratio <= 1.5 else 'NOT met'} ({fmt_time(t_red)} / {fmt_time(t_sq)} = {ratio:.2f}x). The redundant "
-        "tick is one compiled call (J_h, J_h⁺ from the Cholesky factors of the fingers' blocks of J_hJ_hᵀ, the "
-        "consistent θ̇, J̇_hθ̇, the fingers' terms and the manipulability gradient of the posture task) plus the same "
-        "object law and cone program; both ticks include the per-tick cond(J_h) check (exact, finger blocks).",
+        "tick is two compiled calls around the same cone program, as the square one: the first has J_h, J_h⁺ from "
+        "the Cholesky factors of the fingers' blocks of J_hJ_hᵀ, the consistent θ̇, J̇_hθ̇, the fingers' terms, "
+        "cond J_h, the SE(3) errors, the object law, the null-space posture task (nominal posture, manipulability "
+        "gradient) and the fingers' inverse dynamics, the second τ = J_hᵀf + ... and the predicted contact forces; "
+        "both ticks include the per-tick cond(J_h) check (exact, finger blocks).",
         "",
         "A tick is GraspController.torques; for a square J_h it is two compiled calls around the cone program: "
         "the hand dynamics (J_h, its LU, X, Ẋ, M~, C~, N~), cond J_h from the fingers' blocks, the rigid-motion "
