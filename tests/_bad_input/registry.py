@@ -628,8 +628,6 @@ METHOD_EXCEPTIONS: dict[str, str] = {
     "grasp.WarmConeQP.solve": "a control loop's inner call, documented 'no input checks' (its caller validated)",
 }
 METHOD_PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
-    "control.GraspController.update_contacts",
-    "control.hierarchy.HierarchicalController.forces",
-    "shapes.Mesh.from_file", "shapes.Mesh.from_trimesh", "systems.FourBar.velocity",
-    "tendons.TendonNetwork.from_callables", "tendons.TendonNetwork.from_sympy",
 )}
+
+from . import registry_more  # noqa: E402,F401  (the rest of the entries; it adds to ENTRIES)

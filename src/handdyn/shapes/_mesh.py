@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, check_finite
+from .._validation import FloatArray, as_array, as_path, check_finite
 from ..errors import InputError
 from ._base import ClosestPoint, Shape, SurfaceSample, as_points, positive
 
@@ -144,7 +144,7 @@ class Mesh(Shape):
         """
         import trimesh
 
-        p = Path(path)
+        p = as_path(path, "path")
         if not p.is_file():
             raise InputError(f"path: expected an existing mesh file, got {str(p)!r} (not found)")
         s = positive(scale, "scale")
@@ -160,6 +160,8 @@ class Mesh(Shape):
     @classmethod
     def from_trimesh(cls, mesh: Any, *, name: str = "") -> Mesh:
         """A mesh from a ``trimesh.Trimesh`` (copied; recentred on its centre of mass)."""
+        if not (hasattr(mesh, "vertices") and hasattr(mesh, "faces")):
+            raise InputError(f"mesh: expected a trimesh.Trimesh (with vertices and faces), got {type(mesh).__name__}")
         return cls(np.asarray(mesh.vertices), np.asarray(mesh.faces), name=name)
 
     # ------------------------------------------------------------------ queries

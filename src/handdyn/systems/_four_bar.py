@@ -134,8 +134,9 @@ class FourBar(ConstrainedSystem):
         -------
         ndarray, shape (..., 4)
         """
-        A = self.constraint(q)
-        d1 = _q(dtheta1)
+        qa = as_array(q, "q", (4,), finite=True)
+        d1 = as_array(dtheta1, "dtheta1", finite=True)
+        A = self.constraint(qa)
         try:
             rest = -np.linalg.solve(A[..., 1:], (A[..., 0] * d1[..., None])[..., None])[..., 0]
         except np.linalg.LinAlgError as exc:

@@ -36,6 +36,8 @@ def _sympy_routing(
     """Validates the arguments of :meth:`TendonNetwork.from_sympy` and differentiates h exactly."""
     import sympy as sp
 
+    if isinstance(theta_symbols, (str, bytes)) or not hasattr(theta_symbols, "__iter__"):
+        raise InputError(f"theta_symbols: expected a sequence of sympy Symbols, got {theta_symbols!r}")
     th = tuple(theta_symbols)
     if not th or not all(isinstance(s, sp.Symbol) for s in th):
         raise InputError(f"theta_symbols: expected a sequence of sympy Symbols, got {theta_symbols!r}")
@@ -77,7 +79,7 @@ def _substitute(
     exprs = [e.subs(subs) for e in exprs]
     missing = sorted(str(s) for s in set().union(*(e.free_symbols for e in exprs)) - set(th))
     if missing:
-        raise InputError(f"h_exprs: symbols {missing} are neither joint variables nor given in params")
+        raise InputError(f"h_exprs: symbols {missing} are neither joint variables (theta_symbols) nor given in params")
     return exprs, subs
 
 

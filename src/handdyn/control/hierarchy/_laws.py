@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._validation import FloatArray, check_instance, renamed
+from ..._validation import FloatArray, as_scalar, check_instance, renamed
 from ...errors import InputError
 from .._joint import gain_matrix
 from ._attach import Attached
@@ -196,7 +196,8 @@ class HierarchicalController:
     def forces(self, state: RobotState, t: float = 0.0) -> NodeForces:
         """Run the laws on a state of the tree and send their forces down."""
         s = _state_of(self.robot, state)
-        return self.robot._down(s, np.zeros(self.robot.dim), _Context(self.laws, self.internal, float(t)))
+        t = as_scalar(t, "t")
+        return self.robot._down(s, np.zeros(self.robot.dim), _Context(self.laws, self.internal, t))
 
     def __call__(self, leaves: Sequence[Entry], t: float = 0.0) -> NodeForces:
         """One tick: state up from the leaves' measurements, laws, forces down."""
