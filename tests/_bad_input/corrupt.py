@@ -40,6 +40,8 @@ CORRUPTIONS: dict[str, tuple[str, ...]] = {
     "path": ("missing", "not_path"),
     "callable": ("not_callable",),
     "sym_A": ("dependent_rows", "zero_rows", "text"),  # a SymPy constraint matrix
+    "sym_matrix": ("text", "opaque"),  # a SymPy matrix whose rank is free (a mass matrix, A for pfaffian/is_holonomic)
+    "sym_expr": ("opaque",),  # any SymPy expression is valid: only a non-expression is bad input
 }
 
 ARRAY_KINDS = frozenset({"array", "vector", "scalar_array", "se3", "se2", "spd", "symmetric", "matrix", "upper_bound"})

@@ -60,6 +60,11 @@ EXCEPTIONS: dict[str, str] = {
         "synthesis.ValidationResult", "tendons.TendonRemedy",
     )},
     "shapes.Shape": "abstract base class",
+    # symbolic records: any SymPy expression is a valid field, and their consumers validate them by name
+    "constrained.symbolic.Body": "a frozen record of SymPy expressions (any expression is valid); rigid_body_equations "
+                                 "validates each body, naming bodies[i].position/inertia/omega",
+    "constrained.symbolic.LagrangianModel": "a NamedTuple of SymPy objects (what systems.*_symbolic return); its "
+                                            "numeric() is numeric_system, which is in the registry",
     # no input
     **{n: NO_INPUT for n in (
         "chains.example_robot_data_dir", "chains.finger_edu_urdf", "chains.ur5_urdf", "systems.trifinger_fingers",
@@ -531,11 +536,6 @@ PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" 
     "report.grasp_html", "report.write_grasp_html",
     "report.write_run",
     "scene.write_analysis_html",
-    *(f"constrained.symbolic.{n}" for n in (
-        "Body", "LagrangianModel", "christoffel_coriolis", "combine_trig", "constrained_equations", "constraint_dot",
-        "generate", "holonomic_constraint", "is_holonomic", "is_zero", "lagrange_dalembert",
-        "numeric_system", "pfaffian", "planar_chain_equations", "rigid_body_equations",
-        "spurious_terms", "system_from_terms")),
     # landed with issues 11 and 14 after the harness was written
     "hand.place_fingertips", "systems.allegro_ball_scene", "systems.allegro_box_scene",
     *(f"synthesis.{n}" for n in (

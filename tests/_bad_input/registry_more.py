@@ -69,3 +69,116 @@ def _hier_forces(w: World) -> Any:
 
 
 E("control.hierarchy.HierarchicalController.forces", _hier_forces, kinds={"state": "model", "t": "scalar"})
+
+
+# ---------------------------------------------------------------------------------------------------- symbolic
+def _sym() -> Any:
+    return hd.constrained.symbolic
+
+
+_RANK = hd.errors.RankDeficientError
+_QS = {"q": "counted_models", "dq": "counted_models"}
+_LQ = {"L": None, **_QS}  # any SymPy expression (a symbol's name too) is a valid Lagrangian
+
+
+def _pend(w: World, fn: str, **extra: Any) -> Any:
+    m = hd.systems.planar_pendulum_symbolic()
+    return _w(getattr(_sym(), fn), L=m.L, q=m.q, dq=m.dq, **extra)
+
+
+def _knife(fn: str) -> Any:
+    m = hd.systems.knife_edge_symbolic()
+    return _w(getattr(_sym(), fn), L=m.L, q=m.q, dq=m.dq, A=m.A, independent=[m.q[0], m.q[2]])
+
+
+def _pend_params() -> dict[str, float]:
+    return {"m": 1.0, "g": 9.81, "l": 1.0}
+
+
+E("constrained.symbolic.constrained_equations",
+  lambda w: _pend(w, "constrained_equations", A=hd.systems.planar_pendulum_symbolic().A),
+  kinds={**_LQ, "A": "sym_A"}, allow={("A", "dependent_rows"): _RANK, ("A", "zero_rows"): _RANK})
+E("constrained.symbolic.numeric_system",
+  lambda w: _pend(w, "numeric_system", A=hd.systems.planar_pendulum_symbolic().A, params=_pend_params()),
+  # dependent rows are valid here: the numeric solvers report them at run time, or take dependent='lstsq'
+  kinds={**_LQ, "A": "sym_matrix", "params": "any_model"})
+E("constrained.symbolic.lagrange_dalembert", lambda w: _knife("lagrange_dalembert"),
+  kinds={**_LQ, "A": "sym_A", "independent": "counted_models"},
+  allow={("A", "dependent_rows"): _RANK, ("A", "zero_rows"): _RANK})
+E("constrained.symbolic.spurious_terms", lambda w: _knife("spurious_terms"),
+  kinds={**_LQ, "A": "sym_A", "independent": "counted_models"},
+  allow={("A", "dependent_rows"): _RANK, ("A", "zero_rows"): _RANK})
+
+
+def _pend_qa(fn: str, with_dq: bool = True) -> Any:
+    m = hd.systems.planar_pendulum_symbolic()
+    return _w(getattr(_sym(), fn), A=m.A, q=m.q, **({"dq": m.dq} if with_dq else {}))
+
+
+E("constrained.symbolic.constraint_dot", lambda w: _pend_qa("constraint_dot"), kinds={"A": "sym_matrix", **_QS})
+E("constrained.symbolic.is_holonomic", lambda w: _pend_qa("is_holonomic", False),
+  kinds={"A": "sym_matrix", "q": "counted_models"})
+E("constrained.symbolic.holonomic_constraint", lambda w: _pend_qa("holonomic_constraint", False),
+  kinds={"A": "sym_matrix", "q": "counted_models"})
+
+
+def _pfaffian(w: World) -> Any:
+    m = hd.systems.planar_pendulum_symbolic()
+    x, y = m.q
+    return _w(_sym().pfaffian, constraints=[x * m.dq[0] + y * m.dq[1]], q=m.q, dq=m.dq)
+
+
+E("constrained.symbolic.pfaffian", _pfaffian, kinds={"constraints": "sym_matrix", **_QS})
+
+
+def _christoffel(w: World) -> Any:
+    import sympy as sp
+
+    m = hd.systems.planar_pendulum_symbolic()
+    return _w(_sym().christoffel_coriolis, M=sp.diag(sp.Symbol("m"), sp.Symbol("m")), q=m.q, dq=m.dq)
+
+
+E("constrained.symbolic.christoffel_coriolis", _christoffel, kinds={"M": "sym_matrix", **_QS})
+
+
+def _system_from_terms(w: World) -> Any:
+    import sympy as sp
+
+    m = hd.systems.planar_pendulum_symbolic()
+    ms, g = sp.symbols("m g")
+    return _w(_sym().system_from_terms, M=sp.diag(ms, ms), C=sp.zeros(2, 2), N=sp.Matrix([0, ms * g]), q=m.q,
+              dq=m.dq, A=m.A, params=_pend_params())
+
+
+E("constrained.symbolic.system_from_terms", _system_from_terms,
+  kinds={"M": "sym_matrix", "C": "sym_matrix", "N": "sym_matrix", "A": "sym_matrix", **_QS, "params": "any_model"})
+E("constrained.symbolic.combine_trig",
+  lambda w: _w(_sym().combine_trig, expr=__import__("sympy").sin(__import__("sympy").Symbol("x")) ** 2),
+  kinds={"expr": "sym_expr"})
+E("constrained.symbolic.is_zero",
+  lambda w: _w(_sym().is_zero, expr=__import__("sympy").Symbol("x") * 0, probes=3, digits=30, seed=1),
+  kinds={"expr": "sym_expr", "probes": "count", "digits": "count", "seed": "int"})
+
+
+def _generate(w: World) -> Any:
+    import sympy as sp
+
+    x, y = sp.symbols("x y")
+    return _w(_sym().generate, expr=sp.Matrix([x * y, x + y]), args=[[x, y]], backend="python")
+
+
+E("constrained.symbolic.generate", _generate, kinds={"expr": "sym_expr", "args": "models"})
+E("constrained.symbolic.planar_chain_equations", lambda w: _w(_sym().planar_chain_equations, lengths=2),
+  kinds={"lengths": "count"})
+
+
+def _rigid_body_equations(w: World) -> Any:
+    import sympy as sp
+
+    th, dth = sp.symbols("theta dtheta")
+    body = _sym().Body(1, [sp.cos(th), sp.sin(th)], inertia=0.1, angle=th)
+    return _w(_sym().rigid_body_equations, q=[th], dq=[dth], bodies=[body])
+
+
+E("constrained.symbolic.rigid_body_equations", _rigid_body_equations,
+  kinds={"q": "counted_models", "dq": "counted_models", "bodies": "models"})

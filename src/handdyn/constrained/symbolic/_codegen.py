@@ -14,10 +14,11 @@ import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
+from ..._validation import as_scalar
 from ...errors import InputError, ShapeError
 from .._system import ConstrainedSystem
 from ._constraints import _constraint_matrix, constraint_dot
-from ._expressions import _column, _coords, _expr, _symbols, is_zero
+from ._expressions import _column, _coords, _expr, _matrix, _sequence, _symbols, _sympified, is_zero
 from ._lagrange import energy_function, lagrange_equations
 
 __all__ = ["LagrangianModel", "generate", "numeric_system", "system_from_terms"]
@@ -130,7 +131,7 @@ def generate(
     """
     if backend not in _BACKENDS:
         raise InputError(f"backend: expected one of {_BACKENDS}, got {backend!r}")
-    groups = [_symbols(a, f"args[{i}]") for i, a in enumerate(args)]
+    groups = [_symbols(a, f"args[{i}]") for i, a in enumerate(_sequence(args, "args", "lists of Symbols"))]
     flat = [s for g in groups for s in g]
     if len(set(flat)) != len(flat):
         raise InputError("args: a symbol appears in more than one argument")
@@ -200,8 +201,19 @@ def _eliminate(
     """
     flat = [s for g in groups for s in g]
     entries = [e for ents, _ in outs for e in ents]
+    if params is not None and not isinstance(params, Mapping):
+        raise InputError(f"params: expected a mapping of symbols (or their names) to values, got {params!r}")
     if params:
-        sub = {sp.sympify(k): sp.Float(float(v), 17) if not isinstance(v, sp.Basic) else v for k, v in params.items()}
+        sub: dict[Any, Any] = {}
+        by_name: dict[str, Any] = {}
+        for k, v in params.items():
+            val = v if isinstance(v, sp.Basic) else sp.Float(as_scalar(v, f"params[{k!r}]"), 17)
+            if isinstance(k, str):  # a name matches the symbol whatever its assumptions (positive=True, ...)
+                by_name[k] = val
+            else:
+                sub[_sympified(k, "params")] = val
+        for e in entries:
+            sub.update({s: by_name[s.name] for s in e.free_symbols if s.name in by_name and s not in sub})
         entries = [e.xreplace(sub) for e in entries]
     free = set().union(*[e.free_symbols for e in entries]) - set(flat)
     if free:
@@ -361,7 +373,7 @@ def system_from_terms(
     """
     qs, dqs = _coords(q, dq)
     n = len(qs)
-    Mm, Cm, Nm = sp.Matrix(M), sp.Matrix(C), _column(N, "N", n)
+    Mm, Cm, Nm = _matrix(M, "M"), _matrix(C, "C"), _column(N, "N", n)
     if Mm.shape != (n, n) or Cm.shape != (n, n):
         raise ShapeError(f"M, C: expected shape ({n}, {n}), got {Mm.shape} and {Cm.shape}")
     hm = None if h is None else _column(h, "h")

@@ -14,7 +14,7 @@ import sympy as sp
 from sympy.matrices.exceptions import NonInvertibleMatrixError
 
 from ...errors import InputError, RankDeficientError, ShapeError, SingularConfigurationError
-from ._expressions import _column, _coords, _expr, _maybe, _symbols, is_zero
+from ._expressions import _column, _coords, _expr, _matrix, _maybe, _symbols, is_zero
 from ._lagrange import lagrange_equations
 
 __all__ = [
@@ -113,7 +113,7 @@ def _constraint_matrix(A: Any, q: list[sp.Symbol], dq: list[sp.Symbol], name: st
             rows = [A]
         nested = bool(rows) and all(isinstance(r, list | tuple) for r in rows)
     if nested:
-        Am = sp.Matrix(A)
+        Am = _matrix(A, name)
         if Am.shape[1] != n:
             raise ShapeError(f"{name}: expected a matrix with n = {n} columns, got shape {Am.shape}")
         if Am.free_symbols & dqs:
@@ -122,7 +122,12 @@ def _constraint_matrix(A: Any, q: list[sp.Symbol], dq: list[sp.Symbol], name: st
                 "give constraint expressions A(q) dq instead"
             )
         return Am
-    return pfaffian(A, q, dq)
+    try:
+        return pfaffian(A, q, dq)
+    except (InputError, ShapeError) as exc:  # the expressions were given as A: say so in the message
+        if name == "constraints":
+            raise
+        raise type(exc)(f"{name}: {exc}") from None
 
 
 def constraint_dot(A: Any, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]) -> sp.Matrix:
@@ -309,10 +314,11 @@ def is_holonomic(A: Any, q: Sequence[sp.Symbol]) -> bool:
     False
     """
     qs = _symbols(q, "q")
-    Am = sp.Matrix(A)
+    Am = _matrix(A, "A")
     n = len(qs)
     if Am.shape[1] != n:
-        raise ShapeError(f"A: expected a matrix with n = {n} columns (one per coordinate), got shape {Am.shape}")
+        raise ShapeError(f"A: expected a matrix with n = {n} columns (one per coordinate of q), got shape "
+                         f"{Am.shape}")
     if Am.shape[0] == 0:
         return True
     rows = _numeric_rows(Am, qs)
@@ -393,9 +399,10 @@ def holonomic_constraint(A: Any, q: Sequence[sp.Symbol]) -> sp.Matrix | None:
     Matrix([[x**2/2 + y**2/2]])
     """
     qs = _symbols(q, "q")
-    Am = sp.Matrix(A)
+    Am = _matrix(A, "A")
     if Am.shape[1] != len(qs):
-        raise ShapeError(f"A: expected a matrix with n = {len(qs)} columns, got shape {Am.shape}")
+        raise ShapeError(f"A: expected a matrix with n = {len(qs)} columns (one per coordinate of q), "
+                         f"got shape {Am.shape}")
     if not is_holonomic(Am, qs):
         return None
     rows = _numeric_rows(Am, qs)

@@ -11,6 +11,7 @@ from typing import Any
 
 import sympy as sp
 
+from ..._validation import as_int
 from ...errors import InputError, ShapeError
 
 __all__ = ["combine_trig", "is_zero"]
@@ -59,8 +60,35 @@ def _expr(x: Any, name: str) -> sp.Expr:
     return e
 
 
+def _matrix(x: Any, name: str) -> sp.Matrix:
+    """``x`` as a SymPy Matrix; anything SymPy cannot read as one (text, an arbitrary object) is refused by name."""
+    if isinstance(x, sp.MatrixBase):
+        return sp.Matrix(x)
+    if isinstance(x, (str, bytes)):
+        raise InputError(f"{name}: expected a sympy Matrix or a nested list of expressions, got {x!r}")
+    try:
+        return sp.Matrix(x)
+    except (TypeError, ValueError, sp.SympifyError) as exc:
+        raise InputError(f"{name}: expected a sympy Matrix or a nested list of expressions, got {x!r}") from exc
+
+
+def _sympified(x: Any, name: str) -> Any:
+    """``sympify(x)``, a non-expression refused by name."""
+    try:
+        return sp.sympify(x)
+    except (sp.SympifyError, TypeError) as exc:
+        raise InputError(f"{name}: expected a sympy expression, got {x!r}") from exc
+
+
+def _sequence(x: Any, name: str, what: str) -> list[Any]:
+    """``x`` as a list (a sequence of ``what``), a non-sequence refused by name."""
+    if isinstance(x, (str, bytes)) or not hasattr(x, "__iter__"):
+        raise InputError(f"{name}: expected a sequence of {what}, got {x!r}")
+    return list(x)
+
+
 def _column(x: Any, name: str, n: int | None = None) -> sp.Matrix:
-    m = sp.Matrix(x)
+    m = _matrix(x, name)
     if m.shape[1] != 1 and m.shape[0] == 1:
         m = m.T
     if m.shape[1] != 1 or (n is not None and m.shape[0] != n):
@@ -93,7 +121,9 @@ def is_zero(expr: Any, *, probes: int = 3, digits: int = 30, seed: int = 2026121
     nonzero; zero at all of them is taken as zero (an analytic function that is not identically zero vanishes
     at a random point with probability zero). ``simplify`` is never called.
     """
-    e = sp.sympify(expr)
+    e = _sympified(expr, "expr")
+    probes, digits = as_int(probes, "probes", minimum=1), as_int(digits, "digits", minimum=1)
+    seed = as_int(seed, "seed", minimum=0)
     if e == 0:
         return True
     if isinstance(e, sp.MatrixBase):
@@ -177,5 +207,5 @@ def combine_trig(expr: Any) -> sp.Expr:
     >>> combine_trig(sp.sin(a) * sp.sin(a + b) + sp.cos(a) * sp.cos(a + b))
     cos(b)
     """
-    e = sp.expand(sp.sympify(expr))
+    e = sp.expand(_sympified(expr, "expr"))
     return sp.Add(*[_p2s_term(t) for t in sp.Add.make_args(e)])

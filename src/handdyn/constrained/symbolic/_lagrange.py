@@ -12,7 +12,7 @@ import numpy as np
 import sympy as sp
 
 from ...errors import InputError, ShapeError
-from ._expressions import _HALF, _coords, _expr, _p2s_term, _zero_dq, combine_trig
+from ._expressions import _HALF, _coords, _expr, _matrix, _p2s_term, _sequence, _sympified, _zero_dq, combine_trig
 
 __all__ = [
     "Body",
@@ -65,7 +65,7 @@ def christoffel_coriolis(M: Any, q: Sequence[sp.Symbol], dq: Sequence[sp.Symbol]
     """
     qs, dqs = _coords(q, dq)
     n = len(qs)
-    Mm = sp.Matrix(M)
+    Mm = _matrix(M, "M")
     if Mm.shape != (n, n):
         raise ShapeError(f"M: expected shape ({n}, {n}), got {Mm.shape}")
     D: dict[tuple[int, int, int], sp.Expr] = {}
@@ -215,7 +215,7 @@ def rigid_body_equations(
     qs, dqs = _coords(q, dq)
     n = len(qs)
     acc: dict[tuple[int, int], list[sp.Expr]] = {(j, k): [] for j in range(n) for k in range(j, n)}
-    for bi, body in enumerate(bodies):
+    for bi, body in enumerate(_sequence(bodies, "bodies", "handdyn.symbolic.Body")):
         if not isinstance(body, Body):
             raise InputError(f"bodies[{bi}]: expected a handdyn.symbolic.Body, got {type(body).__name__}")
         pos = [sp.sympify(p) for p in body.position]
@@ -307,13 +307,13 @@ def planar_chain_equations(
     -------
     ChainEquations
     """
-    if isinstance(lengths, int | np.integer):
+    if isinstance(lengths, int | np.integer) and not isinstance(lengths, bool):
         n = int(lengths)
         if n < 1:
             raise InputError(f"lengths: expected n >= 1 links, got {n}")
         given_l: list[Any] | None = None
     else:
-        given_l = [sp.sympify(v) for v in lengths]
+        given_l = [_sympified(v, "lengths") for v in _sequence(lengths, "lengths", "link lengths, or an integer n")]
         n = len(given_l)
     ls: list[Any] = list(sp.symbols(f"l1:{n + 1}", positive=True))
     ms: list[Any] = list(sp.symbols(f"m1:{n + 1}", positive=True))

@@ -28,7 +28,13 @@ __all__ = ["Reduction", "lagrange_dalembert", "spurious_terms"]
 
 def _partition(q: list[sp.Symbol], independent: Any, k: int) -> tuple[list[int], list[int]]:
     n = len(q)
-    items = [independent] if isinstance(independent, sp.Symbol | int) else list(independent)
+    if isinstance(independent, sp.Symbol | int):
+        items = [independent]
+    elif isinstance(independent, (str, bytes)) or not hasattr(independent, "__iter__"):
+        raise InputError(f"independent: expected coordinates (Symbols of q) or indices in [0, {n}), "
+                         f"got {independent!r}")
+    else:
+        items = list(independent)
     ind: list[int] = []
     for it in items:
         if isinstance(it, sp.Symbol):
@@ -42,7 +48,8 @@ def _partition(q: list[sp.Symbol], independent: Any, k: int) -> tuple[list[int],
     if len(set(ind)) != len(ind):
         raise InputError(f"independent: repeated coordinates {items}")
     if len(ind) != n - k:
-        raise InputError(f"independent: expected n - k = {n - k} independent coordinates, got {len(ind)} ({items})")
+        raise InputError(f"independent: expected n - k = {n - k} independent coordinates, got {len(ind)} ({items}); "
+                         f"k = {k} is the number of rows of A")
     dep = [i for i in range(n) if i not in ind]
     return ind, dep
 
