@@ -539,9 +539,7 @@ PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" 
     # landed with issues 11 and 14 after the harness was written
     "hand.place_fingertips", "systems.allegro_ball_scene", "systems.allegro_box_scene",
     *(f"synthesis.{n}" for n in (
-        "DescentOptions", "SurfaceProxy", "allegro", "as_synthesis_hand", "contact_frames_from_normals",
-        "evaluate_grasps", "grasp_system", "hand_from_urdf_tips", "read_dataset", "read_parquet",
-        "synthesize_dataset", "synthesize_grasps", "validate_grasps")),
+        "hand_from_urdf_tips", "read_dataset", "synthesize_dataset", "validate_grasps")),
     "scene.synthesis_hand_and_shape", "scene.write_best_grasp_scene",
 )}
 
@@ -627,7 +625,9 @@ METHOD_EXCEPTIONS: dict[str, str] = {
     **{n: NO_INPUT for n in NO_ARG_METHODS},
     "grasp.WarmConeQP.solve": "a control loop's inner call, documented 'no input checks' (its caller validated)",
 }
-METHOD_PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
-)}
+METHOD_PENDING: dict[str, str] = {
+    **{n: "the descent's per-iteration queries (p from the hand's own kinematics): the synthesis owner chooses whether "
+          "they check or become private" for n in ("synthesis.SurfaceProxy.query", "synthesis.SurfaceProxy.lookup")},
+}
 
 from . import registry_more  # noqa: E402,F401  (the rest of the entries; it adds to ENTRIES)

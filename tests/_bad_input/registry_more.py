@@ -182,3 +182,59 @@ def _rigid_body_equations(w: World) -> Any:
 
 E("constrained.symbolic.rigid_body_equations", _rigid_body_equations,
   kinds={"q": "counted_models", "dq": "counted_models", "bodies": "models"})
+
+
+# ---------------------------------------------------------------------------------------------------- synthesis
+Z = hd.synthesis
+_SPHERE = SH.Sphere(0.03)
+
+
+def _two_finger() -> Any:
+    return Z.planar_two_finger(np.array([0.1, 0.08]), 0.12, 0.01)
+
+
+def _grasps() -> Any:
+    """Four candidates of the planar two-finger hand on a sphere (kept all: the harness needs records, not quality)."""
+    return Z.synthesize_grasps(_two_finger(), _SPHERE, 4, seed=0, batch=4, keep="all")
+
+
+def _parquet() -> str:
+    import tempfile
+
+    path = tempfile.gettempdir() + "/handdyn-bad-input-grasps.parquet"
+    _grasps().to_parquet(path)
+    return path
+
+
+_DESCENT_FLOATS = ("w_fc", "damping", "max_translation", "max_rotation", "max_joint_step", "anneal_joint",
+                   "anneal_translation")
+E("synthesis.DescentOptions", lambda w: _w(Z.DescentOptions, iterations=25, w_fc=0.02, damping=1e-6,
+                                          max_translation=0.01, max_rotation=0.2, max_joint_step=0.2,
+                                          anneal_iterations=8, anneal_joint=0.15, anneal_translation=0.005,
+                                          polish_iterations=8),
+  kinds={"iterations": "int", "anneal_iterations": "int", "polish_iterations": "int",
+         **{k: "positive" for k in _DESCENT_FLOATS}})
+E("synthesis.SurfaceProxy", lambda w: _w(Z.SurfaceProxy, shape=_SPHERE, samples=200, seed=0, cell=0.0025, margin=0.025),
+  kinds={"shape": "model", "samples": "count", "seed": "int", "cell": "positive", "margin": "positive"})
+E("synthesis.allegro", lambda w: _w(Z.allegro, side="right"), kinds={"side": "choice"})
+E("synthesis.as_synthesis_hand", lambda w: _w(Z.as_synthesis_hand, fingers=hd.systems.trifinger_fingers(),
+                                              tip_radius=0.01),
+  kinds={"fingers": "models", "tip_radius": "positive"})
+E("synthesis.contact_frames_from_normals",
+  lambda w: _w(Z.contact_frames_from_normals, points=np.array([[0.03, 0.0, 0.0], [-0.03, 0.0, 0.0]]),
+               inward=np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])))
+E("synthesis.read_parquet", lambda w: _w(Z.read_parquet, path=_parquet()), kinds={"path": "path"})
+E("synthesis.grasp_system", lambda w: _w(Z.grasp_system, hand=_two_finger(), grasps=_grasps(), index=0, mass=0.1),
+  kinds={"hand": "model", "grasps": "model", "index": "int", "mass": "positive"})
+E("synthesis.synthesize_grasps", lambda w: _w(Z.synthesize_grasps, fingers=_two_finger(), shape=_SPHERE, n=4, seed=0,
+                                              batch=4, keep="all", mu=0.5),
+  kinds={"fingers": "any_model", "shape": "model", "n": "count", "batch": "count", "keep": "choice",
+         "mu": "positive"})
+
+
+def _evaluate(w: World) -> Any:
+    gs = _grasps()
+    return _w(Z.evaluate_grasps, hand=_two_finger(), shape=_SPHERE, g_po=gs.g_po, theta=gs.theta, mu=0.5)
+
+
+E("synthesis.evaluate_grasps", _evaluate, kinds={"hand": "model", "shape": "model", "g_po": "se3", "mu": "positive"})

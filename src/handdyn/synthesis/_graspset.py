@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_path
 from ..errors import InputError
 
 __all__ = ["ARRAY_FIELDS", "GraspSet", "read_parquet"]
@@ -147,7 +147,8 @@ def read_parquet(path: str | Path) -> GraspSet:
     """Read a :class:`GraspSet` written by :meth:`GraspSet.to_parquet`."""
     import pyarrow.parquet as pq
 
-    table = pq.read_table(Path(path))
+    p = as_path(path, "path", exists=True, kind="parquet file")
+    table = pq.read_table(p)
     raw = (table.schema.metadata or {}).get(b"handdyn.graspset")
     if raw is None:
         raise InputError(f"path: {path} is not a GraspSet written by GraspSet.to_parquet (no handdyn metadata)")

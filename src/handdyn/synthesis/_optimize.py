@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_int, as_scalar
+from ..errors import InputError
 from ..lie import exp_se3
 from ._hands import SynthesisHand
 from ._kinematics import PointLayout, cross, distance_jacobian, hand_points, tip_jacobian
@@ -43,6 +44,14 @@ class DescentOptions:
     anneal_joint: float = 0.15
     anneal_translation: float = 0.005
     polish_iterations: int = 8
+
+    def __post_init__(self) -> None:
+        as_int(self.iterations, "iterations", minimum=0)  # 0: no descent (evaluate the start)
+        as_int(self.anneal_iterations, "anneal_iterations", minimum=0)
+        as_int(self.polish_iterations, "polish_iterations", minimum=0)
+        for name in ("w_fc", "damping", "max_translation", "max_rotation", "max_joint_step", "anneal_joint",
+                     "anneal_translation"):
+            as_scalar(getattr(self, name), name, positive=True)
 
 
 @dataclass
@@ -96,6 +105,11 @@ class SurfaceProxy:
         from scipy import ndimage
         from scipy.spatial import cKDTree
 
+        if not (hasattr(shape, "sample_surface") and hasattr(shape, "bounding_radius")):
+            raise InputError(f"shape: expected a handdyn.shapes shape (Sphere, Box, Cylinder, Capsule, Mesh), got "
+                             f"{type(shape).__name__}")
+        samples, seed = as_int(samples, "samples", minimum=2), as_int(seed, "seed", minimum=0)
+        cell, margin = as_scalar(cell, "cell", positive=True), as_scalar(margin, "margin", positive=True)
         s = shape.sample_surface(samples, seed=seed)
         self.points = np.asarray(s.points, dtype=float)
         self.normals = np.asarray(s.normals, dtype=float)

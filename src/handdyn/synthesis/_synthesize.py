@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_array, as_int, as_positive, as_scalar, as_se3, check_instance
 from ..chains import Chain, ChainSet, forward_kinematics
-from ..errors import InputError
+from ..errors import InputError, ShapeError
 from ..grasp import CONTACT_MODELS, MARGIN_TOL, Contact, ferrari_canny, force_closure_quality, hand_jacobian_from_chains
 from ..lie import inv_se3, make_se3
 from ._graspset import GraspSet
@@ -45,7 +45,8 @@ def as_synthesis_hand(fingers: Any, tip_radius: Any = None) -> SynthesisHand:
         if tip_radius is None:
             raise InputError("tip_radius: the hand has no fingertip radii; give tip_radius= (metres, a float or one "
                              "per finger) or a SynthesisHand (hd.synthesis.allegro(), ...)")
-        return SynthesisHand(fingers, tip_radius)
+        return SynthesisHand(fingers, as_positive(tip_radius, "tip_radius", (None,) if np.ndim(tip_radius) else (),
+                                                  what="fingertip radii"))
     raise InputError("fingers: expected a SynthesisHand, a ChainSet or a sequence of Chain, got "
                      f"{type(fingers).__name__}")
 
@@ -60,6 +61,17 @@ def _check_shape(shape: Any) -> None:
 def contact_frames_from_normals(points: FloatArray, inward: FloatArray) -> FloatArray:
     """Contact frames (..., 4, 4): origin at ``points``, z along the unit ``inward`` normals, x, y completing a
     right-handed frame (x ⟂ z, chosen from the coordinate axis least aligned with z)."""
+    points = as_array(points, "points", (3,), finite=True)
+    inward = as_array(inward, "inward", (3,), finite=True)
+    if points.shape[:-1] != inward.shape[:-1]:
+        raise ShapeError(f"points, inward: expected the same leading shape, got {points.shape} and {inward.shape}")
+    if not np.all(np.linalg.norm(inward, axis=-1) > 0):
+        raise InputError("inward: expected nonzero normals, got a zero vector")
+    return _frames_from_normals(points, inward)
+
+
+def _frames_from_normals(points: FloatArray, inward: FloatArray) -> FloatArray:
+    """:func:`contact_frames_from_normals` without the checks (the synthesis loop's normals are unit already)."""
     z = inward / np.linalg.norm(inward, axis=-1, keepdims=True)
     helper = np.eye(3)[np.argmin(np.abs(z), axis=-1)]
     x = np.cross(helper, z)
@@ -101,6 +113,9 @@ def evaluate_grasps(hand: SynthesisHand, shape: Any, g_po: FloatArray, theta: Fl
                     tolerance: float = 1e-3, proxy: SurfaceProxy | None = None) -> tuple[GraspSet, np.ndarray]:
     """Every measure of a :class:`GraspSet` at (g_po, θ) (B candidates) and the mask of the accepted ones.
     Distances are the shape's exact ones (with a ``proxy``, exact for every point near the surface)."""
+    check_instance(hand, SynthesisHand, "hand")
+    _check_shape(shape)
+    g_po = as_se3(g_po, "g_po")
     times = StepTimes() if times is None else times
     t0 = perf_counter()
     layout = point_layout(hand)
@@ -114,7 +129,7 @@ def evaluate_grasps(hand: SynthesisHand, shape: Any, g_po: FloatArray, theta: Fl
     k = hand.k
     tip_distance = sd[:, :k] - layout.radius[:k]
     penetration = np.maximum(0.0, -(sd - layout.radius)).max(axis=1)
-    g_oc = contact_frames_from_normals(q[:, :k], -n[:, :k])
+    g_oc = _frames_from_normals(q[:, :k], -n[:, :k])
     g_tc = np.einsum("bkij,bjl,bklm->bkim", inv_se3(hp.g_pt), g_po, g_oc)
     quality = np.asarray(force_closure_quality(g_oc, contact_model, mu, gamma, check=False), dtype=float).reshape(-1)
     fc = quality > MARGIN_TOL
@@ -220,8 +235,8 @@ def _check_args(n: Any, contact_model: str, mu: Any, gamma: Any, tolerance: floa
     if contact_model not in CONTACT_MODELS or contact_model in ("rigid", "frictionless"):
         raise InputError(f"contact_model: expected 'point' or 'soft' (frictional fingertips), got {contact_model!r}")
     try:
-        m = float(mu)
-    except (TypeError, ValueError):
+        m = as_scalar(mu, "mu", finite=False)
+    except InputError:
         raise InputError(f"mu: expected a friction coefficient > 0, got {mu!r}") from None
     if not np.isfinite(m) or m <= 0:
         raise InputError(f"mu: expected a friction coefficient > 0, got {mu!r}")
@@ -293,6 +308,7 @@ def synthesize_grasps(
         raise InputError(f"keep: expected 'valid' or 'all', got {keep!r}")
     hand = as_synthesis_hand(fingers, tip_radius)
     _check_shape(shape)
+    seed, batch = as_int(seed, "seed", minimum=0), as_int(batch, "batch", minimum=1)
     g_fix = None if g_po is None else np.asarray(g_po, dtype=float).reshape(4, 4)
     _check_reach(hand, shape, g_fix, np.random.default_rng([seed, 2**31]))
     opt = DescentOptions() if options is None else options

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_int
 from ..errors import InputError
 from ..grasp import Contact
 from ..hand import HandObjectSystem
@@ -31,7 +31,8 @@ def grasp_system(hand: SynthesisHand, grasps: GraspSet, index: int = 0, *, mass:
     """
     if not isinstance(grasps, GraspSet) or not isinstance(hand, SynthesisHand):
         raise InputError("hand, grasps: expected a SynthesisHand and a GraspSet")
-    if not 0 <= int(index) < len(grasps):
+    index = as_int(index, "index")
+    if not 0 <= index < len(grasps):
         raise InputError(f"index: expected 0 <= index < {len(grasps)}, got {index!r}")
     b = int(index)
     gamma = grasps.gamma if grasps.contact_model == "soft" else None
