@@ -38,6 +38,7 @@ CORRUPTIONS: dict[str, tuple[str, ...]] = {
     "matrix": ("nan", "inf", "empty", "text", "complex", "object"),  # a matrix whose trailing size is free
     "upper_bound": ("shape", "nan", "text", "complex", "object"),  # inf is meaningful (no bound)
     "path": ("missing", "not_path"),
+    "out_path": ("under_file", "not_path"),  # a file to write: its parent is a regular file (root can create dirs)
     "callable": ("not_callable",),
     "sym_A": ("dependent_rows", "zero_rows", "text"),  # a SymPy constraint matrix
     "sym_matrix": ("text", "opaque"),  # a SymPy matrix whose rank is free (a mass matrix, A for pfaffian/is_holonomic)
@@ -194,6 +195,8 @@ def draw_corruption(data: st.DataObject, kind: str, how: str, valid: Any, other_
         return Opaque()
     if how == "missing":
         return Path("/nonexistent/handdyn-missing.file")
+    if how == "under_file":
+        return Path(__file__) / "handdyn-cannot-write.out"
     if how == "not_path":
         return 3
     if how == "not_callable":

@@ -533,14 +533,12 @@ E("report.contact_dimensions", lambda w: _w(R.contact_dimensions, models=["point
 PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
     "mujoco.run_grasp", "report.events_from_grasp_run", "report.save_grasp_run",
     "report.series_from_grasp_run", "report.trifinger_cube_run", "report.contact_force_parts", "report.plots_figure",
-    "report.grasp_html", "report.write_grasp_html",
     "report.write_run",
-    "scene.write_analysis_html",
     # landed with issues 11 and 14 after the harness was written
     "hand.place_fingertips", "systems.allegro_ball_scene", "systems.allegro_box_scene",
     *(f"synthesis.{n}" for n in (
         "hand_from_urdf_tips", "read_dataset", "synthesize_dataset", "validate_grasps")),
-    "scene.synthesis_hand_and_shape", "scene.write_best_grasp_scene",
+    "scene.write_best_grasp_scene",
 )}
 
 #: modules walked for ``__all__`` that are not library API

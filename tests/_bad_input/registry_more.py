@@ -238,3 +238,35 @@ def _evaluate(w: World) -> Any:
 
 
 E("synthesis.evaluate_grasps", _evaluate, kinds={"hand": "model", "shape": "model", "g_po": "se3", "mu": "positive"})
+
+
+# ---------------------------------------------------------------------------------------------------- report, scene
+R, SC = hd.report, hd.scene
+
+
+def _tmp(name: str) -> str:
+    import tempfile
+
+    return tempfile.gettempdir() + "/" + name
+
+
+def _grasp_view(w: World) -> tuple[dict[str, Any], dict[str, Any]]:
+    geometry = R.geometry_from_hand(w.hand, {"shape": "sphere", "radius": 0.06}, 0.01)
+    return geometry, R.grasp_frame(w.hand, w.th, w.g_po)
+
+
+E("report.grasp_html", lambda w: (lambda gf: _w(R.grasp_html, geometry=gf[0], frame=gf[1], f=np.zeros(9)))(
+    _grasp_view(w)), kinds={"geometry": "any_model", "frame": "any_model"})
+E("report.write_grasp_html", lambda w: (lambda gf: _w(R.write_grasp_html, path=_tmp("handdyn-bad-input-grasp.html"),
+                                                      geometry=gf[0], frame=gf[1]))(_grasp_view(w)),
+  kinds={"path": "out_path", "geometry": "any_model", "frame": "any_model"})
+E("scene.synthesis_hand_and_shape", lambda w: _w(SC.synthesis_hand_and_shape, scene=SC.load_scene("allegro-sphere")),
+  kinds={"scene": "model"})
+
+
+def _analysis_html(w: World) -> Any:
+    scene = SC.load_scene("trifinger-ball")
+    return _w(SC.write_analysis_html, scene=scene, result=SC.analyze(scene), path=_tmp("handdyn-bad-input-an.html"))
+
+
+E("scene.write_analysis_html", _analysis_html, kinds={"scene": "model", "result": "any_model", "path": "out_path"})

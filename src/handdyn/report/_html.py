@@ -361,6 +361,7 @@ def grasp_html(geometry: dict[str, Any], frame: dict[str, Any], *, title: str = 
     tables : list of dict, optional
         ``{"title": str, "rows": [[name, value], ...], "header": [...]}`` shown under the view (HTML-escaped here).
     """
+    f = _check_grasp_inputs(geometry, frame, f)
     g_pc = np.asarray(frame["g_pc"], dtype=float)[None]
     anim: dict[str, Any] = {"t": [0.0], "links": _r(np.asarray(frame["link_origins"])[None], 6),
                             "tips": _r(np.asarray(frame["tips"])[None], 6),
@@ -382,10 +383,33 @@ def grasp_html(geometry: dict[str, Any], frame: dict[str, Any], *, title: str = 
     return _render(title, _dumps(data))
 
 
+def _check_grasp_inputs(geometry: Any, frame: Any, f: Any) -> Any:
+    """The checks of :func:`grasp_html`: geometry and frame are the dicts handdyn builds, f has one component per
+    contact force coordinate."""
+    if not isinstance(geometry, dict) or not isinstance(geometry.get("contact_models"), list):
+        raise InputError(f"geometry: expected the dict of geometry_from_hand (with 'contact_models'), got "
+                         f"{type(geometry).__name__}")
+    keys = ("link_origins", "tips", "g_pc", "g_po")
+    if not isinstance(frame, dict) or not all(k in frame for k in keys):
+        raise InputError(f"frame: expected the dict of grasp_frame (with {', '.join(keys)}), got "
+                         f"{type(frame).__name__}")
+    as_se3(frame["g_pc"], "frame['g_pc']")
+    check_pose(as_array(frame["g_po"], "frame['g_po']", (None, None), batch=False), "frame['g_po']",
+               np.shape(frame["g_po"]) == (3, 3))
+    if f is None:
+        return None
+    m = sum(contact_dimensions(geometry["contact_models"], bool(geometry.get("planar", False))))
+    return as_array(f, "f", (m,), batch=False, finite=True)
+
+
 def write_grasp_html(path: str | os.PathLike[str], geometry: dict[str, Any], frame: dict[str, Any],
                      **options: Any) -> Path:
     """Write :func:`grasp_html` to ``path`` and return it."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(grasp_html(geometry, frame, **options), encoding="utf-8")
+    p = as_path(path, "path")
+    text = grasp_html(geometry, frame, **options)
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"path: cannot write {str(p)!r} ({type(exc).__name__}: {exc.strerror or exc})") from None
     return p

@@ -219,6 +219,8 @@ def write_analysis_html(scene: Scene, result: dict[str, Any], path: str | Path) 
     cones, and the analysis's verdicts as tables, drawn by :func:`handdyn.report.grasp_html`."""
     from .. import report
 
+    check_instance(scene, Scene, "scene")
+    check_instance(result, dict, "result")
     if scene.hand is None:
         raise SceneError(scene.file, "hand", "a hand holding an object to draw", "none")
     frame = report.grasp_frame(scene.hand, scene.theta0, scene.g_po0)

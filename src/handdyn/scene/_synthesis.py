@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from .. import shapes
+from .._validation import check_instance
 from ..errors import InputError
 from ..synthesis import GraspSet, SynthesisHand, allegro, as_synthesis_hand, trifinger
 from ._scene import Scene
@@ -39,6 +40,7 @@ def synthesis_hand_and_shape(scene: Scene) -> tuple[SynthesisHand, Any, float]:
     InputError
         A scene without hand and object, or with zero fingertip radii.
     """
+    check_instance(scene, Scene, "scene")
     spec = scene.spec
     if spec.hand is None or spec.object is None or not scene.fingers:
         raise InputError(f"SCENE: {scene.file} has no hand and object to synthesize grasps for")
