@@ -349,6 +349,21 @@ def as_path(x: Any, name: str, *, exists: bool = False, kind: str = "file or fol
     return p
 
 
+def as_output_path(x: Any, name: str, *, directory: bool = False) -> Path:
+    """A path to write (a file, or a folder if ``directory``) as a :class:`pathlib.Path`: refused by name when it
+    cannot be created because it, or its nearest existing ancestor, is a file where a folder is needed (checked
+    before any work is done, so a long run does not fail at its end)."""
+    p = as_path(x, name)
+    if directory and p.exists() and not p.is_dir():
+        raise InputError(f"{name}: expected a folder to write into, got {str(p)!r} (a file)")
+    anc = p.parent
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise InputError(f"{name}: cannot write {str(p)!r}: {str(anc)!r} is a file, not a folder")
+    return p
+
+
 def check_choice(x: Any, name: str, choices: Sequence[Any]) -> None:
     """Raise unless ``x`` is one of ``choices`` (a method or backend name)."""
     try:

@@ -270,3 +270,35 @@ def _analysis_html(w: World) -> Any:
 
 
 E("scene.write_analysis_html", _analysis_html, kinds={"scene": "model", "result": "any_model", "path": "out_path"})
+
+
+# ---------------------------------------------------------------------------------------------------- mujoco runs
+J = hd.mujoco
+
+
+def _run_args(w: World) -> dict[str, Any]:
+    sc = w.scene
+    return {"plant": sc.plant, "controller": sc.controller(10.0, 5.0, margin=0.1), "duration": 0.01, "tips": sc.tips,
+            "trajectory": J.object_trajectory(sc.g_po0, 0.01, np.zeros(2)), "settle": 0.0}
+
+
+E("mujoco.run_grasp", lambda w: _w(J.run_grasp, **_run_args(w)),
+  kinds={"plant": "model", "controller": "model", "trajectory": "callable", "duration": "positive", "tips": "model",
+         "settle": "nonnegative"})
+
+
+def _grasp_run(w: World) -> Any:
+    return J.run_grasp(**_run_args(w))
+
+
+E("report.events_from_grasp_run", lambda w: _w(R.events_from_grasp_run, run=_grasp_run(w)), kinds={"run": "model"})
+E("report.series_from_grasp_run", lambda w: _w(R.series_from_grasp_run, run=_grasp_run(w), hand=w.scene.hand,
+                                               tips=w.scene.tips), kinds={"run": "model", "hand": "model",
+                                                                          "tips": "model"})
+E("report.save_grasp_run", lambda w: _w(R.save_grasp_run, out_dir=_tmp("handdyn-bad-input-run"), run=_grasp_run(w),
+                                        hand=w.scene.hand, tips=w.scene.tips),
+  kinds={"out_dir": "out_path", "run": "model", "hand": "model", "tips": "model"})
+E("report.trifinger_cube_run", lambda w: _w(R.trifinger_cube_run, out_dir=_tmp("handdyn-bad-input-cube"),
+                                            duration=0.01, settle=0.0, move_time=0.01, margin=0.3),
+  kinds={"out_dir": "out_path", "duration": "positive", "settle": "nonnegative", "move_time": "positive",
+         "margin": "nonnegative"})

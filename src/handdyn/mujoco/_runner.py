@@ -41,7 +41,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, as_scalar, check_finite, check_pose
+from .._validation import FloatArray, as_array, as_scalar, check_finite, check_instance, check_pose
 from ..control import GraspController
 from ..errors import HanddynError, InputError, SingularConfigurationError
 from ..hand import COND_LIMIT, COND_WARNING, HandObjectSystem, hand_jacobian_condition
@@ -453,6 +453,13 @@ def run_grasp(
     """
     import time as _time
 
+    check_instance(plant, MujocoPlant, "plant")
+    check_instance(controller, GraspController, "controller")
+    check_instance(tips, Fingertips.__args__, "tips")  # type: ignore[attr-defined]
+    if not callable(trajectory):
+        raise InputError(f"trajectory: expected a callable t -> (g_d, Vb_d, dVb_d), got {type(trajectory).__name__}")
+    duration = as_scalar(duration, "duration", finite=False)
+    settle = as_scalar(settle, "settle", finite=False)
     hand = controller.hand
     _check_run(plant, hand, tips, duration, settle, float(cond_warning), float(cond_limit))
     if lost_contact_time is not None and not (np.isfinite(lost_contact_time) and lost_contact_time >= 0):

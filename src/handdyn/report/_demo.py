@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validation import as_output_path, as_scalar
 from ._series import save_grasp_run
 
 __all__ = ["trifinger_cube_run"]
@@ -30,6 +31,10 @@ def trifinger_cube_run(out_dir: str | os.PathLike[str], *, duration: float = 2.5
     """
     from .. import mujoco as hm
     from ..systems import trifinger_box_scene
+
+    as_output_path(out_dir, "out_dir", directory=True)
+    duration, settle = as_scalar(duration, "duration", positive=True), as_scalar(settle, "settle", nonnegative=True)
+    move_time, margin = as_scalar(move_time, "move_time", positive=True), as_scalar(margin, "margin", nonnegative=True)
 
     start = time.perf_counter()
     scene = trifinger_box_scene()

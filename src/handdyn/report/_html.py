@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import as_array, as_int, as_path, as_scalar, as_se3, check_instance, check_pose
+from .._validation import as_array, as_int, as_output_path, as_path, as_scalar, as_se3, check_instance, check_pose
 from ..errors import InputError
 from ..hand import HandObjectSystem
 from ..lie import lift_se2
@@ -405,7 +405,7 @@ def _check_grasp_inputs(geometry: Any, frame: Any, f: Any) -> Any:
 def write_grasp_html(path: str | os.PathLike[str], geometry: dict[str, Any], frame: dict[str, Any],
                      **options: Any) -> Path:
     """Write :func:`grasp_html` to ``path`` and return it."""
-    p = as_path(path, "path")
+    p = as_output_path(path, "path")
     text = grasp_html(geometry, frame, **options)
     try:
         p.parent.mkdir(parents=True, exist_ok=True)

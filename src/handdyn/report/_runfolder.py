@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_path
+from .._validation import as_output_path, as_path
 from ..errors import InputError, ShapeError
 
 __all__ = ["EVENT_KINDS", "FILES", "SERIES_KEYS", "Run", "flatten_series", "read_run", "versions", "write_run"]
@@ -275,7 +275,7 @@ def write_run(out_dir: str | os.PathLike[str], *, scene: Mapping[str, Any], meta
         m["versions"] = versions()
     m.setdefault("complete", True)
     m.setdefault("samples", int(ser["t"].size))
-    out = Path(out_dir)
+    out = as_output_path(out_dir, "out_dir", directory=True)
     out.mkdir(parents=True, exist_ok=True)
     try:
         toml = tomli_w.dumps(_toml_plain(dict(scene))).encode()

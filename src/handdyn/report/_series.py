@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import as_array, as_se3, check_instance
+from .._validation import as_array, as_output_path, as_se3, check_instance
 from ..chains import ChainSet, forward_kinematics, kinetic_energy, kinetic_energy_chain, link_poses, potential_energy
 from ..errors import InputError
 from ..hand import HandObjectSystem
@@ -159,8 +159,15 @@ def geometry_from_hand(hand: HandObjectSystem, object_geometry: dict[str, Any], 
 _KINDS = {"lost contact": "contact_lost", "controller error": "failed"}
 
 
+def _check_grasp_run(run: Any, hand: Any, tips: Any) -> None:
+    check_instance(run, GraspRun, "run")
+    check_instance(hand, HandObjectSystem, "hand")
+    check_instance(tips, (SphereFingertips, BoxFingertips), "tips")
+
+
 def events_from_grasp_run(run: GraspRun) -> list[dict[str, Any]]:
     """The run folder's events of a :class:`~handdyn.mujoco.GraspRun` (its kinds in the folder's spelling)."""
+    check_instance(run, GraspRun, "run")
     out = []
     for ev in run.events:
         m = re.search(r"finger (\d+)", ev.message)
@@ -181,6 +188,7 @@ def series_from_grasp_run(run: GraspRun, hand: HandObjectSystem, tips: Any) -> d
     tips : BoxFingertips or SphereFingertips
         The fingertip geometry that re-estimates the contact frames.
     """
+    _check_grasp_run(run, hand, tips)
     T = run.t.size
     if run.theta.shape != (T, hand.n):
         raise InputError(f"run: expected logged joint angles of shape ({T}, {hand.n}), got {run.theta.shape}")
@@ -226,6 +234,8 @@ def save_grasp_run(out_dir: str | os.PathLike[str], run: GraspRun, hand: HandObj
     meta : dict, optional
         Extra keys for ``meta.json`` (plant ``"mujoco"``, the step, the duration and the wall time are filled in).
     """
+    out_dir = as_output_path(out_dir, "out_dir", directory=True)
+    _check_grasp_run(run, hand, tips)
     series = series_from_grasp_run(run, hand, tips)
     t = series["t"]
     step = float(np.round(np.median(np.diff(t)), 12)) if t.size > 1 else 0.0
