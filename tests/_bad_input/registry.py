@@ -534,9 +534,9 @@ PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" 
     "report.contact_force_parts", "report.plots_figure",
     "report.write_run",
     # landed with issues 11 and 14 after the harness was written
-    "hand.place_fingertips", "systems.allegro_ball_scene", "systems.allegro_box_scene",
+    "hand.place_fingertips",
     *(f"synthesis.{n}" for n in (
-        "hand_from_urdf_tips", "read_dataset", "synthesize_dataset", "validate_grasps")),
+        "read_dataset", "synthesize_dataset", "validate_grasps")),
     "scene.write_best_grasp_scene",
 )}
 

@@ -302,3 +302,15 @@ E("report.trifinger_cube_run", lambda w: _w(R.trifinger_cube_run, out_dir=_tmp("
                                             duration=0.01, settle=0.0, move_time=0.01, margin=0.3),
   kinds={"out_dir": "out_path", "duration": "positive", "settle": "nonnegative", "move_time": "positive",
          "margin": "nonnegative"})
+
+
+# ---------------------------------------------------------------------------------------------------- Allegro
+# tips: fewer tips are valid (a smaller hand), so "models", not "counted_models"
+E("synthesis.hand_from_urdf_tips",
+  lambda w: _w(Z.hand_from_urdf_tips, urdf_path=hd.chains.allegro_hand_urdf(), tips=list(hd.chains.ALLEGRO_RIGHT_TIPS),
+               tip_radius=0.012), kinds={"urdf_path": "path", "tips": "models", "tip_radius": "positive"},
+  verify=False)
+for _f in ("allegro_ball_scene", "allegro_box_scene"):
+    E(f"systems.{_f}", lambda w, _f=_f: _w(getattr(S, _f), mass=0.1, mu=1.0, gamma=0.01, tip_radius=0.012,
+                                           timestep=0.001),
+      kinds={k: "positive" for k in ("mass", "mu", "gamma", "tip_radius", "timestep")}, verify=False)

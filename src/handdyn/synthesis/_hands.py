@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array, as_scalar
+from .._validation import FloatArray, as_array, as_path, as_positive, as_scalar
 from ..chains import (
     ALLEGRO_FINGERS,
     ALLEGRO_RIGHT_TIPS,
@@ -176,7 +176,15 @@ def hand_from_urdf_tips(
     InputError
         If a tip has no collision sphere and ``tip_radius`` is not given.
     """
-    path = Path(urdf_path)
+    path = as_path(urdf_path, "urdf_path", exists=True, kind="URDF file")
+    if isinstance(tips, (str, bytes)) or not hasattr(tips, "__len__"):
+        raise InputError(f"tips: expected a sequence of tip frame names, got {type(tips).__name__}")
+    bad = [t for t in tips if not isinstance(t, str)]
+    if bad:
+        raise InputError(f"tips: expected tip frame names (str), got {bad[0]!r}")
+    if tip_radius is not None:
+        tip_radius = as_positive(tip_radius, "tip_radius", (len(tips),) if np.ndim(tip_radius) else (),
+                                 what="fingertip radii")
     links, joints = _urdf_tree(path)
     chains = hand_from_urdf(path, tips, base, names=names, g_pb=g_pb)
     if tip_radius is None:

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, as_array
+from .._validation import FloatArray, as_array, as_scalar
 from ..chains import (
     ALLEGRO_FINGERS,
     Chain,
@@ -412,6 +412,12 @@ def _allegro_scene(name: str, chains: list[Chain], targets: FloatArray, th0: Flo
     return GraspScene(name, plant, hand, tips, theta, g_po)
 
 
+def _check_allegro_scalars(**values: Any) -> None:
+    """The positive physical scalars of the Allegro scenes, checked by name before anything is built."""
+    for name, v in values.items():
+        as_scalar(v, name, positive=True)
+
+
 def allegro_ball_scene(
     *,
     fingers: Any = ALLEGRO_FINGERS,
@@ -443,6 +449,8 @@ def allegro_ball_scene(
     :class:`~handdyn.mujoco.SphereFingertips` (tangent references: the ball axis least aligned with each
     normal). MuJoCo options as :func:`planar_box_scene`.
     """
+    _check_allegro_scalars(mass=mass, mu=mu, tip_radius=tip_radius, timestep=timestep)
+    as_scalar(gamma, "gamma", finite=False)  # its range depends on the contact model: checked where it is used
     chains, th0, names = _allegro_fingers(fingers, theta0)
     R = float(radius)
     if not (np.isfinite(R) and R > 0):
@@ -494,6 +502,8 @@ def allegro_box_scene(
     n = ±z the abduction must also give the fingertip's sideways motion, and the finger's 4 × 4 block of J_h is
     singular (cond ≈ 1e17). Turning the faces about x gives n a component along the flexion axes.
     """
+    _check_allegro_scalars(mass=mass, mu=mu, tip_radius=tip_radius, timestep=timestep)
+    as_scalar(gamma, "gamma", finite=False)  # its range depends on the contact model: checked where it is used
     chains, th0, names = _allegro_fingers(fingers, theta0)
     faces = [_ALLEGRO_BOX_FACES[f] for f in names]
     R = exp_so3([np.radians(float(tilt_deg)), 0.0, 0.0])
