@@ -314,3 +314,15 @@ for _f in ("allegro_ball_scene", "allegro_box_scene"):
     E(f"systems.{_f}", lambda w, _f=_f: _w(getattr(S, _f), mass=0.1, mu=1.0, gamma=0.01, tip_radius=0.012,
                                            timestep=0.001),
       kinds={k: "positive" for k in ("mass", "mu", "gamma", "tip_radius", "timestep")}, verify=False)
+
+
+# ---------------------------------------------------------------------------------------------------- run folders
+def _run_folder(w: World) -> Any:
+    """A tiny run folder (0.01 s of the planar ball scene) read back as a report.Run."""
+    out = R.save_grasp_run(_tmp("handdyn-bad-input-run"), _grasp_run(w), w.scene.hand, w.scene.tips)
+    return R.read_run(out)
+
+
+E("report.contact_force_parts", lambda w: _w(R.contact_force_parts, run=_run_folder(w)), kinds={"run": "model"})
+E("report.plots_figure", lambda w: _w(R.plots_figure, run=_run_folder(w), max_points=100),
+  kinds={"run": "model", "max_points": "count"})

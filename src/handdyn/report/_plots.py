@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import as_int, check_instance
 from ._runfolder import Run
 from ._series import contact_dimensions
 
@@ -26,6 +27,7 @@ _DASH = ("solid", "dot", "dashdot", "longdash", "dash", "longdashdot")
 
 def contact_force_parts(run: Run) -> tuple[np.ndarray | None, str]:
     """Forces to show: MuJoCo's where every component is measured, else the model's, (T, m), and which."""
+    check_instance(run, Run, "run")
     s = run.series
     f_mj, f_mod = s.get("f_mujoco"), s.get("f_model")
     if f_mj is not None and np.isfinite(f_mj).any():
@@ -121,6 +123,9 @@ def plots_figure(run: Run, *, max_points: int = MAX_PLOT_POINTS) -> tuple[Any, i
     the number of rows."""
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
+
+    check_instance(run, Run, "run")
+    max_points = as_int(max_points, "max_points", minimum=2)
 
     t = np.asarray(run.series["t"], dtype=float)
     stride = max(1, int(np.ceil(t.size / max_points)))
