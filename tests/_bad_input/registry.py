@@ -531,7 +531,6 @@ E("report.contact_dimensions", lambda w: _w(R.contact_dimensions, models=["point
 #: public callables whose valid call is not written yet: each fails the harness's coverage test once removed from here.
 #: The list is the work left for issue 13 (owners of new subpackages add their entries in this file).
 PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
-    "report.write_run",
     # landed with issues 11 and 14 after the harness was written
     "hand.place_fingertips",
     *(f"synthesis.{n}" for n in (

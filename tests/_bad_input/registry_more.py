@@ -326,3 +326,15 @@ def _run_folder(w: World) -> Any:
 E("report.contact_force_parts", lambda w: _w(R.contact_force_parts, run=_run_folder(w)), kinds={"run": "model"})
 E("report.plots_figure", lambda w: _w(R.plots_figure, run=_run_folder(w), max_points=100),
   kinds={"run": "model", "max_points": "count"})
+
+
+def _write_run(w: World) -> Any:
+    return _w(R.write_run, out_dir=_tmp("handdyn-bad-input-written"), scene={"name": "tiny"}, meta={"seed": 0},
+              series={"t": np.arange(3.0), "theta": np.ones((3, 2))},
+              events=[{"t": 0.0, "kind": "start", "contact": None, "message": ""}], summary={"ok": True},
+              geometry={"shape": "sphere", "radius": 0.03})
+
+
+E("report.write_run", _write_run, kinds={"out_dir": "out_path", "scene": "any_model", "meta": "any_model",
+                                         "series": "any_model", "events": "models", "summary": "any_model",
+                                         "geometry": "any_model"})

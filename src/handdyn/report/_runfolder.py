@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_output_path, as_path
+from .._validation import as_output_path, as_path, check_instance
 from ..errors import InputError, ShapeError
 
 __all__ = ["EVENT_KINDS", "FILES", "SERIES_KEYS", "Run", "flatten_series", "read_run", "versions", "write_run"]
@@ -267,6 +267,12 @@ def write_run(out_dir: str | os.PathLike[str], *, scene: Mapping[str, Any], meta
         The folder.
     """
     import tomli_w
+
+    for name, value in (("scene", scene), ("meta", meta), ("series", series), ("summary", summary),
+                        ("geometry", geometry)):
+        check_instance(value, Mapping, name)
+    if isinstance(events, (str, bytes, Mapping)) or not isinstance(events, Sequence):
+        raise InputError(f"events: expected a list of event dicts, got {type(events).__name__}")
 
     ser = _check_series(series)
     evs = _check_events(events)
