@@ -79,7 +79,8 @@ def _substitute(
     exprs = [e.subs(subs) for e in exprs]
     missing = sorted(str(s) for s in set().union(*(e.free_symbols for e in exprs)) - set(th))
     if missing:
-        raise InputError(f"h_exprs: symbols {missing} are neither joint variables (theta_symbols) nor given in params")
+        raise InputError(f"h_exprs: symbols {missing} are neither joint variables nor given in params (the joint "
+                         f"variables are theta_symbols = {list(th)})")
     return exprs, subs
 
 
