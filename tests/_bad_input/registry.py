@@ -60,6 +60,11 @@ EXCEPTIONS: dict[str, str] = {
         "synthesis.ValidationResult", "tendons.TendonRemedy",
     )},
     "shapes.Shape": "abstract base class",
+    # symbolic records: any SymPy expression is a valid field, and their consumers validate them by name
+    "constrained.symbolic.Body": "a frozen record of SymPy expressions (any expression is valid); rigid_body_equations "
+                                 "validates each body, naming bodies[i].position/inertia/omega",
+    "constrained.symbolic.LagrangianModel": "a NamedTuple of SymPy objects (what systems.*_symbolic return); its "
+                                            "numeric() is numeric_system, which is in the registry",
     # no input
     **{n: NO_INPUT for n in (
         "chains.example_robot_data_dir", "chains.finger_edu_urdf", "chains.ur5_urdf", "systems.trifinger_fingers",
@@ -526,23 +531,11 @@ E("report.contact_dimensions", lambda w: _w(R.contact_dimensions, models=["point
 #: public callables whose valid call is not written yet: each fails the harness's coverage test once removed from here.
 #: The list is the work left for issue 13 (owners of new subpackages add their entries in this file).
 PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
-    "mujoco.run_grasp", "report.events_from_grasp_run", "report.save_grasp_run",
-    "report.series_from_grasp_run", "report.trifinger_cube_run", "report.contact_force_parts", "report.plots_figure",
-    "report.grasp_html", "report.write_grasp_html",
-    "report.write_run",
-    "scene.write_analysis_html",
-    *(f"constrained.symbolic.{n}" for n in (
-        "Body", "LagrangianModel", "christoffel_coriolis", "combine_trig", "constrained_equations", "constraint_dot",
-        "generate", "holonomic_constraint", "is_holonomic", "is_zero", "lagrange_dalembert",
-        "numeric_system", "pfaffian", "planar_chain_equations", "rigid_body_equations",
-        "spurious_terms", "system_from_terms")),
     # landed with issues 11 and 14 after the harness was written
-    "hand.place_fingertips", "systems.allegro_ball_scene", "systems.allegro_box_scene",
+    "hand.place_fingertips",
     *(f"synthesis.{n}" for n in (
-        "DescentOptions", "SurfaceProxy", "allegro", "as_synthesis_hand", "contact_frames_from_normals",
-        "evaluate_grasps", "grasp_system", "hand_from_urdf_tips", "read_dataset", "read_parquet",
-        "synthesize_dataset", "synthesize_grasps", "validate_grasps")),
-    "scene.synthesis_hand_and_shape", "scene.write_best_grasp_scene",
+        "read_dataset", "synthesize_dataset", "validate_grasps")),
+    "scene.write_best_grasp_scene",
 )}
 
 #: modules walked for ``__all__`` that are not library API
@@ -627,9 +620,9 @@ METHOD_EXCEPTIONS: dict[str, str] = {
     **{n: NO_INPUT for n in NO_ARG_METHODS},
     "grasp.WarmConeQP.solve": "a control loop's inner call, documented 'no input checks' (its caller validated)",
 }
-METHOD_PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
-    "control.GraspController.update_contacts",
-    "control.hierarchy.HierarchicalController.forces",
-    "shapes.Mesh.from_file", "shapes.Mesh.from_trimesh", "systems.FourBar.velocity",
-    "tendons.TendonNetwork.from_callables", "tendons.TendonNetwork.from_sympy",
-)}
+METHOD_PENDING: dict[str, str] = {
+    **{n: "the descent's per-iteration queries (p from the hand's own kinematics): the synthesis owner chooses whether "
+          "they check or become private" for n in ("synthesis.SurfaceProxy.query", "synthesis.SurfaceProxy.lookup")},
+}
+
+from . import registry_more  # noqa: E402,F401  (the rest of the entries; it adds to ENTRIES)
