@@ -35,8 +35,21 @@ def _face(face: str, planar: bool) -> tuple[int, float]:
     return axis, 1.0 if face[0] == "+" else -1.0
 
 
+class _Fingertips:
+    """What both fingertip models share: spheres whose centres sit at ``tip_offsets`` in the tool frames."""
+
+    tip_offsets: FloatArray
+
+    def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
+        check_instance(fingers, ChainSet, "fingers")
+        g_pt = forward_kinematics(fingers, as_array(theta, "theta")).reshape(-1, 4, 4)
+        c = np.einsum("kij,kj->ki", g_pt[:, :3, :3], self.tip_offsets) + g_pt[:, :3, 3]
+        return g_pt, c
+
+
 @dataclass(frozen=True, eq=False, init=False)
-class BoxFingertips:
+class BoxFingertips(_Fingertips):
     r"""Fingertip spheres rolling on the faces of a box: contact frames re-estimated from the measured geometry.
 
     Finger *i*'s sphere (radius ``radii[i]``, centre at ``tip_offsets[i]`` in its tool frame) touches the face
@@ -124,13 +137,6 @@ class BoxFingertips:
         """Names of the contacts (the faces)."""
         return self.faces
 
-    def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
-        check_instance(fingers, ChainSet, "fingers")
-        g_pt = forward_kinematics(fingers, as_array(theta, "theta")).reshape(-1, 4, 4)
-        c = np.einsum("kij,kj->ki", g_pt[:, :3, :3], self.tip_offsets) + g_pt[:, :3, 3]
-        return g_pt, c
-
     def frames(self, fingers: ChainSet, theta: ArrayLike, g_po: ArrayLike
                ) -> tuple[FloatArray, FloatArray, FloatArray]:
         r"""The estimated contact frames at a measured state.
@@ -189,7 +195,7 @@ class BoxFingertips:
 
 
 @dataclass(frozen=True, eq=False, init=False)
-class SphereFingertips:
+class SphereFingertips(_Fingertips):
     r"""Fingertip spheres rolling on a ball (planar: on a disc, the ball's section in the plane of motion): contact
     frames re-estimated from the measured geometry.
 
@@ -292,13 +298,6 @@ class SphereFingertips:
     def labels(self) -> tuple[str, ...]:
         """Names of the contacts ("ball 0", ...)."""
         return tuple(f"{'disc' if self.planar else 'ball'} {i}" for i in range(self.k))
-
-    def centres(self, fingers: ChainSet, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Tool frames g_pt (k, 4, 4) and sphere centres (k, 3) in the palm frame at the joint angles θ."""
-        check_instance(fingers, ChainSet, "fingers")
-        g_pt = forward_kinematics(fingers, as_array(theta, "theta")).reshape(-1, 4, 4)
-        c = np.einsum("kij,kj->ki", g_pt[:, :3, :3], self.tip_offsets) + g_pt[:, :3, 3]
-        return g_pt, c
 
     def frames(self, fingers: ChainSet, theta: ArrayLike, g_po: ArrayLike
                ) -> tuple[FloatArray, FloatArray, FloatArray]:
