@@ -24,7 +24,7 @@ TARGET_SUCCESS = 0.75  # MuJoCo
 TARGET_RAY = 1.7
 N = 512  # candidates per object
 N_VALIDATE = 48  # grasps per object validated on MuJoCo
-N_RAY = 3072  # candidates of the Ray job (12 shards of 256: start-up amortised over many shards per worker)
+N_RAY = 12288  # candidates of the Ray job (48 shards of 256: the per-job costs amortised; 3072 gave 1.20x here)
 RAY_SHARD = 256
 NAIVE = 10  # the naive baseline tries NAIVE times as many candidates
 
