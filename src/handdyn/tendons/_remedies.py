@@ -22,6 +22,7 @@ from ._kinematics import _P
 from ._network import TendonNetwork, _as_net, _need_theta
 from ._tensions import tendon_tensions, tension_bounds
 
+#: The kinds of change :func:`tendon_remedies` proposes, in the order it lists them.
 REMEDY_KINDS = ("reverse moment arm", "route over joint", "add tendon", "raise f_max", "scale moment arms")
 
 
