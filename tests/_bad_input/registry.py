@@ -533,8 +533,7 @@ E("report.contact_dimensions", lambda w: _w(R.contact_dimensions, models=["point
 PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
     # landed with issues 11 and 14 after the harness was written
     "hand.place_fingertips",
-    *(f"synthesis.{n}" for n in (
-        "read_dataset", "synthesize_dataset", "validate_grasps")),
+    "synthesis.validate_grasps",
     "scene.write_best_grasp_scene",
 )}
 

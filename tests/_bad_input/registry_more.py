@@ -338,3 +338,24 @@ def _write_run(w: World) -> Any:
 E("report.write_run", _write_run, kinds={"out_dir": "out_path", "scene": "any_model", "meta": "any_model",
                                          "series": "any_model", "events": "models", "summary": "any_model",
                                          "geometry": "any_model"})
+
+
+def _dataset_dir() -> str:
+    import tempfile
+
+    return tempfile.mkdtemp(prefix="handdyn-bad-input-dataset-")
+
+
+def _dataset() -> str:
+    """A four-candidate dataset of the planar two-finger hand, one shard, in-process (no Ray)."""
+    out = _dataset_dir()
+    Z.synthesize_dataset(_two_finger(), _SPHERE, 4, out, shard_size=4, progress=False, keep="all")
+    return out
+
+
+E("synthesis.synthesize_dataset",
+  lambda w: _w(Z.synthesize_dataset, hand=_two_finger(), shape=_SPHERE, n=4, out=_dataset_dir(), shard_size=4,
+               seed=0, workers=1, progress=False),
+  kinds={"hand": "model", "shape": "model", "n": "count", "out": "out_path", "shard_size": "count", "seed": "int",
+         "workers": "count", "progress": None})
+E("synthesis.read_dataset", lambda w: _w(Z.read_dataset, path=_dataset()), kinds={"path": "path"})

@@ -22,8 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_int
+from .._validation import as_int, as_output_path, as_path, check_instance
 from ..errors import InputError
+from ..shapes import Shape
 from ._graspset import GraspSet, read_parquet
 from ._hands import SynthesisHand
 from ._synthesize import _check_args, _geometry, synthesize_grasps
@@ -210,8 +211,12 @@ def synthesize_dataset(
     -------
     DatasetResult
     """
+    check_instance(hand, SynthesisHand, "hand")
+    check_instance(shape, Shape, "shape")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n <= 0:
         raise InputError(f"n: expected a number of candidate grasps >= 1, got {n!r}")
+    seed = as_int(seed, "seed", minimum=0)
+    folder = as_output_path(out, "out", directory=True)
     if isinstance(shard_size, bool) or not isinstance(shard_size, (int, np.integer)) or shard_size <= 0:
         raise InputError(f"shard_size: expected an integer >= 1, got {shard_size!r}")
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers <= 0:
@@ -224,7 +229,6 @@ def synthesize_dataset(
                 options.get("tolerance", 1e-3))
     from tqdm import tqdm
 
-    folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     plan = _plan(hand, shape, int(n), int(shard_size), int(seed), options)
     man = folder / "manifest.json"
@@ -248,7 +252,7 @@ def synthesize_dataset(
 
 def read_dataset(path: str | Path) -> GraspSet:
     """Every grasp of a dataset folder, shards in order, as one GraspSet."""
-    folder = Path(path)
+    folder = as_path(path, "path", exists=True, kind="dataset folder")
     man = folder / "manifest.json"
     if not man.is_file():
         raise InputError(f"path: {folder} is not a grasp dataset (no manifest.json)")
