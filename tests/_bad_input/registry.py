@@ -532,7 +532,6 @@ E("report.contact_dimensions", lambda w: _w(R.contact_dimensions, models=["point
 #: The list is the work left for issue 13 (owners of new subpackages add their entries in this file).
 PENDING: dict[str, str] = {n: "valid call not written yet (issue 13 follow-up)" for n in (
     # landed with issues 11 and 14 after the harness was written
-    "hand.place_fingertips",
     "synthesis.validate_grasps",
     "scene.write_best_grasp_scene",
 )}

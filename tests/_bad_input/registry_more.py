@@ -359,3 +359,13 @@ E("synthesis.synthesize_dataset",
   kinds={"hand": "model", "shape": "model", "n": "count", "out": "out_path", "shard_size": "count", "seed": "int",
          "workers": "count", "progress": None})
 E("synthesis.read_dataset", lambda w: _w(Z.read_dataset, path=_dataset()), kinds={"path": "path"})
+
+
+# ---------------------------------------------------------------------------------------------------- placement
+_BALL4 = SH.Sphere(0.04)
+_TARGETS = 0.04 * np.array([[0.0, -1.0, 0.3], [0.87, 0.5, 0.3], [-0.87, 0.5, 0.3]])
+E("hand.place_fingertips",
+  lambda w: _w(hd.hand.place_fingertips, fingers=hd.systems.trifinger_fingers(), shape=_BALL4,
+               g_po=hd.make_se3(np.eye(3), [0.0, 0.0, 0.05]), targets=_TARGETS, tip_radius=0.0095, mu=0.8, mass=0.1),
+  kinds={"fingers": "any_model", "shape": "model", "g_po": "se3", "tip_radius": "nonnegative",  # 0: point tips
+         "mu": "positive", "mass": "positive"})

@@ -380,7 +380,7 @@ def _why_not(chains: tuple[Chain, ...], bad: np.ndarray, resid: FloatArray, thet
 
 
 def _tip_radii(tip_radius: ArrayLike, k: int) -> FloatArray:
-    r = np.broadcast_to(np.asarray(tip_radius, dtype=float), (k,)) if np.ndim(tip_radius) == 0 else as_array(
+    r = np.full(k, as_scalar(tip_radius, "tip_radius")) if np.ndim(tip_radius) == 0 else as_array(
         tip_radius, "tip_radius", (k,), batch=False)
     if not np.all(np.isfinite(r)) or np.any(r < 0):
         raise InputError(f"tip_radius: expected fingertip radii >= 0 (m), one or one per finger ({k}), got "
@@ -461,7 +461,9 @@ def place_fingertips(fingers: Sequence[Chain] | ChainSet, shape: Shape, g_po: Ar
     lim, th_init, offs = _ik_inputs(chains, theta0, joint_limits, tip_offset)
     g_op = inv_se3(g)
     if targets is not None:
-        q, n = shape.closest_point(as_array(targets, "targets", (k, 3), batch=False))
+        tg = as_array(targets, "targets", (k, 3), batch=False)
+        check_finite(tg, "targets")
+        q, n = shape.closest_point(tg)
         want = (g[:3, :3] @ (q + radii[:, None] * n).T).T + g[:3, 3]
         theta, _ = fingertip_ik(chains, want, th_init, joint_limits=lim, tip_offset=offs, tol=tol * 1e-3,
                                 n_starts=n_starts, seed=seed)
