@@ -21,12 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dynamics import rnea_batch
 from .linalg import all_finite
 from .options import INLINE, OPTS, nb
 from .redundant import redundant_tick_terms
 from .se3 import se3_errors
-from .tick import in_se3_exact
+from .tick import finger_terms_at, in_se3_exact, torques_and_residual
 
 #: The fields of a redundant tick's buffer, in order, with their shapes ("N", "m", "d", "k", 1 and 2 the sizes).
 REDUNDANT_FIELDS = (
@@ -181,17 +180,7 @@ def redundant_tick_prepare(chains, grasp, theta, dtheta, g4, V, gd4, Vd, dVd, Kp
             s += Mf[i, j] * null[j]
         tauN[i] = s
     # --- the fingers' terms M_f θ̈* + C_f θ̇ + N_f
-    if measured:
-        rnea_batch(chains[0], chains[1], chains[4], theta.reshape((1, N)), dtheta.reshape((1, N)),
-                   ddth.reshape((1, N)), finger.reshape((1, N)))
-        for i in range(N):
-            finger[i] += chains[5][i] * dtheta[i]
-    else:
-        for i in range(N):
-            s = Nf[i]
-            for j in range(N):
-                s += Mf[i, j] * ddth[j] + Cf[i, j] * dth[j]
-            finger[i] = s
+    finger_terms_at(chains, theta, dtheta, ddth, dth, Mf, Cf, Nf, measured, finger)
     return 0
 
 
@@ -202,15 +191,7 @@ def redundant_tick_torques(work, f, N, m, d, k):  # type: ignore[no-untyped-def]
     (Jh, _L, Jp, dth, _Jd, Mf, Cf, Nf, _Mo, _Co, _No, _grad, _sig, _cond, _e_g, _e_V, _a, _W, ddth, finger, _tauN,
      tau, fc) = _carve(work, N, m, d, k)
     pred = np.empty(N)
-    for i in range(N):
-        s = finger[i]
-        for r in range(m):
-            s += Jh[r, i] * f[r]
-        tau[i] = s
-        s2 = s - Nf[i]
-        for j in range(N):
-            s2 -= Mf[i, j] * ddth[j] + Cf[i, j] * dth[j]
-        pred[i] = s2
+    torques_and_residual(Jh, f, finger, Mf, Cf, Nf, ddth, dth, tau, pred)
     for r in range(m):
         s = 0.0
         for i in range(N):

@@ -114,6 +114,41 @@ def in_se3_exact(g):  # type: ignore[no-untyped-def]  # pragma: no cover - compi
     return det > 0.0
 
 
+@nb.njit(**INLINE)
+def finger_terms_at(chains, theta, dtheta, ddth, dth, Mf, Cf, Nf, measured, finger
+                    ):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """The fingers' share of a tick's torques into ``finger``: Newton–Euler at the measured θ̇ plus the joints'
+    damping (``measured``), else the model's M_f θ̈ + C_f θ̇ + N_f at the consistent θ̇ ``dth``."""
+    N = theta.shape[0]
+    if measured:
+        rnea_batch(chains[0], chains[1], chains[4], theta.reshape((1, N)), dtheta.reshape((1, N)),
+                   ddth.reshape((1, N)), finger.reshape((1, N)))
+        for i in range(N):
+            finger[i] += chains[5][i] * dtheta[i]
+    else:
+        for i in range(N):
+            s = Nf[i]
+            for j in range(N):
+                s += Mf[i, j] * ddth[j] + Cf[i, j] * dth[j]
+            finger[i] = s
+
+
+@nb.njit(**INLINE)
+def torques_and_residual(Jh, f, finger, Mf, Cf, Nf, ddth, dth, tau, res
+                         ):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+    """τ = J_hᵀ f + finger into ``tau`` and the contact part of it, τ − M_f θ̈ − C_f θ̇ − N_f, into ``res``."""
+    N, m = tau.shape[0], f.shape[0]
+    for i in range(N):
+        s = finger[i]
+        for r in range(m):
+            s += Jh[r, i] * f[r]
+        tau[i] = s
+        s2 = s - Nf[i]
+        for j in range(N):
+            s2 -= Mf[i, j] * ddth[j] + Cf[i, j] * dth[j]
+        res[i] = s2
+
+
 @nb.njit(**OPTS)
 def grasp_tick_terms(chains, grasp, theta, dtheta, g4, g_obj, V, gd4, Vd6, dVd6, keep, Kp, Kv, check_gd, check,
                      measured, sing_tol, work, piv):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
@@ -177,18 +212,7 @@ def grasp_tick_terms(chains, grasp, theta, dtheta, g4, g_obj, V, gd4, Vd6, dVd6,
             s += X[i, j] * a[j] + dX[i, j] * V[j]
         ddth[i] = s
     # --- the fingers' terms M_f θ̈ + C_f θ̇ + N_f
-    if measured:
-        out = finger.reshape((1, N))
-        rnea_batch(chains[0], chains[1], chains[4], theta.reshape((1, N)), dtheta.reshape((1, N)),
-                   ddth.reshape((1, N)), out)
-        for i in range(N):
-            finger[i] += chains[5][i] * dtheta[i]
-    else:
-        for i in range(N):
-            s = Nf[i]
-            for j in range(N):
-                s += Mf[i, j] * ddth[j] + Cf[i, j] * dth[j]
-            finger[i] = s
+    finger_terms_at(chains, theta, dtheta, ddth, dth, Mf, Cf, Nf, measured, finger)
     return 0
 
 
@@ -198,16 +222,9 @@ def grasp_tick_torques(work, piv, f, N, d, k):  # type: ignore[no-untyped-def]  
     (after :func:`grasp_tick_terms`). Returns whether τ and f_c are finite."""
     (Jh, _dJh, LU, _X, _dX, dth, Mf, Cf, Nf, _Mo, _Co, _No, _Mt, _Ct, _Nt, _smin, _smax, _cond, _e_g, _e_V, _a, _W,
      ddth, finger, tau, fc) = _carve(work, N, d, k)
-    B = np.empty((N, 1))
-    for i in range(N):
-        s = finger[i]
-        for r in range(N):
-            s += Jh[r, i] * f[r]
-        tau[i] = s
-        s2 = s - Nf[i]
-        for j in range(N):
-            s2 -= Mf[i, j] * ddth[j] + Cf[i, j] * dth[j]
-        B[i, 0] = s2
+    res = np.empty(N)
+    torques_and_residual(Jh, f, finger, Mf, Cf, Nf, ddth, dth, tau, res)
+    B = res.reshape((N, 1))
     lu_solve_mat(LU, piv, B, True)
     for i in range(N):
         fc[i] = B[i, 0]

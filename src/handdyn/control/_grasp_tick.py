@@ -92,6 +92,14 @@ class RedundantBuffers:
         self.pack = _red.grasp_pack(ctrl.hand, ctrl._structure, ctrl.grasp)
 
 
+def _states(n: tuple[int, ...], theta: ArrayLike, dtheta: ArrayLike, g_po: ArrayLike, Vb_po: ArrayLike,
+            g_d: ArrayLike, Vb_d: ArrayLike, dVb_d: ArrayLike) -> tuple[FloatArray, ...]:
+    """The tick's seven state arguments as C-contiguous float64 arrays of their shapes (no copy when they are)."""
+    return (as_state(theta, "theta", n), as_state(dtheta, "dtheta", n), as_state(g_po, "g_po", _POSE),
+            as_state(Vb_po, "Vb_po", _TWIST), as_state(g_d, "g_d", _POSE), as_state(Vb_d, "Vb_d", _TWIST),
+            as_state(dVb_d, "dVb_d", _TWIST))
+
+
 def redundant_fast_torques(ctrl: GraspController, theta: ArrayLike, dtheta: ArrayLike, g_po: ArrayLike,
                            Vb_po: ArrayLike, g_d: ArrayLike, Vb_d: ArrayLike, dVb_d: ArrayLike,
                            f_measured: ArrayLike | None, dt: float | None, check: bool) -> FloatArray | None:
@@ -104,14 +112,7 @@ def redundant_fast_torques(ctrl: GraspController, theta: ArrayLike, dtheta: Arra
         b = ctrl._tick_buffers = RedundantBuffers(ctrl)
     elif b.grasp is not ctrl.grasp:  # update_contacts: a new grasp state, the same buffers
         b.set_grasp(ctrl)
-    n = b.shape_n
-    th = as_state(theta, "theta", n)
-    dth = as_state(dtheta, "dtheta", n)
-    g = as_state(g_po, "g_po", _POSE)
-    V = as_state(Vb_po, "Vb_po", _TWIST)
-    gd = as_state(g_d, "g_d", _POSE)
-    Vd = as_state(Vb_d, "Vb_d", _TWIST)
-    dVd = as_state(dVb_d, "dVb_d", _TWIST)
+    th, dth, g, V, gd, Vd, dVd = _states(b.shape_n, theta, dtheta, g_po, Vb_po, g_d, Vb_d, dVb_d)
     status = _k.redundant_tick_prepare(b.chains, b.pack, th, dth, g, V, gd, Vd, dVd, b.Kp, b.Kv, nom,
                                        float(ctrl.null_Kp), float(ctrl.null_Kv), b.limits, b.use_limits,
                                        float(ctrl.limit_gain), float(ctrl.manipulability_gain), check,
@@ -145,14 +146,7 @@ def fast_torques(ctrl: GraspController, theta: ArrayLike, dtheta: ArrayLike, g_p
         b.set_grasp(ctrl)
     if check and b.rigid:  # welded contacts: the orientation check of handdyn.hand's slow path
         return None
-    n = b.shape_n
-    th = as_state(theta, "theta", n)
-    dth = as_state(dtheta, "dtheta", n)
-    g = as_state(g_po, "g_po", _POSE)
-    V = as_state(Vb_po, "Vb_po", _TWIST)
-    gd = as_state(g_d, "g_d", _POSE)
-    Vd = as_state(Vb_d, "Vb_d", _TWIST)
-    dVd = as_state(dVb_d, "dVb_d", _TWIST)
+    th, dth, g, V, gd, Vd, dVd = _states(b.shape_n, theta, dtheta, g_po, Vb_po, g_d, Vb_d, dVb_d)
     status = _k.grasp_tick_terms(b.chains, b.pack, th, dth, g, g, V, gd, Vd, dVd, b.keep, b.Kp, b.Kv, True, check,
                                  ctrl.use_measured_dtheta, _SING_PIVOT, b.work, b.piv)
     if status:
